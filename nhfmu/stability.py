@@ -1,0 +1,330 @@
+"""Equilibria and linear stability of the column (Sec. 4 of the paper), for general N.
+
+At an equilibrium q0 with reaction p0 the linearized equations are (Eq. ELlineqs)
+    M qddot + C qdot + (K + p0 G) q + p w = 0,     w . qdot = 0,
+with M, C the inertia and damping matrices at q0, K = d^2V/dq^2, G = da/dq and w = a(q0).
+On the hyperplane w . q = 0 (a basis S of it: q = S eta) the reaction drops out of S^T(...) and
+the 2N eigenvalues of the pencil (S^T M S, S^T C S, S^T (K + p0 G) S) are those of the bordered
+determinant (Eq. det) with the trivial non-holonomic zero removed. For beta0 = 0, w = e_X and
+S = [I; 0] gives the paper's N x N blocks (Eq. detb0-1).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import cholesky, null_space, solve_triangular
+from scipy.optimize import brentq, root
+
+from .model import Column
+from .parameters import Parameters
+
+
+class EquilibriumError(RuntimeError):
+    """No equilibrium could be followed to the requested load (e.g. past a fold: buckling)."""
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    """q^QS = [theta, X] and the compressive reaction p^QS there."""
+
+    q: np.ndarray
+    p: float
+
+
+@dataclass(frozen=True)
+class LinearModel:
+    """The matrices of Eq. (ELlineqs) at an equilibrium, and the reduced (2N-state) companion form."""
+
+    M: np.ndarray
+    C: np.ndarray
+    K: np.ndarray
+    G: np.ndarray
+    w: np.ndarray
+    p: float
+    basis: np.ndarray  # S: (N+1) x N, columns span the hyperplane w . q = 0
+
+    def reduced(self):
+        """(S^T M S, S^T C S, S^T (K + p G) S)."""
+        S = self.basis
+        return S.T @ self.M @ S, S.T @ self.C @ S, S.T @ (self.K + self.p * self.G) @ S
+
+    def companion(self) -> np.ndarray:
+        """A 2N x 2N state matrix of the reduced system, in the coordinates zeta = L^T eta where
+        S^T M S = L L^T (symmetric scaling keeps the small eigenvalues accurate for large N)."""
+        Mr, Cr, Kr = self.reduced()
+        n = Mr.shape[0]
+        L = cholesky(Mr, lower=True)
+        Linv = solve_triangular(L, np.eye(n), lower=True)
+        A = np.zeros((2 * n, 2 * n))
+        A[:n, n:] = np.eye(n)
+        A[n:, :n] = -Linv @ Kr @ Linv.T
+        A[n:, n:] = -Linv @ Cr @ Linv.T
+        return A
+
+    def eigenvalues(self) -> np.ndarray:
+        """The 2N non-trivial eigenvalues, sorted by decreasing real part."""
+        lam = np.linalg.eigvals(self.companion())
+        return lam[np.lexsort((-lam.imag, -lam.real))]
+
+    def characteristic_coefficients(self) -> np.ndarray:
+        """rho_0 .. rho_2N of det(S^T (M w^2 + C w + K + p G) S) = sum rho_j w^(2N-j) (Eq. pol)."""
+        Mr, _, _ = self.reduced()
+        return np.linalg.det(Mr) * np.real(np.poly(self.eigenvalues()))
+
+
+def hurwitz_determinants(rho) -> np.ndarray:
+    """D_1 .. D_m of the Hurwitz matrix of rho_0 w^m + ... + rho_m (Eq. hurwitzmat)."""
+    rho = np.asarray(rho, dtype=float)
+    m = len(rho) - 1
+    H = np.zeros((m, m))
+    for i in range(m):
+        for j in range(m):
+            idx = 2 * (i + 1) - (j + 1)
+            if 0 <= idx <= m:
+                H[i, j] = rho[idx]
+    return np.array([np.linalg.det(H[:k, :k]) for k in range(1, m + 1)])
+
+
+# --- equilibria ---------------------------------------------------------------------------
+def _load_value(params: Parameters) -> float:
+    return params.F if params.loading == "dead" else params.Delta
+
+
+def _with_load(params: Parameters, value: float) -> Parameters:
+    return params.replace(F=value) if params.loading == "dead" else params.replace(Delta=value)
+
+
+def _reaction(column: Column, q) -> float:
+    """p^QS from the X equation: dXi/dX + p a_X = 0."""
+    return -column.potential_gradient(q)[-1] / column.constraint_vector(q)[-1]
+
+
+def _residual(column: Column, theta, X):
+    q = np.append(theta, X)
+    a = column.constraint_vector(q)
+    p = _reaction(column, q)
+    return column.hinge_stiffness @ theta + p * a[:-1]
+
+
+def _solve_theta(column: Column, theta_guess, X):
+    sol = root(lambda th: _residual(column, th, X), theta_guess, method="hybr", tol=1e-14)
+    ok = sol.success and np.max(np.abs(_residual(column, sol.x, X))) < 1e-10 * max(1.0, column.params.k[0])
+    return sol.x if ok else None
+
+
+def equilibrium(params: Parameters, X: float = 0.0, steps: int = 40, guess=None) -> Equilibrium:
+    """The quasi-static solution with X^QS = X prescribed (Eq. QSeqs).
+
+    For beta0 = 0 it is the straight column. Otherwise the branch is followed from the unloaded
+    straight column (load 0) to the case's load in ``steps`` steps, or solved from ``guess``."""
+    column = Column(params)
+    N = params.N
+    if params.beta0 == 0.0:
+        q = np.zeros(N + 1)
+        q[N] = X
+        return Equilibrium(q, float(_reaction(column, q)))
+    if guess is not None:
+        theta = _solve_theta(column, np.asarray(guess, float)[:N], X)
+        if theta is None:
+            raise EquilibriumError(f"no equilibrium found near theta = {list(guess)[:N]}")
+    else:
+        target = _load_value(params)
+        unloaded = 0.0 if params.loading == "dead" else X  # p = 0: the straight column
+        theta = np.zeros(N)
+        for value in np.linspace(unloaded, target, steps + 1)[1:]:
+            col = Column(_with_load(params, value))
+            nxt = _solve_theta(col, theta, X)
+            if nxt is None:
+                raise EquilibriumError(
+                    f"the equilibrium branch from the straight column cannot be followed past "
+                    f"{'F' if params.loading == 'dead' else 'Delta'} = {value:.6g} (a fold: buckling)")
+            theta = nxt
+    q = np.append(theta, X)
+    return Equilibrium(q, float(_reaction(column, q)))
+
+
+def linear_model(params: Parameters, eq: Equilibrium | None = None, p: float | None = None) -> LinearModel:
+    """M, C, K, G, w at the equilibrium (default: ``equilibrium(params)``); ``p`` overrides p^QS
+    (on the straight column with beta0 = 0 every p is an equilibrium)."""
+    eq = eq or equilibrium(params)
+    column = Column(params)
+    q, N = eq.q, params.N
+    w = column.constraint_vector(q)
+    if np.allclose(w[:N], 0.0):
+        basis = np.vstack([np.eye(N), np.zeros((1, N))])
+    else:
+        basis = null_space(w[None, :])
+    return LinearModel(column.inertia.matrix(q[:N]), column.damping.matrix(q[:N]), column.stiffness_matrix(),
+                       column.constraint_gradient(q), w, eq.p if p is None else float(p), basis)
+
+
+def eigenvalues(params: Parameters, p: float | None = None) -> np.ndarray:
+    """The 2N eigenvalues at the case's equilibrium (or, with beta0 = 0, at reaction p)."""
+    return linear_model(params, p=p).eigenvalues()
+
+
+# --- critical loads ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class CriticalLoads:
+    """Critical compressive reactions p^QS (None where none exists below the search limit), with
+    the load parameter that produces them (F for dead loading, Delta for spring loading)."""
+
+    flutter: float | None
+    divergence: float | None
+    flutter_control: float | None = None
+    divergence_control: float | None = None
+
+
+def _growth(lam):
+    """(largest Re of the complex eigenvalues, largest Re of the real ones)."""
+    scale = max(1.0, float(np.max(np.abs(lam))))
+    is_real = np.abs(lam.imag) <= 1e-7 * np.maximum(np.abs(lam), 1.0)
+    cplx = lam.real[~is_real].max() if np.any(~is_real) else -scale
+    real = lam.real[is_real].max() if np.any(is_real) else -scale
+    return cplx, real
+
+
+class _Spectrum:
+    """Eigenvalues as a function of one load parameter s (p on the straight column, or F / Delta
+    along the equilibrium branch for beta0 != 0), with caching."""
+
+    def __init__(self, params: Parameters):
+        self.params = params
+        self.straight = params.beta0 == 0.0
+        self._lin = linear_model(params) if self.straight else None
+        self._branch: list[tuple[float, np.ndarray]] = []
+        self.cache: dict[float, np.ndarray] = {}
+
+    def reaction(self, s: float) -> float:
+        if self.straight:
+            return s
+        return self.equilibrium(s).p
+
+    def equilibrium(self, s: float) -> Equilibrium:
+        params = _with_load(self.params, s)
+        if self._branch:
+            nearest = min(self._branch, key=lambda item: abs(item[0] - s))
+            try:
+                eq = equilibrium(params, guess=nearest[1])
+            except EquilibriumError:
+                eq = equilibrium(params)
+        else:
+            eq = equilibrium(params)
+        self._branch.append((s, eq.q[: self.params.N]))
+        return eq
+
+    def __call__(self, s: float) -> np.ndarray:
+        if s not in self.cache:
+            if self.straight:
+                lin = LinearModel(self._lin.M, self._lin.C, self._lin.K, self._lin.G, self._lin.w, s,
+                                  self._lin.basis)
+            else:
+                params = _with_load(self.params, s)
+                lin = linear_model(params, self.equilibrium(s))
+            self.cache[s] = lin.eigenvalues()
+        return self.cache[s]
+
+
+def _first_crossing(spectrum: "_Spectrum", which: int, grid: np.ndarray, tol: float) -> float | None:
+    """The smallest s on ``grid`` where growth[which] exceeds tol, refined by root finding."""
+    prev = grid[0]
+    for s in grid[1:]:
+        try:
+            g = _growth(spectrum(s))[which]
+        except EquilibriumError:
+            return None
+        if g > tol:
+            f = lambda x: _growth(spectrum(x))[which] - tol  # noqa: E731
+            return brentq(f, prev, s, xtol=1e-13 * max(1.0, abs(s)), rtol=1e-13, maxiter=200)
+        prev = s
+    return None
+
+
+def critical_loads(params: Parameters, load_max: float | None = None, scan: int | None = None,
+                   extend: int = 6, divergence: bool = True) -> CriticalLoads:
+    """Flutter (a complex pair crossing to Re > 0) and divergence (a real eigenvalue > 0) thresholds.
+
+    The load grows from 0 (straight column: the reaction p; beta0 != 0: F or Delta along the branch
+    of equilibria). Up to ``load_max`` (default: the first instability bracketed by doubling or
+    halving from the scale min(k_i / l_i) / N, then extended interval by interval) the
+    load is scanned on ``scan`` steps per interval (default 24 for N <= 10, else 2: the doubling
+    bracket alone, for speed), and each first crossing is refined by Brent's method to ~1e-13
+    relative. After the first instability the search goes on over ``extend`` doublings.
+    A growth rate counts as positive above 1e-12 of the spectral radius. ``divergence=False``
+    looks for flutter only."""
+    if scan is None:
+        scan = 24 if params.N <= 10 else 2
+    spectrum = _Spectrum(params)
+    # the load scale: an Euler-like min(k_i / l_i) / N (N = 2 headline: 1; its flutter load ~ 76)
+    scale = min(k / l for k, l in zip(params.k, params.l)) / params.N
+    if params.loading == "spring" and not spectrum.straight:
+        scale /= params.K  # the control parameter is Delta
+    lam0 = spectrum(0.0)
+    tol = 1e-12 * max(1.0, float(np.max(np.abs(lam0))))
+    wanted = (0, 1) if divergence else (0,)
+    found: list[float | None] = [None, None]
+
+    def unstable(s):
+        try:
+            return max(_growth(spectrum(s))) > tol
+        except EquilibriumError:
+            return True
+
+    if load_max is not None:
+        intervals = [(0.0, float(load_max))]
+    else:  # bracket the first instability by doubling or halving from the scale
+        hi = scale
+        if unstable(hi):
+            while hi > scale * 2.0**-30 and unstable(hi / 2):
+                hi /= 2
+        else:
+            while hi < scale * 2.0**30 and not unstable(hi):
+                hi *= 2
+        first = [(hi / 2, hi)] if scan <= 2 else [(0.0, hi)]
+        intervals = first + [(hi * 2**j, hi * 2 ** (j + 1)) for j in range(extend)]
+    for lo, hi in intervals:
+        grid = np.linspace(lo, hi, scan + 1)
+        for which in wanted:
+            if found[which] is None:
+                found[which] = _first_crossing(spectrum, which, grid, tol)
+        if all(found[which] is not None for which in wanted):
+            break
+    flutter, divergence = found
+    to_p = spectrum.reaction
+    return CriticalLoads(
+        None if flutter is None else float(to_p(flutter)),
+        None if divergence is None else float(to_p(divergence)),
+        None if flutter is None else _control_value(params, flutter, spectrum.straight),
+        None if divergence is None else _control_value(params, divergence, spectrum.straight),
+    )
+
+
+def _control_value(params: Parameters, s: float, straight: bool) -> float:
+    """F (dead) or Delta (spring) producing the critical state s."""
+    if not straight:
+        return float(s)
+    if params.loading == "dead":
+        return float(s)
+    return float(s / params.K + 0.0)  # p = K (Delta - X^QS) with X^QS = 0
+
+
+def flutter_load(params: Parameters, **options) -> float | None:
+    """The critical compressive reaction for flutter (see ``critical_loads``)."""
+    return critical_loads(params, divergence=False, **options).flutter
+
+
+def is_stable(params: Parameters, tol: float = 1e-10) -> bool:
+    lam = eigenvalues(params)
+    return bool(np.max(lam.real) <= tol * max(1.0, float(np.max(np.abs(lam)))))
+
+
+def det_identity_residual(params: Parameters, p: float, q=None) -> float:
+    """|det(KK + p GG) - prod k| / prod k on the N x N blocks (Eq. dekSimp), at q (default: 0)."""
+    column = Column(params)
+    q = np.zeros(params.N + 1) if q is None else np.asarray(q, float)
+    N = params.N
+    block = column.hinge_stiffness + p * column.constraint_gradient(q)[:N, :N]
+    target = math.prod(params.k)
+    return abs(np.linalg.det(block) - target) / target

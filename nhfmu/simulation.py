@@ -1,0 +1,445 @@
+"""The stateful stepper of the nonlinear column, as the co-simulation FMU drives it.
+
+``Simulation`` owns an adaptive DOP853 integrator (the coefficients and the step-size control
+of scipy's DOP853, re-implemented so that its whole state is a handful of floats and arrays)
+whose state persists across communication steps: the integrator runs freely in time, and the
+values at a communication point come from its 7th-order dense output. It is restarted from
+the current communication point only when an input or a tunable parameter changes.
+
+The right-hand side is ``FastColumn``: the equations of ``nhfmu.model.Column`` in plain Python
+floats (no small-array numpy overhead), with Xdot and Xddot eliminated through the constraint
+(null-space form, an N x N system instead of the bordered (N+2) x (N+2) one). It is checked
+against ``Column.state_derivative`` / ``Column.observe`` in the tests.
+
+The integration state is z = [theta(N), X, omega(N), E_diss, W_in].
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate._ivp import dop853_coefficients as _dop
+
+from .dynamics import DEFAULT_OMEGA0
+from .model import Column, SingularConstraintError
+from .parameters import ParameterError, Parameters, ParameterSpec, tunable_replace
+
+# --- the FMU-only parameters: initial state and solver (the physical ones live in parameters.py)
+START_SPECS: tuple[ParameterSpec, ...] = (
+    ParameterSpec("theta_start", "real", "rad", "initial rotation of bar i", lambda N, i: 0.0, per_bar=True),
+    ParameterSpec("omega_start", "real", "rad/s", "initial rotation rate of bar i",
+                  lambda N, i: DEFAULT_OMEGA0, per_bar=True),
+    ParameterSpec("X_start", "real", "m", "initial position of the sliding block (its velocity "
+                  "follows from the constraint)", 0.0),
+    ParameterSpec("rtol", "real", "1", "relative tolerance of the internal adaptive integrator (DOP853)",
+                  1e-8, minimum=1e-14, maximum=1e-2),
+)
+START = {spec.name: spec for spec in START_SPECS}
+
+#: absolute tolerance = ATOL_RATIO * rtol (the same ratio as nhfmu.dynamics.integrate's defaults)
+ATOL_RATIO = 1e-2
+
+
+class SimulationError(RuntimeError):
+    """The integrator cannot continue (singular constraint, step size underflow, non-finite state)."""
+
+
+class FastColumn:
+    """``Column.state_derivative`` and ``Column.observe`` in scalar Python for speed.
+
+    ``deriv(z, Q)`` returns dz/dt of z = [theta, X, omega, E_diss, W_in] (a list); ``Q`` is the
+    generalized input (list of N + 1) or None."""
+
+    def __init__(self, column: Column):
+        self.column = column
+        p = column.params
+        N = self.N = p.N
+        tl = lambda a: np.asarray(a, dtype=float).tolist()  # noqa: E731
+        self.mu, self.s, self.Mxx = tl(column.inertia.mu), tl(column.inertia.s), float(column.inertia.total)
+        self.IrL = float(column.inertia.rotational[-1, -1])
+        self.mu_c, self.s_c, self.Cxx = tl(column.damping.mu), tl(column.damping.s), float(column.damping.total)
+        self.rot_c = tl(column.damping.rotational)
+        self.k = [float(v) for v in p.k]
+        self.l = [float(v) for v in p.l]
+        self.L = float(sum(self.l))
+        self.spring = column.spring
+        self.violin = column.violin
+        self.K, self.Delta, self.F = float(p.K), float(p.Delta), float(p.F)
+        self.beta0 = float(p.beta0)
+        self.sinb, self.cosb = math.sin(self.beta0), math.cos(self.beta0)
+
+    # the core: everything at one state, optionally the reaction p
+    def _core(self, z, Q, want_p=False):
+        N = self.N
+        th = z[:N]
+        X = z[N]
+        w = z[N + 1: 2 * N + 1]
+        sn = [math.sin(x) for x in th]
+        cs = [math.cos(x) for x in th]
+        l = self.l
+        # constraint a(q), its time derivative a_dot . qdot needs Xd first
+        if self.violin:
+            sb, cb = self.sinb, self.cosb
+            sbt = [sb * cs[j] - cb * sn[j] for j in range(N - 1)]  # sin(beta0 - theta_j)
+            cbt = [cb * cs[j] + sb * sn[j] for j in range(N - 1)]
+            a = [l[j] * sbt[j] for j in range(N - 1)]
+            a.append((self.L - X) * sb - sum(a))
+            aX = cb
+        else:
+            sphi = sn[-1] * self.cosb + cs[-1] * self.sinb
+            cphi = cs[-1] * self.cosb - sn[-1] * self.sinb
+            spt = [sphi * cs[j] - cphi * sn[j] for j in range(N)]  # sin(phi - theta_j)
+            cpt = [cphi * cs[j] + sphi * sn[j] for j in range(N)]
+            a = [l[j] * spt[j] for j in range(N)]
+            aX = cphi
+        amax = max(abs(aX), max(abs(v) for v in a))
+        if not abs(aX) >= 1e-9 * amax:  # also catches NaN
+            raise SingularConstraintError(
+                f"the constraint cannot be solved for Xdot: a_X = {aX:.3g} "
+                f"(theta_N + beta0 = {th[-1] + self.beta0:.6g} rad is at +-pi/2)")
+        Xd = -sum(a[j] * w[j] for j in range(N)) / aX
+        # a_dot . qdot
+        if self.violin:
+            ad = [-l[j] * cbt[j] * w[j] for j in range(N - 1)]
+            adq = sum(ad[j] * w[j] for j in range(N - 1)) + (-Xd * self.sinb - sum(ad)) * w[N - 1]
+        else:
+            wN = w[-1]
+            adq = sum(l[j] * cpt[j] * (wN - w[j]) * w[j] for j in range(N)) - sphi * wN * Xd
+        # chain trig tables
+        cd = [[cs[j] * cs[k] + sn[j] * sn[k] for k in range(N)] for j in range(N)]  # cos(tj - tk)
+        sd = [[sn[j] * cs[k] - cs[j] * sn[k] for k in range(N)] for j in range(N)]  # sin(tj - tk)
+        mu, s, mu_c, s_c, rot_c = self.mu, self.s, self.mu_c, self.s_c, self.rot_c
+        w2 = [x * x for x in w]
+        # damping C qdot and the dissipated power
+        cx = [-s_c[j] * sn[j] for j in range(N)]
+        Cq = [sum((mu_c[j][k] * cd[j][k] + rot_c[j][k]) * w[k] for k in range(N)) + cx[j] * Xd for j in range(N)]
+        CqX = sum(cx[j] * w[j] for j in range(N)) + self.Cxx * Xd
+        diss = sum(Cq[j] * w[j] for j in range(N)) + CqX * Xd
+        # potential gradient
+        k = self.k
+        gV = []
+        for i in range(N):
+            g = k[i] * (th[i] - (th[i - 1] if i else 0.0))
+            if i + 1 < N:
+                g -= k[i + 1] * (th[i + 1] - th[i])
+            gV.append(g)
+        gX = self.K * (X - self.Delta) if self.spring else -self.F
+        # R = Q - h - C qdot - grad V
+        R = [-sum(mu[kk][j] * sd[kk][j] * w2[j] for j in range(N)) - Cq[kk] - gV[kk] for kk in range(N)]
+        RX = sum(s[j] * cs[j] * w2[j] for j in range(N)) - CqX - gX
+        if Q is not None:
+            for kk in range(N):
+                R[kk] += Q[kk]
+            RX += Q[N]
+            power = sum(Q[j] * w[j] for j in range(N)) + Q[N] * Xd
+        else:
+            power = 0.0
+        # null-space reduction: Xdd = b - c . omega_dot
+        c = [a[j] / aX for j in range(N)]
+        b = -adq / aX
+        Mxx = self.Mxx
+        m = [-s[j] * sn[j] for j in range(N)]
+        Mr = [[mu[j][kk] * cd[j][kk] - m[j] * c[kk] - c[j] * m[kk] + Mxx * c[j] * c[kk] for kk in range(N)]
+              for j in range(N)]
+        Mr[-1][-1] += self.IrL
+        rr = [R[j] - m[j] * b - c[j] * RX + Mxx * c[j] * b for j in range(N)]
+        wd = _solve_spd(Mr, rr)
+        out = (Xd, wd, diss, power)
+        if want_p:
+            Xdd = b - sum(c[j] * wd[j] for j in range(N))
+            p = (RX - sum(m[j] * wd[j] for j in range(N)) - Mxx * Xdd) / aX
+            residual = abs(sum(a[j] * w[j] for j in range(N)) + aX * Xd)
+            return out + (p, residual, cd, sn, cs)
+        return out
+
+    def deriv(self, z, Q=None):
+        N = self.N
+        Xd, wd, diss, power = self._core(z, Q)
+        return z[N + 1: 2 * N + 1] + [Xd] + wd + [diss, power]
+
+    def observe(self, z, Q=None) -> dict:
+        """The FMU's outputs at z (the same quantities as ``Column.observe`` plus the ledger)."""
+        N = self.N
+        Xd, wd, diss, power, p, residual, cd, sn, cs = self._core(z, Q, want_p=True)
+        th, X, w = z[:N], z[N], z[N + 1: 2 * N + 1]
+        mu, s = self.mu, self.s
+        # E_kin = 1/2 qdot^T M qdot
+        ek = sum(mu[j][k] * cd[j][k] * w[j] * w[k] for j in range(N) for k in range(N)) + self.IrL * w[-1] ** 2
+        ek += 2.0 * Xd * sum(-s[j] * sn[j] * w[j] for j in range(N)) + self.Mxx * Xd * Xd
+        k = self.k
+        ep = 0.5 * sum(k[i] * (th[i] - (th[i - 1] if i else 0.0)) ** 2 for i in range(N))
+        ep += 0.5 * self.K * (X - self.Delta) ** 2 if self.spring else -self.F * X
+        return {
+            "theta": list(th), "omega": list(w), "X": X, "Xdot": Xd, "p": p,
+            "xL": X + sum(self.l[j] * cs[j] for j in range(N)), "yL": sum(self.l[j] * sn[j] for j in range(N)),
+            "E_kin": 0.5 * ek, "E_pot": ep, "E_diss": z[2 * N + 1], "W_in": z[2 * N + 2],
+            "dissipation": diss, "power_in": power, "constraint_residual": residual,
+        }
+
+
+def _solve_spd(A, b):
+    """Solve the small symmetric positive definite system A x = b (Cholesky, in place on copies)."""
+    n = len(b)
+    if n == 1:
+        return [b[0] / A[0][0]]
+    if n == 2:
+        a00, a01, a11 = A[0][0], A[0][1], A[1][1]
+        det = a00 * a11 - a01 * a01
+        return [(a11 * b[0] - a01 * b[1]) / det, (a00 * b[1] - a01 * b[0]) / det]
+    Lm = [[0.0] * n for _ in range(n)]
+    for i in range(n):
+        for j in range(i + 1):
+            v = A[i][j] - sum(Lm[i][k] * Lm[j][k] for k in range(j))
+            Lm[i][j] = math.sqrt(v) if i == j else v / Lm[j][j]
+    y = [0.0] * n
+    for i in range(n):
+        y[i] = (b[i] - sum(Lm[i][k] * y[k] for k in range(i))) / Lm[i][i]
+    x = [0.0] * n
+    for i in reversed(range(n)):
+        x[i] = (y[i] - sum(Lm[k][i] * x[k] for k in range(i + 1, n))) / Lm[i][i]
+    return x
+
+
+# --- DOP853 (scipy's coefficients and control) -----------------------------------------------
+_NS = _dop.N_STAGES
+_A = _dop.A[:_NS, :_NS]
+_B = _dop.B
+_C = _dop.C[:_NS]
+_E3, _E5, _D = _dop.E3, _dop.E5, _dop.D
+_A_EXTRA = _dop.A[_NS + 1:]
+_C_EXTRA = _dop.C[_NS + 1:]
+_SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
+_ERR_EXP = -1.0 / 8.0  # error estimator order 7
+_A_ROWS = [(_A[s, :s].copy(), float(_C[s])) for s in range(1, _NS)]
+_X_ROWS = [(_A_EXTRA[i, : _NS + 1 + i].copy(), float(_C_EXTRA[i])) for i in range(len(_C_EXTRA))]
+
+
+@dataclass
+class StepperState:
+    """Everything the future of a Simulation depends on (a snapshot for get/set FMU state)."""
+
+    params: Parameters
+    Q: tuple | None
+    inputs: tuple
+    t: float
+    z: np.ndarray
+    f: np.ndarray
+    h_abs: float
+    t_old: float | None
+    z_old: np.ndarray | None
+    F: np.ndarray | None
+    time: float
+    n_steps: int
+    n_rejected: int
+    n_restarts: int
+
+
+class Simulation:
+    """The nonlinear column advanced over communication steps (see the module docstring).
+
+    ``advance(t_end)`` moves the communication time to t_end; ``outputs()`` gives the FMU's outputs
+    there; ``set_inputs`` / ``set_parameters`` change the inputs or tunable parameters for the next
+    steps (restarting the integrator only when a value really changes)."""
+
+    def __init__(self, params: Parameters, theta0=None, omega0=None, X0: float = 0.0, rtol: float = 1e-8,
+                 atol: float | None = None, t0: float = 0.0, log=None):
+        N = params.N
+        self.N = N
+        self.rtol = float(rtol)
+        self.atol = float(atol) if atol is not None else ATOL_RATIO * self.rtol
+        self.log = log or (lambda msg: None)
+        theta = [0.0] * N if theta0 is None else [float(v) for v in np.broadcast_to(np.asarray(theta0, float), (N,))]
+        omega = ([DEFAULT_OMEGA0] * N if omega0 is None
+                 else [float(v) for v in np.broadcast_to(np.asarray(omega0, float), (N,))])
+        self._set_model(params)
+        self.inputs = (0.0, (0.0,) * N)
+        self.Q = None
+        z0 = theta + [float(X0)] + omega + [0.0, 0.0]
+        if not all(math.isfinite(v) for v in z0):
+            raise SimulationError(f"non-finite initial state {z0}")
+        self.t = float(t0)
+        self.time = float(t0)
+        self.z = np.array(z0)
+        self.n_steps = self.n_rejected = self.n_restarts = 0
+        self._start(initial=True)
+
+    # --- model and restarts ----------------------------------------------------------
+    def _set_model(self, params: Parameters):
+        self.params = params
+        self.column = Column(params)
+        self.fast = FastColumn(self.column)
+
+    def _fun(self, z):
+        return np.array(self.fast.deriv(z.tolist(), self.Q))
+
+    def _start(self, initial=False):
+        """(Re)start the integrator at (self.t, self.z): new derivative, no dense interval."""
+        self.t_old = self.z_old = self.F = None
+        try:
+            self.f = self._fun(self.z)
+        except SingularConstraintError as exc:
+            raise SimulationError(str(exc)) from None
+        if initial or not getattr(self, "h_abs", None):
+            self.h_abs = self._initial_step()
+
+    def _initial_step(self):
+        z, f0 = self.z, self.f
+        scale = self.atol + np.abs(z) * self.rtol
+        rms = lambda v: float(np.sqrt(np.mean(v * v)))  # noqa: E731
+        d0, d1 = rms(z / scale), rms(f0 / scale)
+        h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
+        f1 = self._fun(z + h0 * f0)
+        d2 = rms((f1 - f0) / scale) / h0
+        h1 = max(1e-6, h0 * 1e-3) if (d1 <= 1e-15 and d2 <= 1e-15) else (0.01 / max(d1, d2)) ** (1 / 8)
+        return min(100 * h0, h1)
+
+    def _restart_at_time(self, reason: str):
+        """Bring the integrator back to the communication time and restart it there."""
+        if self.t != self.time:
+            self.z = self._dense(self.time)
+            self.t = self.time
+        self.n_restarts += 1
+        self._start()
+        self.log(f"integrator restarted at t = {self.time:.9g} s ({reason})")
+
+    def set_inputs(self, F_in: float, torque) -> None:
+        torque = tuple(float(v) for v in torque)
+        new = (float(F_in), torque)
+        if new == self.inputs:
+            return
+        if not all(math.isfinite(v) for v in (new[0],) + torque):
+            raise ParameterError("F_in/torque", new, "finite input values")
+        old = self.inputs
+        self.inputs = new
+        zero = new[0] == 0.0 and not any(torque)
+        self.Q = None if zero else self.column.generalized_input(new[0], torque).tolist()
+        self._restart_at_time(f"inputs changed from F_in = {old[0]:g}, torque = {list(old[1])} "
+                              f"to F_in = {new[0]:g}, torque = {list(torque)}")
+
+    def set_parameters(self, changes: dict) -> None:
+        """Change tunable parameters ({'F': 80.0, 'ci': 1.0}); validates (ParameterError) first."""
+        params = self.params
+        for name, value in changes.items():
+            params = tunable_replace(params, name, value)
+        if params == self.params:
+            return
+        old = self.params
+        self._set_model(params)
+        if self.Q is not None:
+            self.Q = self.column.generalized_input(self.inputs[0], self.inputs[1]).tolist()
+        diff = ", ".join(f"{k} = {old.flat()[k]:g} -> {v:g}" for k, v in params.flat().items()
+                         if isinstance(v, float) and v != old.flat()[k])
+        self._restart_at_time(f"tunable parameters changed: {diff}")
+
+    # --- stepping ------------------------------------------------------------------------
+    def _step(self):
+        t, z, f = self.t, self.z, self.f
+        rtol, atol = self.rtol, self.atol
+        min_step = 10 * abs(np.nextafter(t, np.inf) - t)
+        h_abs = self.h_abs
+        rejected = False
+        K = np.empty((_dop.N_STAGES_EXTENDED, z.size))
+        fun = self._fun
+        while True:
+            if h_abs < min_step:
+                raise SimulationError(f"step size {h_abs:.3g} s underflow at t = {t:.9g} s")
+            h = h_abs
+            K[0] = f
+            try:
+                for s, (arow, c) in enumerate(_A_ROWS, start=1):
+                    K[s] = fun(z + (arow @ K[:s]) * h)
+                z_new = z + h * (_B @ K[:_NS])
+                f_new = fun(z_new)
+            except SingularConstraintError as exc:
+                raise SimulationError(f"at t = {t:.9g} s: {exc}") from None
+            K[_NS] = f_new
+            scale = atol + np.maximum(np.abs(z), np.abs(z_new)) * rtol
+            err5 = (_E5 @ K[: _NS + 1]) / scale
+            err3 = (_E3 @ K[: _NS + 1]) / scale
+            e5, e3 = float(err5 @ err5), float(err3 @ err3)
+            if e5 == 0.0 and e3 == 0.0:
+                err = 0.0
+            else:
+                err = h * e5 / math.sqrt((e5 + 0.01 * e3) * z.size)
+            if not math.isfinite(err):
+                err = math.inf
+            if err < 1:
+                factor = _MAX_FACTOR if err == 0 else min(_MAX_FACTOR, _SAFETY * err ** _ERR_EXP)
+                if rejected:
+                    factor = min(1.0, factor)
+                self.h_abs = h_abs * factor
+                break
+            h_abs *= max(_MIN_FACTOR, _SAFETY * err ** _ERR_EXP)
+            rejected = True
+            self.n_rejected += 1
+        if not np.all(np.isfinite(z_new)):
+            raise SimulationError(f"non-finite state at t = {t + h:.9g} s")
+        # dense output on [t, t + h]
+        try:
+            for i, (arow, c) in enumerate(_X_ROWS):
+                s = _NS + 1 + i
+                K[s] = fun(z + (arow @ K[:s]) * h)
+        except SingularConstraintError as exc:
+            raise SimulationError(f"at t = {t:.9g} s: {exc}") from None
+        F = np.empty((_dop.INTERPOLATOR_POWER, z.size))
+        dz = z_new - z
+        F[0] = dz
+        F[1] = h * f - dz
+        F[2] = 2 * dz - h * (f_new + f)
+        F[3:] = h * (_D @ K)
+        self.t_old, self.z_old, self.F = t, z, F[::-1].copy()
+        self.t, self.z, self.f = t + h, z_new, f_new
+        self.n_steps += 1
+
+    def _dense(self, t):
+        if t == self.t:
+            return self.z
+        x = (t - self.t_old) / (self.t - self.t_old)
+        y = np.zeros_like(self.z)
+        for i, Fi in enumerate(self.F):
+            y += Fi
+            y *= x if i % 2 == 0 else 1 - x
+        return y + self.z_old
+
+    def advance(self, t_end: float) -> None:
+        """Move the communication time to t_end (>= the current time); raises SimulationError."""
+        t_end = float(t_end)
+        if not t_end >= self.time:
+            raise SimulationError(f"cannot go back in time from {self.time!r} to {t_end!r}")
+        while self.t < t_end:
+            self._step()
+        self.time = t_end
+        self._out = None
+
+    def state_vector(self) -> np.ndarray:
+        """z at the communication time."""
+        return self._dense(self.time) if self.time != self.t else self.z.copy()
+
+    def outputs(self) -> dict:
+        """The outputs at the communication time (computed once per communication point)."""
+        out = getattr(self, "_out", None)
+        if out is None:
+            try:
+                out = self._out = self.fast.observe(self.state_vector().tolist(), self.Q)
+            except SingularConstraintError as exc:
+                raise SimulationError(str(exc)) from None
+        return out
+
+    # --- snapshot ----------------------------------------------------------------------
+    def get_state(self) -> StepperState:
+        cp = lambda a: None if a is None else a.copy()  # noqa: E731
+        return StepperState(self.params, None if self.Q is None else tuple(self.Q), self.inputs, self.t,
+                            self.z.copy(), self.f.copy(), self.h_abs, self.t_old, cp(self.z_old), cp(self.F),
+                            self.time, self.n_steps, self.n_rejected, self.n_restarts)
+
+    def set_state(self, st: StepperState) -> None:
+        if st.params is not self.params and st.params != self.params:
+            self._set_model(st.params)
+        cp = lambda a: None if a is None else a.copy()  # noqa: E731
+        self.Q = None if st.Q is None else list(st.Q)
+        self.inputs = st.inputs
+        self.t, self.z, self.f, self.h_abs = st.t, st.z.copy(), st.f.copy(), st.h_abs
+        self.t_old, self.z_old, self.F = st.t_old, cp(st.z_old), cp(st.F)
+        self.time, self.n_steps, self.n_rejected, self.n_restarts = st.time, st.n_steps, st.n_rejected, st.n_restarts
+        self._out = None

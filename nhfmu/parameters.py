@@ -29,7 +29,10 @@ class ParameterError(ValueError):
 
     def __init__(self, name: str, value: Any, allowed: str):
         self.name, self.value, self.allowed = name, value, allowed
-        super().__init__(f"parameter {name} = {value!r} is invalid: allowed {allowed}")
+        if value is None:
+            super().__init__(f"parameter {name!r} is not valid: expected {allowed}")
+        else:
+            super().__init__(f"parameter {name} = {value!r} is invalid: allowed {allowed}")
 
 
 @dataclass(frozen=True)

@@ -443,3 +443,88 @@ class Simulation:
         self.t_old, self.z_old, self.F = st.t_old, cp(st.z_old), cp(st.F)
         self.time, self.n_steps, self.n_rejected, self.n_restarts = st.time, st.n_steps, st.n_rejected, st.n_restarts
         self._out = None
+
+
+# --- the FMU interface: every variable, in value-reference order --------------------------------
+@dataclass(frozen=True)
+class FmuVariable:
+    """One FMU variable (the slave registers these, fmu_build writes units and docs from them)."""
+
+    name: str
+    type: str  # "Real" or "Integer"
+    causality: str  # parameter, input, output, local
+    variability: str  # fixed, tunable, continuous, constant
+    unit: str | None
+    description: str
+    start: float | int | None = None
+    spec: ParameterSpec | None = None
+    base: str = ""  # the name without index
+    index: int | None = None  # bar index 1..N for per-bar variables
+
+
+#: outputs: (name, unit, description, per bar)
+OUTPUTS = (
+    ("theta", "rad", "rotation of bar i from the straight configuration", True),
+    ("omega", "rad/s", "rotation rate of bar i", True),
+    ("X", "m", "position of the sliding block", False),
+    ("Xdot", "m/s", "velocity of the sliding block (from the constraint)", False),
+    ("p", "N", "reaction of the non-holonomic constraint (its Lagrange multiplier)", False),
+    ("xL", "m", "x coordinate of the tip (the constrained end)", False),
+    ("yL", "m", "y coordinate of the tip (the constrained end)", False),
+    ("E_kin", "J", "kinetic energy", False),
+    ("E_pot", "J", "potential energy (hinge springs and load)", False),
+    ("E_diss", "J", "energy dissipated by the viscous sources since the start", False),
+    ("W_in", "J", "work done by the inputs F_in and torque[i] since the start", False),
+    ("constraint_residual", "m/s", "|a(q) . qdot|, the violation of the constraint (zero to rounding)", False),
+)
+#: inputs: (name, unit, description, per bar)
+INPUTS = (
+    ("F_in", "N", "force on the block added to the load (positive compresses the column)", False),
+    ("torque", "N.m", "torque at hinge i, turning bar i against the bar before it (against the block at hinge 1)", True),
+)
+
+
+def _per_bar_text(text: str, i: int) -> str:
+    import re
+
+    return re.sub(r"\bi\b", str(i), text)
+
+
+def fmu_variables(N: int) -> list[FmuVariable]:
+    """The FMU's variables for N bars, parameters first (from PARAMETER_SPECS: one source of truth)."""
+    from .parameters import PARAMETER_SPECS, default_parameters
+
+    defaults = default_parameters(N).flat()
+    out: list[FmuVariable] = []
+
+    def add_spec(spec: ParameterSpec, start_of):
+        typ = "Real" if spec.kind == "real" else "Integer"
+        unit = spec.unit if typ == "Real" else None
+        variability = "tunable" if spec.tunable else "fixed"
+        names = [(f"{spec.name}[{i}]", i) for i in range(1, N + 1)] if spec.per_bar else [(spec.name, None)]
+        for name, i in names:
+            desc = _per_bar_text(spec.description, i) if i else spec.description
+            out.append(FmuVariable(name, typ, "parameter", variability, unit, f"{desc} (allowed: {spec.allowed})",
+                                   start_of(name, i), spec, spec.name, i))
+
+    for spec in PARAMETER_SPECS:
+        if spec.name == "N":
+            continue
+
+        def start_of(name, i, spec=spec):
+            v = defaults[name]
+            return spec.choices.index(v) + 1 if spec.kind == "choice" else v
+
+        add_spec(spec, start_of)
+    for spec in START_SPECS:
+        add_spec(spec, lambda name, i, spec=spec: float(spec.default_for(N, i)))
+    for group, causality, variability in ((INPUTS, "input", "continuous"), (OUTPUTS, "output", "continuous")):
+        for base, unit, desc, per_bar in group:
+            names = [(f"{base}[{i}]", i) for i in range(1, N + 1)] if per_bar else [(base, None)]
+            for name, i in names:
+                out.append(FmuVariable(name, "Real", causality, variability, unit,
+                                       _per_bar_text(desc, i) if i else desc,
+                                       0.0 if causality == "input" else None, None, base, i))
+    out.append(FmuVariable("N", "Integer", "local", "constant", None,
+                           "number of rigid bars (structural: fixed by the build, one FMU per N)", N, None, "N"))
+    return out

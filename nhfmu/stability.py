@@ -109,8 +109,9 @@ def _residual(column: Column, theta, X):
 
 
 def _solve_theta(column: Column, theta_guess, X):
-    sol = root(lambda th: _residual(column, th, X), theta_guess, method="hybr", tol=1e-14)
-    ok = sol.success and np.max(np.abs(_residual(column, sol.x, X))) < 1e-10 * max(1.0, column.params.k[0])
+    sol = root(lambda th: _residual(column, th, X), theta_guess, method="hybr", tol=1e-13)
+    # judged by the residual itself: hybr reports "no progress" once it sits at rounding level
+    ok = np.all(np.isfinite(sol.x)) and np.max(np.abs(_residual(column, sol.x, X))) < 1e-11 * max(column.params.k)
     return sol.x if ok else None
 
 

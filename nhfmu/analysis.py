@@ -1,0 +1,90 @@
+"""One call that evaluates a case: equilibrium, spectrum, critical loads and the Hopf point.
+
+``analyze(params)`` is pure (parameters in, a JSON-ready dict out), so sweeps can map it over a
+dask cluster or a process pool.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .hopf import hopf_point
+from .parameters import Parameters, dimensionless
+from .stability import EquilibriumError, critical_loads, equilibrium, linear_model
+
+
+def _clean(x):
+    return None if x is None else float(x)
+
+
+def analyze(params: Parameters) -> dict[str, Any]:
+    """The stability summary of a case (see the README for the meaning of each field)."""
+    loads = critical_loads(params)
+    control = "F" if params.loading == "dead" else "Delta"
+    result: dict[str, Any] = {
+        "N": params.N,
+        "constraint": params.constraint,
+        "loading": params.loading,
+        "flutter_load": _clean(loads.flutter),
+        "divergence_load": _clean(loads.divergence),
+        "critical_control": {"name": control, "flutter": _clean(loads.flutter_control),
+                             "divergence": _clean(loads.divergence_control)},
+    }
+    try:
+        eq = equilibrium(params)
+    except EquilibriumError as exc:
+        result.update(equilibrium=None, reaction=None, eigenvalues=None, stable=None, note=str(exc))
+    else:
+        lam = linear_model(params, eq).eigenvalues()
+        scale = max(1.0, float(np.max(np.abs(lam))))
+        result.update(
+            equilibrium=[float(v) for v in eq.q],
+            reaction=float(eq.p),
+            eigenvalues=[[float(z.real), float(z.imag)] for z in lam],
+            stable=bool(np.max(lam.real) <= 1e-10 * scale),
+        )
+    hopf = hopf_point(params, loads.flutter_control) if loads.flutter is not None else None
+    result["hopf"] = None if hopf is None else {
+        "F": hopf.F,
+        "omega": hopf.omega,
+        "crossing_speed": hopf.crossing_speed,
+        "lyapunov": hopf.lyapunov,
+        "type": hopf.kind,
+        "eigenvalues": [[float(z.real), float(z.imag)] for z in hopf.eigenvalues],
+    }
+    groups = dimensionless(params)
+    result["dimensionless"] = {"xi": list(groups["xi"]), "c": list(groups["c"]), "p": groups["p"],
+                               "T": groups["T"]}
+    result["parameters"] = params.flat()
+    return result
+
+
+def summary_text(result: dict[str, Any]) -> str:
+    """A readable report of ``analyze``'s result."""
+    def fmt(x, digits=6):
+        return "none found" if x is None else f"{x:.{digits}f}"
+
+    ctrl = result["critical_control"]
+    lines = [
+        f"Column: N = {result['N']}, {result['constraint']} constraint, {result['loading']} loading",
+        f"  flutter load    p_cr = {fmt(result['flutter_load'])}"
+        + (f"   ({ctrl['name']} = {fmt(ctrl['flutter'])})" if ctrl["flutter"] is not None else ""),
+        f"  divergence load p_cr = {fmt(result['divergence_load'])}"
+        + (f"   ({ctrl['name']} = {fmt(ctrl['divergence'])})" if ctrl["divergence"] is not None else ""),
+    ]
+    if result["equilibrium"] is None:
+        lines.append(f"  equilibrium: {result.get('note')}")
+    else:
+        eq = ", ".join(f"{v:.6g}" for v in result["equilibrium"])
+        lines.append(f"  equilibrium q = [{eq}], reaction p = {result['reaction']:.6g}")
+        eig = ", ".join(f"{re:.6g}{im:+.6g}i" for re, im in result["eigenvalues"])
+        lines.append(f"  eigenvalues at this load: {eig}")
+        lines.append(f"  straight/equilibrium configuration is {'STABLE' if result['stable'] else 'UNSTABLE'}")
+    hopf = result["hopf"]
+    if hopf is None:
+        lines.append("  Hopf point: not applicable (no flutter, no damping, or not a dead load on a cyclic X)")
+    else:
+        lines.append(f"  Hopf point at F = {hopf['F']:.6f}: omega0 = {hopf['omega']:.6f}, "
+                     f"dRe(lambda)/dF = {hopf['crossing_speed']:.6g}, l1 = {hopf['lyapunov']:.6g} ({hopf['type']})")
+    return "\n".join(lines)

@@ -84,7 +84,9 @@ class NonholonomicColumn(Fmi2Slave):
             self.register_variable(var)
         self._inputs = [vr for vr, v in enumerate(self._info) if v.causality == "input"]
         self._outputs = [vr for vr, v in enumerate(self._info) if v.causality == "output"]
-        self._out_keys = [(v.base, v.index) for v in self._info if v.causality == "output"]
+        self._o0, self._o1 = self._outputs[0], self._outputs[-1] + 1  # outputs are contiguous
+        self._i0, self._i1 = self._inputs[0], self._inputs[-1] + 1  # and so are the inputs
+        assert self._outputs == list(range(self._o0, self._o1)) and self._inputs == list(range(self._i0, self._i1))
         self._applied_inputs = [0.0] * len(self._inputs)
         self._pending = {}  # tunable changes waiting for the next do_step
         self._mode = "instantiated"  # -> "initialization" -> "step"
@@ -115,13 +117,11 @@ class NonholonomicColumn(Fmi2Slave):
                     self._val[vr] = float("nan")
                 return
         try:
-            out = sim.outputs()
+            flat = sim.outputs_flat()
         except _sim.SimulationError as exc:
             self.log(f"outputs not available: {exc}", Fmi2Status.warning)
             return
-        val = self._val
-        for vr, (base, index) in zip(self._outputs, self._out_keys):
-            val[vr] = out[base] if index is None else out[base][index - 1]
+        self._val[self._o0:self._o1] = flat
         if self._sim is not None:
             self._stale = False
 
@@ -129,7 +129,7 @@ class NonholonomicColumn(Fmi2Slave):
         if self._stale:
             self._refresh()
         val = self._val
-        return [float(val[vr]) for vr in vrs]
+        return [val[vr] for vr in vrs]
 
     def get_integer(self, vrs):
         val = self._val
@@ -204,7 +204,7 @@ class NonholonomicColumn(Fmi2Slave):
             self._failed = str(exc)
             self._sim = None
             return self._reject(f"initialization refused: {exc}")
-        self._applied_inputs = [self._val[vr] for vr in self._inputs]
+        self._applied_inputs = self._val[self._i0:self._i1]
         self._stale = True
         p = self._sim.params
         flat = ", ".join(f"{k} = {v}" for k, v in p.flat().items())
@@ -237,8 +237,7 @@ class NonholonomicColumn(Fmi2Slave):
                     self.log(f"do_step refused (fmi2Discard), the previous values stay in effect: {exc}",
                              Fmi2Status.discard)
                     return False
-            val = self._val
-            inputs = [val[vr] for vr in self._inputs]
+            inputs = self._val[self._i0:self._i1]
             if inputs != self._applied_inputs:
                 sim.set_inputs(inputs[0], inputs[1:])
                 self._applied_inputs = inputs

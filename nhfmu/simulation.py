@@ -430,6 +430,14 @@ class Simulation:
                 raise SimulationError(str(exc)) from None
         return out
 
+    def outputs_flat(self) -> list:
+        """The outputs at the communication time as one list, in the order of OUTPUTS (per-bar ones
+        expanded): what the FMU's getReal returns."""
+        try:
+            return self._core(self.state_vector().tolist(), self.Q, 2)
+        except SingularConstraintError as exc:
+            raise SimulationError(str(exc)) from None
+
     # --- snapshot ----------------------------------------------------------------------
     def get_state(self) -> StepperState:
         cp = lambda a: None if a is None else a.copy()  # noqa: E731
@@ -659,6 +667,10 @@ def generate_core_source(fc: "FastColumn") -> str:
     ep = [f"{_lit(0.5 * k[i])} * (th{i} - th{i - 1}) ** 2" if i else f"{_lit(0.5 * k[0])} * th0 ** 2" for i in r]
     e(f"    ep = {_sum(ep)} + " + (f"{_lit(0.5 * fc.K)} * (X - {_lit(fc.Delta)}) ** 2" if fc.spring
                                     else f"(-{_lit(fc.F)}) * X"))
+    e("    if want_p == 2:")
+    e(f"        return [{', '.join(f'th{j}' for j in r)}, {', '.join(f'w{j}' for j in r)}, X, Xd, p, "
+      f"X + {_sum([f'{_lit(l[j])} * c{j}' for j in r])}, {_sum([f'{_lit(l[j])} * s{j}' for j in r])}, "
+      f"ek, ep, z[{2 * N + 1}], z[{2 * N + 2}], res]")
     e(f"    return {{'theta': [{', '.join(f'th{j}' for j in r)}], 'omega': [{', '.join(f'w{j}' for j in r)}], "
       f"'X': X, 'Xdot': Xd, 'p': p, 'xL': X + {_sum([f'{_lit(l[j])} * c{j}' for j in r])}, "
       f"'yL': {_sum([f'{_lit(l[j])} * s{j}' for j in r])}, 'E_kin': ek, 'E_pot': ep, "

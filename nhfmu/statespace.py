@@ -333,5 +333,223 @@ def export_cli(params: Parameters, out_path) -> Path:
     return save_statespace(lin.statespace(), out_path, params, lin.equilibrium)
 
 
+# --- checks against the co-simulation FMU (fmpy is imported only here) ------------------------
+class FmuColumn:
+    """One instance of the NonholonomicColumn FMU driven through fmpy, for the checks below and the
+    co-simulation scripts: ``initialize`` (re)starts it at a state (fmi2Reset between runs), ``step``
+    advances one communication step, ``get_state``/``set_state`` use the FMU's own state snapshot."""
+
+    def __init__(self, fmu_path, params: Parameters, rtol: float = 1e-12, unzipdir=None, name: str = "column"):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+
+        self.path = str(fmu_path)
+        self.params = params
+        self.md = read_model_description(self.path)
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.types = {v.name: v.type for v in self.md.modelVariables}
+        nbars = [v.start for v in self.md.modelVariables if v.name == "N"]
+        if nbars and int(nbars[0]) != params.N:
+            raise ValueError(f"{self.path} is built for N = {nbars[0]}, the parameters have N = {params.N}")
+        self.unzipdir = extract(self.path, unzipdir=unzipdir)
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
+        self.fmu.instantiate()
+        self.rtol = float(rtol)
+        self.initialized = False
+        self.time = 0.0
+        N = params.N
+        self.state_names = ([f"theta[{i}]" for i in range(1, N + 1)] + ["X"]
+                            + [f"omega[{i}]" for i in range(1, N + 1)])
+        self.input_names = [f"torque[{i}]" for i in range(1, N + 1)] + ["F_in"]
+        self._state_vrs = [self.vr[n] for n in self.state_names]
+        self._input_vrs = [self.vr[n] for n in self.input_names]
+
+    def _set(self, values: dict):
+        reals = [(self.vr[k], float(v)) for k, v in values.items() if self.types[k] == "Real"]
+        ints = [(self.vr[k], int(v)) for k, v in values.items() if self.types[k] == "Integer"]
+        if reals:
+            self.fmu.setReal([r for r, _ in reals], [v for _, v in reals])
+        if ints:
+            self.fmu.setInteger([r for r, _ in ints], [v for _, v in ints])
+
+    def parameter_values(self) -> dict:
+        from .parameters import CONSTRAINTS, LOADINGS
+
+        out = {}
+        for key, value in self.params.flat().items():
+            if key == "N" or key not in self.vr:
+                continue
+            if key == "constraint":
+                value = CONSTRAINTS.index(value) + 1
+            elif key == "loading":
+                value = LOADINGS.index(value) + 1
+            out[key] = value
+        return out
+
+    def initialize(self, theta=None, omega=None, X: float = 0.0, inputs=None):
+        """(Re)initialize at time 0 in the state [theta, X, omega] (default: at rest, straight) with
+        the inputs u = [torque[1..N], F_in] (default 0)."""
+        N = self.params.N
+        if self.initialized:
+            self.fmu.reset()
+        theta = np.zeros(N) if theta is None else np.broadcast_to(np.asarray(theta, float), (N,))
+        omega = np.zeros(N) if omega is None else np.broadcast_to(np.asarray(omega, float), (N,))
+        values = self.parameter_values()
+        values.update({f"theta_start[{i}]": theta[i - 1] for i in range(1, N + 1)})
+        values.update({f"omega_start[{i}]": omega[i - 1] for i in range(1, N + 1)})
+        values.update(X_start=X, rtol=self.rtol)
+        u = np.zeros(N + 1) if inputs is None else np.asarray(inputs, float)
+        values.update(dict(zip(self.input_names, u)))
+        self._set(values)
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+        self.initialized = True
+        self.time = 0.0
+
+    def set_inputs(self, u):
+        self.fmu.setReal(self._input_vrs, [float(v) for v in u])
+
+    def set_input(self, name: str, value: float):
+        self.fmu.setReal([self.vr[name]], [float(value)])
+
+    def step(self, h: float):
+        status = self.fmu.doStep(currentCommunicationPoint=self.time, communicationStepSize=h)
+        if status not in (None, 0):
+            raise RuntimeError(f"doStep failed at t = {self.time} (status {status})")
+        self.time += h
+
+    def state(self) -> np.ndarray:
+        """[theta, X, omega] read from the outputs."""
+        return np.array(self.fmu.getReal(self._state_vrs))
+
+    def get(self, names) -> np.ndarray:
+        return np.array(self.fmu.getReal([self.vr[n] for n in names]))
+
+    def get_state(self):
+        return self.fmu.getFMUstate(), self.time
+
+    def set_state(self, snapshot):
+        self.fmu.setFMUstate(snapshot[0])
+        self.time = snapshot[1]
+
+    def free_state(self, snapshot):
+        self.fmu.freeFMUstate(snapshot[0])
+
+    def close(self):
+        import shutil
+
+        try:
+            if self.initialized:
+                self.fmu.terminate()
+            self.fmu.freeInstance()
+        finally:
+            shutil.rmtree(self.unzipdir, ignore_errors=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def fmu_jacobian(fmu, params: Parameters, keep_X: bool | None = None, h: float = 0.05, eps: float = 1e-5,
+                 eps_u: float = 1e-4, equilibrium: Equilibrium | None = None):
+    """(A, B) of the FMU itself by central finite differences around the equilibrium.
+
+    ``fmu`` is an ``FmuColumn`` or an FMU path. Each column perturbs one state (through the FMU's
+    start values, re-initialized with fmi2Reset) or one input (the equilibrium restored with
+    fmi2SetFMUstate, the input set, one step) by +-eps and takes one communication step h; the
+    central differences give the Jacobian of the step map, exp(h [A B; 0 0]) for the FMU's
+    zero-order-hold inputs, and the matrix logarithm / h recovers [A B] with no O(h) error.
+    The states are those of ``linearization(params, keep_X=keep_X)``."""
+    from scipy.linalg import logm
+
+    own = not isinstance(fmu, FmuColumn)
+    runner = FmuColumn(fmu, params) if own else fmu
+    try:
+        N = params.N
+        eq = equilibrium or _equilibrium(params)
+        keep = (not x_is_cyclic(params)) if keep_X is None else bool(keep_X)
+        idx = list(range(N)) + ([N] if keep else []) + list(range(N + 1, 2 * N + 1))
+        nx, nu = len(idx), N + 1
+        y0 = np.concatenate([eq.q, np.zeros(N)])
+
+        def run(y, u=None):
+            runner.initialize(theta=y[:N], omega=y[N + 1:], X=y[N], inputs=u)
+            runner.step(h)
+            return runner.state()[idx]
+
+        Phi = np.zeros((nx + nu, nx + nu))
+        for k, j in enumerate(idx):
+            e = np.zeros(2 * N + 1)
+            e[j] = eps
+            Phi[:nx, k] = (run(y0 + e) - run(y0 - e)) / (2 * eps)
+        runner.initialize(theta=y0[:N], omega=y0[N + 1:], X=y0[N])
+        snap = runner.get_state()
+        try:
+            for j in range(nu):
+                cols = []
+                for sign in (1.0, -1.0):
+                    runner.set_state(snap)
+                    u = np.zeros(nu)
+                    u[j] = sign * eps_u
+                    runner.set_inputs(u)
+                    runner.step(h)
+                    cols.append(runner.state()[idx])
+                Phi[:nx, nx + j] = (cols[0] - cols[1]) / (2 * eps_u)
+        finally:
+            runner.free_state(snap)
+        Phi[nx:, nx:] = np.eye(nu)
+        L = np.real(logm(Phi)) / h
+        return L[:nx, :nx], L[:nx, nx:]
+    finally:
+        if own:
+            runner.close()
+
+
+def fmu_frequency_response(fmu, params: Parameters, omegas, input: str = "torque[1]", output: str | None = None,
+                           amplitude: float = 1e-3, settle: float = 35.0, fit: float = 10.0, samples: int = 64):
+    """The frequency response input -> output identified from small-amplitude co-simulation of the FMU.
+
+    For each omega the FMU starts at rest at the (stable) equilibrium and is driven by
+    u_k = amplitude sin(omega t_k), held over each communication step h = T / ``samples``
+    (T = 2 pi / omega); after ``settle`` seconds (whole periods) the output samples over
+    ``fit`` seconds (whole periods, at least one) give the complex amplitude Y of the fundamental
+    (a DFT bin). The response is Y / (U ZOH(j omega)) with U = -j amplitude and
+    ZOH(j omega) = (1 - exp(-j omega h)) / (j omega h) the zero-order hold's fundamental, so it
+    is comparable with G(j omega) of the continuous linear system. Returns complex values, and
+    output defaults to theta[N]. Outputs are taken as deviations from their equilibrium values."""
+    output = output or f"theta[{params.N}]"
+    own = not isinstance(fmu, FmuColumn)
+    runner = FmuColumn(fmu, params, rtol=1e-10) if own else fmu
+    try:
+        eq = _equilibrium(params)
+        N = params.N
+        out = []
+        for w in np.atleast_1d(np.asarray(omegas, float)):
+            T = 2 * np.pi / w
+            h = T / samples
+            n_settle = int(np.ceil(settle / T)) * samples
+            n_fit = max(1, int(np.ceil(fit / T))) * samples
+            runner.initialize(theta=eq.q[:N], omega=np.zeros(N), X=eq.q[N])
+            y_ref = runner.get([output])[0]
+            ys = np.empty(n_settle + n_fit)
+            for k in range(n_settle + n_fit):
+                ys[k] = runner.get([output])[0] - y_ref
+                runner.set_input(input, amplitude * np.sin(w * k * h))
+                runner.step(h)
+            k = np.arange(n_settle, n_settle + n_fit)
+            Y = 2.0 / n_fit * np.sum(ys[n_settle:] * np.exp(-1j * w * k * h))
+            zoh = (1 - np.exp(-1j * w * h)) / (1j * w * h)
+            out.append(Y / (-1j * amplitude * zoh))
+        return np.array(out)
+    finally:
+        if own:
+            runner.close()
+
+
 __all__ = ["Linearization", "linearization", "linearize", "save_statespace", "load_statespace", "export_cli",
-           "x_is_cyclic", "signal_names", "input_matrix"]
+           "x_is_cyclic", "signal_names", "input_matrix", "FmuColumn", "fmu_jacobian",
+           "fmu_frequency_response"]

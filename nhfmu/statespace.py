@@ -325,10 +325,11 @@ def load_statespace(path):
 def export_cli(params: Parameters, out_path) -> Path:
     """``nhfmu statespace [--set NAME=VALUE]... --out FILE``: linearize at the case's equilibrium and
     write FILE (.npz, .mat or .json). Returns the path written."""
+    from .parameters import ParameterError
+
     out_path = Path(out_path)
     if out_path.suffix.lower() not in SUFFIXES:
-        raise ValueError(f"unknown state-space file type {out_path.suffix!r} of {str(out_path)!r}: "
-                         f"use one of {', '.join(SUFFIXES)}")
+        raise ParameterError("--out", str(out_path), f"a file name ending in {', '.join(SUFFIXES)}")
     lin = linearization(params)
     return save_statespace(lin.statespace(), out_path, params, lin.equilibrium)
 

@@ -95,7 +95,9 @@ def compile_shim(out: Path, libpython: str | None) -> bool:
     headers = fmi_headers()
     if gcc is None or not (headers / "fmi2Functions.h").exists() or libpython is None:
         return False
+    home = sys.base_prefix if sys.base_exec_prefix == sys.base_prefix else f"{sys.base_prefix}:{sys.base_exec_prefix}"
     cmd = [gcc, "-shared", "-fPIC", "-O2", "-Wall", f"-I{headers}", f'-DNHFMU_LIBPYTHON="{libpython}"',
+           f'-DNHFMU_PYTHONHOME="{home}"',
            str(SHIM_SOURCE), "-o", str(out), "-ldl"]
     res = subprocess.run(cmd, capture_output=True, text=True)
     return res.returncode == 0 and out.exists()

@@ -1,0 +1,318 @@
+"""Analysis and control design on the exported state space, with python-control.
+
+Pure functions: parameters in, results out (matplotlib only in ``plot_pole_paths``, imported there).
+
+* ``pole_paths``: the poles of ``nhfmu.statespace.linearize`` as the load grows (a root locus in the
+  load); ``load_crossings`` finds where they cross into the right half-plane (flutter: a complex
+  pair; divergence: a real pole), to be compared with ``nhfmu.stability.critical_loads``.
+* ``modal_table``: natural frequencies and damping ratios (``control.damp``).
+* ``pair_controllability``: controllability and observability of every input/output pair, by
+  the rank of the Kalman matrices and by the modal (PBH) measures |w_k^H b| and |c v_k|.
+* ``lqr_design``: an LQR state feedback through one input (default the base hinge torque
+  ``torque[1]``) that stabilizes the straight column beyond the flutter load.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq, linear_sum_assignment
+
+from .parameters import Parameters
+from .stability import flutter_load
+from .statespace import linearization
+
+
+def _load_name(params: Parameters) -> str:
+    return "F" if params.loading == "dead" else "Delta"
+
+
+def _at_load(params: Parameters, value: float) -> Parameters:
+    return params.replace({_load_name(params): float(value)})
+
+
+def nontrivial_poles(sys, keep_X: bool) -> np.ndarray:
+    """The poles of ``sys`` without the trivial non-holonomic zero (present when X is a state)."""
+    lam = np.asarray(sys.poles(), dtype=complex)
+    if keep_X:
+        lam = np.delete(lam, int(np.argmin(np.abs(lam))))
+    return lam[np.lexsort((-lam.imag, -lam.real))]
+
+
+def poles_at(params: Parameters, load: float | None = None) -> tuple[float, np.ndarray]:
+    """(reaction p0, the 2N poles) of the linearized column at load F (dead) or Delta (spring)."""
+    if load is not None:
+        params = _at_load(params, load)
+    lin = linearization(params)
+    return lin.equilibrium.p, nontrivial_poles(lin.statespace(), lin.keep_X)
+
+
+@dataclass(frozen=True)
+class PolePaths:
+    """Poles against the load: ``poles[k, j]`` is pole j at ``loads[k]`` (paths kept continuous),
+    ``reactions[k]`` the compressive reaction p0 there."""
+
+    params: Parameters
+    loads: np.ndarray
+    reactions: np.ndarray
+    poles: np.ndarray
+
+
+def pole_paths(params: Parameters, loads) -> PolePaths:
+    """A root locus in the load: the poles for each load value (F or Delta), matched from one load
+    to the next (least total distance), so that each column of ``poles`` is one path."""
+    loads = np.asarray(loads, dtype=float)
+    reactions, rows = [], []
+    for value in loads:
+        p0, lam = poles_at(params, value)
+        if rows:
+            prev = rows[-1]
+            cost = np.abs(prev[:, None] - lam[None, :])
+            _, order = linear_sum_assignment(cost)
+            lam = lam[order]
+        reactions.append(p0)
+        rows.append(lam)
+    return PolePaths(params, loads, np.array(reactions), np.array(rows))
+
+
+def _growth(lam: np.ndarray) -> tuple[float, float]:
+    """(largest Re of the complex poles, largest Re of the real poles)."""
+    scale = max(1.0, float(np.max(np.abs(lam))))
+    real = np.abs(lam.imag) <= 1e-7 * np.maximum(np.abs(lam), 1.0)
+    cplx = lam.real[~real].max() if np.any(~real) else -scale
+    rl = lam.real[real].max() if np.any(real) else -scale
+    return float(cplx), float(rl)
+
+
+@dataclass(frozen=True)
+class Crossings:
+    """Loads (F or Delta) and reactions p0 where the poles of the exported system first cross:
+    flutter (a complex pair to Re > 0) and divergence (a real pole > 0); None if not found."""
+
+    flutter_load: float | None
+    flutter_p: float | None
+    divergence_load: float | None
+    divergence_p: float | None
+
+
+def load_crossings(params: Parameters, load_max: float, scan: int = 200, tol: float = 1e-12) -> Crossings:
+    """Scan the load from 0 to ``load_max`` on ``scan`` steps and refine each first crossing of
+    the exported system's poles (python-control ``poles()``) by Brent's method."""
+    found: list[float | None] = [None, None]
+
+    def g(which, s):
+        return _growth(poles_at(params, s)[1])[which] - tol
+
+    grid = np.linspace(0.0, float(load_max), scan + 1)
+    values = [_growth(poles_at(params, s)[1]) for s in grid]
+    for which in (0, 1):
+        for k in range(1, len(grid)):
+            if values[k][which] > tol and values[k - 1][which] <= tol:
+                found[which] = brentq(lambda s: g(which, s), grid[k - 1], grid[k], xtol=1e-13 * max(1.0, grid[k]),
+                                      rtol=1e-14, maxiter=200)
+                break
+    reaction = lambda s: None if s is None else float(poles_at(params, s)[0])  # noqa: E731
+    return Crossings(found[0], reaction(found[0]), found[1], reaction(found[1]))
+
+
+@dataclass(frozen=True)
+class Mode:
+    pole: complex
+    natural_frequency: float  # |lambda|
+    damping_ratio: float  # -Re(lambda) / |lambda|
+
+
+def modal_table(sys) -> list[Mode]:
+    """Natural frequencies and damping ratios of the poles (``control.damp``), one entry a pole."""
+    import control
+
+    wn, zeta, poles = control.damp(sys, doprint=False)
+    return [Mode(complex(p), float(w), float(z)) for w, z, p in zip(wn, zeta, poles)]
+
+
+@dataclass(frozen=True)
+class PairTest:
+    """Controllability of one input and observability of one output (and their pair)."""
+
+    input: str
+    output: str
+    ctrb_rank: int
+    obsv_rank: int
+    n: int
+    min_modal_controllability: float  # min_k |w_k^H b| / (|w_k| |b|) (0: an uncontrollable mode)
+    min_modal_observability: float  # min_k |c v_k| / (|c| |v_k|)
+    uncontrollable_poles: tuple = field(default=())
+    unobservable_poles: tuple = field(default=())
+
+    @property
+    def controllable(self) -> bool:
+        return self.ctrb_rank == self.n and not self.uncontrollable_poles
+
+    @property
+    def observable(self) -> bool:
+        return self.obsv_rank == self.n and not self.unobservable_poles
+
+
+def _rank(M: np.ndarray, tol: float) -> int:
+    s = np.linalg.svd(M, compute_uv=False)
+    return int(np.sum(s > tol * s[0])) if s.size and s[0] > 0 else 0
+
+
+def pair_controllability(sys, tol: float = 1e-9, keep_X: bool | None = None) -> dict[tuple[str, str], PairTest]:
+    """For every (input, output): the ranks of ctrb(A, b) and obsv(A, c), and the modal measures.
+
+    A mode counts as uncontrollable (unobservable) when its normalized modal measure is below
+    ``tol``. With X a state, the trivial zero pole is excluded from the modal test and the rank
+    counted against n - 1 when it is structurally unreachable. The rank uses a relative SVD
+    threshold of ``tol`` on the column-scaled Kalman matrices."""
+    import control
+
+    A, B, C = (np.asarray(m, float) for m in (sys.A, sys.B, sys.C))
+    n = A.shape[0]
+    lam, V = np.linalg.eig(A)
+    W = np.linalg.inv(V).conj().T  # left eigenvectors: W[:, k]^H A = lam_k W[:, k]^H
+    if keep_X is None:
+        keep_X = "X" in list(sys.state_labels)
+    skip = {int(np.argmin(np.abs(lam)))} if keep_X else set()
+    out = {}
+    for j, uname in enumerate(sys.input_labels):
+        b = B[:, j]
+        ctrb = np.asarray(control.ctrb(A, b[:, None]))
+        ctrb = ctrb / np.maximum(np.linalg.norm(ctrb, axis=0), 1e-300)
+        cr = _rank(ctrb, tol) if np.any(b) else 0
+        nb = np.linalg.norm(b)
+        mc = [abs(W[:, k].conj() @ b) / (np.linalg.norm(W[:, k]) * nb) if nb > 0 else 0.0 for k in range(n)]
+        for i, yname in enumerate(sys.output_labels):
+            c = C[i]
+            obsv = np.asarray(control.obsv(A, c[None, :]))
+            obsv = obsv / np.maximum(np.linalg.norm(obsv, axis=1), 1e-300)[:, None]
+            orank = _rank(obsv, tol) if np.any(c) else 0
+            nc = np.linalg.norm(c)
+            mo = [abs(c @ V[:, k]) / (nc * np.linalg.norm(V[:, k])) if nc > 0 else 0.0 for k in range(n)]
+            keep = [k for k in range(n) if k not in skip]
+            out[(uname, yname)] = PairTest(
+                uname, yname, cr, orank, n - len(skip) if skip else n,
+                float(min(mc[k] for k in keep)), float(min(mo[k] for k in keep)),
+                tuple(complex(lam[k]) for k in keep if mc[k] < tol),
+                tuple(complex(lam[k]) for k in keep if mo[k] < tol))
+    return out
+
+
+# --- LQR: flutter suppression -------------------------------------------------------------------
+@dataclass(frozen=True)
+class LQRDesign:
+    """u = -K x through ``input`` on the exported states; poles open and closed."""
+
+    params: Parameters
+    input: str
+    states: list[str]
+    K: np.ndarray  # 1 x nx
+    S: np.ndarray
+    Q: np.ndarray
+    R: np.ndarray
+    alpha: float
+    open_poles: np.ndarray
+    closed_poles: np.ndarray
+    sys: object  # the open-loop StateSpace
+
+    @property
+    def gains(self) -> dict[str, float]:
+        return dict(zip(self.states, self.K.ravel().tolist()))
+
+    def closed_loop(self):
+        """The closed-loop StateSpace (the inputs now add to u = -K x)."""
+        import control
+
+        j = list(self.sys.input_labels).index(self.input)
+        A, B, C, D = (np.asarray(m, float) for m in (self.sys.A, self.sys.B, self.sys.C, self.sys.D))
+        Kfull = np.zeros((B.shape[1], A.shape[0]))
+        Kfull[j] = self.K.ravel()
+        return control.ss(A - B @ Kfull, B, C - D @ Kfull, D, inputs=list(self.sys.input_labels),
+                          outputs=list(self.sys.output_labels), states=list(self.sys.state_labels),
+                          name=f"{self.sys.name}_lqr")
+
+    def sampled_poles(self, h: float) -> np.ndarray:
+        """The closed-loop poles with the feedback sampled every h and held (ZOH), as continuous
+        rates log(z) / h: what an FMU loop with communication step h realizes."""
+        from scipy.linalg import expm
+
+        j = list(self.sys.input_labels).index(self.input)
+        A = np.asarray(self.sys.A, float)
+        b = np.asarray(self.sys.B, float)[:, [j]]
+        n = A.shape[0]
+        E = expm(np.block([[A, b], [np.zeros((1, n + 1))]]) * h)
+        Ad, Bd = E[:n, :n], E[:n, n:]
+        z = np.linalg.eigvals(Ad - Bd @ self.K)
+        lam = np.log(z.astype(complex)) / h
+        return lam[np.lexsort((-lam.imag, -lam.real))]
+
+
+def lqr_design(params: Parameters | None = None, load_factor: float | None = 1.5, input: str = "torque[1]",
+               Q=None, R=1.0, alpha: float = 0.0) -> LQRDesign:
+    """LQR state feedback (python-control ``lqr``) through ``input`` on the exported state space.
+
+    Default case: the headline column (skate, c_i = 1.5) at F = ``load_factor`` x F_cr (F_cr its
+    flutter load); ``load_factor=None`` keeps the load of ``params``. Q defaults to the identity on
+    the states, R = 1. ``alpha`` > 0 designs on A + alpha I (a prescribed degree of stability:
+    every closed-loop pole then has Re < -alpha)."""
+    import control
+
+    from .parameters import default_parameters
+
+    params = default_parameters() if params is None else params
+    if load_factor is not None:
+        params = _at_load(params, load_factor * flutter_load(params))
+    lin = linearization(params)
+    sys = lin.statespace()
+    j = list(sys.input_labels).index(input)
+    A = np.asarray(sys.A, float)
+    b = np.asarray(sys.B, float)[:, [j]]
+    n = A.shape[0]
+    Q = np.eye(n) if Q is None else np.asarray(Q, float)
+    R = np.atleast_2d(np.asarray(R, float))
+    K, S, _ = control.lqr(A + alpha * np.eye(n), b, Q, R)
+    K = np.asarray(K, float)
+    closed = np.linalg.eigvals(A - b @ K)
+    sort = lambda lam: lam[np.lexsort((-lam.imag, -lam.real))]  # noqa: E731
+    return LQRDesign(params, input, list(sys.state_labels), K, np.asarray(S, float), Q, R, float(alpha),
+                     sort(np.linalg.eigvals(A)), sort(closed), sys)
+
+
+# --- figure -------------------------------------------------------------------------------------
+def plot_pole_paths(paths: dict, path, critical: dict | None = None):
+    """Real and imaginary parts of the poles against the reaction p (the paper's eigenvalue-vs-load
+    figures), one column per entry of ``paths`` ({label: PolePaths}); ``critical`` adds vertical
+    lines ({label: [(name, p), ...]}). Writes ``path`` and returns it."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, len(paths), figsize=(5.2 * len(paths), 6.4), sharex="col", squeeze=False)
+    for col, (label, pp) in enumerate(paths.items()):
+        ax_re, ax_im = axes[0, col], axes[1, col]
+        for j in range(pp.poles.shape[1]):
+            ax_re.plot(pp.reactions, pp.poles[:, j].real, lw=1.4)
+            ax_im.plot(pp.reactions, pp.poles[:, j].imag, lw=1.4)
+        for ax in (ax_re, ax_im):
+            ax.axhline(0.0, color="k", lw=0.6)
+            for name, p in (critical or {}).get(label, []):
+                if p is not None:
+                    ax.axvline(p, color="grey", ls="--", lw=0.8)
+                    if ax is ax_re:
+                        ax.annotate(f"{name}\n{p:.4f}", (p, ax_re.get_ylim()[1]), fontsize=7,
+                                    ha="right", va="top", rotation=90)
+        ax_re.set_title(label)
+        ax_re.set_ylabel("Re $\\lambda$ [1/s]")
+        ax_im.set_ylabel("Im $\\lambda$ [rad/s]")
+        ax_im.set_xlabel("reaction $p$ [N]")
+        ax_re.grid(alpha=0.3)
+        ax_im.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+__all__ = ["PolePaths", "pole_paths", "poles_at", "nontrivial_poles", "Crossings", "load_crossings", "Mode",
+           "modal_table", "PairTest", "pair_controllability", "LQRDesign", "lqr_design", "plot_pole_paths"]

@@ -1,0 +1,42 @@
+"""nhfmu analyze: the JSON fields and the one-line errors."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+import nhfmu
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "nhfmu.cli", *args], capture_output=True, text=True, timeout=120)
+
+
+def test_analyze_json_headline():
+    out = run("analyze", "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert data["flutter_load"] == pytest.approx(76.33797, abs=1e-5)
+    assert data["divergence_load"] == pytest.approx(108.9157, abs=1e-4)
+    assert data["stable"] is False and data["equilibrium"] == [0.0, 0.0, 0.0]
+    assert len(data["eigenvalues"]) == 4
+    assert data["hopf"]["omega"] == pytest.approx(1.01923, abs=1e-5)
+    assert data["hopf"]["type"] == "supercritical"
+    assert data == json.loads(json.dumps(nhfmu.analyze(nhfmu.default_parameters())))
+
+
+def test_analyze_overrides():
+    data = json.loads(run("analyze", "--json", "--set", "ci=0", "--set", "F=50").stdout)
+    assert data["flutter_load"] == pytest.approx(76.2073, abs=1e-4)
+    assert data["stable"] is True and data["hopf"] is None
+    data = json.loads(run("analyze", "--json", "--bars", "3", "--set", "m[1]=2", "--set", "constraint=violin").stdout)
+    assert data["N"] == 3 and data["constraint"] == "violin" and data["parameters"]["m[1]"] == 2.0
+
+
+@pytest.mark.parametrize("setting, name", [("m[1]=-2", "m[1]"), ("foo=1", "foo"), ("beta0=3", "beta0"),
+                                           ("constraint=wheel", "constraint")])
+def test_bad_input_exits_with_one_line(setting, name):
+    out = run("analyze", "--set", setting)
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and name in lines[0]

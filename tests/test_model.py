@@ -1,0 +1,155 @@
+"""The nonlinear model against an independent symbolic Lagrangian derivation, and its invariants."""
+import math
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from nhfmu.dynamics import integrate, initial_state
+from nhfmu.model import Column, SingularConstraintError
+from nhfmu.parameters import default_parameters, from_dimensionless
+
+
+def symbolic_accelerations(params):
+    """qddot and p from T, V, F_d and a(q) written directly from the positions (Sec. 3),
+    differentiated by sympy: a derivation independent of nhfmu.model's chain form."""
+    N = params.N
+    th = sp.symbols(f"th1:{N + 1}")
+    w = sp.symbols(f"w1:{N + 1}")
+    X, Xd, s = sp.symbols("X Xd s")
+    q, qd = list(th) + [X], list(w) + [Xd]
+    l, m, d, k = (list(map(sp.nsimplify, v)) for v in (params.l, params.m, params.d, params.k))
+    L = sum(l)
+
+    def vel(expr):
+        return sum(sp.diff(expr, qi) * qdi for qi, qdi in zip(q, qd))
+
+    T = sp.Rational(1, 2) * params.MX * Xd**2
+    Fd = 0
+    for i in range(N):
+        xi = X + sum(l[j] * sp.cos(th[j]) for j in range(i)) + d[i] * sp.cos(th[i])
+        yi = sum(l[j] * sp.sin(th[j]) for j in range(i)) + d[i] * sp.sin(th[i])
+        T += sp.Rational(1, 2) * m[i] * (vel(xi) ** 2 + vel(yi) ** 2)
+        Xs = X + sum(l[j] * sp.cos(th[j]) for j in range(i)) + s * sp.cos(th[i])
+        Ys = sum(l[j] * sp.sin(th[j]) for j in range(i)) + s * sp.sin(th[i])
+        Fd += sp.Rational(1, 2) * params.ce * sp.integrate(sp.expand(vel(Xs) ** 2 + vel(Ys) ** 2), (s, 0, l[i]))
+    xL = X + sum(l[j] * sp.cos(th[j]) for j in range(N))
+    yL = sum(l[j] * sp.sin(th[j]) for j in range(N))
+    T += sp.Rational(1, 2) * params.ML * (vel(xL) ** 2 + vel(yL) ** 2) + sp.Rational(1, 2) * params.IrL * w[-1] ** 2
+    Fd += sp.Rational(1, 2) * params.ctL * (vel(xL) ** 2 + vel(yL) ** 2) + sp.Rational(1, 2) * params.crL * w[-1] ** 2
+    Fd += sp.Rational(1, 2) * params.ci * (w[0] ** 2 + sum((w[i] - w[i - 1]) ** 2 for i in range(1, N)))
+    V = sp.Rational(1, 2) * k[0] * th[0] ** 2 + sum(sp.Rational(1, 2) * k[i] * (th[i] - th[i - 1]) ** 2 for i in range(1, N))
+    V += sp.Rational(1, 2) * params.K * (X - params.Delta) ** 2 if params.loading == "spring" else -params.F * X
+    b0 = params.beta0
+    if params.constraint == "skate":  # velocity of the tip along the skate's edge vanishes... across it
+        constraint = vel(xL) * sp.cos(th[-1] + b0) + vel(yL) * sp.sin(th[-1] + b0)
+    else:  # contact point C on the cylinder through (L, 0) at angle beta0 (Eqs. posA, velC, stocazreut)
+        zeta = (yL + (L - xL) * sp.tan(b0)) / (1 + sp.tan(b0) * sp.tan(th[-1]))
+        constraint = (vel(xL) + w[-1] * zeta) * sp.cos(b0) + (vel(yL) + w[-1] * zeta * sp.tan(th[-1])) * sp.sin(b0)
+    a = [sp.diff(constraint, v) for v in qd]
+    Mm = sp.Matrix([[sp.diff(T, vi, vj) for vj in qd] for vi in qd])
+    rest = sp.Matrix([sum(sp.diff(sp.diff(T, vi), qj) * qdj for qj, qdj in zip(q, qd)) - sp.diff(T, qi)
+                      + sp.diff(V, qi) + sp.diff(Fd, vi) for qi, vi in zip(q, qd)])
+    adot_qd = sum(sp.diff(a[i], qj) * qdj * qd[i] for i in range(N + 1) for qj, qdj in zip(q, qd))
+    return sp.lambdify([q, qd], [Mm, rest, sp.Matrix(a), adot_qd], "numpy")
+
+
+CASES = [
+    dict(N=2, constraint="skate", beta0=0.3, loading="dead"),
+    dict(N=2, constraint="violin", beta0=-0.4, loading="spring"),
+    dict(N=3, constraint="skate", beta0=-0.2, loading="spring"),
+    dict(N=3, constraint="violin", beta0=0.25, loading="dead"),
+]
+
+
+@pytest.mark.parametrize("case", CASES, ids=lambda c: f"N{c['N']}-{c['constraint']}-{c['loading']}")
+def test_equations_of_motion_match_symbolic_lagrangian(case):
+    rng = np.random.default_rng(7)
+    N = case["N"]
+    params = default_parameters(N).replace(
+        {"constraint": case["constraint"], "beta0": case["beta0"], "loading": case["loading"],
+         "ce": 0.7, "ci": 0.4, "ctL": 0.3, "crL": 0.2, "K": 30.0, "Delta": 0.05, "MX": 0.8, "F": 12.0,
+         "m": rng.uniform(0.2, 1.0, N).tolist(), "l": rng.uniform(0.3, 0.8, N).tolist()})
+    params = params.replace(d=[0.3 * li for li in params.l], k=rng.uniform(1.0, 5.0, N).tolist())
+    fn = symbolic_accelerations(params)
+    column = Column(params)
+    for _ in range(3):
+        q = rng.uniform(-0.6, 0.6, N + 1)
+        qdot = rng.uniform(-1.0, 1.0, N + 1)
+        Mm, rest, a, adot = (np.array(x, dtype=float) for x in fn(q, qdot))
+        a = a.ravel()
+        np.testing.assert_allclose(column.constraint_vector(q), a, rtol=1e-12, atol=1e-12)
+        A = np.block([[Mm, a[:, None]], [a[None, :], np.zeros((1, 1))]])
+        expected = np.linalg.solve(A, np.append(-rest.ravel(), -adot))
+        qddot, p = column.accelerations(q, qdot)
+        np.testing.assert_allclose(qddot, expected[:-1], rtol=1e-10, atol=1e-10)
+        assert p == pytest.approx(expected[-1], rel=1e-10, abs=1e-10)
+        # the energies by their own definition
+        assert column.kinetic_energy(q, qdot) == pytest.approx(0.5 * qdot @ Mm @ qdot, rel=1e-12)
+
+
+@pytest.mark.parametrize("constraint", ["skate", "violin"])
+def test_constraint_gradient_matches_finite_differences(constraint):
+    params = default_parameters(4, constraint=constraint, beta0=0.2)
+    column = Column(params)
+    q = np.array([0.1, -0.3, 0.25, 0.4, 0.2])
+    h = 1e-6
+    fd = np.column_stack([(column.constraint_vector(q + h * e) - column.constraint_vector(q - h * e)) / (2 * h)
+                          for e in np.eye(len(q))])
+    np.testing.assert_allclose(column.constraint_gradient(q), fd, atol=1e-9)
+
+
+def test_headline_matrices_are_the_papers_double_pendulum():
+    """Eqs. (M2), (C2), (G2) at the trivial equilibrium, all four dampings on."""
+    ctL, crL, ci, ce = 0.3, 0.7, 1.1, 1.9
+    params = from_dimensionless([0.5, 15, 15, 50], [ctL, crL, ci, ce], MX=0.4)
+    column = Column(params)
+    d, ML, I, MX = 0.5, 15, 15, 0.4
+    M = np.array([[(d**2 + 1 + 2 * ML) / 8, (d + 2 * ML) / 8, 0], [(d + 2 * ML) / 8, I + (d**2 + 2 * ML) / 8, 0],
+                  [0, 0, MX + 1 + ML]])
+    C = np.array([[2 * ci + ctL / 4 + ce / 6, ctL / 4 + ce / 16 - ci, 0],
+                  [ctL / 4 + ce / 16 - ci, crL + ci + ctL / 4 + ce / 24, 0], [0, 0, ctL + ce]])
+    np.testing.assert_allclose(column.inertia.matrix(np.zeros(2)), M, atol=1e-14)
+    np.testing.assert_allclose(column.damping.matrix(np.zeros(2)), C, atol=1e-14)
+    np.testing.assert_allclose(column.constraint_gradient(np.zeros(3)), 0.5 * np.array([[-1, 1, 0], [0, 0, 0], [0, 0, 0]]))
+
+
+@pytest.mark.parametrize("loading", ["dead", "spring"])
+def test_energy_ledger_closes_with_all_dampings_and_inputs(loading):
+    """E_kin + V + int(dissipation) - int(input power) is constant over tau = 100 to 1e-8 relative."""
+    params = default_parameters(2, loading=loading, ce=0.3, ci=0.5, ctL=0.2, crL=0.1, K=40.0, Delta=0.2,
+                                constraint="violin", beta0=0.05)
+    column = Column(params)
+
+    def inputs(t):
+        return 0.3 * math.sin(0.7 * t), [0.05 * math.cos(1.3 * t), -0.02 * math.sin(0.4 * t)]
+
+    y0 = initial_state(params, theta0=[0.01, -0.02])
+    run = integrate(params, 100.0, y0=y0, t_eval=np.linspace(0, 100, 201), inputs=inputs, rtol=1e-11, atol=1e-13)
+    N = params.N
+    ledger = []
+    for y, diss, work in zip(run.y, run.E_diss, run.W_in):
+        obs = column.observe(y)
+        ledger.append(obs["E_kin"] + obs["E_pot"] + diss - work)
+    ledger = np.array(ledger)
+    scale = max(abs(ledger[0]), float(np.max(run.E_diss)), float(np.max(np.abs(run.W_in))))
+    assert np.max(np.abs(ledger - ledger[0])) < 1e-8 * scale
+    assert run.E_diss[-1] > 1e-3 * scale  # the dampings really worked
+    residual = max(column.observe(y)["constraint_residual"] for y in run.y)
+    assert residual < 1e-12
+
+
+def test_long_headline_run_keeps_the_constraint():
+    params = default_parameters()
+    column = Column(params)
+    run = integrate(params, 300.0, t_eval=np.linspace(0, 300, 301), rtol=1e-9, atol=1e-11)
+    assert max(column.observe(y)["constraint_residual"] for y in run.y) < 1e-9
+    assert np.ptp(run.theta[-100:, 0]) > 0.05  # the flutter really developed (limit cycle, not rest)
+
+
+def test_skate_across_the_guide_is_reported():
+    params = default_parameters()
+    column = Column(params)
+    y = np.array([0.0, math.pi / 2, 0.0, 0.1, 0.1])
+    with pytest.raises(SingularConstraintError, match="theta_N"):
+        column.state_derivative(y)

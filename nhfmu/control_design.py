@@ -138,7 +138,7 @@ class PairTest:
     output: str
     ctrb_rank: int
     obsv_rank: int
-    n: int
+    n: int  # the number of non-trivial modes (the states, less the trivial zero when X is a state)
     min_modal_controllability: float  # min_k |w_k^H b| / (|w_k| |b|) (0: an uncontrollable mode)
     min_modal_observability: float  # min_k |c v_k| / (|c| |v_k|)
     uncontrollable_poles: tuple = field(default=())
@@ -146,11 +146,11 @@ class PairTest:
 
     @property
     def controllable(self) -> bool:
-        return self.ctrb_rank == self.n and not self.uncontrollable_poles
+        return self.ctrb_rank >= self.n and not self.uncontrollable_poles
 
     @property
     def observable(self) -> bool:
-        return self.obsv_rank == self.n and not self.unobservable_poles
+        return self.obsv_rank >= self.n and not self.unobservable_poles
 
 
 def _rank(M: np.ndarray, tol: float) -> int:

@@ -95,10 +95,15 @@ class Crossings:
     divergence_p: float | None
 
 
-def load_crossings(params: Parameters, load_max: float, scan: int = 200, tol: float = 1e-12) -> Crossings:
+def load_crossings(params: Parameters, load_max: float, scan: int = 200, tol: float = 1e-10) -> Crossings:
     """Scan the load from 0 to ``load_max`` on ``scan`` steps and refine each first crossing of
-    the exported system's poles (python-control ``poles()``) by Brent's method."""
+    the exported system's poles (python-control ``poles()``) by Brent's method.
+
+    A growth rate counts as positive above ``tol`` times the spectral radius at zero load: above
+    the rounding noise of purely imaginary poles in the undamped case (~1e-12 here), which would
+    otherwise trip the test before the eigenvalues really collide."""
     found: list[float | None] = [None, None]
+    tol = tol * max(1.0, float(np.max(np.abs(poles_at(params, 0.0)[1]))))
 
     def g(which, s):
         return _growth(poles_at(params, s)[1])[which] - tol
@@ -278,6 +283,70 @@ def lqr_design(params: Parameters | None = None, load_factor: float | None = 1.5
                      sort(np.linalg.eigvals(A)), sort(closed), sys)
 
 
+@dataclass(frozen=True)
+class LoopRun:
+    """Samples at the communication points t_k of an fmpy co-simulation of the FMU: the states
+    x = [theta, omega] the controller read, the block position X, the reaction p and the applied
+    input u_k (held over [t_k, t_k + h])."""
+
+    t: np.ndarray
+    x: np.ndarray
+    X: np.ndarray
+    p: np.ndarray
+    u: np.ndarray
+
+    @property
+    def norm(self) -> np.ndarray:
+        return np.linalg.norm(self.x, axis=1)
+
+
+def cosimulate(fmu, params: Parameters, t_end: float, h: float = 0.01, K=None, input: str = "torque[1]",
+               theta0=0.0, omega0=0.01, rtol: float = 1e-10) -> LoopRun:
+    """Co-simulate the nonlinear FMU (an ``FmuColumn`` or a path) from theta(0) = theta0,
+    thetadot(0) = omega0 over [0, t_end] with communication step h. With ``K`` (the gain of an
+    ``LQRDesign`` on the states [theta, omega] of the straight column) the loop is closed: at each
+    communication point the controller reads the FMU's outputs theta[i], omega[i] and writes
+    ``input`` = -K (x - x_eq) for the next step; without K the loop is open (input 0)."""
+    from .statespace import FmuColumn
+
+    own = not isinstance(fmu, FmuColumn)
+    runner = FmuColumn(fmu, params, rtol=rtol) if own else fmu
+    try:
+        lin = linearization(params)
+        if lin.keep_X:
+            raise ValueError("cosimulate feeds back [theta, omega]: it needs a case where X is cyclic")
+        N = params.N
+        names = lin.states
+        x_eq = lin.state_offsets
+        runner.initialize(theta=np.asarray(theta0, float) + lin.equilibrium.q[:N], omega=omega0,
+                          X=lin.equilibrium.q[N])
+        n = int(round(t_end / h))
+        gain = None if K is None else np.asarray(K, float).ravel()
+        xs, Xs, ps, us = np.empty((n + 1, len(names))), np.empty(n + 1), np.empty(n + 1), np.zeros(n + 1)
+        read = names + ["X", "p"]
+        for k in range(n + 1):
+            values = runner.get(read)
+            xs[k], Xs[k], ps[k] = values[: len(names)], values[-2], values[-1]
+            if k == n:
+                break
+            if gain is not None:
+                us[k] = -float(gain @ (xs[k] - x_eq))
+                runner.set_input(input, us[k])
+            runner.step(h)
+        us[n] = us[n - 1] if n else 0.0
+        return LoopRun(np.arange(n + 1) * h, xs, Xs, ps, us)
+    finally:
+        if own:
+            runner.close()
+
+
+def decay_rate(t, norm, t_from: float, t_to: float) -> float:
+    """The least-squares slope of log(norm) over [t_from, t_to]: the observed exponential rate."""
+    t, norm = np.asarray(t), np.asarray(norm)
+    sel = (t >= t_from) & (t <= t_to)
+    return float(np.polyfit(t[sel], np.log(norm[sel]), 1)[0])
+
+
 # --- figure -------------------------------------------------------------------------------------
 def plot_pole_paths(paths: dict, path, critical: dict | None = None):
     """Real and imaginary parts of the poles against the reaction p (the paper's eigenvalue-vs-load
@@ -315,4 +384,5 @@ def plot_pole_paths(paths: dict, path, critical: dict | None = None):
 
 
 __all__ = ["PolePaths", "pole_paths", "poles_at", "nontrivial_poles", "Crossings", "load_crossings", "Mode",
-           "modal_table", "PairTest", "pair_controllability", "LQRDesign", "lqr_design", "plot_pole_paths"]
+           "modal_table", "PairTest", "pair_controllability", "LQRDesign", "lqr_design", "LoopRun",
+           "cosimulate", "decay_rate", "plot_pole_paths"]

@@ -109,10 +109,16 @@ class Column:
         self._check_mass()
 
     def _check_mass(self):
+        """Every rotation and the block must carry inertia: the mass matrix at the straight
+        configuration must admit a Cholesky factorization with no vanishing pivot."""
         from .parameters import ParameterError
 
-        eig = np.linalg.eigvalsh(self.inertia.matrix(np.zeros(self.N)))
-        if eig[0] <= 1e-12 * max(eig[-1], 1e-300):
+        M = self.inertia.matrix(np.zeros(self.N))
+        try:
+            pivots = np.diag(np.linalg.cholesky(M)) ** 2
+        except np.linalg.LinAlgError:
+            pivots = np.zeros(1)
+        if pivots.min() <= 1e-13 * np.abs(np.diag(M)).max():
             raise ParameterError("m, d, ML, IrL", "singular mass matrix",
                                  "masses and lever arms giving every bar rotation some inertia "
                                  "(e.g. m[i] > 0 with d[i] > 0, or ML > 0 / IrL > 0 beyond it)")

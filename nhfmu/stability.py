@@ -196,6 +196,7 @@ class _Spectrum:
         self.straight = params.beta0 == 0.0
         self._lin = linear_model(params) if self.straight else None
         self._branch: list[tuple[float, np.ndarray]] = []
+        self.damped = bool(np.any(Column(params).damping.matrix(np.zeros(params.N)) != 0.0))
         self.cache: dict[float, np.ndarray] = {}
 
     def reaction(self, s: float) -> float:
@@ -237,7 +238,11 @@ def _first_crossing(spectrum: "_Spectrum", which: int, grid: np.ndarray, tol: fl
         except EquilibriumError:
             return None
         if g > tol:
-            f = lambda x: _growth(spectrum(x))[which] - tol  # noqa: E731
+            # with damping the growth rate passes smoothly through 0 (a Hopf crossing, or a real
+            # eigenvalue leaving a merged pair): find its root; without damping it jumps from 0 to
+            # > 0 (the eigenvalues collide on the axis): find where it exceeds the noise level
+            offset = 0.0 if spectrum.damped and _growth(spectrum(prev))[which] < 0 else tol
+            f = lambda x: _growth(spectrum(x))[which] - offset  # noqa: E731
             return brentq(f, prev, s, xtol=1e-13 * max(1.0, abs(s)), rtol=1e-13, maxiter=200)
         prev = s
     return None
@@ -253,7 +258,7 @@ def critical_loads(params: Parameters, load_max: float | None = None, scan: int 
     load is scanned on ``scan`` steps per interval (default 24 for N <= 10, else 2: the doubling
     bracket alone, for speed), and each first crossing is refined by Brent's method to ~1e-13
     relative. After the first instability the search goes on over ``extend`` doublings.
-    A growth rate counts as positive above 1e-12 of the spectral radius. ``divergence=False``
+    A growth rate counts as positive above 1e-10 of the median eigenvalue modulus. ``divergence=False``
     looks for flutter only."""
     if scan is None:
         scan = 24 if params.N <= 10 else 2
@@ -263,7 +268,9 @@ def critical_loads(params: Parameters, load_max: float | None = None, scan: int 
     if params.loading == "spring" and not spectrum.straight:
         scale /= params.K  # the control parameter is Delta
     lam0 = spectrum(0.0)
-    tol = 1e-12 * max(1.0, float(np.max(np.abs(lam0))))
+    # the noise level of a growth rate: relative to the typical (median) eigenvalue size, not the
+    # spectral radius, which overdamped internal modes make huge for long chains
+    tol = 1e-10 * max(1.0, float(np.median(np.abs(lam0))))
     wanted = (0, 1) if divergence else (0,)
     found: list[float | None] = [None, None]
 

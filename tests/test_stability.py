@@ -114,3 +114,15 @@ def test_misaligned_violin_bow_equilibrium_and_flutter():
     assert np.all(np.abs(Column(params).potential_gradient(eq.q) + eq.p * Column(params).constraint_vector(eq.q)) < 1e-10)
     loads = critical_loads(params)
     assert loads.flutter_control == pytest.approx(78.276, rel=2e-4)
+
+
+def test_long_uniform_skate_column_tends_to_becks_column():
+    """An independent check of the general-N stability path: a uniform chain (k_i l_i = EI = 1,
+    no tip device, beta0 = 0) under the skate behaves like Beck's column under a follower force.
+    Richardson extrapolation from N = 20, 40 gives Beck's 20.05 EI/L^2 undamped and the known
+    Ziegler-paradox value 10.94 EI/L^2 for vanishing internal (Kelvin-Voigt-like) damping."""
+    def load(N, ci):
+        return critical_loads(default_parameters(N).replace(k=[float(N)] * N, ML=0.0, IrL=0.0, ci=ci),
+                              divergence=False).flutter
+    assert 2 * load(40, 0.0) - load(20, 0.0) == pytest.approx(20.05, rel=3e-3)
+    assert 2 * load(40, 1e-3) - load(20, 1e-3) == pytest.approx(10.94, rel=3e-3)

@@ -114,8 +114,8 @@ def time_history_figure(out: Path, closed, opened, design, h):
     axes[0].legend()
     axes[2].semilogy(closed.t, closed.norm, color="tab:blue", label="|x| closed loop (FMU)")
     sigma = design.sampled_poles(h).real.max()
-    axes[2].semilogy(closed.t, closed.norm[0] * np.exp(sigma * closed.t), "k--", lw=0.8,
-                     label=f"exp({sigma:.4f} t)")
+    anchor = closed.norm[-1] * np.exp(sigma * (closed.t - closed.t[-1]))
+    axes[2].semilogy(closed.t, anchor, "k--", lw=0.8, label=f"slowest closed-loop pole: exp({sigma:.4f} t)")
     axes[2].set_xlabel("t [s]")
     axes[2].legend()
     axes[2].grid(alpha=0.3)

@@ -5,7 +5,9 @@
  *    needs libpython loaded globally (pythonfmu's README: LD_PRELOAD). When the process has no
  *    Python yet, this layer's constructor dlopen()s the building machine's libpython with
  *    RTLD_GLOBAL before pythonfmu's binary (and later numpy's extension modules) are loaded.
- *    In a Python host (fmpy) the process's own Python is used and nothing is loaded.
+ *    It also sets PYTHONHOME (if unset) to the building interpreter's prefix, so the embedded
+ *    interpreter uses the matching standard library. In a Python host (fmpy) the process's own
+ *    Python is used and nothing is loaded or set.
  * 2. Statuses: pythonfmu maps a Python exception to fmi2Fatal (killing the instance) and a
  *    False from do_step to fmi2Discard. The slave instead logs an Error and returns normally;
  *    this layer returns the worst status logged during a call (an invalid parameter gives
@@ -27,9 +29,13 @@
 #ifndef NHFMU_LIBPYTHON
 #define NHFMU_LIBPYTHON "libpython3.so"
 #endif
+#ifndef NHFMU_PYTHONHOME
+#define NHFMU_PYTHONHOME ""
+#endif
 #define INNER_NAME "pythonfmu-export.so"
 
 static void* inner_lib = NULL;
+static void* own_python = NULL;  /* libpython when this layer loaded it (non-Python host) */
 static char load_error[2048] = "";
 
 #define INNER_FUNCTIONS(X) \
@@ -46,13 +52,26 @@ static char load_error[2048] = "";
 #define DECLARE(name) static name##TYPE* p_##name = NULL;
 INNER_FUNCTIONS(DECLARE)
 
+/* pythonfmu's binary resets its static interpreter holder from a destructor that runs after the
+ * C++ static destructors at exit (a use-after-free that corrupts the heap). Resetting it first,
+ * from an exit handler registered after pythonfmu's, makes both later calls no-ops. */
+static void inner_finalize(void)
+{
+    void (*fin)(void) = inner_lib ? (void (*)(void))dlsym(inner_lib, "finalizePythonInterpreter") : NULL;
+    if (fin) fin();
+}
+
 __attribute__((constructor)) static void nhfmu_load(void)
 {
     Dl_info info;
     char path[4096];
     if (dlsym(RTLD_DEFAULT, "Py_IsInitialized") == NULL) {
         /* no Python in the process: make libpython's symbols global for pythonfmu and numpy */
-        if (dlopen(NHFMU_LIBPYTHON, RTLD_NOW | RTLD_GLOBAL) == NULL) {
+        /* the embedded interpreter would guess its prefix from the host program (and may pick
+         * another Python's standard library): point it at the building interpreter's, unless the
+         * environment already says otherwise */
+        if (NHFMU_PYTHONHOME[0]) setenv("PYTHONHOME", NHFMU_PYTHONHOME, 0);
+        if ((own_python = dlopen(NHFMU_LIBPYTHON, RTLD_NOW | RTLD_GLOBAL)) == NULL) {
             snprintf(load_error, sizeof load_error, "cannot load %s: %s", NHFMU_LIBPYTHON, dlerror());
             return;
         }
@@ -72,6 +91,7 @@ __attribute__((constructor)) static void nhfmu_load(void)
     }
 #define RESOLVE(name) p_##name = (name##TYPE*)dlsym(inner_lib, #name);
     INNER_FUNCTIONS(RESOLVE)
+    atexit(inner_finalize);
 }
 
 typedef struct {
@@ -85,6 +105,16 @@ typedef struct {
     double last_successful_time;
 } Shim;
 
+/* pass a message on: as it is (most hosts, fmpy included, print it without formatting), or through
+ * "%s" when it contains a '%' that a formatting host would misread */
+static void host_log(const fmi2CallbackFunctions* f, fmi2String name, fmi2Status status, fmi2String category,
+                     fmi2String message)
+{
+    if (f == NULL || f->logger == NULL || message == NULL) return;
+    if (strchr(message, '%')) f->logger(f->componentEnvironment, name, status, category, "%s", message);
+    else f->logger(f->componentEnvironment, name, status, category, message);
+}
+
 static void shim_logger(fmi2ComponentEnvironment env, fmi2String instanceName, fmi2Status status,
                         fmi2String category, fmi2String message, ...)
 {
@@ -92,7 +122,7 @@ static void shim_logger(fmi2ComponentEnvironment env, fmi2String instanceName, f
     if ((int)status > s->worst) s->worst = (int)status;
     if (category != NULL && strcmp(category, "logTerminate") == 0) s->terminated = 1;
     if (s->host.logger != NULL && (status != fmi2OK || s->logging_on))
-        s->host.logger(s->host.componentEnvironment, instanceName, status, category, "%s", message);
+        host_log(&s->host, instanceName, status, category, message);
 }
 
 static fmi2Status merged(Shim* s, fmi2Status st)
@@ -100,6 +130,22 @@ static fmi2Status merged(Shim* s, fmi2Status st)
     if (st == fmi2OK && s->worst >= fmi2Error) return fmi2Error;
     if (st == fmi2OK && s->worst == fmi2Warning) return fmi2Warning;
     return st;
+}
+
+/* In a non-Python host, start the interpreter here (no signal handlers, GIL released) rather than
+ * letting pythonfmu do it: pythonfmu then leaves it alone and never runs Py_Finalize at unload,
+ * which with numpy/scipy loaded corrupts the heap at process exit (seen under valgrind). The
+ * interpreter lives until the process ends, as usual for embedded numpy. */
+static void ensure_python(void)
+{
+    if (own_python == NULL) return;
+    int (*is_init)(void) = (int (*)(void))dlsym(own_python, "Py_IsInitialized");
+    void (*init_ex)(int) = (void (*)(int))dlsym(own_python, "Py_InitializeEx");
+    void* (*save_thread)(void) = (void* (*)(void))dlsym(own_python, "PyEval_SaveThread");
+    if (is_init && init_ex && save_thread && !is_init()) {
+        init_ex(0);
+        save_thread();
+    }
 }
 
 const char* fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
@@ -110,11 +156,11 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2Boolean visible, fmi2Boolean loggingOn)
 {
     if (inner_lib == NULL || p_fmi2Instantiate == NULL) {
-        if (functions && functions->logger)
-            functions->logger(functions->componentEnvironment, instanceName, fmi2Fatal, "logStatusFatal",
-                              "%s", load_error[0] ? load_error : "pythonfmu binary not loaded");
+        host_log(functions, instanceName, fmi2Fatal, "logStatusFatal",
+                 load_error[0] ? load_error : "pythonfmu binary not loaded");
         return NULL;
     }
+    ensure_python();
     Shim* s = (Shim*)calloc(1, sizeof(Shim));
     if (s == NULL) return NULL;
     if (functions) s->host = *functions;

@@ -360,3 +360,20 @@ __all__ = [
     "ParameterSpec", "Parameters", "default_parameters", "dimensionless", "from_dimensionless", "scales",
     "Scales", "split_name", "tunable_replace",
 ]
+
+
+def parameters_table_markdown(N: int = 2) -> str:
+    """The parameter table of the README, generated from PARAMETER_SPECS."""
+    rows = ["| name | unit | default (N = %d) | allowed | tunable in the FMU | description |" % N,
+            "|---|---|---|---|---|---|"]
+    for spec in PARAMETER_SPECS:
+        name = f"`{spec.name}[i]`" if spec.per_bar else f"`{spec.name}`"
+        if spec.per_bar:
+            default = ", ".join(f"{spec.default_for(N, i):g}" for i in range(1, N + 1))
+        elif spec.kind == "choice":
+            default = f"{spec.default} (= {spec.choices.index(spec.default) + 1})"
+        else:
+            default = f"{spec.default:g}"
+        rows.append(f"| {name} | {spec.unit} | {default} | {spec.allowed} | {'yes' if spec.tunable else 'no'} "
+                    f"| {spec.description} |")
+    return "\n".join(rows)

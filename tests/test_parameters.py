@@ -50,3 +50,12 @@ def test_every_spec_has_unit_description_and_valid_default():
     for spec in PARAMETER_SPECS:
         assert spec.unit and spec.description
         spec.check(spec.default_for(3, 1))
+
+
+def test_readme_parameter_table_is_generated_from_the_description():
+    from pathlib import Path
+
+    from nhfmu.parameters import parameters_table_markdown
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    assert parameters_table_markdown(2) in readme

@@ -28,8 +28,10 @@ def analyze(params: Parameters) -> dict[str, Any]:
         "loading": params.loading,
         "flutter_load": _clean(loads.flutter),
         "divergence_load": _clean(loads.divergence),
+        "buckling_load": _clean(loads.buckling),
         "critical_control": {"name": control, "flutter": _clean(loads.flutter_control),
-                             "divergence": _clean(loads.divergence_control)},
+                             "divergence": _clean(loads.divergence_control),
+                             "buckling": _clean(loads.buckling_control)},
     }
     try:
         eq = equilibrium(params)
@@ -73,6 +75,9 @@ def summary_text(result: dict[str, Any]) -> str:
         f"  divergence load p_cr = {fmt(result['divergence_load'])}"
         + (f"   ({ctrl['name']} = {fmt(ctrl['divergence'])})" if ctrl["divergence"] is not None else ""),
     ]
+    if result["buckling_load"] is not None:
+        lines.append(f"  buckling (fold of the equilibria) p_cr = {fmt(result['buckling_load'])}   "
+                     f"({ctrl['name']} = {fmt(ctrl['buckling'])})")
     if result["equilibrium"] is None:
         lines.append(f"  equilibrium: {result.get('note')}")
     else:

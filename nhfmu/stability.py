@@ -176,6 +176,8 @@ class CriticalLoads:
     divergence: float | None
     flutter_control: float | None = None
     divergence_control: float | None = None
+    buckling: float | None = None  # beta0 != 0: the fold of the branch of equilibria (rho_m = 0)
+    buckling_control: float | None = None
 
 
 def _growth(lam):
@@ -301,12 +303,40 @@ def critical_loads(params: Parameters, load_max: float | None = None, scan: int 
             break
     flutter, divergence = found
     to_p = spectrum.reaction
+    fold = None if spectrum.straight else _fold(spectrum, scale)
     return CriticalLoads(
         None if flutter is None else float(to_p(flutter)),
         None if divergence is None else float(to_p(divergence)),
         None if flutter is None else _control_value(params, flutter, spectrum.straight),
         None if divergence is None else _control_value(params, divergence, spectrum.straight),
+        None if fold is None else float(to_p(fold)),
+        fold,
     )
+
+
+def _fold(spectrum: _Spectrum, scale: float, doublings: int = 12) -> float | None:
+    """Buckling for beta0 != 0: the load where the branch of equilibria followed from the
+    unloaded column turns back (a fold, where rho_m = det S^T (K + pG) S vanishes), by bisection
+    between the last load reached and the first one not reached. None if the branch goes on."""
+    lo, hi = 0.0, scale
+    while True:
+        try:
+            spectrum.equilibrium(hi)
+        except EquilibriumError:
+            break
+        lo, hi = hi, 2 * hi
+        if hi > scale * 2**doublings:
+            return None
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        try:
+            spectrum.equilibrium(mid)
+            lo = mid
+        except EquilibriumError:
+            hi = mid
+        if hi - lo <= 1e-10 * hi:
+            break
+    return float(lo)
 
 
 def _control_value(params: Parameters, s: float, straight: bool) -> float:

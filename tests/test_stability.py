@@ -126,3 +126,17 @@ def test_long_uniform_skate_column_tends_to_becks_column():
                               divergence=False).flutter
     assert 2 * load(40, 0.0) - load(20, 0.0) == pytest.approx(20.05, rel=3e-3)
     assert 2 * load(40, 1e-3) - load(20, 1e-3) == pytest.approx(10.94, rel=3e-3)
+
+
+def test_buckling_of_misaligned_constraints():
+    """beta0 != 0: the skate's branch of equilibria folds (rho_m = det S^T(K + pG)S -> 0 there, a
+    real eigenvalue through zero); the violin bow under a dead load never buckles (Sec. 4.1)."""
+    skate = default_parameters(constraint="skate", beta0=math.pi / 100)
+    loads = critical_loads(skate)
+    assert loads.buckling_control is not None and loads.buckling_control > 50
+    at = skate.replace(F=loads.buckling_control)
+    lin = linear_model(at, equilibrium(at))
+    assert abs(np.linalg.det(lin.reduced()[2])) < 1e-4 * math.prod(skate.k)
+    assert np.min(np.abs(lin.eigenvalues())) < 1e-6
+    assert critical_loads(default_parameters(constraint="violin", beta0=math.pi / 100)).buckling is None
+    assert critical_loads(default_parameters()).buckling is None

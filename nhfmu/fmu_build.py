@@ -184,6 +184,8 @@ def build_fmu(N: int = 2, out: str | Path = "fmus") -> Path:
         # rewrite the archive: completed modelDescription, the C layer in front of pythonfmu's binary
         with zipfile.ZipFile(raw) as src, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as dst:
             for item in src.infolist():
+                if item.filename.startswith("binaries/") and not item.filename.startswith("binaries/linux64/"):
+                    continue  # the FMU refers to this machine's Python: no other platform can run it
                 data = src.read(item.filename)
                 if item.filename == "modelDescription.xml":
                     data = complete_model_description(data, N)

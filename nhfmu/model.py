@@ -133,7 +133,7 @@ class Column:
     def potential_gradient(self, q):
         theta, X = q[: self.N], q[self.N]
         p = self.params
-        load = p.K * (X - p.Delta) if self.spring else -p.F + 0.0 * X
+        load = p.K * (X - p.Delta) if self.spring else -p.F + 0.0 * X  # 0 X keeps a complex dtype
         return np.append(self.hinge_stiffness @ theta, load)
 
     def stiffness_matrix(self):

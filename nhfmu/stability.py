@@ -345,7 +345,7 @@ def _control_value(params: Parameters, s: float, straight: bool) -> float:
         return float(s)
     if params.loading == "dead":
         return float(s)
-    return float(s / params.K + 0.0)  # p = K (Delta - X^QS) with X^QS = 0
+    return float(s / params.K)  # p = K (Delta - X^QS) with X^QS = 0
 
 
 def flutter_load(params: Parameters, **options) -> float | None:

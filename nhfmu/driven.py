@@ -1,0 +1,313 @@
+"""The driven column of Sec. 6 (locomotion, Eq. 96): bar rotations imposed, the block's X free.
+
+The rotations theta(t) are prescribed (with their rates omega and accelerations alpha); what is
+left of the column of ``nhfmu.model.Column`` is its block coordinate X:
+
+* the non-holonomic constraint a(q) . qdot = 0 gives the block velocity
+  ``Xdot = -(a_theta . omega) / a_X`` (``Column.block_velocity``): a pure kinematic relation, in
+  which no mass, stiffness or damping of the column appears (the paper's claim that the driven
+  column moves like the free one, whatever its own properties);
+* its time derivative gives ``Xddot = -(a_theta . alpha + qdot^T G qdot) / a_X``;
+* the X-row of the Lagrange equations M qddot + h + C qdot + grad V + p a = Q_in gives the reaction
+  ``p``, and the theta-rows the generalized forces Q_act the actuators must supply to impose the
+  rotations (and from them the hinge torques).
+
+The right-hand side R = Q_in - h - C qdot - grad V of the Lagrange equations is taken from
+``Column.accelerations``, which solves the bordered system [M a; a^T 0][qddot_f; p_f] = [R; .]
+of the free column: R = M qddot_f + p_f a. So the driven column has no equations of its own.
+
+``DrivenSimulation`` advances X and the energy ledger over communication steps (classical RK4 on
+the prescribed motion), as the ``NonholonomicDriven`` FMU drives it. Within a communication step
+the prescribed motion is the Hermite polynomial through the last ``hold_samples`` input samples
+(values and rates) extrapolated forward: the FMU only sees its inputs at communication points.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .model import Column, SingularConstraintError
+from .parameters import PARAMETER_SPECS, ParameterError, Parameters, ParameterSpec, tunable_replace
+from .simulation import START, FmuVariable, SimulationError, _per_bar_text
+
+
+@dataclass(frozen=True)
+class DrivenState:
+    """Everything at one instant of the driven column."""
+
+    qdot: np.ndarray  # [omega, Xdot]
+    qddot: np.ndarray  # [alpha, Xddot]
+    p: float  # reaction of the constraint
+    Q_act: np.ndarray  # generalized forces of the actuators on the theta coordinates
+    torque: np.ndarray  # the hinge torques that realize Q_act (torque[i] turns bar i against bar i-1)
+    E_kin: float
+    E_pot: float
+    dissipation: float  # power taken out by the viscous sources
+    power_in: float  # power of the actuators and of F_in
+
+
+class DrivenColumn:
+    """The column of ``params`` with its rotations imposed (see the module docstring)."""
+
+    def __init__(self, params: Parameters):
+        self.params = params
+        self.column = Column(params)
+        self.N = params.N
+
+    def block_velocity(self, theta, X, omega) -> float:
+        return float(self.column.block_velocity(np.append(theta, X), np.asarray(omega, float)))
+
+    def evaluate(self, theta, X, omega, alpha, F_in: float = 0.0) -> DrivenState:
+        col, N = self.column, self.N
+        q = np.append(np.asarray(theta, float), float(X))
+        omega = np.asarray(omega, float)
+        alpha = np.asarray(alpha, float)
+        a = col.constraint_vector(q)
+        Xdot = col.block_velocity(q, omega)
+        qdot = np.append(omega, Xdot)
+        Xddot = -(a[:N] @ alpha + qdot @ col.constraint_gradient(q) @ qdot) / a[N]
+        qddot = np.append(alpha, Xddot)
+        Q_in = col.generalized_input(F_in)
+        qddot_f, p_f = col.accelerations(q, qdot, Q_in)
+        M = col.inertia.matrix(q[:N])
+        R = M @ qddot_f + p_f * a  # = Q_in - h - C qdot - grad V
+        Mq = M @ qddot
+        p = (R[N] - Mq[N]) / a[N]
+        Q_act = Mq[:N] + p * a[:N] - R[:N]
+        torque = np.cumsum(Q_act[::-1])[::-1]  # Q_act = torque - shift(torque), as Column.generalized_input
+        return DrivenState(qdot, qddot, float(p), Q_act, torque, float(col.kinetic_energy(q, qdot)),
+                           float(col.potential_energy(q)), float(col.dissipation_power(q, qdot)),
+                           float(Q_act @ omega + F_in * Xdot))
+
+    def tip(self, theta, X):
+        return self.column.tip(np.append(np.asarray(theta, float), float(X)))
+
+
+class InputHold:
+    """The prescribed motion between communication points: the Hermite polynomial (values and
+    rates) through the last ``samples`` input samples, evaluated at or beyond the last one.
+
+    samples = 1: theta + omega (t - t_k) (alpha = 0); 2: cubic; 3: quintic Hermite."""
+
+    def __init__(self, N: int, samples: int = 3):
+        self.N, self.samples = N, int(samples)
+        self.t: list[float] = []
+        self.theta: list[np.ndarray] = []
+        self.omega: list[np.ndarray] = []
+        self._coef = None
+
+    def push(self, t: float, theta, omega) -> None:
+        """Record the inputs at time t (replacing a sample at the same time)."""
+        theta, omega = np.array(theta, float), np.array(omega, float)
+        if self.t and abs(t - self.t[-1]) <= 1e-12 * max(1.0, abs(t)):
+            self.theta[-1], self.omega[-1] = theta, omega
+        else:
+            if self.t and t < self.t[-1]:
+                self.t, self.theta, self.omega = [], [], []  # back in time (a restart): forget the history
+            self.t.append(float(t))
+            self.theta.append(theta)
+            self.omega.append(omega)
+            del self.t[:-self.samples], self.theta[:-self.samples], self.omega[:-self.samples]
+        self._coef = None
+
+    def _fit(self):
+        t_last = self.t[-1]
+        m = len(self.t)
+        scale = (t_last - self.t[0]) / (m - 1) if m > 1 else 1.0
+        s = [(tk - t_last) / scale for tk in self.t]
+        n = 2 * m
+        A = np.zeros((n, n))
+        rhs = np.zeros((n, self.N))
+        powers = np.arange(n)
+        for k, sk in enumerate(s):
+            A[2 * k] = sk ** powers
+            A[2 * k + 1, 1:] = powers[1:] * sk ** (powers[1:] - 1)
+            rhs[2 * k] = self.theta[k]
+            rhs[2 * k + 1] = self.omega[k] * scale
+        self._coef = (t_last, scale, np.linalg.solve(A, rhs))
+
+    def __call__(self, t: float):
+        """(theta, omega, alpha) of the prescribed motion at t."""
+        if not self.t:
+            raise SimulationError("no input sample recorded")
+        if self._coef is None:
+            self._fit()
+        t_last, scale, c = self._coef
+        s = (t - t_last) / scale
+        n = len(c)
+        j = np.arange(n)
+        sp = s ** j
+        theta = sp @ c
+        d1 = np.zeros(n)
+        d1[1:] = j[1:] * sp[:-1]
+        d2 = np.zeros(n)
+        d2[2:] = j[2:] * (j[2:] - 1) * sp[:-2]
+        return theta, (d1 @ c) / scale, (d2 @ c) / scale**2
+
+    def copy(self) -> "InputHold":
+        other = InputHold(self.N, self.samples)
+        other.t, other.theta, other.omega = list(self.t), [x.copy() for x in self.theta], [x.copy() for x in self.omega]
+        return other
+
+
+# --- the FMU-only parameters of the driven column ---------------------------------------------
+DRIVEN_START_SPECS: tuple[ParameterSpec, ...] = (
+    START["X_start"],
+    ParameterSpec("hold_samples", "integer", "1", "number of input samples (theta_in, omega_in at the last "
+                  "communication points) whose Hermite polynomial prescribes the motion within a step: "
+                  "1 linear, 2 cubic, 3 quintic", 3, minimum=1),
+    ParameterSpec("substeps", "integer", "1", "classical RK4 steps per communication step", 2, minimum=1),
+)
+DRIVEN_START = {spec.name: spec for spec in DRIVEN_START_SPECS}
+
+#: inputs: (name, unit, description, per bar)
+DRIVEN_INPUTS = (
+    ("F_in", "N", "force on the block added to the load (positive compresses the column)", False),
+    ("theta_in", "rad", "imposed rotation of bar i", True),
+    ("omega_in", "rad/s", "imposed rotation rate of bar i", True),
+)
+#: outputs: (name, unit, description, per bar)
+DRIVEN_OUTPUTS = (
+    ("X", "m", "position of the sliding block (the free coordinate)", False),
+    ("Xdot", "m/s", "velocity of the sliding block (from the constraint)", False),
+    ("p", "N", "reaction of the non-holonomic constraint (its Lagrange multiplier)", False),
+    ("torque", "N.m", "actuator torque at hinge i that imposes the rotations", True),
+    ("xL", "m", "x coordinate of the tip (the constrained end)", False),
+    ("yL", "m", "y coordinate of the tip (the constrained end)", False),
+    ("E_kin", "J", "kinetic energy", False),
+    ("E_pot", "J", "potential energy (hinge springs and load)", False),
+    ("E_diss", "J", "energy dissipated by the viscous sources since the start", False),
+    ("W_in", "J", "work done by the actuators and F_in since the start", False),
+)
+
+
+def driven_fmu_variables(N: int) -> list[FmuVariable]:
+    """The driven FMU's variables for N bars: the physical parameters of PARAMETER_SPECS, the
+    FMU-only ones above, the inputs and the outputs (value-reference order)."""
+    from .parameters import default_parameters
+
+    defaults = default_parameters(N).flat()
+    out: list[FmuVariable] = []
+    for spec in PARAMETER_SPECS[1:] + DRIVEN_START_SPECS:
+        typ = "Real" if spec.kind == "real" else "Integer"
+        names = [(f"{spec.name}[{i}]", i) for i in range(1, N + 1)] if spec.per_bar else [(spec.name, None)]
+        for name, i in names:
+            if name in defaults:
+                v = defaults[name]
+                start = spec.choices.index(v) + 1 if spec.kind == "choice" else v
+            else:
+                start = spec.default_for(N, i)
+            desc = _per_bar_text(spec.description, i) if i else spec.description
+            out.append(FmuVariable(name, typ, "parameter", "tunable" if spec.tunable else "fixed",
+                                   spec.unit if typ == "Real" else None, f"{desc} (allowed: {spec.allowed})",
+                                   start, spec, spec.name, i))
+    for group, causality in ((DRIVEN_INPUTS, "input"), (DRIVEN_OUTPUTS, "output")):
+        for base, unit, desc, per_bar in group:
+            names = [(f"{base}[{i}]", i) for i in range(1, N + 1)] if per_bar else [(base, None)]
+            for name, i in names:
+                out.append(FmuVariable(name, "Real", causality, "continuous", unit,
+                                       _per_bar_text(desc, i) if i else desc,
+                                       0.0 if causality == "input" else None, None, base, i))
+    out.append(FmuVariable("N", "Integer", "local", "constant", None,
+                           "number of rigid bars (structural: fixed by the build, one FMU per N)", N, None, "N"))
+    return out
+
+
+class DrivenSimulation:
+    """X and the energy ledger of the driven column over communication steps.
+
+    ``set_inputs(theta, omega, F_in)`` records the prescribed motion at the communication time,
+    ``advance(t_end)`` integrates z = [X, E_diss, W_in] with ``substeps`` RK4 steps on the hold
+    polynomial, ``outputs()`` evaluates everything at the communication time."""
+
+    def __init__(self, params: Parameters, X0: float = 0.0, t0: float = 0.0, hold_samples: int = 3,
+                 substeps: int = 2):
+        self.N = params.N
+        self.set_model(params)
+        self.hold = InputHold(self.N, hold_samples)
+        self.substeps = int(substeps)
+        self.time = float(t0)
+        self.z = np.array([float(X0), 0.0, 0.0])
+        self.F_in = 0.0
+        self.hold.push(self.time, np.zeros(self.N), np.zeros(self.N))
+
+    def set_model(self, params: Parameters):
+        self.params = params
+        self.driven = DrivenColumn(params)
+
+    def set_parameters(self, changes: dict) -> None:
+        """Change tunable parameters (validated; ParameterError for a fixed or invalid one)."""
+        params = self.params
+        for name, value in changes.items():
+            params = tunable_replace(params, name, value)
+        if params != self.params:
+            self.set_model(params)
+
+    def set_inputs(self, theta, omega, F_in: float = 0.0) -> None:
+        values = list(theta) + list(omega) + [F_in]
+        if not all(math.isfinite(float(v)) for v in values):
+            raise ParameterError("theta_in/omega_in/F_in", values, "finite input values")
+        self.hold.push(self.time, theta, omega)
+        self.F_in = float(F_in)
+
+    def _rate(self, t, z):
+        theta, omega, alpha = self.hold(t)
+        st = self.driven.evaluate(theta, z[0], omega, alpha, self.F_in)
+        return np.array([st.qdot[-1], st.dissipation, st.power_in])
+
+    def advance(self, t_end: float) -> None:
+        t_end = float(t_end)
+        if not t_end >= self.time:
+            raise SimulationError(f"cannot go back in time from {self.time!r} to {t_end!r}")
+        n = self.substeps
+        h = (t_end - self.time) / n
+        t, z = self.time, self.z
+        try:
+            for _ in range(n):
+                k1 = self._rate(t, z)
+                k2 = self._rate(t + h / 2, z + h / 2 * k1)
+                k3 = self._rate(t + h / 2, z + h / 2 * k2)
+                k4 = self._rate(t + h, z + h * k3)
+                z = z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+                t += h
+        except SingularConstraintError as exc:
+            raise SimulationError(f"at t = {t:.9g} s: {exc}") from None
+        if not np.all(np.isfinite(z)):
+            raise SimulationError(f"non-finite state at t = {t_end:.9g} s")
+        self.time, self.z = t_end, z
+
+    def outputs(self) -> dict:
+        """The outputs at the communication time (the prescribed motion from the hold there)."""
+        theta, omega, alpha = self.hold(self.time)
+        try:
+            st = self.driven.evaluate(theta, self.z[0], omega, alpha, self.F_in)
+        except SingularConstraintError as exc:
+            raise SimulationError(str(exc)) from None
+        xL, yL = self.driven.tip(theta, self.z[0])
+        return {"X": float(self.z[0]), "Xdot": float(st.qdot[-1]), "p": st.p, "torque": list(st.torque),
+                "xL": float(xL), "yL": float(yL), "E_kin": st.E_kin, "E_pot": st.E_pot,
+                "E_diss": float(self.z[1]), "W_in": float(self.z[2])}
+
+    def outputs_flat(self) -> list:
+        out = self.outputs()
+        flat = []
+        for base, _, _, per_bar in DRIVEN_OUTPUTS:
+            flat.extend(out[base] if per_bar else [out[base]])
+        return flat
+
+    def get_state(self) -> dict:
+        return {"params": self.params, "hold": self.hold.copy(), "time": self.time, "z": self.z.copy(),
+                "F_in": self.F_in, "substeps": self.substeps}
+
+    def set_state(self, state: dict) -> None:
+        if state["params"] != self.params:
+            self.set_model(state["params"])
+        self.hold = state["hold"].copy()
+        self.time, self.z, self.F_in = state["time"], state["z"].copy(), state["F_in"]
+        self.substeps = state["substeps"]
+
+
+__all__ = ["DrivenColumn", "DrivenSimulation", "DrivenState", "InputHold", "driven_fmu_variables",
+           "DRIVEN_INPUTS", "DRIVEN_OUTPUTS", "DRIVEN_START_SPECS"]

@@ -210,7 +210,8 @@ class NonholonomicColumn(Fmi2Slave):
         flat = ", ".join(f"{k} = {v}" for k, v in p.flat().items())
         starts = ", ".join(f"{v.name} = {self._val[vr]}" for vr, v in enumerate(self._info)
                            if v.base in _sim.START)
-        self.log(f"initialized {self.modelName}: {flat}; {starts}")
+        here = os.path.dirname(os.path.dirname(os.path.abspath(_sim.__file__)))
+        self.log(f"initialized {self.modelName}: {flat}; {starts} (nhfmu from {here})")
 
     def do_step(self, current_time, step_size):
         sim = self._sim

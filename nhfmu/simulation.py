@@ -335,6 +335,10 @@ class Simulation:
 
     # --- stepping ------------------------------------------------------------------------
     def _step(self):
+        with np.errstate(all="ignore"):  # overflow shows as a non-finite error norm: the step is rejected
+            self._step_impl()
+
+    def _step_impl(self):
         t, z, f = self.t, self.z, self.f
         rtol, atol = self.rtol, self.atol
         min_step = 10 * abs(np.nextafter(t, np.inf) - t)

@@ -44,7 +44,7 @@ int main(int argc, char** argv)
     for (char* tok = strtok(list, ","); tok && nvr < 256; tok = strtok(NULL, ",")) vrs[nvr++] = (fmi2ValueReference)atoi(tok);
     snprintf(uri, sizeof uri, "file://%s/resources", dir);
     fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
-    fmi2Component c = fmi2Instantiate("c_host", fmi2CoSimulation, argv[3], uri, &cb, fmi2False, fmi2False);
+    fmi2Component c = fmi2Instantiate("c_host", fmi2CoSimulation, argv[3], uri, &cb, fmi2False, fmi2True);
     if (!c) { fprintf(stderr, "fmi2Instantiate failed\n"); return 3; }
     if (fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2True, stop) > fmi2Warning) return 4;
     if (fmi2EnterInitializationMode(c) > fmi2Warning) return 4;

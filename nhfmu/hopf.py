@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .model import Column
+from .model import Column, x_is_cyclic
 from .parameters import Parameters
 from .stability import critical_loads, equilibrium
 
@@ -47,12 +47,6 @@ class HopfPoint:
         |z|^2 = -Re(lambda)'(F - F_cr) / (l1 w0), amplitude_j = 2 |q_j| |z|."""
         r2 = -self.crossing_speed * (F - self.F) / (self.lyapunov * self.omega)
         return 2.0 * np.abs(self.q) * math.sqrt(r2) if r2 > 0 else np.full(len(self.q), np.nan)
-
-
-def reduced_field_applicable(params: Parameters) -> bool:
-    """X is cyclic (and f on [theta, thetadot] is exact) for dead loading with a skate, or a violin
-    bow at beta0 = 0 (its a(q) depends on X otherwise)."""
-    return params.loading == "dead" and (params.constraint == "skate" or params.beta0 == 0.0)
 
 
 def jacobian(column: Column, x0) -> np.ndarray:
@@ -121,7 +115,7 @@ def first_lyapunov(column: Column, x0, J=None):
 def hopf_point(params: Parameters, F_cr: float | None = None) -> HopfPoint | None:
     """The Hopf analysis at the flutter load (dead loading where X is cyclic), or None where it
     does not apply (spring loading, no flutter, or no damping: the paper excludes Hopf there)."""
-    if not reduced_field_applicable(params):
+    if not x_is_cyclic(params):  # f on [theta, thetadot] is exact only then
         return None
     if F_cr is None:
         loads = critical_loads(params, divergence=False)

@@ -30,6 +30,12 @@ from .parameters import Parameters
 _GAUSS = (0.5 - 0.5 / np.sqrt(3.0), 0.5 + 0.5 / np.sqrt(3.0))
 
 
+def x_is_cyclic(params: Parameters) -> bool:
+    """X enters neither V's Hessian nor a(q): dead loading with a skate (any beta0), or with a
+    violin bow at beta0 = 0 (its a_N carries (L - X) sin beta0 otherwise)."""
+    return params.loading == "dead" and (params.constraint == "skate" or params.beta0 == 0.0)
+
+
 class SingularConstraintError(RuntimeError):
     """The constraint cannot be solved for Xdot (the skate stands across the block's guide)."""
 

@@ -41,18 +41,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .model import Column
+from .model import Column, x_is_cyclic
 from .parameters import SPECS, Parameters
 from .stability import Equilibrium, equilibrium as _equilibrium, linear_model
 
 FORMAT = "nhfmu-statespace"
 FORMAT_VERSION = 1
 SUFFIXES = (".npz", ".mat", ".json")
-
-
-def x_is_cyclic(params: Parameters) -> bool:
-    """True when X enters neither K + p0 G nor w (dead loading; skate, or violin with beta0 = 0)."""
-    return params.loading == "dead" and (params.constraint == "skate" or params.beta0 == 0.0)
 
 
 def signal_names(N: int, keep_X: bool) -> tuple[list[str], list[str], list[str]]:

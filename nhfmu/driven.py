@@ -12,9 +12,10 @@ left of the column of ``nhfmu.model.Column`` is its block coordinate X:
   ``p``, and the theta-rows the generalized forces Q_act the actuators must supply to impose the
   rotations (and from them the hinge torques).
 
-The right-hand side R = Q_in - h - C qdot - grad V of the Lagrange equations is taken from
-``Column.accelerations``, which solves the bordered system [M a; a^T 0][qddot_f; p_f] = [R; .]
-of the free column: R = M qddot_f + p_f a. So the driven column has no equations of its own.
+The inertia M(q), damping C(q), potential V and constraint a(q) are those of ``Column``; only the
+velocity terms h of the Lagrange equations are spelled out again (``lagrange_rhs``), checked in the
+tests against the free column's ``Column.accelerations``. Fed with the free column's own motion,
+the driven column returns the free column's reaction and zero actuator forces.
 
 ``DrivenSimulation`` advances X and the energy ledger over communication steps (classical RK4 on
 the prescribed motion), as the ``NonholonomicDriven`` FMU drives it. Within a communication step
@@ -59,30 +60,64 @@ class DrivenColumn:
     def block_velocity(self, theta, X, omega) -> float:
         return float(self.column.block_velocity(np.append(theta, X), np.asarray(omega, float)))
 
+    def lagrange_rhs(self, q, qdot, M=None, C=None, F_in: float = 0.0) -> np.ndarray:
+        """R = Q_in - h(q, qdot) - C qdot - grad V of the Lagrange equations M qddot + p a = R + Q_act,
+        with the inertia, damping and potential of ``Column`` and its velocity terms
+        h_theta_k = sum_j mu_kj sin(theta_k - theta_j) omega_j^2, h_X = -sum_j s_j cos(theta_j) omega_j^2
+        (the same as ``Column.accelerations``; the tests check R against it)."""
+        col, N = self.column, self.N
+        theta, omega = q[:N], qdot[:N]
+        C = col.damping.matrix(theta) if C is None else C
+        w2 = omega * omega
+        R = -(C @ qdot) - col.potential_gradient(q)
+        R[:N] -= (col.inertia.mu * np.sin(theta[:, None] - theta[None, :])) @ w2
+        R[N] += col.inertia.s @ (np.cos(theta) * w2) + F_in
+        return R
+
     def evaluate(self, theta, X, omega, alpha, F_in: float = 0.0) -> DrivenState:
         col, N = self.column, self.N
         q = np.append(np.asarray(theta, float), float(X))
         omega = np.asarray(omega, float)
         alpha = np.asarray(alpha, float)
         a = col.constraint_vector(q)
-        Xdot = col.block_velocity(q, omega)
+        if abs(a[N]) < 1e-9 * np.abs(a).max():
+            col.block_velocity(q, omega)  # raises SingularConstraintError with the explanation
+        Xdot = -(a[:N] @ omega) / a[N]
         qdot = np.append(omega, Xdot)
         Xddot = -(a[:N] @ alpha + qdot @ col.constraint_gradient(q) @ qdot) / a[N]
         qddot = np.append(alpha, Xddot)
-        Q_in = col.generalized_input(F_in)
-        qddot_f, p_f = col.accelerations(q, qdot, Q_in)
         M = col.inertia.matrix(q[:N])
-        R = M @ qddot_f + p_f * a  # = Q_in - h - C qdot - grad V
+        C = col.damping.matrix(q[:N])
+        R = self.lagrange_rhs(q, qdot, M, C, F_in)
         Mq = M @ qddot
         p = (R[N] - Mq[N]) / a[N]
         Q_act = Mq[:N] + p * a[:N] - R[:N]
         torque = np.cumsum(Q_act[::-1])[::-1]  # Q_act = torque - shift(torque), as Column.generalized_input
-        return DrivenState(qdot, qddot, float(p), Q_act, torque, float(col.kinetic_energy(q, qdot)),
-                           float(col.potential_energy(q)), float(col.dissipation_power(q, qdot)),
+        return DrivenState(qdot, qddot, float(p), Q_act, torque, float(0.5 * qdot @ M @ qdot),
+                           float(col.potential_energy(q)), float(qdot @ C @ qdot),
                            float(Q_act @ omega + F_in * Xdot))
 
     def tip(self, theta, X):
         return self.column.tip(np.append(np.asarray(theta, float), float(X)))
+
+
+_HERMITE_CACHE: dict = {}
+
+
+def _hermite_inverse(s: tuple) -> np.ndarray:
+    """Inverse of the confluent Vandermonde matrix (values and first derivatives at the nodes s)."""
+    inv = _HERMITE_CACHE.get(s)
+    if inv is None:
+        n = 2 * len(s)
+        A = np.zeros((n, n))
+        powers = np.arange(n)
+        for k, sk in enumerate(s):
+            A[2 * k] = sk ** powers
+            A[2 * k + 1, 1:] = powers[1:] * sk ** (powers[1:] - 1)
+        inv = _HERMITE_CACHE[s] = np.linalg.inv(A)
+        if len(_HERMITE_CACHE) > 64:
+            _HERMITE_CACHE.pop(next(iter(_HERMITE_CACHE)))
+    return inv
 
 
 class InputHold:
@@ -117,16 +152,10 @@ class InputHold:
         m = len(self.t)
         scale = (t_last - self.t[0]) / (m - 1) if m > 1 else 1.0
         s = [(tk - t_last) / scale for tk in self.t]
-        n = 2 * m
-        A = np.zeros((n, n))
-        rhs = np.zeros((n, self.N))
-        powers = np.arange(n)
-        for k, sk in enumerate(s):
-            A[2 * k] = sk ** powers
-            A[2 * k + 1, 1:] = powers[1:] * sk ** (powers[1:] - 1)
-            rhs[2 * k] = self.theta[k]
-            rhs[2 * k + 1] = self.omega[k] * scale
-        self._coef = (t_last, scale, np.linalg.solve(A, rhs))
+        rhs = np.empty((2 * m, self.N))
+        rhs[0::2] = self.theta
+        rhs[1::2] = np.asarray(self.omega) * scale
+        self._coef = (t_last, scale, _hermite_inverse(tuple(round(x, 9) for x in s)) @ rhs)
 
     def __call__(self, t: float):
         """(theta, omega, alpha) of the prescribed motion at t."""

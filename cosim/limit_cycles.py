@@ -1,0 +1,162 @@
+"""Scenario 1 (paper Fig. RZcycles): limit cycles of the double pendulum under a dead load.
+
+xi^ = [1/2, 15, 15, 50], c_i = 1.5, F = 1.1 F_cr (F_cr = 76.338), theta(0) = 0, thetadot(0) = 0.01,
+'skate' and 'violin bow'. Both run through the NonholonomicColumn FMU with fmpy.simulate_fmu.
+
+Checks: the orbit is periodic (Poincare return map on omega_1 = 0 upwards), the block's mean velocity
+over each of the last periods is constant, skate and violin bow reach different cycles at the same
+critical load, and the energy ledger closes.
+
+    python cosim/limit_cycles.py [--out DIR] [--short]
+"""
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+try:
+    from . import common
+except ImportError:  # run as a script
+    import common
+
+OUTPUTS = ["theta[1]", "theta[2]", "omega[1]", "omega[2]", "X", "Xdot", "p", "xL", "yL",
+           "E_kin", "E_pot", "E_diss", "W_in"]
+CONSTRAINTS = ("skate", "violin")
+LABEL = {"skate": "'skate'", "violin": "'violin bow'"}
+
+
+def headline(constraint: str):
+    from nhfmu.parameters import from_dimensionless
+    from nhfmu.stability import critical_loads
+
+    base = from_dimensionless([0.5, 15, 15, 50], c=[0, 0, 1.5, 0], N=2, constraint=constraint)
+    F_cr = critical_loads(base, divergence=False).flutter_control
+    return base.replace(F=1.1 * F_cr), F_cr
+
+
+def run_case(constraint: str, stop_time: float, fmu_dir=None, progress: bool = True) -> dict:
+    """One constraint through the FMU; the run and its measured cycle."""
+    params, F_cr = headline(constraint)
+    fmu = common.ensure_fmu("column", 2, fmu_dir)
+    res = common.simulate(fmu, stop_time, common.fmu_start_values(params, theta_start=[0, 0],
+                                                                  omega_start=[0.01, 0.01]),
+                          OUTPUTS, desc=f"limit cycle, {constraint}", progress=progress)
+    t = res["time"]
+    states = np.column_stack([res[n] for n in OUTPUTS[:4]])
+    rm = common.return_map(t, states, res["omega[1]"], last=5)
+    v = common.mean_velocities(t, res["X"], rm["times"])
+    last = v[-5:]
+    tail = t >= rm["times"][-2]
+    return {
+        "params": params, "F_cr": F_cr, "res": res, "return_map": rm,
+        "period": rm["period"], "return_residual": rm["residual"],
+        "mean_velocity": float(np.mean(last)),
+        "mean_velocity_spread": float(np.ptp(last) / abs(np.mean(last))),
+        "mean_velocities": v,
+        "amplitudes": 0.5 * np.ptp(states[tail], axis=0),
+        "ledger": common.ledger(res),
+    }
+
+
+def plot(cases: dict, out) -> list:
+    fig, axes = common.figure(2, 4, figsize=(17, 7.5))
+    for row, (constraint, c) in enumerate(cases.items()):
+        res, t, rm = c["res"], c["res"]["time"], c["return_map"]
+        cycle = t >= rm["times"][-2]
+        ax = axes[row, 0]
+        ax.plot(t, res["X"], color=common.COLORS[constraint], lw=1.2, label=r"block $\chi = X/L$")
+        t1 = rm["times"][-6]
+        X1 = np.interp(t1, t, res["X"])
+        ax.plot(t, X1 + c["mean_velocity"] * (t - t1), "k--", lw=0.9,
+                label=f"mean velocity {c['mean_velocity']:.5f} m/s")
+        ax.set_xlabel("time t [s]")
+        ax.set_ylabel(r"block position $X$ [m]")
+        ax.set_title(f"{LABEL[constraint]}: F = 1.1 F_cr = {c['params'].F:.4f} N")
+        ax.legend(fontsize=8)
+        for j in (0, 1):
+            ax = axes[row, 1 + j]
+            ax.plot(res[f"theta[{j + 1}]"], res[f"omega[{j + 1}]"], color="0.7", lw=0.5, label="transient")
+            ax.plot(res[f"theta[{j + 1}]"][cycle], res[f"omega[{j + 1}]"][cycle], color="navy", lw=2,
+                    label=f"limit cycle (period {c['period']:.4f} s)")
+            ax.plot(rm["points"][-1, j], rm["points"][-1, 2 + j], "o", color="tab:orange", ms=5,
+                    label=r"return-map point ($\dot\theta_1 = 0$)")
+            ax.set_xlabel(rf"$\theta_{j + 1}$ [rad]")
+            ax.set_ylabel(rf"$\dot\theta_{j + 1}$ [rad/s]")
+            ax.set_title(rf"phase portrait of bar {j + 1}")
+            ax.legend(fontsize=7, loc="best", framealpha=0.6)
+        ax = axes[row, 3]
+        window = t >= rm["times"][-4]
+        ax.plot(res["xL"][window], res["yL"][window], color=common.COLORS[constraint], lw=1.2)
+        ax.set_xlabel(r"tip $x_L$ [m]")
+        ax.set_ylabel(r"tip $y_L$ [m]")
+        ax.set_title("trajectory of the tip (last 3 periods)")
+        for ax in axes[row]:
+            ax.grid(alpha=0.3)
+    paths = [common.save(fig, out / "limit_cycles.png")]
+    fig, axes = common.figure(1, 2, figsize=(13, 4.5))
+    for ax, (constraint, c) in zip(axes, cases.items()):
+        common.plot_ledger(ax, c["res"]["time"], c["res"], f"energy ledger, {LABEL[constraint]}")
+    paths.append(common.save(fig, out / "limit_cycles_energy.png"))
+    return paths
+
+
+def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, constraints=CONSTRAINTS,
+        plots: bool = True) -> dict:
+    out = common.out_dir(out)
+    stop = 200.0 if short else 300.0
+    cases = {c: run_case(c, stop, fmu_dir, progress) for c in constraints}
+    for constraint, c in cases.items():
+        res = c["res"]
+        common.write_csv(out / f"limit_cycles_{constraint}.csv", {k: res[k] for k in ["time"] + OUTPUTS})
+    figures = plot(cases, out) if plots else []
+    summary = {}
+    for constraint, c in cases.items():
+        summary[constraint] = {
+            "F_cr": c["F_cr"], "F": c["params"].F, "period": c["period"],
+            "return_residual": c["return_residual"], "mean_velocity": c["mean_velocity"],
+            "mean_velocity_spread": c["mean_velocity_spread"],
+            "amplitudes": [float(a) for a in c["amplitudes"]], "ledger_closure": c["ledger"]["closure"],
+        }
+    if len(cases) == 2:
+        s, v = summary["skate"], summary["violin"]
+        summary["same_critical_load"] = abs(s["F_cr"] - v["F_cr"]) / s["F_cr"]
+        summary["cycle_difference"] = float(np.max(np.abs(np.subtract(s["amplitudes"], v["amplitudes"])))
+                                            / np.max(s["amplitudes"]))
+    summary["figures"] = [str(p) for p in figures]
+    summary["cases"] = cases
+    return summary
+
+
+def print_summary(summary: dict) -> None:
+    for constraint in CONSTRAINTS:
+        if constraint not in summary:
+            continue
+        s = summary[constraint]
+        common.report(f"limit cycle, {LABEL[constraint]} (F = {s['F']:.6f} N = 1.1 x {s['F_cr']:.6f} N)", {
+            "period [s]": s["period"],
+            "return-map residual (last 5 returns)": s["return_residual"],
+            "mean block velocity [m/s]": s["mean_velocity"],
+            "its relative spread (last 5 periods)": s["mean_velocity_spread"],
+            "half peak-to-peak theta1, theta2 [rad]": ", ".join(f"{a:.4f}" for a in s["amplitudes"][:2]),
+            "energy ledger closure": s["ledger_closure"],
+        })
+    if "cycle_difference" in summary:
+        common.report("skate vs violin bow", {
+            "relative difference of F_cr": summary["same_critical_load"],
+            "relative difference of the cycles' amplitudes": summary["cycle_difference"],
+        })
+    for f in summary["figures"]:
+        print(f"  figure: {f}")
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default=None, help="output folder (default cosim/output)")
+    parser.add_argument("--short", action="store_true", help="shorter run (as the tests)")
+    args = parser.parse_args(argv)
+    print_summary(run(args.out, args.short))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,125 @@
+"""Scenario 2 (paper Fig. defspring): spring loading makes the flutter oscillation decay.
+
+N = 3, xi- = [1/2, 1, 0, 10], K~ = 40, Delta~ = 0.2, c~_i = 0.2, 'skate', theta_i(0) = 1e-7,
+thetadot_i(0) = 0, through the NonholonomicColumn_N3 FMU with fmpy.simulate_fmu. The spring,
+compressed beyond the flutter load (K Delta = 8 N against p_cr = 3.676 N), starts an oscillation
+that grows, moves the block and so relieves the spring, then decays by dissipation.
+
+Checks: the oscillation first grows by orders of magnitude, the spring force K (Delta - X) falls
+below the flutter threshold and stays there, the motion decays (late amplitude / peak), and the
+energy ledger closes.
+
+    python cosim/spring_decay.py [--out DIR] [--short]
+"""
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+try:
+    from . import common
+except ImportError:  # run as a script
+    import common
+
+N = 3
+OUTPUTS = [f"theta[{i}]" for i in range(1, N + 1)] + [f"omega[{i}]" for i in range(1, N + 1)] + [
+    "X", "p", "xL", "yL", "E_kin", "E_pot", "E_diss", "W_in"]
+
+
+def case():
+    from nhfmu.parameters import from_dimensionless
+
+    return from_dimensionless([0.5, 1, 0, 10], c=[0, 0, 0.2, 0], N=N, loading="spring", K=40, Delta=0.2)
+
+
+def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, plots: bool = True) -> dict:
+    from nhfmu.stability import critical_loads
+
+    out = common.out_dir(out)
+    params = case()
+    loads = critical_loads(params, divergence=False)
+    stop = 70.0 if short else 120.0
+    res = common.simulate(common.ensure_fmu("column", N, fmu_dir), stop,
+                          common.fmu_start_values(params, theta_start=[1e-7] * N, omega_start=[0.0] * N),
+                          OUTPUTS, desc="spring loading, N = 3", progress=progress)
+    t = res["time"]
+    spring = params.K * (params.Delta - res["X"])
+    theta = np.column_stack([res[f"theta[{i}]"] for i in range(1, N + 1)])
+    size = np.abs(theta).max(axis=1)
+    i_peak = int(np.argmax(size))
+    below = np.nonzero(spring >= loads.flutter)[0]
+    t_relieved = float(t[below[-1] + 1]) if len(below) and below[-1] + 1 < len(t) else float("nan")
+    late = t >= t[-1] - 10.0
+    led = common.ledger(res)
+    summary = {
+        "flutter_load": float(loads.flutter), "initial_spring_force": float(spring[0]),
+        "final_spring_force": float(spring[-1]), "time_spring_below_flutter": t_relieved,
+        "spring_below_after_peak": bool(np.all(spring[i_peak:] < loads.flutter)),
+        "growth": float(size[i_peak] / 1e-7), "peak_rotation": float(size[i_peak]), "t_peak": float(t[i_peak]),
+        "late_rotation": float(size[late].max()), "decay": float(size[late].max() / size[i_peak]),
+        "ledger_closure": led["closure"],
+    }
+    common.write_csv(out / "spring_decay.csv", dict({k: res[k] for k in ["time"] + OUTPUTS}, spring_force=spring))
+    figures = []
+    if plots:
+        fig, axes = common.figure(2, 2, figsize=(13, 8))
+        ax = axes[0, 0]
+        for i in range(1, N + 1):
+            ax.plot(t, res[f"theta[{i}]"], lw=1, label=rf"$\theta_{i}$")
+        ax.set_xlabel("time t [s]")
+        ax.set_ylabel(r"rotation $\theta_i$ [rad]")
+        ax.set_title(r"bar rotations ($\theta_i(0) = 10^{-7}$): growth, then decay")
+        ax.legend()
+        ax = axes[0, 1]
+        ax.plot(t, res["X"], "k", lw=1.2, label=r"block $\chi = X/L$")
+        ax.set_xlabel("time t [s]")
+        ax.set_ylabel("block position X [m]")
+        ax2 = ax.twinx()
+        ax2.plot(t, spring, color="tab:red", lw=1, label=r"spring force $K(\Delta - X)$")
+        ax2.axhline(loads.flutter, color="tab:red", ls="--", lw=1, label=f"flutter load {loads.flutter:.4f} N")
+        ax2.set_ylabel("spring force [N]", color="tab:red")
+        h1, l1 = ax.get_legend_handles_labels()
+        h2, l2 = ax2.get_legend_handles_labels()
+        ax.legend(h1 + h2, l1 + l2, loc="center right", fontsize=8)
+        ax.set_title("the block moves and relieves the spring")
+        ax = axes[1, 0]
+        active = size > 1e-3 * size[i_peak]
+        ax.plot(res["xL"][active], res["yL"][active], color="tab:blue", lw=0.8)
+        ax.set_xlabel(r"tip $x_L$ [m]")
+        ax.set_ylabel(r"tip $y_L$ [m]")
+        ax.set_title("trajectory of the skate (tip): sharp corners")
+        common.plot_ledger(axes[1, 1], t, res, "energy ledger (spring loading)")
+        for ax in axes.flat:
+            ax.grid(alpha=0.3)
+        figures.append(common.save(fig, out / "spring_decay.png"))
+    summary["figures"] = [str(f) for f in figures]
+    summary["res"] = res
+    return summary
+
+
+def print_summary(s: dict) -> None:
+    common.report("spring loading, N = 3 (Fig. defspring)", {
+        "flutter load p_cr [N]": s["flutter_load"],
+        "spring force at start K Delta [N]": s["initial_spring_force"],
+        "spring force at the end [N]": s["final_spring_force"],
+        "below p_cr from t [s]": s["time_spring_below_flutter"],
+        "growth of the rotations (peak / 1e-7)": s["growth"],
+        "peak rotation [rad] at t [s]": f"{s['peak_rotation']:.4f} at {s['t_peak']:.2f}",
+        "decay (last 10 s / peak)": s["decay"],
+        "energy ledger closure": s["ledger_closure"],
+    })
+    for f in s["figures"]:
+        print(f"  figure: {f}")
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default=None, help="output folder (default cosim/output)")
+    parser.add_argument("--short", action="store_true", help="shorter run (as the tests)")
+    args = parser.parse_args(argv)
+    print_summary(run(args.out, args.short))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,152 @@
+"""Scenario 4: the Hopf onset, by ramping the tunable dead load F slowly through F_cr.
+
+The headline column ('skate', xi^ = [1/2, 15, 15, 50], c_i = 1.5) starts near rest (thetadot = 0.01)
+at F = 0.99 F_cr, and one co-simulation of the NonholonomicColumn FMU (a hand-written fmpy master
+loop: the tunable F is set between communication steps, a staircase of 0.05 s ... 0.5 s treads)
+ramps F up to 1.1 F_cr. The amplitude of each oscillation is measured against the load of its
+cycle and compared with the library's normal form (nhfmu.hopf: |z|^2 = -Re(lambda)'(F - F_cr)/(l1 w0)).
+
+Checks: the amplitude grows like (F - F_cr)^(1/2) (log-log slope over the tracked part of the ramp),
+its agreement with the normal-form prediction close to F_cr, and the energy ledger closure with
+the work of the load change, -integral X dF.
+
+    python cosim/hopf_ramp.py [--out DIR] [--short]
+"""
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+try:
+    from . import common
+except ImportError:  # run as a script
+    import common
+
+OUTPUTS = ["theta[1]", "theta[2]", "omega[1]", "omega[2]", "X", "E_kin", "E_pot", "E_diss", "W_in"]
+
+
+def ramp_run(fmu, params, F_cr, rate, F_start, F_end, step=0.02, tread=0.5, progress=True) -> dict:
+    """F(t) = F_start + rate t (updated every ``tread`` seconds) up to F_end; outputs every step."""
+    stop = (F_end - F_start) / rate
+    slave = common.Slave(fmu, common.fmu_start_values(params.replace(F=F_start), theta_start=[0, 0],
+                                                      omega_start=[0.01, 0.01]), name="ramp")
+    vrs = slave.vrs(OUTPUTS)
+    vr_F = slave.vr["F"]
+    n = int(round(stop / step))
+    every = max(1, int(round(tread / step)))
+    rows = np.empty((n + 1, len(OUTPUTS)))
+    F = np.empty(n + 1)
+    rows[0] = slave.get(vrs)
+    F[0] = F_start
+    bar = common.progress_bar(stop, "Hopf ramp", progress)
+    try:
+        for k in range(n):
+            if k % every == 0 and k:
+                F_now = F_start + rate * k * step
+                slave.fmu.setReal([vr_F], [F_now])
+            slave.step(step)
+            rows[k + 1] = slave.get(vrs)
+            F[k + 1] = F_start + rate * (k // every) * every * step
+            if (k + 1) % 50 == 0:
+                bar.update(50 * step)
+    finally:
+        bar.close()
+        slave.close()
+    res = {name: rows[:, j] for j, name in enumerate(OUTPUTS)}
+    res["time"] = np.arange(n + 1) * step
+    res["F"] = F
+    return res
+
+
+def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, plots: bool = True) -> dict:
+    from nhfmu.hopf import hopf_point
+    from nhfmu.parameters import from_dimensionless
+
+    out = common.out_dir(out)
+    params = from_dimensionless([0.5, 15, 15, 50], c=[0, 0, 1.5, 0], N=2)
+    hopf = hopf_point(params)
+    F_cr = hopf.F
+    rate = 0.04 if short else 0.01  # N/s
+    F_start, F_end = 0.99 * F_cr, 1.1 * F_cr
+    fmu = common.ensure_fmu("column", 2, fmu_dir)
+    res = ramp_run(fmu, params, F_cr, rate, F_start, F_end, progress=progress)
+    t = res["time"]
+    tm, amp = common.cycle_amplitudes(t, res["theta[1]"], res["omega[1]"])
+    Fm = np.interp(tm, t, res["F"])
+    dF = Fm - F_cr
+    predicted = np.array([hopf.cycle_amplitude(F)[0] if F > F_cr else np.nan for F in Fm])
+    # the amplitude tracks the cycle once it has caught up after the delayed growth of a slow passage
+    window = (dF > 0.25 * (F_end - F_cr)) & (dF < 0.75 * (F_end - F_cr))
+    slope, intercept = np.polyfit(np.log(dF[window]), np.log(amp[window]), 1)
+    near = window & (dF < 0.4 * (F_end - F_cr))
+    ratio = amp[near] / predicted[near]
+    load_work = -np.concatenate([[0.0], np.cumsum(res["X"][:-1] * np.diff(res["F"]))])  # change of -F X at fixed X
+    led = common.ledger(res, extra_work=load_work)
+    summary = {
+        "F_cr": F_cr, "lyapunov": hopf.lyapunov, "crossing_speed": hopf.crossing_speed, "omega0": hopf.omega,
+        "rate": rate, "exponent": float(slope), "fit_range": [float(dF[window].min()), float(dF[window].max())],
+        "amplitude_over_prediction_near": [float(ratio.min()), float(ratio.max())],
+        "ledger_closure": led["closure"], "n_cycles_fitted": int(window.sum()),
+    }
+    common.write_csv(out / "hopf_ramp.csv", {k: res[k] for k in ["time", "F"] + OUTPUTS}, every=5)
+    common.write_csv(out / "hopf_ramp_cycles.csv", {"time": tm, "F": Fm, "amplitude_theta1": amp,
+                                                    "normal_form_theta1": predicted})
+    figures = []
+    if plots:
+        fig, axes = common.figure(1, 3, figsize=(17, 5))
+        ax = axes[0]
+        ax.plot(res["F"], res["theta[1]"], lw=0.4, color="tab:blue", label=r"$\theta_1$ during the ramp")
+        ax.plot(Fm, amp, "o", ms=3, color="k", label="measured amplitude per cycle")
+        Fg = np.linspace(F_cr, F_end, 200)
+        ax.plot(Fg, [hopf.cycle_amplitude(F)[0] for F in Fg], "r--", label=r"normal form $2|q_1||z|$")
+        ax.axvline(F_cr, color="0.5", ls=":", label=f"F_cr = {F_cr:.4f} N")
+        ax.set_xlabel("dead load F [N]")
+        ax.set_ylabel(r"$\theta_1$ [rad]")
+        ax.set_title(f"ramp dF/dt = {rate:g} N/s through the Hopf point")
+        ax.legend(fontsize=8)
+        ax = axes[1]
+        ok = dF > 0
+        ax.loglog(dF[ok], amp[ok], "o", ms=3, color="k", label="measured")
+        ax.loglog(dF[ok], predicted[ok], "r--", label=f"normal form (l1 = {hopf.lyapunov:.4f})")
+        ax.loglog(dF[window], np.exp(intercept) * dF[window] ** slope, "b-", lw=2,
+                  label=f"fit: exponent {slope:.3f}")
+        ax.set_xlabel(r"$F - F_{cr}$ [N]")
+        ax.set_ylabel(r"amplitude of $\theta_1$ [rad]")
+        ax.set_title(r"amplitude $\propto (F - F_{cr})^{1/2}$")
+        ax.legend(fontsize=8)
+        common.plot_ledger(axes[2], t, res, "energy ledger (ramped load)", extra_work=load_work,
+                           extra_label=r"load change $-\int X\,dF$")
+        for ax in axes:
+            ax.grid(alpha=0.3, which="both")
+        figures.append(common.save(fig, out / "hopf_ramp.png"))
+    summary["figures"] = [str(f) for f in figures]
+    summary["res"] = res
+    return summary
+
+
+def print_summary(s: dict) -> None:
+    common.report("Hopf onset by a slow ramp of F", {
+        "F_cr [N], omega0 [rad/s]": f"{s['F_cr']:.6f}, {s['omega0']:.6f}",
+        "l1, dRe(lambda)/dF": f"{s['lyapunov']:.6g}, {s['crossing_speed']:.6g}",
+        "ramp rate [N/s]": s["rate"],
+        "fitted exponent of F - F_cr": s["exponent"],
+        "fit range of F - F_cr [N]": f"{s['fit_range'][0]:.3f} .. {s['fit_range'][1]:.3f} "
+                                     f"({s['n_cycles_fitted']} cycles)",
+        "measured / normal form (near F_cr)": "{:.4f} .. {:.4f}".format(*s["amplitude_over_prediction_near"]),
+        "energy ledger closure (with -int X dF)": s["ledger_closure"],
+    })
+    for f in s["figures"]:
+        print(f"  figure: {f}")
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default=None, help="output folder (default cosim/output)")
+    parser.add_argument("--short", action="store_true", help="faster ramp (as the tests)")
+    args = parser.parse_args(argv)
+    print_summary(run(args.out, args.short))
+
+
+if __name__ == "__main__":
+    main()

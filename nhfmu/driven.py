@@ -76,16 +76,19 @@ class DrivenColumn:
 
     def evaluate(self, theta, X, omega, alpha, F_in: float = 0.0) -> DrivenState:
         col, N = self.column, self.N
-        q = np.append(np.asarray(theta, float), float(X))
+        q = np.empty(N + 1)
+        q[:N], q[N] = theta, X
         omega = np.asarray(omega, float)
         alpha = np.asarray(alpha, float)
         a = col.constraint_vector(q)
         if abs(a[N]) < 1e-9 * np.abs(a).max():
             col.block_velocity(q, omega)  # raises SingularConstraintError with the explanation
         Xdot = -(a[:N] @ omega) / a[N]
-        qdot = np.append(omega, Xdot)
+        qdot = np.empty(N + 1)
+        qdot[:N], qdot[N] = omega, Xdot
         Xddot = -(a[:N] @ alpha + qdot @ col.constraint_gradient(q) @ qdot) / a[N]
-        qddot = np.append(alpha, Xddot)
+        qddot = np.empty(N + 1)
+        qddot[:N], qddot[N] = alpha, Xddot
         M = col.inertia.matrix(q[:N])
         C = col.damping.matrix(q[:N])
         R = self.lagrange_rhs(q, qdot, M, C, F_in)
@@ -132,11 +135,14 @@ class InputHold:
         self.theta: list[np.ndarray] = []
         self.omega: list[np.ndarray] = []
         self._coef = None
+        self.version = 0  # counts the recorded samples (keys of evaluations on this hold)
 
     def push(self, t: float, theta, omega) -> None:
         """Record the inputs at time t (replacing a sample at the same time)."""
         theta, omega = np.array(theta, float), np.array(omega, float)
         if self.t and abs(t - self.t[-1]) <= 1e-12 * max(1.0, abs(t)):
+            if np.array_equal(theta, self.theta[-1]) and np.array_equal(omega, self.omega[-1]):
+                return  # the same sample again
             self.theta[-1], self.omega[-1] = theta, omega
         else:
             if self.t and t < self.t[-1]:
@@ -146,6 +152,7 @@ class InputHold:
             self.omega.append(omega)
             del self.t[:-self.samples], self.theta[:-self.samples], self.omega[:-self.samples]
         self._coef = None
+        self.version += 1
 
     def _fit(self):
         t_last = self.t[-1]
@@ -163,6 +170,13 @@ class InputHold:
             raise SimulationError("no input sample recorded")
         if self._coef is None:
             self._fit()
+            self._cache = {}
+        hit = self._cache.get(t)
+        if hit is None:
+            hit = self._cache[t] = self._evaluate(t)
+        return hit
+
+    def _evaluate(self, t: float):
         t_last, scale, c = self._coef
         s = (t - t_last) / scale
         n = len(c)
@@ -178,6 +192,7 @@ class InputHold:
     def copy(self) -> "InputHold":
         other = InputHold(self.N, self.samples)
         other.t, other.theta, other.omega = list(self.t), [x.copy() for x in self.theta], [x.copy() for x in self.omega]
+        other.version = self.version
         return other
 
 
@@ -187,7 +202,8 @@ DRIVEN_START_SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec("hold_samples", "integer", "1", "number of input samples (theta_in, omega_in at the last "
                   "communication points) whose Hermite polynomial prescribes the motion within a step: "
                   "1 linear, 2 cubic, 3 quintic", 3, minimum=1),
-    ParameterSpec("substeps", "integer", "1", "classical RK4 steps per communication step", 2, minimum=1),
+    ParameterSpec("substeps", "integer", "1", "integration steps per communication step (RK4 for X, "
+                  "Simpson for the energy ledger)", 1, minimum=1),
 )
 DRIVEN_START = {spec.name: spec for spec in DRIVEN_START_SPECS}
 
@@ -252,7 +268,7 @@ class DrivenSimulation:
     polynomial, ``outputs()`` evaluates everything at the communication time."""
 
     def __init__(self, params: Parameters, X0: float = 0.0, t0: float = 0.0, hold_samples: int = 3,
-                 substeps: int = 2):
+                 substeps: int = 1):
         self.N = params.N
         self.set_model(params)
         self.hold = InputHold(self.N, hold_samples)
@@ -260,6 +276,7 @@ class DrivenSimulation:
         self.time = float(t0)
         self.z = np.array([float(X0), 0.0, 0.0])
         self.F_in = 0.0
+        self._memo = None
         self.hold.push(self.time, np.zeros(self.N), np.zeros(self.N))
 
     def set_model(self, params: Parameters):
@@ -281,26 +298,48 @@ class DrivenSimulation:
         self.hold.push(self.time, theta, omega)
         self.F_in = float(F_in)
 
-    def _rate(self, t, z):
+    def _state(self, t: float, X: float) -> DrivenState:
+        """The full evaluation at (t, X) on the current hold (the last one is memoized: the output
+        evaluation at a communication point is the first one of the next step)."""
+        key = (t, X, self.F_in, self.hold.version)
+        if self._memo is not None and self._memo[0] == key:
+            return self._memo[1]
         theta, omega, alpha = self.hold(t)
-        st = self.driven.evaluate(theta, z[0], omega, alpha, self.F_in)
-        return np.array([st.qdot[-1], st.dissipation, st.power_in])
+        st = self.driven.evaluate(theta, X, omega, alpha, self.F_in)
+        self._memo = (key, st)
+        return st
+
+    def _xdot(self, t: float, X: float) -> float:
+        theta, omega, _ = self.hold(t)
+        return self.driven.block_velocity(theta, X, omega)
 
     def advance(self, t_end: float) -> None:
+        """X by classical RK4 on the constraint's Xdot; E_diss and W_in by Simpson's rule on the
+        dissipated and input powers (full evaluations at both ends and the middle of each substep,
+        X in the middle from the cubic Hermite of the RK4 step)."""
         t_end = float(t_end)
         if not t_end >= self.time:
             raise SimulationError(f"cannot go back in time from {self.time!r} to {t_end!r}")
         n = self.substeps
         h = (t_end - self.time) / n
-        t, z = self.time, self.z
+        t, z = self.time, self.z.copy()
         try:
             for _ in range(n):
-                k1 = self._rate(t, z)
-                k2 = self._rate(t + h / 2, z + h / 2 * k1)
-                k3 = self._rate(t + h / 2, z + h / 2 * k2)
-                k4 = self._rate(t + h, z + h * k3)
-                z = z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+                X0 = z[0]
+                s0 = self._state(t, X0)
+                k1 = s0.qdot[-1]
+                k2 = self._xdot(t + h / 2, X0 + h / 2 * k1)
+                k3 = self._xdot(t + h / 2, X0 + h / 2 * k2)
+                k4 = self._xdot(t + h, X0 + h * k3)
+                X1 = X0 + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+                s1 = self._state(t + h, X1)
+                Xm = 0.5 * (X0 + X1) + h / 8 * (k1 - s1.qdot[-1])
+                sm = self._state(t + h / 2, Xm)
+                z[0] = X1
+                z[1] += h / 6 * (s0.dissipation + 4 * sm.dissipation + s1.dissipation)
+                z[2] += h / 6 * (s0.power_in + 4 * sm.power_in + s1.power_in)
                 t += h
+                self._memo = ((t, X1, self.F_in, self.hold.version), s1)
         except SingularConstraintError as exc:
             raise SimulationError(f"at t = {t:.9g} s: {exc}") from None
         if not np.all(np.isfinite(z)):
@@ -309,12 +348,11 @@ class DrivenSimulation:
 
     def outputs(self) -> dict:
         """The outputs at the communication time (the prescribed motion from the hold there)."""
-        theta, omega, alpha = self.hold(self.time)
         try:
-            st = self.driven.evaluate(theta, self.z[0], omega, alpha, self.F_in)
+            st = self._state(self.time, float(self.z[0]))
         except SingularConstraintError as exc:
             raise SimulationError(str(exc)) from None
-        xL, yL = self.driven.tip(theta, self.z[0])
+        xL, yL = self.driven.tip(self.hold(self.time)[0], self.z[0])
         return {"X": float(self.z[0]), "Xdot": float(st.qdot[-1]), "p": st.p, "torque": list(st.torque),
                 "xL": float(xL), "yL": float(yL), "E_kin": st.E_kin, "E_pot": st.E_pot,
                 "E_diss": float(self.z[1]), "W_in": float(self.z[2])}
@@ -334,6 +372,7 @@ class DrivenSimulation:
         if state["params"] != self.params:
             self.set_model(state["params"])
         self.hold = state["hold"].copy()
+        self._memo = None
         self.time, self.z, self.F_in = state["time"], state["z"].copy(), state["F_in"]
         self.substeps = state["substeps"]
 

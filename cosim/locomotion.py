@@ -1,0 +1,210 @@
+"""Scenario 5 (paper Sec. 6, Eq. 96): locomotion by imposed rotations, two kinds of FMU coupled.
+
+One fmpy master loop couples the free column (NonholonomicColumn_N2, the headline 'skate' case at
+F = 1.1 F_cr, from thetadot = 0.01) to two driven columns (NonholonomicDriven_N2): its outputs
+theta[i], omega[i] at each communication point are the driven columns' inputs theta_in[i],
+omega_in[i] (FMI semantics: inputs valid at the start of the step; the driven FMU extrapolates them
+over the step by a quintic Hermite of the last three samples). Driven column A is a copy of the
+free one; driven column B has other masses, stiffnesses, damping and a heavier dead load.
+
+Checks (the paper's claim): both driven columns' X(t) equal the free column's (the constraint is
+kinematic), whatever their own mass and stiffness; B moves its heavier dead load with the same
+constant mean velocity; the reaction p differs (B) or coincides (A, which needs zero actuator
+torque to replay its own free motion); the energy ledger of each column closes (for the driven
+ones the input work is the actuators').
+
+    python cosim/locomotion.py [--out DIR] [--short]
+"""
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+try:
+    from . import common
+except ImportError:  # run as a script
+    import common
+
+FREE_OUT = ["theta[1]", "theta[2]", "omega[1]", "omega[2]", "X", "Xdot", "p", "E_kin", "E_pot", "E_diss", "W_in"]
+DRIVEN_OUT = ["X", "Xdot", "p", "torque[1]", "torque[2]", "E_kin", "E_pot", "E_diss", "W_in"]
+#: driven column B: other masses, stiffnesses, damping, block mass and a heavier dead load
+OTHER = {"m[1]": 2.0, "m[2]": 1.0, "ML": 5.0, "IrL": 1.0, "MX": 3.0, "k[1]": 10.0, "k[2]": 4.0, "ci": 0.3,
+         "ce": 0.2, "F": 200.0}
+
+
+def cases():
+    from nhfmu.parameters import from_dimensionless
+    from nhfmu.stability import critical_loads
+
+    base = from_dimensionless([0.5, 15, 15, 50], c=[0, 0, 1.5, 0], N=2)
+    F_cr = critical_loads(base, divergence=False).flutter_control
+    free = base.replace(F=1.1 * F_cr)
+    return free, {"A (same column)": free, "B (other column)": free.replace(OTHER)}
+
+
+def couple(stop: float, step: float, fmu_dir=None, progress: bool = True) -> dict:
+    free_params, driven_params = cases()
+    free_fmu = common.ensure_fmu("column", 2, fmu_dir)
+    driven_fmu = common.ensure_fmu("driven", 2, fmu_dir)
+    free = common.Slave(free_fmu, common.fmu_start_values(free_params, theta_start=[0, 0],
+                                                          omega_start=[0.01, 0.01]), name="free")
+    driven = {name: common.Slave(driven_fmu, common.fmu_start_values(p), name=name)
+              for name, p in driven_params.items()}
+    out_vrs = free.vrs(FREE_OUT)
+    couple_out = free.vrs(["theta[1]", "theta[2]", "omega[1]", "omega[2]"])
+    in_names = ["theta_in[1]", "theta_in[2]", "omega_in[1]", "omega_in[2]"]
+    n = int(round(stop / step))
+    rows = {"free": np.empty((n + 1, len(FREE_OUT)))}
+    rows.update({name: np.empty((n + 1, len(DRIVEN_OUT))) for name in driven})
+    d_vrs = {name: s.vrs(DRIVEN_OUT) for name, s in driven.items()}
+    d_in = {name: s.vrs(in_names) for name, s in driven.items()}
+    bar = common.progress_bar(stop, "free + 2 driven FMUs", progress)
+    try:
+        for k in range(n + 1):
+            y = free.get(out_vrs)
+            rows["free"][k] = y
+            u = free.get(couple_out)
+            for name, s in driven.items():  # the connection theta -> theta_in, omega -> omega_in
+                s.fmu.setReal(d_in[name], u)
+                rows[name][k] = s.get(d_vrs[name])
+            if k == n:
+                break
+            free.step(step)
+            for s in driven.values():
+                s.step(step)
+            if (k + 1) % 100 == 0:
+                bar.update(100 * step)
+    finally:
+        bar.close()
+        free.close()
+        for s in driven.values():
+            s.close()
+    t = np.arange(n + 1) * step
+    res = {"free": dict({"time": t}, **{c: rows["free"][:, j] for j, c in enumerate(FREE_OUT)})}
+    for name in driven:
+        res[name] = dict({"time": t}, **{c: rows[name][:, j] for j, c in enumerate(DRIVEN_OUT)})
+    return {"res": res, "free_params": free_params, "driven_params": driven_params}
+
+
+def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, plots: bool = True) -> dict:
+    out = common.out_dir(out)
+    stop = 100.0 if short else 300.0
+    step = 0.02
+    run_ = couple(stop, step, fmu_dir, progress)
+    res = run_["res"]
+    free = res["free"]
+    t = free["time"]
+    states = np.column_stack([free[c] for c in FREE_OUT[:4]])
+    rm = common.return_map(t, states, free["omega[1]"], last=3)
+    summary = {"step": step, "stop": stop, "free_return_residual": rm["residual"]}
+    names = [n for n in res if n != "free"]
+    for name in names:
+        r = res[name]
+        v = common.mean_velocities(t, r["X"], rm["times"])[-3:]
+        cyc = t >= rm["times"][-4]
+        summary[name] = {
+            "X_error": float(np.max(np.abs(r["X"] - free["X"]))),
+            "Xdot_error": float(np.max(np.abs(r["Xdot"] - free["Xdot"]))),
+            "mean_velocity": float(np.mean(v)), "mean_velocity_spread": float(np.ptp(v) / abs(np.mean(v))),
+            "p_mean_cycle": float(np.mean(r["p"][cyc])),
+            "p_difference": float(np.max(np.abs(r["p"][cyc] - free["p"][cyc]))),
+            "torque_max": float(np.max(np.abs(np.column_stack([r["torque[1]"], r["torque[2]"]])[cyc]))),
+            "ledger_closure": common.ledger(r)["closure"],
+            "F": float(run_["driven_params"][name].F),
+        }
+    v_free = common.mean_velocities(t, free["X"], rm["times"])[-3:]
+    summary["free"] = {"mean_velocity": float(np.mean(v_free)), "p_mean_cycle": float(np.mean(free["p"][t >= rm["times"][-4]])),
+                       "ledger_closure": common.ledger(free)["closure"], "F": float(run_["free_params"].F)}
+    cols = {"time": t}
+    cols.update({f"free_{c}": free[c] for c in FREE_OUT})
+    for name, tag in zip(names, ("A", "B")):
+        cols.update({f"driven{tag}_{c}": res[name][c] for c in DRIVEN_OUT})
+    common.write_csv(out / "locomotion.csv", cols)
+    figures = []
+    if plots:
+        colors = {names[0]: "tab:orange", names[1]: "tab:green"}
+        fig, axes = common.figure(2, 2, figsize=(14, 8.5))
+        ax = axes[0, 0]
+        ax.plot(t, free["X"], "k", lw=2.5, label=f"free column (F = {summary['free']['F']:.2f} N)")
+        for name in names:
+            ax.plot(t, res[name]["X"], "--", color=colors[name], lw=1.3,
+                    label=f"driven {name}, F = {summary[name]['F']:.0f} N "
+                          f"(max |dX| = {summary[name]['X_error']:.1e} m)")
+        ax.set_xlabel("time t [s]")
+        ax.set_ylabel("block position X [m]")
+        ax.set_title(r"$\chi(\tau)$: the driven columns move exactly like the free one")
+        ax.legend(fontsize=8)
+        ax = axes[0, 1]
+        for name in names:
+            ax.semilogy(t[1:], np.abs(res[name]["X"] - free["X"])[1:] + 1e-16, color=colors[name], lw=0.8,
+                        label=f"driven {name}")
+        ax.set_xlabel("time t [s]")
+        ax.set_ylabel(r"$|X_{driven} - X_{free}|$ [m]")
+        ax.set_title(f"agreement of X (communication step {step} s)")
+        ax.legend(fontsize=8)
+        window = t >= rm["times"][-4]
+        ax = axes[1, 0]
+        ax.plot(t[window], free["p"][window], "k", lw=2, label="free column")
+        for name in names:
+            ax.plot(t[window], res[name]["p"][window], "--", color=colors[name], lw=1.3, label=f"driven {name}")
+        ax.set_xlabel("time t [s]")
+        ax.set_ylabel("reaction p [N]")
+        ax.set_title("reaction of the constraint on the limit cycle (last 3 periods)")
+        ax.legend(fontsize=8)
+        ax = axes[1, 1]
+        for name in names:
+            for j, ls in ((1, "-"), (2, ":")):
+                ax.plot(t[window], res[name][f"torque[{j}]"][window], ls, color=colors[name], lw=1.2,
+                        label=f"driven {name}: torque[{j}]")
+        ax.set_xlabel("time t [s]")
+        ax.set_ylabel("actuator torque [N m]")
+        ax.set_title("torques that impose the rotations (A needs none)")
+        ax.legend(fontsize=8)
+        for a in axes.flat:
+            a.grid(alpha=0.3)
+        figures.append(common.save(fig, out / "locomotion.png"))
+        fig, axes = common.figure(1, 3, figsize=(17, 4.5))
+        common.plot_ledger(axes[0], t, free, "energy ledger, free column")
+        for ax, name in zip(axes[1:], names):
+            common.plot_ledger(ax, t, res[name], f"energy ledger, driven {name}\n($W_{{in}}$: actuators)")
+        figures.append(common.save(fig, out / "locomotion_energy.png"))
+    summary["figures"] = [str(f) for f in figures]
+    summary["res"] = res
+    return summary
+
+
+def print_summary(s: dict) -> None:
+    common.report(f"locomotion: free column -> 2 driven FMUs ({s['stop']:g} s, step {s['step']} s)", {
+        "free: return-map residual": s["free_return_residual"],
+        "free: mean velocity [m/s]": s["free"]["mean_velocity"],
+        "free: mean reaction p on the cycle [N]": s["free"]["p_mean_cycle"],
+        "free: energy ledger closure": s["free"]["ledger_closure"],
+    })
+    for name in s:
+        if not name.startswith(("A ", "B ")):
+            continue
+        r = s[name]
+        common.report(f"driven {name}, dead load F = {r['F']:g} N", {
+            "max |X - X_free| [m]": r["X_error"], "max |Xdot - Xdot_free| [m/s]": r["Xdot_error"],
+            "mean velocity [m/s]": r["mean_velocity"],
+            "its relative spread (last 3 periods)": r["mean_velocity_spread"],
+            "mean reaction p on the cycle [N]": r["p_mean_cycle"],
+            "max |p - p_free| on the cycle [N]": r["p_difference"],
+            "max actuator torque on the cycle [N m]": r["torque_max"],
+            "energy ledger closure": r["ledger_closure"],
+        })
+    for f in s["figures"]:
+        print(f"  figure: {f}")
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default=None, help="output folder (default cosim/output)")
+    parser.add_argument("--short", action="store_true", help="shorter run (as the tests)")
+    args = parser.parse_args(argv)
+    print_summary(run(args.out, args.short))
+
+
+if __name__ == "__main__":
+    main()

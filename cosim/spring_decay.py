@@ -39,7 +39,7 @@ def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, plot
     out = common.out_dir(out)
     params = case()
     loads = critical_loads(params, divergence=False)
-    stop = 70.0 if short else 120.0
+    stop = 90.0 if short else 120.0
     res = common.simulate(common.ensure_fmu("column", N, fmu_dir), stop,
                           common.fmu_start_values(params, theta_start=[1e-7] * N, omega_start=[0.0] * N),
                           OUTPUTS, desc="spring loading, N = 3", progress=progress)
@@ -55,7 +55,7 @@ def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, plot
     summary = {
         "flutter_load": float(loads.flutter), "initial_spring_force": float(spring[0]),
         "final_spring_force": float(spring[-1]), "time_spring_below_flutter": t_relieved,
-        "spring_below_after_peak": bool(np.all(spring[i_peak:] < loads.flutter)),
+        "spring_above_after_peak": float(np.max(spring[i_peak:]) / loads.flutter),
         "growth": float(size[i_peak] / 1e-7), "peak_rotation": float(size[i_peak]), "t_peak": float(t[i_peak]),
         "late_rotation": float(size[late].max()), "decay": float(size[late].max() / size[i_peak]),
         "ledger_closure": led["closure"],

@@ -5,13 +5,14 @@ F = 1.1 F_cr, from thetadot = 0.01) to two driven columns (NonholonomicDriven_N2
 theta[i], omega[i] at each communication point are the driven columns' inputs theta_in[i],
 omega_in[i] (FMI semantics: inputs valid at the start of the step; the driven FMU extrapolates them
 over the step by a quintic Hermite of the last three samples). Driven column A is a copy of the
-free one; driven column B has other masses, stiffnesses, damping and a heavier dead load.
+free one; driven column B has other masses, stiffnesses, damping and a dead load of -100 N, which
+pulls the block back against its motion.
 
 Checks (the paper's claim): both driven columns' X(t) equal the free column's (the constraint is
-kinematic), whatever their own mass and stiffness; B moves its heavier dead load with the same
-constant mean velocity; the reaction p differs (B) or coincides (A, which needs zero actuator
-torque to replay its own free motion); the energy ledger of each column closes (for the driven
-ones the input work is the actuators').
+kinematic), whatever their own mass and stiffness; B drags its opposing dead load with the same
+constant mean velocity, its actuators supplying the work; the reaction p differs (B) or
+coincides (A, which needs zero actuator torque to replay its own free motion); the energy ledger
+of each column closes (for the driven ones the input work is the actuators').
 
     python cosim/locomotion.py [--out DIR] [--short]
 """
@@ -28,9 +29,9 @@ except ImportError:  # run as a script
 
 FREE_OUT = ["theta[1]", "theta[2]", "omega[1]", "omega[2]", "X", "Xdot", "p", "E_kin", "E_pot", "E_diss", "W_in"]
 DRIVEN_OUT = ["X", "Xdot", "p", "torque[1]", "torque[2]", "E_kin", "E_pot", "E_diss", "W_in"]
-#: driven column B: other masses, stiffnesses, damping, block mass and a heavier dead load
+#: driven column B: other masses, stiffnesses, damping, block mass, and a dead load that opposes the motion
 OTHER = {"m[1]": 2.0, "m[2]": 1.0, "ML": 5.0, "IrL": 1.0, "MX": 3.0, "k[1]": 10.0, "k[2]": 4.0, "ci": 0.3,
-         "ce": 0.2, "F": 200.0}
+         "ce": 0.2, "F": -100.0}
 
 
 def cases():
@@ -111,6 +112,7 @@ def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, plot
             "p_difference": float(np.max(np.abs(r["p"][cyc] - free["p"][cyc]))),
             "torque_max": float(np.max(np.abs(np.column_stack([r["torque[1]"], r["torque[2]"]])[cyc]))),
             "ledger_closure": common.ledger(r)["closure"],
+            "actuator_work": float(r["W_in"][-1]),
             "F": float(run_["driven_params"][name].F),
         }
     v_free = common.mean_velocities(t, free["X"], rm["times"])[-3:]
@@ -141,7 +143,7 @@ def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, plot
                         label=f"driven {name}")
         ax.set_xlabel("time t [s]")
         ax.set_ylabel(r"$|X_{driven} - X_{free}|$ [m]")
-        ax.set_title(f"agreement of X (communication step {step} s)")
+        ax.set_title(f"agreement of X (communication step {step} s; A and B coincide)")
         ax.legend(fontsize=8)
         window = t >= rm["times"][-4]
         ax = axes[1, 0]
@@ -192,6 +194,7 @@ def print_summary(s: dict) -> None:
             "mean reaction p on the cycle [N]": r["p_mean_cycle"],
             "max |p - p_free| on the cycle [N]": r["p_difference"],
             "max actuator torque on the cycle [N m]": r["torque_max"],
+            "work of the actuators [J]": r["actuator_work"],
             "energy ledger closure": r["ledger_closure"],
         })
     for f in s["figures"]:

@@ -130,7 +130,8 @@ def test_scenario5_locomotion_two_fmus(fmu_dir, out, monkeypatch):
         assert r["mean_velocity_spread"] < 5e-3
         assert abs(r["mean_velocity"] / s["free"]["mean_velocity"] - 1) < 1e-6
         assert r["ledger_closure"] < 1e-5
-    assert B["F"] > 2 * s["free"]["F"]  # a heavier dead load moved at the same mean velocity
+    assert B["F"] < 0 < s["free"]["F"]  # a load opposing the motion, dragged at the same mean velocity
+    assert B["actuator_work"] > 0.5 * abs(B["F"]) * B["mean_velocity"] * s["stop"] * 0.5  # by the actuators
     assert B["p_difference"] > 50.0  # the reaction differs
     assert A["p_difference"] < 1e-2 * abs(s["free"]["p_mean_cycle"])  # the same column reacts the same
     assert A["torque_max"] < 1e-4 * B["torque_max"]  # and needs no actuator torque

@@ -35,6 +35,12 @@ def headline(constraint: str):
     return base.replace(F=1.1 * F_cr), F_cr
 
 
+def tip_speed_ratio(t, x, y) -> float:
+    """min / max of the tip's speed over a cycle: ~0 where its trajectory has cusps (sharp corners)."""
+    speed = np.hypot(np.gradient(x, t), np.gradient(y, t))
+    return float(speed.min() / speed.max())
+
+
 def run_case(constraint: str, stop_time: float, fmu_dir=None, progress: bool = True) -> dict:
     """One constraint through the FMU; the run and its measured cycle."""
     params, F_cr = headline(constraint)
@@ -56,6 +62,7 @@ def run_case(constraint: str, stop_time: float, fmu_dir=None, progress: bool = T
         "mean_velocities": v,
         "amplitudes": 0.5 * np.ptp(states[tail], axis=0),
         "ledger": common.ledger(res),
+        "tip_speed_ratio": tip_speed_ratio(t[tail], res["xL"][tail], res["yL"][tail]),
     }
 
 
@@ -117,6 +124,7 @@ def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, cons
             "return_residual": c["return_residual"], "mean_velocity": c["mean_velocity"],
             "mean_velocity_spread": c["mean_velocity_spread"],
             "amplitudes": [float(a) for a in c["amplitudes"]], "ledger_closure": c["ledger"]["closure"],
+            "tip_speed_ratio": c["tip_speed_ratio"],
         }
     if len(cases) == 2:
         s, v = summary["skate"], summary["violin"]
@@ -139,6 +147,7 @@ def print_summary(summary: dict) -> None:
             "mean block velocity [m/s]": s["mean_velocity"],
             "its relative spread (last 5 periods)": s["mean_velocity_spread"],
             "half peak-to-peak theta1, theta2 [rad]": ", ".join(f"{a:.4f}" for a in s["amplitudes"][:2]),
+            "tip speed min / max (corners: ~0)": s["tip_speed_ratio"],
             "energy ledger closure": s["ledger_closure"],
         })
     if "cycle_difference" in summary:

@@ -67,6 +67,7 @@ def test_scenario1_limit_cycles(fmu_dir, out):
         assert r["mean_velocity_spread"] < 1e-3  # constant mean velocity of the block
         assert r["mean_velocity"] > 1e-3
         assert r["ledger_closure"] < 1e-7
+        assert r["tip_speed_ratio"] < 0.02  # the tip stops at the sharp corners of its trajectory
         assert abs(r["F"] / r["F_cr"] - 1.1) < 1e-12 and abs(r["F_cr"] - 76.33797) < 1e-4
     assert s["same_critical_load"] < 1e-9  # identical linearized stability...
     assert s["cycle_difference"] > 0.5  # ...different cycles

@@ -12,10 +12,9 @@ left of the column of ``nhfmu.model.Column`` is its block coordinate X:
   ``p``, and the theta-rows the generalized forces Q_act the actuators must supply to impose the
   rotations (and from them the hinge torques).
 
-The inertia M(q), damping C(q), potential V and constraint a(q) are those of ``Column``; only the
-velocity terms h of the Lagrange equations are spelled out again (``lagrange_rhs``), checked in the
-tests against the free column's ``Column.accelerations``. Fed with the free column's own motion,
-the driven column returns the free column's reaction and zero actuator forces.
+The inertia M(q), damping C(q), potential V, constraint a(q) and the right-hand side R of the
+Lagrange equations (``Column.lagrange_rhs``) are those of ``Column``. Fed with the free column's
+own motion, the driven column returns the free column's reaction and zero actuator forces.
 
 ``DrivenSimulation`` advances X and the energy ledger over communication steps (classical RK4 on
 the prescribed motion), as the ``NonholonomicDriven`` FMU drives it. Within a communication step
@@ -60,20 +59,6 @@ class DrivenColumn:
     def block_velocity(self, theta, X, omega) -> float:
         return float(self.column.block_velocity(np.append(theta, X), np.asarray(omega, float)))
 
-    def lagrange_rhs(self, q, qdot, M=None, C=None, F_in: float = 0.0) -> np.ndarray:
-        """R = Q_in - h(q, qdot) - C qdot - grad V of the Lagrange equations M qddot + p a = R + Q_act,
-        with the inertia, damping and potential of ``Column`` and its velocity terms
-        h_theta_k = sum_j mu_kj sin(theta_k - theta_j) omega_j^2, h_X = -sum_j s_j cos(theta_j) omega_j^2
-        (the same as ``Column.accelerations``; the tests check R against it)."""
-        col, N = self.column, self.N
-        theta, omega = q[:N], qdot[:N]
-        C = col.damping.matrix(theta) if C is None else C
-        w2 = omega * omega
-        R = -(C @ qdot) - col.potential_gradient(q)
-        R[:N] -= (col.inertia.mu * np.sin(theta[:, None] - theta[None, :])) @ w2
-        R[N] += col.inertia.s @ (np.cos(theta) * w2) + F_in
-        return R
-
     def evaluate(self, theta, X, omega, alpha, F_in: float = 0.0) -> DrivenState:
         col, N = self.column, self.N
         q = np.empty(N + 1)
@@ -91,7 +76,9 @@ class DrivenColumn:
         qddot[:N], qddot[N] = alpha, Xddot
         M = col.inertia.matrix(q[:N])
         C = col.damping.matrix(q[:N])
-        R = self.lagrange_rhs(q, qdot, M, C, F_in)
+        Q_in = np.zeros(N + 1)
+        Q_in[N] = F_in
+        R = col.lagrange_rhs(q, qdot, Q_in, C)
         Mq = M @ qddot
         p = (R[N] - Mq[N]) / a[N]
         Q_act = Mq[:N] + p * a[:N] - R[:N]

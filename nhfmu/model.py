@@ -216,28 +216,29 @@ class Column:
         Q[self.N] = F_in
         return Q
 
-    def accelerations(self, q, qdot, Q_in=None):
-        """qddot and the reaction p from the bordered system
-        [M a; a^T 0] [qddot; p] = [Q_in - h - C qdot - grad V; -qdot^T G qdot]."""
+    def lagrange_rhs(self, q, qdot, Q_in=None, C=None):
+        """R = Q_in - h(q, qdot) - C qdot - grad V, so that the Lagrange equations read
+        M qddot + p a = R (``C``: the damping matrix at q, if already at hand)."""
         N = self.N
         theta, omega = q[:N], qdot[:N]
-        a = self.constraint_vector(q)
-        diff = theta[:, None] - theta[None, :]
-        sin_t = np.sin(theta)
-        A = np.empty((N + 2, N + 2), dtype=np.result_type(q, qdot, float))
-        inert = self.inertia
-        A[:N, :N] = inert.mu * np.cos(diff) + inert.rotational
-        A[:N, N] = A[N, :N] = -inert.s * sin_t
-        A[N, N] = inert.total
-        A[: N + 1, N + 1] = A[N + 1, : N + 1] = a
-        A[N + 1, N + 1] = 0.0
+        C = self.damping.matrix(theta) if C is None else C
         w2 = omega * omega
-        rhs = np.empty(N + 2, dtype=A.dtype)
-        rhs[:N] = -(inert.mu * np.sin(diff)) @ w2
-        rhs[N] = inert.s @ (np.cos(theta) * w2)
-        rhs[: N + 1] -= self.damping.matrix(theta) @ qdot + self.potential_gradient(q)
+        R = -(C @ qdot) - self.potential_gradient(q)
+        R[:N] -= (self.inertia.mu * np.sin(theta[:, None] - theta[None, :])) @ w2
+        R[N] += self.inertia.s @ (np.cos(theta) * w2)
         if Q_in is not None:
-            rhs[: N + 1] += Q_in
+            R += Q_in
+        return R
+
+    def accelerations(self, q, qdot, Q_in=None):
+        """qddot and the reaction p from the bordered system
+        [M a; a^T 0] [qddot; p] = [R; -qdot^T G qdot] with R of ``lagrange_rhs``."""
+        N = self.N
+        A = np.zeros((N + 2, N + 2), dtype=np.result_type(q, qdot, float))
+        A[: N + 1, : N + 1] = self.inertia.matrix(q[:N])
+        A[: N + 1, N + 1] = A[N + 1, : N + 1] = self.constraint_vector(q)
+        rhs = np.empty(N + 2, dtype=A.dtype)
+        rhs[: N + 1] = self.lagrange_rhs(q, qdot, Q_in)
         rhs[N + 1] = -qdot @ self.constraint_gradient(q) @ qdot
         sol = np.linalg.solve(A, rhs)
         return sol[: N + 1], sol[N + 1]

@@ -20,9 +20,9 @@ CASES = {
 
 
 @pytest.mark.parametrize("case", CASES)
-def test_lagrange_rhs_matches_the_free_columns_bordered_system(case):
+def test_lagrange_rhs_closes_the_free_columns_bordered_system(case):
     params = CASES[case]
-    column, driven = Column(params), DrivenColumn(params)
+    column = Column(params)
     rng = np.random.default_rng(1)
     N = params.N
     for _ in range(5):
@@ -32,7 +32,8 @@ def test_lagrange_rhs_matches_the_free_columns_bordered_system(case):
         F_in = float(rng.uniform(-2, 2))
         qddot, p = column.accelerations(q, qdot, column.generalized_input(F_in))
         R = column.inertia.matrix(q[:N]) @ qddot + p * column.constraint_vector(q)
-        assert np.max(np.abs(driven.lagrange_rhs(q, qdot, F_in=F_in) - R)) < 1e-11 * max(1.0, np.abs(R).max())
+        rhs = column.lagrange_rhs(q, qdot, column.generalized_input(F_in))
+        assert np.max(np.abs(rhs - R)) < 1e-11 * max(1.0, np.abs(R).max())
 
 
 @pytest.mark.parametrize("case", CASES)

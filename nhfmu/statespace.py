@@ -330,6 +330,17 @@ def export_cli(params: Parameters, out_path) -> Path:
 
 
 # --- checks against the co-simulation FMU (fmpy is imported only here) ------------------------
+def set_fmu_values(fmu, vr: dict, types: dict, values: dict) -> None:
+    """Set {name: value} on an fmpy FMU2 instance: Real and Integer variables, by the value
+    references ``vr`` and the types ``types`` ({name: 'Real' | 'Integer' | ...}) of its model description."""
+    reals = [(vr[k], float(v)) for k, v in values.items() if types[k] == "Real"]
+    ints = [(vr[k], int(v)) for k, v in values.items() if types[k] == "Integer"]
+    if reals:
+        fmu.setReal([r for r, _ in reals], [v for _, v in reals])
+    if ints:
+        fmu.setInteger([r for r, _ in ints], [v for _, v in ints])
+
+
 class FmuColumn:
     """One instance of the NonholonomicColumn FMU driven through fmpy, for the checks below and the
     co-simulation scripts: ``initialize`` (re)starts it at a state (fmi2Reset between runs), ``step``
@@ -362,12 +373,7 @@ class FmuColumn:
         self._input_vrs = [self.vr[n] for n in self.input_names]
 
     def _set(self, values: dict):
-        reals = [(self.vr[k], float(v)) for k, v in values.items() if self.types[k] == "Real"]
-        ints = [(self.vr[k], int(v)) for k, v in values.items() if self.types[k] == "Integer"]
-        if reals:
-            self.fmu.setReal([r for r, _ in reals], [v for _, v in reals])
-        if ints:
-            self.fmu.setInteger([r for r, _ in ints], [v for _, v in ints])
+        set_fmu_values(self.fmu, self.vr, self.types, values)
 
     def parameter_values(self) -> dict:
         from .parameters import CONSTRAINTS, LOADINGS

@@ -1,11 +1,14 @@
-"""Shared helpers of the co-simulation scripts: FMUs built when needed, fmpy runs with a progress bar,
-a small two-FMU master, cycle measurements, the energy ledger, CSV and PNG output.
+"""Shared helpers of the co-simulation scripts: the headline case, FMUs built when needed, fmpy runs
+with a progress bar, a small two-FMU master, cycle measurements, the energy ledger, CSV and PNG
+output, the printed report and the command line (--out, --short).
 
-Every script in cosim/ has ``run(out=..., short=False) -> dict`` (the figures of merit it checks)
-and ``main()``; the tests call ``run`` with ``short=True`` and their own FMU folder.
+Every script in cosim/ has ``run(out=..., short=False) -> dict`` (the figures of merit it checks),
+``print_summary(summary)`` and ``main()`` (``script_main`` below); the tests call ``run`` with
+``short=True`` and their own FMU folder.
 """
 from __future__ import annotations
 
+import argparse
 import csv
 import os
 import sys
@@ -21,6 +24,24 @@ DEFAULT_OUT = REPO / "cosim" / "output"
 FMU_DIR = Path(os.environ.get("NHFMU_FMU_DIR", REPO / "fmus"))
 
 COLORS = {"skate": "tab:blue", "violin": "tab:red", "free": "k", "driven": "tab:orange", "other": "tab:green"}
+#: the initial state of the scenarios that start near rest: straight, thetadot_i(0) = 0.01
+KICK = {"theta_start": [0, 0], "omega_start": [0.01, 0.01]}
+
+
+# --- the headline case -------------------------------------------------------------------------
+def headline_params(**kw):
+    """The paper's headline double pendulum, xi^ = [1/2, 15, 15, 50], c_i = 1.5 (``kw``: constraint,
+    F, ... as ``from_dimensionless`` takes them)."""
+    from nhfmu.parameters import from_dimensionless
+
+    return from_dimensionless([0.5, 15, 15, 50], c=[0, 0, 1.5, 0], N=2, **kw)
+
+
+def flutter_control(params) -> float:
+    """The flutter load that controls the onset (``critical_loads(..., divergence=False)``)."""
+    from nhfmu.stability import critical_loads
+
+    return critical_loads(params, divergence=False).flutter_control
 
 
 # --- FMUs -------------------------------------------------------------------------------------
@@ -120,12 +141,9 @@ class Slave:
         self.time = t0
 
     def set(self, values: dict):
-        reals = [(self.vr[k], float(v)) for k, v in values.items() if self.types[k] == "Real"]
-        ints = [(self.vr[k], int(v)) for k, v in values.items() if self.types[k] == "Integer"]
-        if reals:
-            self.fmu.setReal([r for r, _ in reals], [v for _, v in reals])
-        if ints:
-            self.fmu.setInteger([r for r, _ in ints], [v for _, v in ints])
+        from nhfmu.statespace import set_fmu_values
+
+        set_fmu_values(self.fmu, self.vr, self.types, values)
 
     def vrs(self, names):
         return [self.vr[n] for n in names]
@@ -181,6 +199,11 @@ def mean_velocities(t, X, times) -> np.ndarray:
     return np.diff(Xs) / np.diff(times)
 
 
+def velocity_figures(v) -> dict:
+    """The mean of per-period mean velocities ``v`` and their spread relative to it."""
+    return {"mean_velocity": float(np.mean(v)), "mean_velocity_spread": float(np.ptp(v) / abs(np.mean(v)))}
+
+
 def cycle_amplitudes(t, x, trigger) -> tuple[np.ndarray, np.ndarray]:
     """Half the peak-to-peak of x over each cycle between upward crossings of ``trigger``:
     (mid times, amplitudes)."""
@@ -223,6 +246,11 @@ def write_csv(path: Path, columns: dict, every: int = 1) -> Path:
     return path
 
 
+def write_outputs(path: Path, res: dict, outputs, lead=("time",), every: int = 1, **extra) -> Path:
+    """The columns ``lead`` + ``outputs`` of a run {name: array}, then ``extra`` columns."""
+    return write_csv(path, dict({k: res[k] for k in [*lead, *outputs]}, **extra), every=every)
+
+
 def figure(nrows=1, ncols=1, **kw):
     import matplotlib
 
@@ -233,9 +261,31 @@ def figure(nrows=1, ncols=1, **kw):
     return fig, axes
 
 
-def save(fig, path: Path) -> Path:
+def decorate(ax, xlabel=None, ylabel=None, title=None, legend=None):
+    """Axis labels, title and a legend (``legend``: the keyword arguments of ``ax.legend``; None: no legend)."""
+    if xlabel is not None:
+        ax.set_xlabel(xlabel)
+    if ylabel is not None:
+        ax.set_ylabel(ylabel)
+    if title is not None:
+        ax.set_title(title)
+    if legend is not None:
+        ax.legend(**legend)
+
+
+def twin_legend(ax, twin, **kw):
+    """One legend on ``ax`` for the lines of ``ax`` and of its twin axis."""
+    h1, l1 = ax.get_legend_handles_labels()
+    h2, l2 = twin.get_legend_handles_labels()
+    ax.legend(h1 + h2, l1 + l2, **kw)
+
+
+def save(fig, path: Path, grid=None, **grid_kw) -> Path:
+    """Write the figure (``grid``: axes to draw a grid on first, alpha 0.3 and ``grid_kw``)."""
     import matplotlib.pyplot as plt
 
+    for ax in grid if grid is not None else ():
+        ax.grid(alpha=0.3, **grid_kw)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -259,6 +309,15 @@ def plot_ledger(ax, t, res: dict, title: str, extra_work=None, extra_label: str 
     return led
 
 
+def ledger_figure(path: Path, panels, figsize, ncols: int | None = None) -> Path:
+    """A row of ``ncols`` (default: one per panel) energy ledgers, the panels (t, res, title) from
+    the left, written to ``path``."""
+    fig, axes = figure(1, ncols or len(panels), figsize=figsize, squeeze=False)
+    for ax, (t, res, title) in zip(axes.flat, panels):
+        plot_ledger(ax, t, res, title)
+    return save(fig, path)
+
+
 def report(title: str, items: dict) -> None:
     print(f"\n== {title}")
     for key, value in items.items():
@@ -266,3 +325,24 @@ def report(title: str, items: dict) -> None:
             print(f"  {key:38s} {value:.6g}")
         else:
             print(f"  {key:38s} {value}")
+
+
+def report_figures(summary: dict) -> None:
+    for f in summary["figures"]:
+        print(f"  figure: {f}")
+
+
+# --- the command line ----------------------------------------------------------------------------
+def script_main(run, print_summary, doc: str, argv=None, short_help: str = "shorter run (as the tests)",
+                long_help: str | None = None) -> None:
+    """``python cosim/<name>.py [--out DIR] [--short]`` (and ``--long`` when ``long_help`` is given,
+    exclusive with --short): ``print_summary(run(out, short[, long]))``."""
+    parser = argparse.ArgumentParser(description=doc.splitlines()[0])
+    parser.add_argument("--out", default=None, help="output folder (default cosim/output)")
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--short", action="store_true", help=short_help)
+    if long_help is not None:
+        group.add_argument("--long", action="store_true", help=long_help)
+    args = parser.parse_args(argv)
+    extra = {"long": args.long} if long_help is not None else {}
+    print_summary(run(args.out, args.short, **extra))

@@ -14,8 +14,6 @@ the work of the load change, -integral X dF.
 """
 from __future__ import annotations
 
-import argparse
-
 import numpy as np
 
 try:
@@ -29,8 +27,7 @@ OUTPUTS = ["theta[1]", "theta[2]", "omega[1]", "omega[2]", "X", "E_kin", "E_pot"
 def ramp_run(fmu, params, F_cr, rate, F_start, F_end, step=0.02, tread=0.5, progress=True) -> dict:
     """F(t) = F_start + rate t (updated every ``tread`` seconds) up to F_end; outputs every step."""
     stop = (F_end - F_start) / rate
-    slave = common.Slave(fmu, common.fmu_start_values(params.replace(F=F_start), theta_start=[0, 0],
-                                                      omega_start=[0.01, 0.01]), name="ramp")
+    slave = common.Slave(fmu, common.fmu_start_values(params.replace(F=F_start), **common.KICK), name="ramp")
     vrs = slave.vrs(OUTPUTS)
     vr_F = slave.vr["F"]
     n = int(round(stop / step))
@@ -61,10 +58,9 @@ def ramp_run(fmu, params, F_cr, rate, F_start, F_end, step=0.02, tread=0.5, prog
 
 def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, plots: bool = True) -> dict:
     from nhfmu.hopf import hopf_point
-    from nhfmu.parameters import from_dimensionless
 
     out = common.out_dir(out)
-    params = from_dimensionless([0.5, 15, 15, 50], c=[0, 0, 1.5, 0], N=2)
+    params = common.headline_params()
     hopf = hopf_point(params)
     F_cr = hopf.F
     rate = 0.04 if short else 0.01  # N/s
@@ -89,7 +85,7 @@ def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, plot
         "amplitude_over_prediction_near": [float(ratio.min()), float(ratio.max())],
         "ledger_closure": led["closure"], "n_cycles_fitted": int(window.sum()),
     }
-    common.write_csv(out / "hopf_ramp.csv", {k: res[k] for k in ["time", "F"] + OUTPUTS}, every=5)
+    common.write_outputs(out / "hopf_ramp.csv", res, OUTPUTS, lead=("time", "F"), every=5)
     common.write_csv(out / "hopf_ramp_cycles.csv", {"time": tm, "F": Fm, "amplitude_theta1": amp,
                                                     "normal_form_theta1": predicted})
     figures = []
@@ -101,25 +97,19 @@ def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, plot
         Fg = np.linspace(F_cr, F_end, 200)
         ax.plot(Fg, [hopf.cycle_amplitude(F)[0] for F in Fg], "r--", label=r"normal form $2|q_1||z|$")
         ax.axvline(F_cr, color="0.5", ls=":", label=f"F_cr = {F_cr:.4f} N")
-        ax.set_xlabel("dead load F [N]")
-        ax.set_ylabel(r"$\theta_1$ [rad]")
-        ax.set_title(f"ramp dF/dt = {rate:g} N/s through the Hopf point")
-        ax.legend(fontsize=8)
+        common.decorate(ax, "dead load F [N]", r"$\theta_1$ [rad]",
+                        f"ramp dF/dt = {rate:g} N/s through the Hopf point", dict(fontsize=8))
         ax = axes[1]
         ok = dF > 0
         ax.loglog(dF[ok], amp[ok], "o", ms=3, color="k", label="measured")
         ax.loglog(dF[ok], predicted[ok], "r--", label=f"normal form (l1 = {hopf.lyapunov:.4f})")
         ax.loglog(dF[window], np.exp(intercept) * dF[window] ** slope, "b-", lw=2,
                   label=f"fit: exponent {slope:.3f}")
-        ax.set_xlabel(r"$F - F_{cr}$ [N]")
-        ax.set_ylabel(r"amplitude of $\theta_1$ [rad]")
-        ax.set_title(r"amplitude $\propto (F - F_{cr})^{1/2}$")
-        ax.legend(fontsize=8)
+        common.decorate(ax, r"$F - F_{cr}$ [N]", r"amplitude of $\theta_1$ [rad]",
+                        r"amplitude $\propto (F - F_{cr})^{1/2}$", dict(fontsize=8))
         common.plot_ledger(axes[2], t, res, "energy ledger (ramped load)", extra_work=load_work,
                            extra_label=r"load change $-\int X\,dF$")
-        for ax in axes:
-            ax.grid(alpha=0.3, which="both")
-        figures.append(common.save(fig, out / "hopf_ramp.png"))
+        figures.append(common.save(fig, out / "hopf_ramp.png", grid=axes, which="both"))
     summary["figures"] = [str(f) for f in figures]
     summary["res"] = res
     return summary
@@ -136,16 +126,11 @@ def print_summary(s: dict) -> None:
         "measured / normal form (near F_cr)": "{:.4f} .. {:.4f}".format(*s["amplitude_over_prediction_near"]),
         "energy ledger closure (with -int X dF)": s["ledger_closure"],
     })
-    for f in s["figures"]:
-        print(f"  figure: {f}")
+    common.report_figures(s)
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default=None, help="output folder (default cosim/output)")
-    parser.add_argument("--short", action="store_true", help="faster ramp (as the tests)")
-    args = parser.parse_args(argv)
-    print_summary(run(args.out, args.short))
+    common.script_main(run, print_summary, __doc__, argv, short_help="faster ramp (as the tests)")
 
 
 if __name__ == "__main__":

@@ -11,8 +11,6 @@ critical load, and the energy ledger closes.
 """
 from __future__ import annotations
 
-import argparse
-
 import numpy as np
 
 try:
@@ -27,11 +25,8 @@ LABEL = {"skate": "'skate'", "violin": "'violin bow'"}
 
 
 def headline(constraint: str):
-    from nhfmu.parameters import from_dimensionless
-    from nhfmu.stability import critical_loads
-
-    base = from_dimensionless([0.5, 15, 15, 50], c=[0, 0, 1.5, 0], N=2, constraint=constraint)
-    F_cr = critical_loads(base, divergence=False).flutter_control
+    base = common.headline_params(constraint=constraint)
+    F_cr = common.flutter_control(base)
     return base.replace(F=1.1 * F_cr), F_cr
 
 
@@ -45,20 +40,17 @@ def run_case(constraint: str, stop_time: float, fmu_dir=None, progress: bool = T
     """One constraint through the FMU; the run and its measured cycle."""
     params, F_cr = headline(constraint)
     fmu = common.ensure_fmu("column", 2, fmu_dir)
-    res = common.simulate(fmu, stop_time, common.fmu_start_values(params, theta_start=[0, 0],
-                                                                  omega_start=[0.01, 0.01]),
-                          OUTPUTS, desc=f"limit cycle, {constraint}", progress=progress)
+    res = common.simulate(fmu, stop_time, common.fmu_start_values(params, **common.KICK), OUTPUTS,
+                          desc=f"limit cycle, {constraint}", progress=progress)
     t = res["time"]
     states = np.column_stack([res[n] for n in OUTPUTS[:4]])
     rm = common.return_map(t, states, res["omega[1]"], last=5)
     v = common.mean_velocities(t, res["X"], rm["times"])
-    last = v[-5:]
     tail = t >= rm["times"][-2]
     return {
         "params": params, "F_cr": F_cr, "res": res, "return_map": rm,
         "period": rm["period"], "return_residual": rm["residual"],
-        "mean_velocity": float(np.mean(last)),
-        "mean_velocity_spread": float(np.ptp(last) / abs(np.mean(last))),
+        **common.velocity_figures(v[-5:]),
         "mean_velocities": v,
         "amplitudes": 0.5 * np.ptp(states[tail], axis=0),
         "ledger": common.ledger(res),
@@ -77,10 +69,8 @@ def plot(cases: dict, out) -> list:
         X1 = np.interp(t1, t, res["X"])
         ax.plot(t, X1 + c["mean_velocity"] * (t - t1), "k--", lw=0.9,
                 label=f"mean velocity {c['mean_velocity']:.5f} m/s")
-        ax.set_xlabel("time t [s]")
-        ax.set_ylabel(r"block position $X$ [m]")
-        ax.set_title(f"{LABEL[constraint]}: F = 1.1 F_cr = {c['params'].F:.4f} N")
-        ax.legend(fontsize=8)
+        common.decorate(ax, "time t [s]", r"block position $X$ [m]",
+                        f"{LABEL[constraint]}: F = 1.1 F_cr = {c['params'].F:.4f} N", dict(fontsize=8))
         for j in (0, 1):
             ax = axes[row, 1 + j]
             ax.plot(res[f"theta[{j + 1}]"], res[f"omega[{j + 1}]"], color="0.7", lw=0.5, label="transient")
@@ -88,24 +78,16 @@ def plot(cases: dict, out) -> list:
                     label=f"limit cycle (period {c['period']:.4f} s)")
             ax.plot(rm["points"][-1, j], rm["points"][-1, 2 + j], "o", color="tab:orange", ms=5,
                     label=r"return-map point ($\dot\theta_1 = 0$)")
-            ax.set_xlabel(rf"$\theta_{j + 1}$ [rad]")
-            ax.set_ylabel(rf"$\dot\theta_{j + 1}$ [rad/s]")
-            ax.set_title(rf"phase portrait of bar {j + 1}")
-            ax.legend(fontsize=7, loc="best", framealpha=0.6)
+            common.decorate(ax, rf"$\theta_{j + 1}$ [rad]", rf"$\dot\theta_{j + 1}$ [rad/s]",
+                            rf"phase portrait of bar {j + 1}", dict(fontsize=7, loc="best", framealpha=0.6))
         ax = axes[row, 3]
         window = t >= rm["times"][-4]
         ax.plot(res["xL"][window], res["yL"][window], color=common.COLORS[constraint], lw=1.2)
-        ax.set_xlabel(r"tip $x_L$ [m]")
-        ax.set_ylabel(r"tip $y_L$ [m]")
-        ax.set_title("trajectory of the tip (last 3 periods)")
-        for ax in axes[row]:
-            ax.grid(alpha=0.3)
-    paths = [common.save(fig, out / "limit_cycles.png")]
-    fig, axes = common.figure(1, 2, figsize=(13, 4.5))
-    for ax, (constraint, c) in zip(axes, cases.items()):
-        common.plot_ledger(ax, c["res"]["time"], c["res"], f"energy ledger, {LABEL[constraint]}")
-    paths.append(common.save(fig, out / "limit_cycles_energy.png"))
-    return paths
+        common.decorate(ax, r"tip $x_L$ [m]", r"tip $y_L$ [m]", "trajectory of the tip (last 3 periods)")
+    return [common.save(fig, out / "limit_cycles.png", grid=axes[:len(cases)].flat),
+            common.ledger_figure(out / "limit_cycles_energy.png",
+                                 [(c["res"]["time"], c["res"], f"energy ledger, {LABEL[constraint]}")
+                                  for constraint, c in cases.items()], figsize=(13, 4.5), ncols=2)]
 
 
 def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, constraints=CONSTRAINTS,
@@ -114,8 +96,7 @@ def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, cons
     stop = 200.0 if short else 300.0
     cases = {c: run_case(c, stop, fmu_dir, progress) for c in constraints}
     for constraint, c in cases.items():
-        res = c["res"]
-        common.write_csv(out / f"limit_cycles_{constraint}.csv", {k: res[k] for k in ["time"] + OUTPUTS})
+        common.write_outputs(out / f"limit_cycles_{constraint}.csv", c["res"], OUTPUTS)
     figures = plot(cases, out) if plots else []
     summary = {}
     for constraint, c in cases.items():
@@ -155,16 +136,11 @@ def print_summary(summary: dict) -> None:
             "relative difference of F_cr": summary["same_critical_load"],
             "relative difference of the cycles' amplitudes": summary["cycle_difference"],
         })
-    for f in summary["figures"]:
-        print(f"  figure: {f}")
+    common.report_figures(summary)
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default=None, help="output folder (default cosim/output)")
-    parser.add_argument("--short", action="store_true", help="shorter run (as the tests)")
-    args = parser.parse_args(argv)
-    print_summary(run(args.out, args.short))
+    common.script_main(run, print_summary, __doc__, argv)
 
 
 if __name__ == "__main__":

@@ -18,8 +18,6 @@ of each column closes (for the driven ones the input work is the actuators').
 """
 from __future__ import annotations
 
-import argparse
-
 import numpy as np
 
 try:
@@ -35,12 +33,8 @@ OTHER = {"m[1]": 2.0, "m[2]": 1.0, "ML": 5.0, "IrL": 1.0, "MX": 3.0, "k[1]": 10.
 
 
 def cases():
-    from nhfmu.parameters import from_dimensionless
-    from nhfmu.stability import critical_loads
-
-    base = from_dimensionless([0.5, 15, 15, 50], c=[0, 0, 1.5, 0], N=2)
-    F_cr = critical_loads(base, divergence=False).flutter_control
-    free = base.replace(F=1.1 * F_cr)
+    base = common.headline_params()
+    free = base.replace(F=1.1 * common.flutter_control(base))
     return free, {"A (same column)": free, "B (other column)": free.replace(OTHER)}
 
 
@@ -48,8 +42,7 @@ def couple(stop: float, step: float, fmu_dir=None, progress: bool = True) -> dic
     free_params, driven_params = cases()
     free_fmu = common.ensure_fmu("column", 2, fmu_dir)
     driven_fmu = common.ensure_fmu("driven", 2, fmu_dir)
-    free = common.Slave(free_fmu, common.fmu_start_values(free_params, theta_start=[0, 0],
-                                                          omega_start=[0.01, 0.01]), name="free")
+    free = common.Slave(free_fmu, common.fmu_start_values(free_params, **common.KICK), name="free")
     driven = {name: common.Slave(driven_fmu, common.fmu_start_values(p), name=name)
               for name, p in driven_params.items()}
     out_vrs = free.vrs(FREE_OUT)
@@ -107,7 +100,7 @@ def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, plot
         summary[name] = {
             "X_error": float(np.max(np.abs(r["X"] - free["X"]))),
             "Xdot_error": float(np.max(np.abs(r["Xdot"] - free["Xdot"]))),
-            "mean_velocity": float(np.mean(v)), "mean_velocity_spread": float(np.ptp(v) / abs(np.mean(v))),
+            **common.velocity_figures(v),
             "p_mean_cycle": float(np.mean(r["p"][cyc])),
             "p_difference": float(np.max(np.abs(r["p"][cyc] - free["p"][cyc]))),
             "torque_max": float(np.max(np.abs(np.column_stack([r["torque[1]"], r["torque[2]"]])[cyc]))),
@@ -133,44 +126,34 @@ def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, plot
             ax.plot(t, res[name]["X"], "--", color=colors[name], lw=1.3,
                     label=f"driven {name}, F = {summary[name]['F']:.0f} N "
                           f"(max |dX| = {summary[name]['X_error']:.1e} m)")
-        ax.set_xlabel("time t [s]")
-        ax.set_ylabel("block position X [m]")
-        ax.set_title(r"$\chi(\tau)$: the driven columns move exactly like the free one")
-        ax.legend(fontsize=8)
+        common.decorate(ax, "time t [s]", "block position X [m]",
+                        r"$\chi(\tau)$: the driven columns move exactly like the free one", dict(fontsize=8))
         ax = axes[0, 1]
         for name in names:
             ax.semilogy(t[1:], np.abs(res[name]["X"] - free["X"])[1:] + 1e-16, color=colors[name], lw=0.8,
                         label=f"driven {name}")
-        ax.set_xlabel("time t [s]")
-        ax.set_ylabel(r"$|X_{driven} - X_{free}|$ [m]")
-        ax.set_title(f"agreement of X (communication step {step} s; A and B coincide)")
-        ax.legend(fontsize=8)
+        common.decorate(ax, "time t [s]", r"$|X_{driven} - X_{free}|$ [m]",
+                        f"agreement of X (communication step {step} s; A and B coincide)", dict(fontsize=8))
         window = t >= rm["times"][-4]
         ax = axes[1, 0]
         ax.plot(t[window], free["p"][window], "k", lw=2, label="free column")
         for name in names:
             ax.plot(t[window], res[name]["p"][window], "--", color=colors[name], lw=1.3, label=f"driven {name}")
-        ax.set_xlabel("time t [s]")
-        ax.set_ylabel("reaction p [N]")
-        ax.set_title("reaction of the constraint on the limit cycle (last 3 periods)")
-        ax.legend(fontsize=8)
+        common.decorate(ax, "time t [s]", "reaction p [N]",
+                        "reaction of the constraint on the limit cycle (last 3 periods)", dict(fontsize=8))
         ax = axes[1, 1]
         for name in names:
             for j, ls in ((1, "-"), (2, ":")):
                 ax.plot(t[window], res[name][f"torque[{j}]"][window], ls, color=colors[name], lw=1.2,
                         label=f"driven {name}: torque[{j}]")
-        ax.set_xlabel("time t [s]")
-        ax.set_ylabel("actuator torque [N m]")
-        ax.set_title("torques that impose the rotations (A needs none)")
-        ax.legend(fontsize=8)
-        for a in axes.flat:
-            a.grid(alpha=0.3)
-        figures.append(common.save(fig, out / "locomotion.png"))
-        fig, axes = common.figure(1, 3, figsize=(17, 4.5))
-        common.plot_ledger(axes[0], t, free, "energy ledger, free column")
-        for ax, name in zip(axes[1:], names):
-            common.plot_ledger(ax, t, res[name], f"energy ledger, driven {name}\n($W_{{in}}$: actuators)")
-        figures.append(common.save(fig, out / "locomotion_energy.png"))
+        common.decorate(ax, "time t [s]", "actuator torque [N m]",
+                        "torques that impose the rotations (A needs none)", dict(fontsize=8))
+        figures.append(common.save(fig, out / "locomotion.png", grid=axes.flat))
+        figures.append(common.ledger_figure(
+            out / "locomotion_energy.png",
+            [(t, free, "energy ledger, free column")]
+            + [(t, res[name], f"energy ledger, driven {name}\n($W_{{in}}$: actuators)") for name in names],
+            figsize=(17, 4.5)))
     summary["figures"] = [str(f) for f in figures]
     summary["res"] = res
     return summary
@@ -197,16 +180,11 @@ def print_summary(s: dict) -> None:
             "work of the actuators [J]": r["actuator_work"],
             "energy ledger closure": r["ledger_closure"],
         })
-    for f in s["figures"]:
-        print(f"  figure: {f}")
+    common.report_figures(s)
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default=None, help="output folder (default cosim/output)")
-    parser.add_argument("--short", action="store_true", help="shorter run (as the tests)")
-    args = parser.parse_args(argv)
-    print_summary(run(args.out, args.short))
+    common.script_main(run, print_summary, __doc__, argv)
 
 
 if __name__ == "__main__":

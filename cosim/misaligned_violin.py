@@ -19,7 +19,6 @@ here. The full run (--long) shows it.
 """
 from __future__ import annotations
 
-import argparse
 import math
 
 import numpy as np
@@ -37,9 +36,7 @@ F = 80.0
 
 
 def cases():
-    from nhfmu.parameters import from_dimensionless
-
-    base = from_dimensionless([0.5, 15, 15, 50], c=[0, 0, 1.5, 0], N=2, constraint="violin", F=F)
+    base = common.headline_params(constraint="violin", F=F)
     return base.replace(beta0=BETA0), base
 
 
@@ -83,19 +80,18 @@ def measure(res, t_settle: float) -> dict:
 
 def run(out=None, short: bool = False, long: bool = False, fmu_dir=None, progress: bool = True,
         plots: bool = True) -> dict:
-    from nhfmu.stability import critical_loads, equilibrium
+    from nhfmu.stability import equilibrium
 
     out = common.out_dir(out)
     imperfect, perfect = cases()
     eq = equilibrium(imperfect)
-    flutter = critical_loads(imperfect, divergence=False).flutter_control
+    flutter = common.flutter_control(imperfect)
     stop = 120.0 if short else (1500.0 if long else 300.0)
     fmu = common.ensure_fmu("column", 2, fmu_dir)
     runs = {}
     for name, params, theta0 in (("imperfect", imperfect, eq.q[:2]), ("perfect", perfect, [0.0, 0.0])):
-        runs[name] = common.simulate(fmu, stop, common.fmu_start_values(params, theta_start=theta0,
-                                                                        omega_start=[0.01, 0.01]),
-                                     OUTPUTS, desc=f"violin bow, {name}", progress=progress)
+        start = common.fmu_start_values(params, **dict(common.KICK, theta_start=theta0))
+        runs[name] = common.simulate(fmu, stop, start, OUTPUTS, desc=f"violin bow, {name}", progress=progress)
     t_settle = 60.0
     m = {name: measure(res, t_settle) for name, res in runs.items()}
     X_grid = np.linspace(0.0, 0.45, 19)
@@ -122,7 +118,7 @@ def run(out=None, short: bool = False, long: bool = False, fmu_dir=None, progres
                          "centers": [float(c) for c in mm["centers"]], "symmetry": mm["symmetry"],
                          "ledger_closure": mm["ledger"]["closure"]}
     for name, res in runs.items():
-        common.write_csv(out / f"misaligned_violin_{name}.csv", {k: res[k] for k in ["time"] + OUTPUTS})
+        common.write_outputs(out / f"misaligned_violin_{name}.csv", res, OUTPUTS)
     figures = []
     if plots:
         fig, axes = common.figure(2, 3, figsize=(16, 9))
@@ -137,11 +133,8 @@ def run(out=None, short: bool = False, long: bool = False, fmu_dir=None, progres
         ax.plot([0, 1], [0, 0], "--o", color="tab:blue", lw=1.5, label="perfect, $\\beta_0 = 0$")
         ax.set_aspect("equal")
         ax.set_ylim(-0.35, 0.6)
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("y [m]")
-        ax.set_title(f"non-trivial equilibrium at F = {F:g} N:\n"
-                     f"$\\theta_1$ = {th[0]:.6f}, $\\theta_2$ = {th[1]:.6f} rad")
-        ax.legend(fontsize=8, loc="lower left")
+        common.decorate(ax, "x [m]", "y [m]", f"non-trivial equilibrium at F = {F:g} N:\n"
+                        f"$\\theta_1$ = {th[0]:.6f}, $\\theta_2$ = {th[1]:.6f} rad", dict(fontsize=8, loc="lower left"))
         for j in (0, 1):
             ax = axes[0, 1 + j]
             for name, color in (("perfect", "tab:blue"), ("imperfect", "tab:green")):
@@ -152,35 +145,26 @@ def run(out=None, short: bool = False, long: bool = False, fmu_dir=None, progres
                 first_cycle = (res["time"] >= mm["times"][0]) & (res["time"] <= mm["times"][1])
                 ax.plot(res[f"theta[{j + 1}]"][first_cycle], res[f"omega[{j + 1}]"][first_cycle], color=color,
                         lw=2, label=f"{name}: cycle at t = {mm['times'][0]:.0f} s")
-            ax.set_xlabel(rf"$\theta_{j + 1}$ [rad]")
-            ax.set_ylabel(rf"$\dot\theta_{j + 1}$ [rad/s]")
-            ax.set_title(rf"phase portrait of bar {j + 1} (first {t_settle + 120:.0f} s)")
-            ax.legend(fontsize=8)
+            common.decorate(ax, rf"$\theta_{j + 1}$ [rad]", rf"$\dot\theta_{j + 1}$ [rad/s]",
+                            rf"phase portrait of bar {j + 1} (first {t_settle + 120:.0f} s)", dict(fontsize=8))
         ax = axes[1, 0]
         ax.plot(tp, ampp, color="tab:blue", label=r"perfect: half peak-to-peak of $\theta_2$")
         ax.plot(tm, amp, color="tab:green", label=r"imperfect: half peak-to-peak of $\theta_2$")
-        ax.set_xlabel("time t [s]")
-        ax.set_ylabel("amplitude [rad]")
-        ax.set_title("cycle amplitude per period")
+        common.decorate(ax, "time t [s]", "amplitude [rad]", "cycle amplitude per period")
         ax2 = ax.twinx()
         ax2.plot(runs["imperfect"]["time"], runs["imperfect"]["X"], "k:", lw=1, label="imperfect: block X")
         ax2.axhline(X_star, color="k", lw=0.8, ls="--", label=f"X* = {X_star:.3f} m (frozen-X growth = 0)")
         ax2.set_ylabel("block X [m]")
-        h1, l1 = ax.get_legend_handles_labels()
-        h2, l2 = ax2.get_legend_handles_labels()
-        ax.legend(h1 + h2, l1 + l2, fontsize=7, loc="lower right")
+        common.twin_legend(ax, ax2, fontsize=7, loc="lower right")
         ax = axes[1, 1]
         ax.plot(X_grid, growth, "o-", color="tab:green")
         ax.axhline(0.0, color="k", lw=0.8)
         ax.axvline(X_star, color="k", lw=0.8, ls="--")
-        ax.set_xlabel("block position X (frozen) [m]")
-        ax.set_ylabel(r"max Re $\lambda$ at the equilibrium [1/s]")
-        ax.set_title("the fixed bow: growth rate of the equilibrium vs X")
+        common.decorate(ax, "block position X (frozen) [m]", r"max Re $\lambda$ at the equilibrium [1/s]",
+                        "the fixed bow: growth rate of the equilibrium vs X")
         common.plot_ledger(axes[1, 2], runs["imperfect"]["time"], runs["imperfect"],
                            "energy ledger, misaligned violin bow")
-        for ax in axes.flat:
-            ax.grid(alpha=0.3)
-        figures.append(common.save(fig, out / "misaligned_violin.png"))
+        figures.append(common.save(fig, out / "misaligned_violin.png", grid=axes.flat))
     summary["figures"] = [str(f) for f in figures]
     summary["runs"] = runs
     return summary
@@ -207,18 +191,11 @@ def print_summary(s: dict) -> None:
         "d ln(amplitude) per period": s["amplitude_drift_per_period"],
         "X at the end [m]": s["X_end"], "X* where the frozen-X growth rate vanishes [m]": s["X_star"],
     })
-    for f in s["figures"]:
-        print(f"  figure: {f}")
+    common.report_figures(s)
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default=None, help="output folder (default cosim/output)")
-    group = parser.add_mutually_exclusive_group()
-    group.add_argument("--short", action="store_true", help="shorter run (as the tests)")
-    group.add_argument("--long", action="store_true", help="1500 s: the cycle dies as X approaches X*")
-    args = parser.parse_args(argv)
-    print_summary(run(args.out, args.short, args.long))
+    common.script_main(run, print_summary, __doc__, argv, long_help="1500 s: the cycle dies as X approaches X*")
 
 
 if __name__ == "__main__":

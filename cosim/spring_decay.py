@@ -13,8 +13,6 @@ energy ledger closes.
 """
 from __future__ import annotations
 
-import argparse
-
 import numpy as np
 
 try:
@@ -60,39 +58,30 @@ def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, plot
         "late_rotation": float(size[late].max()), "decay": float(size[late].max() / size[i_peak]),
         "ledger_closure": led["closure"],
     }
-    common.write_csv(out / "spring_decay.csv", dict({k: res[k] for k in ["time"] + OUTPUTS}, spring_force=spring))
+    common.write_outputs(out / "spring_decay.csv", res, OUTPUTS, spring_force=spring)
     figures = []
     if plots:
         fig, axes = common.figure(2, 2, figsize=(13, 8))
         ax = axes[0, 0]
         for i in range(1, N + 1):
             ax.plot(t, res[f"theta[{i}]"], lw=1, label=rf"$\theta_{i}$")
-        ax.set_xlabel("time t [s]")
-        ax.set_ylabel(r"rotation $\theta_i$ [rad]")
-        ax.set_title(r"bar rotations ($\theta_i(0) = 10^{-7}$): growth, then decay")
-        ax.legend()
+        common.decorate(ax, "time t [s]", r"rotation $\theta_i$ [rad]",
+                        r"bar rotations ($\theta_i(0) = 10^{-7}$): growth, then decay", {})
         ax = axes[0, 1]
         ax.plot(t, res["X"], "k", lw=1.2, label=r"block $\chi = X/L$")
-        ax.set_xlabel("time t [s]")
-        ax.set_ylabel("block position X [m]")
+        common.decorate(ax, "time t [s]", "block position X [m]")
         ax2 = ax.twinx()
         ax2.plot(t, spring, color="tab:red", lw=1, label=r"spring force $K(\Delta - X)$")
         ax2.axhline(loads.flutter, color="tab:red", ls="--", lw=1, label=f"flutter load {loads.flutter:.4f} N")
         ax2.set_ylabel("spring force [N]", color="tab:red")
-        h1, l1 = ax.get_legend_handles_labels()
-        h2, l2 = ax2.get_legend_handles_labels()
-        ax.legend(h1 + h2, l1 + l2, loc="center right", fontsize=8)
+        common.twin_legend(ax, ax2, loc="center right", fontsize=8)
         ax.set_title("the block moves and relieves the spring")
         ax = axes[1, 0]
         active = size > 1e-3 * size[i_peak]
         ax.plot(res["xL"][active], res["yL"][active], color="tab:blue", lw=0.8)
-        ax.set_xlabel(r"tip $x_L$ [m]")
-        ax.set_ylabel(r"tip $y_L$ [m]")
-        ax.set_title("trajectory of the skate (tip): sharp corners")
+        common.decorate(ax, r"tip $x_L$ [m]", r"tip $y_L$ [m]", "trajectory of the skate (tip): sharp corners")
         common.plot_ledger(axes[1, 1], t, res, "energy ledger (spring loading)")
-        for ax in axes.flat:
-            ax.grid(alpha=0.3)
-        figures.append(common.save(fig, out / "spring_decay.png"))
+        figures.append(common.save(fig, out / "spring_decay.png", grid=axes.flat))
     summary["figures"] = [str(f) for f in figures]
     summary["res"] = res
     return summary
@@ -109,16 +98,11 @@ def print_summary(s: dict) -> None:
         "decay (last 10 s / peak)": s["decay"],
         "energy ledger closure": s["ledger_closure"],
     })
-    for f in s["figures"]:
-        print(f"  figure: {f}")
+    common.report_figures(s)
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default=None, help="output folder (default cosim/output)")
-    parser.add_argument("--short", action="store_true", help="shorter run (as the tests)")
-    args = parser.parse_args(argv)
-    print_summary(run(args.out, args.short))
+    common.script_main(run, print_summary, __doc__, argv)
 
 
 if __name__ == "__main__":

@@ -3,7 +3,7 @@ with a progress bar, a small two-FMU master, cycle measurements, the energy ledg
 output, the printed report and the command line (--out, --short).
 
 Every script in cosim/ has ``run(out=..., short=False) -> dict`` (the figures of merit it checks),
-``print_summary(summary)`` and ``main()`` (``script_main`` below); the tests call ``run`` with
+``print_summary(summary)`` and ``main()`` (made by ``script`` below); the tests call ``run`` with
 ``short=True`` and their own FMU folder.
 """
 from __future__ import annotations
@@ -333,16 +333,24 @@ def report_figures(summary: dict) -> None:
 
 
 # --- the command line ----------------------------------------------------------------------------
-def script_main(run, print_summary, doc: str, argv=None, short_help: str = "shorter run (as the tests)",
-                long_help: str | None = None) -> None:
-    """``python cosim/<name>.py [--out DIR] [--short]`` (and ``--long`` when ``long_help`` is given,
-    exclusive with --short): ``print_summary(run(out, short[, long]))``."""
-    parser = argparse.ArgumentParser(description=doc.splitlines()[0])
-    parser.add_argument("--out", default=None, help="output folder (default cosim/output)")
-    group = parser.add_mutually_exclusive_group()
-    group.add_argument("--short", action="store_true", help=short_help)
-    if long_help is not None:
-        group.add_argument("--long", action="store_true", help=long_help)
-    args = parser.parse_args(argv)
-    extra = {"long": args.long} if long_help is not None else {}
-    print_summary(run(args.out, args.short, **extra))
+def script(module: str, run, print_summary, doc: str, short_help: str = "shorter run (as the tests)",
+           long_help: str | None = None):
+    """The command line of a scenario script, ``python cosim/<name>.py [--out DIR] [--short]`` (and
+    ``--long`` when ``long_help`` is given, exclusive with --short): returns its ``main(argv=None)``,
+    ``print_summary(run(out, short[, long]))``, and calls it when ``module`` (the script's
+    ``__name__``) is ``"__main__"``."""
+
+    def main(argv=None) -> None:
+        parser = argparse.ArgumentParser(description=doc.splitlines()[0])
+        parser.add_argument("--out", default=None, help="output folder (default cosim/output)")
+        group = parser.add_mutually_exclusive_group()
+        group.add_argument("--short", action="store_true", help=short_help)
+        if long_help is not None:
+            group.add_argument("--long", action="store_true", help=long_help)
+        args = parser.parse_args(argv)
+        extra = {"long": args.long} if long_help is not None else {}
+        print_summary(run(args.out, args.short, **extra))
+
+    if module == "__main__":
+        main()
+    return main

@@ -129,9 +129,4 @@ def print_summary(s: dict) -> None:
     common.report_figures(s)
 
 
-def main(argv=None):
-    common.script_main(run, print_summary, __doc__, argv, short_help="faster ramp (as the tests)")
-
-
-if __name__ == "__main__":
-    main()
+main = common.script(__name__, run, print_summary, __doc__, short_help="faster ramp (as the tests)")

@@ -139,9 +139,4 @@ def print_summary(summary: dict) -> None:
     common.report_figures(summary)
 
 
-def main(argv=None):
-    common.script_main(run, print_summary, __doc__, argv)
-
-
-if __name__ == "__main__":
-    main()
+main = common.script(__name__, run, print_summary, __doc__)

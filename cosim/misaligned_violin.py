@@ -194,9 +194,4 @@ def print_summary(s: dict) -> None:
     common.report_figures(s)
 
 
-def main(argv=None):
-    common.script_main(run, print_summary, __doc__, argv, long_help="1500 s: the cycle dies as X approaches X*")
-
-
-if __name__ == "__main__":
-    main()
+main = common.script(__name__, run, print_summary, __doc__, long_help="1500 s: the cycle dies as X approaches X*")

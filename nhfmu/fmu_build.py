@@ -1,10 +1,12 @@
 """Build the NonholonomicColumn co-simulation FMU with pythonfmu and complete its modelDescription.
 
-``build_fmu(N)`` writes ``fmus/NonholonomicColumn_N{N}.fmu``:
+``build_fmu(N)`` writes ``fmus/NonholonomicColumn_N{N}.fmu``; ``build_model_fmu(model, N)`` does the
+same for any ``FmuModel`` (``nhfmu.fmu_driven_build`` builds the driven column's FMU with it):
 
-* the slave ``fmus/nonholonomic_column.py`` (a thin adapter) with a copy of the ``nhfmu`` package and
-  ``nhfmu_build.json`` (N, the building interpreter's site-packages) in the resources, so the FMU
-  imports its own physics from any working directory and any virtual environment;
+* the slave script (a thin adapter over ``nhfmu.fmi_slave``, here ``fmus/nonholonomic_column.py``)
+  with a copy of the ``nhfmu`` package, ``fmus/nhfmu_bootstrap.py`` and ``nhfmu_build.json`` (N, the
+  building interpreter's site-packages) in the resources, so the FMU imports its own physics from
+  any working directory and any virtual environment;
 * the modelDescription completed where bare pythonfmu 0.7 leaves gaps: unit definitions and a unit
   on every physical variable (from the parameter description), min/max, InitialUnknowns,
   generation tool;
@@ -21,16 +23,19 @@ import sys
 import sysconfig
 import tempfile
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable, Sequence
 from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
-from .simulation import fmu_variables
+from .simulation import FmuVariable, fmu_variables
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 REPO_DIR = PACKAGE_DIR.parent
 SLAVE_SCRIPT = REPO_DIR / "fmus" / "nonholonomic_column.py"
 SHIM_SOURCE = REPO_DIR / "fmus" / "fmu_shim.c"
+BOOTSTRAP = REPO_DIR / "fmus" / "nhfmu_bootstrap.py"  # imported by the slave scripts before nhfmu
 GENERATION_TOOL = "nhfmu.fmu_build (pythonfmu 0.7 + modelDescription post-processing)"
 
 #: SI base-unit exponents of every unit the variables use (FMI 2.0 BaseUnit attributes)
@@ -107,11 +112,24 @@ def _stage_package(dest: Path) -> None:
     shutil.copytree(PACKAGE_DIR, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.c", "*.so"))
 
 
-def complete_model_description(xml_text: bytes, N: int) -> bytes:
-    """Add what pythonfmu leaves out: units, min/max, InitialUnknowns, generation tool."""
+@dataclass(frozen=True)
+class FmuModel:
+    """What the build needs to know of one FMU: the model identifier is f"{name}_N{N}"."""
+
+    name: str
+    slave_script: Path
+    variables: Callable[[int], list[FmuVariable]]  # the FMU's variables for N bars
+
+
+COLUMN = FmuModel("NonholonomicColumn", SLAVE_SCRIPT, fmu_variables)
+
+
+def complete_model_description(xml_text: bytes, variables: Sequence[FmuVariable]) -> bytes:
+    """Add what pythonfmu leaves out: units, min/max, InitialUnknowns, generation tool (``variables``:
+    the FMU's variable list; the model name and description are the slave class's)."""
     root = ET.fromstring(xml_text)
     root.set("generationTool", GENERATION_TOOL)
-    info = {v.name: v for v in fmu_variables(N)}
+    info = {v.name: v for v in variables}
     used = []
     variables = root.find("ModelVariables")
     outputs = []
@@ -156,8 +174,8 @@ def complete_model_description(xml_text: bytes, N: int) -> bytes:
     return minidom.parseString(text).toprettyxml(indent="  ", encoding="UTF-8")
 
 
-def build_fmu(N: int = 2, out: str | Path = "fmus") -> Path:
-    """Build ``{out}/NonholonomicColumn_N{N}.fmu`` and return its path."""
+def build_model_fmu(model: FmuModel, N: int = 2, out: str | Path = "fmus") -> Path:
+    """Build ``{out}/{model.name}_N{N}.fmu`` and return its path."""
     from pythonfmu.builder import FmuBuilder
 
     from .parameters import SPECS
@@ -165,8 +183,8 @@ def build_fmu(N: int = 2, out: str | Path = "fmus") -> Path:
     N = SPECS["N"].check(N)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    target = (out / f"NonholonomicColumn_N{N}.fmu").resolve()
-    identifier = f"NonholonomicColumn_N{N}"
+    identifier = f"{model.name}_N{N}"
+    target = (out / f"{identifier}.fmu").resolve()
     libpython = _libpython()
     with tempfile.TemporaryDirectory(prefix="nhfmu_build_") as tmp:
         tmp = Path(tmp)
@@ -179,7 +197,8 @@ def build_fmu(N: int = 2, out: str | Path = "fmus") -> Path:
                   "libpython": libpython, "status_layer": bool(have_shim)}
         (stage / "nhfmu_build.json").write_text(json.dumps(config, indent=1))
         raw = tmp / f"{identifier}.fmu"
-        FmuBuilder.build_FMU(SLAVE_SCRIPT, dest=raw, project_files=[stage / "nhfmu", stage / "nhfmu_build.json"],
+        FmuBuilder.build_FMU(model.slave_script, dest=raw,
+                             project_files=[stage / "nhfmu", stage / "nhfmu_build.json", BOOTSTRAP],
                              canGetAndSetFMUstate=True, canSerializeFMUstate=True)
         # rewrite the archive: completed modelDescription, the C layer in front of pythonfmu's binary
         with zipfile.ZipFile(raw) as src, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as dst:
@@ -188,12 +207,17 @@ def build_fmu(N: int = 2, out: str | Path = "fmus") -> Path:
                     continue  # the FMU refers to this machine's Python: no other platform can run it
                 data = src.read(item.filename)
                 if item.filename == "modelDescription.xml":
-                    data = complete_model_description(data, N)
+                    data = complete_model_description(data, model.variables(N))
                 elif have_shim and item.filename == f"binaries/linux64/{identifier}.so":
                     dst.writestr("binaries/linux64/pythonfmu-export.so", data)
                     data = shim.read_bytes()
                 dst.writestr(item.filename, data)
     return target
+
+
+def build_fmu(N: int = 2, out: str | Path = "fmus") -> Path:
+    """Build ``{out}/NonholonomicColumn_N{N}.fmu`` and return its path."""
+    return build_model_fmu(COLUMN, N, out)
 
 
 def variables_table_markdown(N: int = 2) -> str:
@@ -207,4 +231,5 @@ def variables_table_markdown(N: int = 2) -> str:
     return "\n".join(rows) + "\n"
 
 
-__all__ = ["build_fmu", "complete_model_description", "variables_table_markdown", "UNIT_EXPONENTS"]
+__all__ = ["COLUMN", "FmuModel", "build_fmu", "build_model_fmu", "complete_model_description",
+           "variables_table_markdown", "UNIT_EXPONENTS"]

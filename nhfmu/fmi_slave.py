@@ -1,0 +1,304 @@
+"""The FMI plumbing of the project's pythonfmu slaves, once and generic (as the Reference FMUs keep
+it in fmi2Functions.c): variable registration from a variable list, setters with validation and
+logging, initialization, ``do_step`` with its refusals and pending tunables, FMU state, the C
+status layer's config. A slave script (``fmus/*.py``) is a thin adapter over ``ModelSlave`` naming
+its model: its variable list, how to build its stepper from the parameters and how the stepper
+takes the inputs.
+
+A stepper has ``time``, ``params``, ``set_parameters(changes)``, ``advance(t_end)``,
+``outputs_flat()`` (the outputs in the variable list's order), ``get_state()`` / ``set_state()``;
+it raises ``nhfmu.simulation.SimulationError`` when it cannot continue.
+"""
+from __future__ import annotations
+
+import json
+import os
+import pickle
+import sys
+
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.default_experiment import DefaultExperiment
+from pythonfmu.enums import Fmi2Status
+
+from .parameters import TUNABLE, ParameterError, Parameters, default_parameters
+from .simulation import SimulationError
+
+_CAUSALITY = {"parameter": Fmi2Causality.parameter, "input": Fmi2Causality.input,
+              "output": Fmi2Causality.output, "local": Fmi2Causality.local}
+_VARIABILITY = {"fixed": Fmi2Variability.fixed, "tunable": Fmi2Variability.tunable,
+                "continuous": Fmi2Variability.continuous, "constant": Fmi2Variability.constant}
+#: the folder holding the nhfmu package this module belongs to (the FMU's resources in an FMU)
+NHFMU_HOME = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def read_build_config(*folders) -> dict:
+    """``nhfmu_build.json`` (N, the building machine's environment, the status layer) from the first
+    folder holding one; ``{"N": 2}`` without."""
+    for folder in folders:
+        if folder:
+            path = os.path.join(folder, "nhfmu_build.json")
+            if os.path.isfile(path):
+                with open(path) as fh:
+                    return json.load(fh)
+    return {"N": 2}
+
+
+class ModelSlave(Fmi2Slave):
+    """A co-simulation slave over one stepper. An adapter sets ``model``, ``description``,
+    ``stop_time``, ``start_specs``, ``variables`` and implements ``make_stepper``,
+    ``restore_stepper`` and ``feed_inputs``."""
+
+    author = "nhfmu developers"
+    license = "MIT"
+    version = "0.1.0"
+    log_categories = dict(Fmi2Slave.log_categories, logTerminate=(
+        "the FMU cannot continue (a failed step): fmi2Terminated becomes true; reset or restore a state"))
+
+    # --- what an adapter names ---------------------------------------------------------------
+    model = ""  #: the model identifier is f"{model}_N{N}"
+    stop_time = 100.0  #: of the DefaultExperiment (step 0.01 s)
+    start_specs: dict = {}  #: the FMU-only parameters (initial state, solver) by name: not in Parameters
+    #: False: the inputs take effect at the next do_step, fed when changed. True: the stepper records
+    #: them as a sample at every communication point, and the outputs there follow them at once.
+    inputs_are_samples = False
+    #: before initialization, outputs from a provisional stepper of the current values (else NaN)
+    outputs_before_initialization = False
+
+    @staticmethod
+    def variables(N: int) -> list:
+        """The FMU's variables for N bars in value-reference order (``nhfmu.simulation.FmuVariable``)."""
+        raise NotImplementedError
+
+    def make_stepper(self, params: Parameters, t0: float):
+        """The stepper of ``params`` starting at t0 (start values from ``self.current``)."""
+        raise NotImplementedError
+
+    def restore_stepper(self, state):
+        """A stepper that ``set_state(state)`` can bring to a saved state."""
+        raise NotImplementedError
+
+    def feed_inputs(self, sim) -> None:
+        """Pass the current input values (``self.current``) to the stepper."""
+        raise NotImplementedError
+
+    # --- set-up ------------------------------------------------------------------------------
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        script = getattr(sys.modules.get(type(self).__module__), "__file__", None)
+        config = read_build_config(self.resources, script and os.path.dirname(os.path.abspath(script)))
+        N = self.N = int(config["N"])
+        self.modelName = f"{self.model}_N{N}"
+        self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=self.stop_time, step_size=0.01)
+        # with the C status layer of the build, a logged Error turns the call's status into fmi2Error;
+        # without it the only non-OK status of a setter is the fmi2Fatal of a Python exception
+        self._raise_on_error = not config.get("status_layer", False)
+        self._info = self.variables(N)
+        self._val = [v.start for v in self._info]
+        self._vr = {v.name: vr for vr, v in enumerate(self._info)}
+        self._by_base = {}  # base name -> value reference, or the list of them for per-bar variables
+        for vr, v in enumerate(self._info):
+            if v.index is None:
+                self._by_base[v.base or v.name] = vr
+            else:
+                self._by_base.setdefault(v.base, []).append(vr)
+            cls = Real if v.type == "Real" else Integer
+            self.register_variable(cls(v.name, causality=_CAUSALITY[v.causality],
+                                       variability=_VARIABILITY[v.variability], description=v.description,
+                                       getter=(lambda vr=vr: self._value(vr)),
+                                       setter=(lambda value, vr=vr: self._set(vr, value))))
+        self._outputs = [vr for vr, v in enumerate(self._info) if v.causality == "output"]
+        self._o0, self._o1 = self._outputs[0], self._outputs[-1] + 1
+        assert self._outputs == list(range(self._o0, self._o1))  # the outputs are contiguous
+        self._pending = {}  # tunable changes waiting for the next do_step
+        self._mode = "instantiated"  # -> "initialization" -> "step"
+        self._sim = None
+        self._stale = True  # the output values are not those of the stepper's communication point
+        self._inputs_dirty = True  # input values not yet fed to the stepper
+        self._failed = None  # why the instance cannot step (bad parameters at initialization)
+        self._t0 = 0.0
+
+    def current(self, base: str):
+        """The current value of a variable by name (a list for a per-bar one, by its base name)."""
+        vr = self._by_base[base]
+        return [self._val[i] for i in vr] if isinstance(vr, list) else self._val[vr]
+
+    # --- messages ----------------------------------------------------------------------------
+    def _reject(self, msg, status=Fmi2Status.error):
+        self.log(msg, status)
+        if self._raise_on_error and status >= Fmi2Status.error:
+            raise ParameterError("value", msg, "see the FMU log")
+
+    # --- values --------------------------------------------------------------------------------
+    def _outdated(self) -> bool:
+        return self._stale or (self.inputs_are_samples and self._inputs_dirty)
+
+    def _apply_inputs(self, always=False):
+        if self._sim is not None and (always or self._inputs_dirty):
+            self.feed_inputs(self._sim)
+            self._inputs_dirty = False
+            self._stale = True
+
+    def _value(self, vr):
+        if self._info[vr].causality == "output" and self._outdated():
+            self._refresh()
+        return self._val[vr]
+
+    def _refresh(self):
+        sim = self._sim
+        if sim is None:
+            if not self.outputs_before_initialization:
+                self._val[self._o0:self._o1] = [float("nan")] * (self._o1 - self._o0)
+                return
+            try:
+                sim = self._build_stepper()
+            except (ParameterError, SimulationError) as exc:
+                self.log(f"outputs not available: {exc}", Fmi2Status.warning)
+                self._val[self._o0:self._o1] = [float("nan")] * (self._o1 - self._o0)
+                return
+        elif self.inputs_are_samples:
+            self._apply_inputs()
+        try:
+            flat = sim.outputs_flat()
+        except SimulationError as exc:
+            self.log(f"outputs not available: {exc}", Fmi2Status.warning)
+            return
+        self._val[self._o0:self._o1] = flat
+        if self._sim is not None:
+            self._stale = False
+
+    def get_real(self, vrs):
+        if self._outdated():
+            self._refresh()
+        val = self._val
+        return [val[vr] for vr in vrs]
+
+    def get_integer(self, vrs):
+        val = self._val
+        return [int(val[vr]) for vr in vrs]
+
+    def set_real(self, vrs, values):
+        for vr, value in zip(vrs, values):
+            self._set(vr, value)
+
+    def set_integer(self, vrs, values):
+        for vr, value in zip(vrs, values):
+            self._set(vr, value)
+
+    def _set(self, vr, value):
+        info = self._info[vr]
+        if info.causality == "input":
+            if value != value or value in (float("inf"), float("-inf")):
+                return self._reject(f"input {info.name} = {value!r} refused: allowed a finite number")
+            self._val[vr] = float(value)
+            self._inputs_dirty = True
+            return
+        if info.causality != "parameter":
+            return self._reject(f"variable {info.name} is not settable (causality {info.causality})")
+        if self._mode == "step" and info.variability != "tunable":
+            return self._reject(f"parameter {info.name} is fixed: it cannot change after initialization "
+                                f"(tunable: {', '.join(TUNABLE)})")
+        try:
+            checked = info.spec.check(value, info.name)
+        except ParameterError as exc:
+            return self._reject(str(exc))
+        self._val[vr] = int(value) if info.type == "Integer" else float(value)
+        if self._mode == "step":
+            self._pending[info.name] = checked
+        else:
+            self._sim = None
+        self._stale = True
+
+    # --- the stepper of the parameter values ---------------------------------------------------
+    def _parameters(self) -> Parameters:
+        changes = {v.name: self._val[vr] for vr, v in enumerate(self._info)
+                   if v.causality == "parameter" and v.spec is not None and v.base not in self.start_specs}
+        return default_parameters(self.N).replace(changes)
+
+    def _build_stepper(self):
+        return self.make_stepper(self._parameters(), self._t0)
+
+    # --- FMI calls -------------------------------------------------------------------------------
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._t0 = float(start_time)
+
+    def enter_initialization_mode(self):
+        self._mode = "initialization"
+
+    def exit_initialization_mode(self):
+        self._mode = "step"
+        try:
+            self._sim = self._build_stepper()
+        except (ParameterError, SimulationError) as exc:
+            self._failed = str(exc)
+            self._sim = None
+            return self._reject(f"initialization refused: {exc}")
+        self._inputs_dirty = True
+        self._stale = True
+        flat = ", ".join(f"{k} = {v}" for k, v in self._sim.params.flat().items())
+        starts = ", ".join(f"{v.name} = {self._val[vr]}" for vr, v in enumerate(self._info)
+                           if v.causality == "parameter" and v.base in self.start_specs)
+        self.log(f"initialized {self.modelName}: {flat}; {starts} (nhfmu from {NHFMU_HOME})")
+
+    def do_step(self, current_time, step_size):
+        sim = self._sim
+        if sim is None:
+            self.log(f"do_step refused: the instance is not initialized ({self._failed or 'no valid parameters'})",
+                     Fmi2Status.discard, "logTerminate")
+            return False
+        if not (step_size > 0.0 and step_size < float("inf")):
+            self.log(f"do_step refused: communication step size {step_size!r} (allowed a finite number > 0)",
+                     Fmi2Status.discard)
+            return False
+        if abs(current_time - sim.time) > 1e-9 * max(1.0, abs(sim.time)):
+            self.log(f"do_step refused: current communication point {current_time!r} differs from the "
+                     f"FMU's time {sim.time!r}", Fmi2Status.discard)
+            return False
+        try:
+            if self._pending:
+                pending, self._pending = self._pending, {}
+                try:
+                    sim.set_parameters(pending)
+                except ParameterError as exc:
+                    for name in pending:  # back to the values in effect
+                        self._val[self._vr[name]] = sim.params.value(name)
+                    self.log(f"do_step refused (fmi2Discard), the previous values stay in effect: {exc}",
+                             Fmi2Status.discard)
+                    return False
+            self._apply_inputs(always=self.inputs_are_samples)  # a sample at every communication point
+            sim.advance(current_time + step_size)
+        except (SimulationError, ParameterError) as exc:
+            self.log(f"do_step failed (fmi2Discard, terminated): {exc}", Fmi2Status.discard, "logTerminate")
+            return False
+        self._stale = True
+        return True
+
+    # --- FMU state: the whole stepper, integrator included ----------------------------------------
+    def _get_fmu_state(self):
+        return {"values": list(self._val), "pending": dict(self._pending), "mode": self._mode,
+                "failed": self._failed, "dirty": self._inputs_dirty,
+                "sim": None if self._sim is None else self._sim.get_state()}
+
+    def _set_fmu_state(self, state):
+        self._val = list(state["values"])
+        self._pending = dict(state["pending"])
+        self._mode = state["mode"]
+        self._failed = state["failed"]
+        self._inputs_dirty = state["dirty"]
+        if state["sim"] is None:
+            self._sim = None
+        else:
+            if self._sim is None:
+                self._sim = self.restore_stepper(state["sim"])
+            self._sim.set_state(state["sim"])
+        self._stale = True
+
+    @staticmethod
+    def _fmu_state_to_bytes(state):
+        return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+
+    @staticmethod
+    def _fmu_state_from_bytes(state):
+        return pickle.loads(state)
+
+
+__all__ = ["ModelSlave", "read_build_config", "NHFMU_HOME"]

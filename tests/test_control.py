@@ -91,16 +91,6 @@ def test_lqr_stabilizes_at_one_and_a_half_flutter_loads():
 
 
 # --- on the FMU -------------------------------------------------------------------------------
-@pytest.fixture(scope="session")
-def fmu_path(tmp_path_factory):
-    try:
-        from nhfmu.fmu_build import build_fmu
-    except ImportError as exc:  # the FMU build (issue 3) is not in this tree
-        pytest.skip(f"nhfmu.fmu_build is not importable: {exc}")
-    pytest.importorskip("fmpy")
-    return build_fmu(N=2, out=tmp_path_factory.mktemp("fmu_control"))
-
-
 def test_lqr_closed_loop_decays_on_the_fmu_while_the_open_loop_flutters(fmu_path):
     from nhfmu.statespace import FmuColumn
 

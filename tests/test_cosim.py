@@ -17,19 +17,6 @@ if str(REPO) not in sys.path:
 from cosim import common  # noqa: E402
 
 
-@pytest.fixture(scope="session")
-def fmu_dir(tmp_path_factory):
-    """The three FMUs the scenarios use, built once per session."""
-    from nhfmu.fmu_build import build_fmu
-    from nhfmu.fmu_driven_build import build_driven_fmu
-
-    folder = tmp_path_factory.mktemp("cosim_fmus")
-    build_fmu(N=2, out=folder)
-    build_fmu(N=3, out=folder)
-    build_driven_fmu(N=2, out=folder)
-    return folder
-
-
 @pytest.fixture
 def out(tmp_path):
     return tmp_path / "output"

@@ -1,6 +1,6 @@
 """The NonholonomicColumn FMU (issue 3): build, validation, accuracy, state, hosts, bad input.
 
-The FMU is built once per session into a temporary folder (about 2 s)."""
+The FMU is built once per session into a temporary folder (about 2 s, tests/conftest.py)."""
 from __future__ import annotations
 
 import math
@@ -19,7 +19,7 @@ pytest.importorskip("pythonfmu")
 from fmpy.fmi1 import FMICallException  # noqa: E402
 
 from nhfmu.dynamics import integrate  # noqa: E402
-from nhfmu.fmu_build import UNIT_EXPONENTS, build_fmu, fmi_headers, variables_table_markdown  # noqa: E402
+from nhfmu.fmu_build import UNIT_EXPONENTS, fmi_headers, variables_table_markdown  # noqa: E402
 from nhfmu.model import Column  # noqa: E402
 from nhfmu.parameters import PARAMETER_SPECS, default_parameters  # noqa: E402
 from nhfmu.simulation import (OUTPUTS, FastColumn, Simulation, SimulationError, compile_core,  # noqa: E402
@@ -94,11 +94,6 @@ class Instance:
         except Exception:
             pass
         self.fmu.freeInstance()
-
-
-@pytest.fixture(scope="session")
-def fmu_path(tmp_path_factory):
-    return build_fmu(2, tmp_path_factory.mktemp("fmus"))
 
 
 @pytest.fixture(scope="session")

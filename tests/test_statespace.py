@@ -196,16 +196,6 @@ def test_import_is_light():
 
 
 # --- agreement with the FMU itself ------------------------------------------------------------
-@pytest.fixture(scope="session")
-def fmu_path(tmp_path_factory):
-    try:
-        from nhfmu.fmu_build import build_fmu
-    except ImportError as exc:  # the FMU build (issue 3) is not in this tree
-        pytest.skip(f"nhfmu.fmu_build is not importable: {exc}")
-    pytest.importorskip("fmpy")
-    return build_fmu(N=2, out=tmp_path_factory.mktemp("fmu_statespace"))
-
-
 @pytest.mark.parametrize("case", ["headline", "violin-misaligned", "spring"])
 def test_A_B_match_fmu_finite_differences(fmu_path, case):
     from nhfmu.statespace import fmu_jacobian

@@ -1,0 +1,46 @@
+"""Session fixtures: each FMU is built once per test session (about 2 s each), into one folder.
+
+``fmu_path``: NonholonomicColumn_N2.fmu; ``fmu_dir``: the folder holding the three FMUs the
+co-simulation scenarios use (the column for N = 2 and 3, the driven column for N = 2)."""
+from __future__ import annotations
+
+import pytest
+
+
+@pytest.fixture(scope="session")
+def _fmu_folder(tmp_path_factory):
+    return tmp_path_factory.mktemp("fmus")
+
+
+def _build(folder, kind, N):
+    pytest.importorskip("fmpy")
+    pytest.importorskip("pythonfmu")
+    try:
+        from nhfmu.fmu_build import build_fmu
+        from nhfmu.fmu_driven_build import build_driven_fmu
+    except ImportError as exc:  # the FMU build is not in this tree
+        pytest.skip(f"the FMU build is not importable: {exc}")
+    return (build_fmu if kind == "column" else build_driven_fmu)(N=N, out=folder)
+
+
+@pytest.fixture(scope="session")
+def fmu_path(_fmu_folder):
+    """The NonholonomicColumn FMU for N = 2."""
+    return _build(_fmu_folder, "column", 2)
+
+
+@pytest.fixture(scope="session")
+def fmu_column_n3(_fmu_folder):
+    return _build(_fmu_folder, "column", 3)
+
+
+@pytest.fixture(scope="session")
+def fmu_driven(_fmu_folder):
+    """The NonholonomicDriven FMU for N = 2."""
+    return _build(_fmu_folder, "driven", 2)
+
+
+@pytest.fixture(scope="session")
+def fmu_dir(_fmu_folder, fmu_path, fmu_column_n3, fmu_driven):
+    """The folder of the three FMUs the co-simulation scenarios use."""
+    return _fmu_folder

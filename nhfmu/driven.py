@@ -29,8 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .model import Column, SingularConstraintError
-from .parameters import PARAMETER_SPECS, ParameterError, Parameters, ParameterSpec, tunable_replace
-from .simulation import START, FmuVariable, SimulationError, _per_bar_text
+from .parameters import ParameterError, Parameters, ParameterSpec, tunable_replace
+from .simulation import START, FmuVariable, SimulationError, model_variables
 
 
 @dataclass(frozen=True)
@@ -218,33 +218,7 @@ DRIVEN_OUTPUTS = (
 def driven_fmu_variables(N: int) -> list[FmuVariable]:
     """The driven FMU's variables for N bars: the physical parameters of PARAMETER_SPECS, the
     FMU-only ones above, the inputs and the outputs (value-reference order)."""
-    from .parameters import default_parameters
-
-    defaults = default_parameters(N).flat()
-    out: list[FmuVariable] = []
-    for spec in PARAMETER_SPECS[1:] + DRIVEN_START_SPECS:
-        typ = "Real" if spec.kind == "real" else "Integer"
-        names = [(f"{spec.name}[{i}]", i) for i in range(1, N + 1)] if spec.per_bar else [(spec.name, None)]
-        for name, i in names:
-            if name in defaults:
-                v = defaults[name]
-                start = spec.choices.index(v) + 1 if spec.kind == "choice" else v
-            else:
-                start = spec.default_for(N, i)
-            desc = _per_bar_text(spec.description, i) if i else spec.description
-            out.append(FmuVariable(name, typ, "parameter", "tunable" if spec.tunable else "fixed",
-                                   spec.unit if typ == "Real" else None, f"{desc} (allowed: {spec.allowed})",
-                                   start, spec, spec.name, i))
-    for group, causality in ((DRIVEN_INPUTS, "input"), (DRIVEN_OUTPUTS, "output")):
-        for base, unit, desc, per_bar in group:
-            names = [(f"{base}[{i}]", i) for i in range(1, N + 1)] if per_bar else [(base, None)]
-            for name, i in names:
-                out.append(FmuVariable(name, "Real", causality, "continuous", unit,
-                                       _per_bar_text(desc, i) if i else desc,
-                                       0.0 if causality == "input" else None, None, base, i))
-    out.append(FmuVariable("N", "Integer", "local", "constant", None,
-                           "number of rigid bars (structural: fixed by the build, one FMU per N)", N, None, "N"))
-    return out
+    return model_variables(N, DRIVEN_START_SPECS, DRIVEN_INPUTS, DRIVEN_OUTPUTS)
 
 
 class DrivenSimulation:

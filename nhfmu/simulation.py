@@ -506,44 +506,43 @@ def _per_bar_text(text: str, i: int) -> str:
     return re.sub(r"\bi\b", str(i), text)
 
 
-def fmu_variables(N: int) -> list[FmuVariable]:
-    """The FMU's variables for N bars, parameters first (from PARAMETER_SPECS: one source of truth)."""
+def model_variables(N: int, start_specs, inputs, outputs) -> list[FmuVariable]:
+    """An FMU's variables for N bars in value-reference order: the physical parameters (from
+    PARAMETER_SPECS: one source of truth), the FMU-only parameters ``start_specs``, the ``inputs``
+    and ``outputs`` ((name, unit, description, per bar) rows), the structural N."""
     from .parameters import PARAMETER_SPECS, default_parameters
 
     defaults = default_parameters(N).flat()
     out: list[FmuVariable] = []
-
-    def add_spec(spec: ParameterSpec, start_of):
+    for spec in [s for s in PARAMETER_SPECS if s.name != "N"] + list(start_specs):
         typ = "Real" if spec.kind == "real" else "Integer"
-        unit = spec.unit if typ == "Real" else None
-        variability = "tunable" if spec.tunable else "fixed"
         names = [(f"{spec.name}[{i}]", i) for i in range(1, N + 1)] if spec.per_bar else [(spec.name, None)]
         for name, i in names:
+            if name in defaults:
+                v = defaults[name]
+                start = spec.choices.index(v) + 1 if spec.kind == "choice" else v
+            else:
+                start = spec.default_for(N, i)
+                start = float(start) if typ == "Real" else start
             desc = _per_bar_text(spec.description, i) if i else spec.description
-            out.append(FmuVariable(name, typ, "parameter", variability, unit, f"{desc} (allowed: {spec.allowed})",
-                                   start_of(name, i), spec, spec.name, i))
-
-    for spec in PARAMETER_SPECS:
-        if spec.name == "N":
-            continue
-
-        def start_of(name, i, spec=spec):
-            v = defaults[name]
-            return spec.choices.index(v) + 1 if spec.kind == "choice" else v
-
-        add_spec(spec, start_of)
-    for spec in START_SPECS:
-        add_spec(spec, lambda name, i, spec=spec: float(spec.default_for(N, i)))
-    for group, causality, variability in ((INPUTS, "input", "continuous"), (OUTPUTS, "output", "continuous")):
+            out.append(FmuVariable(name, typ, "parameter", "tunable" if spec.tunable else "fixed",
+                                   spec.unit if typ == "Real" else None, f"{desc} (allowed: {spec.allowed})",
+                                   start, spec, spec.name, i))
+    for group, causality in ((inputs, "input"), (outputs, "output")):
         for base, unit, desc, per_bar in group:
             names = [(f"{base}[{i}]", i) for i in range(1, N + 1)] if per_bar else [(base, None)]
             for name, i in names:
-                out.append(FmuVariable(name, "Real", causality, variability, unit,
+                out.append(FmuVariable(name, "Real", causality, "continuous", unit,
                                        _per_bar_text(desc, i) if i else desc,
                                        0.0 if causality == "input" else None, None, base, i))
     out.append(FmuVariable("N", "Integer", "local", "constant", None,
                            "number of rigid bars (structural: fixed by the build, one FMU per N)", N, None, "N"))
     return out
+
+
+def fmu_variables(N: int) -> list[FmuVariable]:
+    """The NonholonomicColumn FMU's variables for N bars, parameters first."""
+    return model_variables(N, START_SPECS, INPUTS, OUTPUTS)
 
 
 # --- code generation: the same equations as FastColumn._core, unrolled for one N with the

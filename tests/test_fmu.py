@@ -215,9 +215,8 @@ def test_variables_table_is_generated_from_the_description():
         if spec.name != "N":
             assert f"`{spec.name}[1]`" in table if spec.per_bar else f"`{spec.name}`" in table
     assert "`theta[2]`" in table and "`torque[1]`" in table and "| N.m/rad |" in table
-    doc = Path(__file__).resolve().parents[1] / "docs" / "using_the_fmu.md"
-    if doc.exists():
-        assert table in doc.read_text(), "docs/using_the_fmu.md: regenerate the variables table"
+    readme = Path(__file__).resolve().parents[1] / "README.md"
+    assert table in readme.read_text(), "README.md: regenerate the variables table (variables_table_markdown)"
 
 
 # --- fmpy: simulate_fmu ---------------------------------------------------------------------------------

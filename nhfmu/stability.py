@@ -64,8 +64,18 @@ class LinearModel:
         return A
 
     def eigenvalues(self) -> np.ndarray:
-        """The 2N non-trivial eigenvalues, sorted by decreasing real part."""
-        lam = np.linalg.eigvals(self.companion())
+        """The 2N non-trivial eigenvalues, sorted by decreasing real part.
+
+        Without damping lambda^2 = -s with s the N eigenvalues of L^-1 Kr L^-T: half the size,
+        and a stable pair comes out exactly on the imaginary axis (no rounding noise in Re)."""
+        if not np.any(self.C):
+            Mr, _, Kr = self.reduced()
+            n = Mr.shape[0]
+            Linv = solve_triangular(cholesky(Mr, lower=True), np.eye(n), lower=True)
+            root = np.sqrt(-np.linalg.eigvals(Linv @ Kr @ Linv.T).astype(complex))
+            lam = np.concatenate([root, -root])
+        else:
+            lam = np.linalg.eigvals(self.companion())
         return lam[np.lexsort((-lam.imag, -lam.real))]
 
     def characteristic_coefficients(self) -> np.ndarray:

@@ -28,8 +28,11 @@ CASES = {
 }
 
 
-def _sorted(lam):
-    return lam[np.lexsort((-lam.imag, -lam.real))]
+def _spectral_distance(lam, ref):
+    """Largest distance from an eigenvalue of one set to the nearest of the other (both ways), so
+    that rounding-level ties in the real parts cannot reorder the comparison."""
+    gaps = np.abs(np.asarray(lam)[:, None] - np.asarray(ref)[None, :])
+    return max(gaps.min(axis=0).max(), gaps.min(axis=1).max())
 
 
 @pytest.mark.parametrize("case", CASES)
@@ -50,7 +53,8 @@ def test_states_and_eigenvalues_match_stability(case):
         i = int(np.argmin(np.abs(lam)))
         assert abs(lam[i]) < 1e-10 * np.abs(lam).max()
         lam = np.delete(lam, i)
-    assert np.max(np.abs(_sorted(lam) - ref)) < 1e-9 * max(1.0, np.abs(ref).max())
+    assert len(lam) == len(ref)
+    assert _spectral_distance(lam, ref) < 1e-9 * max(1.0, np.abs(ref).max())
 
 
 def test_forced_full_state_has_the_trivial_zero():

@@ -13,13 +13,9 @@ def _fmu_folder(tmp_path_factory):
 
 
 def _build(folder, kind, N):
-    pytest.importorskip("fmpy")
-    pytest.importorskip("pythonfmu")
-    try:
-        from nhfmu.fmu_build import build_fmu
-        from nhfmu.fmu_driven_build import build_driven_fmu
-    except ImportError as exc:  # the FMU build is not in this tree
-        pytest.skip(f"the FMU build is not importable: {exc}")
+    from nhfmu.fmu_build import build_fmu
+    from nhfmu.fmu_driven_build import build_driven_fmu
+
     return (build_fmu if kind == "column" else build_driven_fmu)(N=N, out=folder)
 
 

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-control = pytest.importorskip("control")
+import control
 
 from nhfmu.control_design import (  # noqa: E402
     cosimulate, decay_rate, load_crossings, lqr_design, modal_table, pair_controllability, pole_paths,

@@ -7,8 +7,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("fmpy")
-pytest.importorskip("pythonfmu")
 
 REPO = Path(__file__).resolve().parent.parent
 if str(REPO) not in sys.path:

@@ -14,8 +14,7 @@ from xml.etree import ElementTree as ET
 import numpy as np
 import pytest
 
-fmpy = pytest.importorskip("fmpy")
-pytest.importorskip("pythonfmu")
+import fmpy
 from fmpy.fmi1 import FMICallException  # noqa: E402
 
 from nhfmu.dynamics import integrate  # noqa: E402

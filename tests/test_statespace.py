@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-control = pytest.importorskip("control")
+import control
 
 from nhfmu.model import Column  # noqa: E402
 from nhfmu.parameters import ParameterError, default_parameters  # noqa: E402
@@ -171,7 +171,7 @@ def test_export_rejects_unknown_suffix(tmp_path):
 
 
 def test_cli_statespace(tmp_path, capsys):
-    cli = pytest.importorskip("nhfmu.cli")
+    import nhfmu.cli as cli
     out = tmp_path / "cli.npz"
     assert cli.main(["statespace", "--set", "ci=0", "--set", "F=70", "--out", str(out)]) == 0
     back, meta = load_statespace(out)

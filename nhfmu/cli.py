@@ -5,14 +5,18 @@ import argparse
 import json
 import sys
 
+from .model import SingularConstraintError
 from .parameters import ParameterError, Parameters, default_parameters
+from .stability import EquilibriumError
 
 
 def _parse_value(text: str):
-    try:
-        return float(text)
-    except ValueError:
-        return text
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
 
 
 def parameters_from_args(bars: int, settings: list[str]) -> Parameters:
@@ -86,7 +90,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except ParameterError as exc:
+    except (ParameterError, EquilibriumError, SingularConstraintError, OSError) as exc:
         print(f"nhfmu: error: {exc}", file=sys.stderr)
         return 2
 

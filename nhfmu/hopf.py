@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._threads import single_blas_thread
 from .model import Column, x_is_cyclic
 from .parameters import Parameters
 from .stability import critical_loads, equilibrium
@@ -112,6 +113,7 @@ def first_lyapunov(column: Column, x0, J=None):
     return float(l1), w0, q, p, lam
 
 
+@single_blas_thread
 def hopf_point(params: Parameters, F_cr: float | None = None) -> HopfPoint | None:
     """The Hopf analysis at the flutter load (dead loading where X is cyclic), or None where it
     does not apply (spring loading, no flutter, or no damping: the paper excludes Hopf there)."""

@@ -125,9 +125,10 @@ class Column:
         except np.linalg.LinAlgError:
             pivots = np.zeros(1)
         if pivots.min() <= 1e-13 * np.abs(np.diag(M)).max():
-            raise ParameterError("m, d, ML, IrL", "singular mass matrix",
-                                 "masses and lever arms giving every bar rotation some inertia "
-                                 "(e.g. m[i] > 0 with d[i] > 0, or ML > 0 / IrL > 0 beyond it)")
+            raise ParameterError("m, d, ML, IrL", None,
+                                 "masses and lever arms that give every bar rotation some inertia: these "
+                                 "give a singular (or too ill-conditioned) mass matrix; e.g. m[i] > 0 with "
+                                 "d[i] > 0, or ML > 0 / IrL > 0 beyond bar i")
 
     # --- energies ------------------------------------------------------------------------
     def potential_energy(self, q):

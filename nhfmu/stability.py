@@ -17,6 +17,7 @@ import numpy as np
 from scipy.linalg import cholesky, null_space, solve_triangular
 from scipy.optimize import brentq, root
 
+from ._threads import single_blas_thread
 from .model import Column
 from .parameters import Parameters
 
@@ -144,14 +145,16 @@ def equilibrium(params: Parameters, X: float = 0.0, steps: int = 40, guess=None)
         target = _load_value(params)
         unloaded = 0.0 if params.loading == "dead" else X  # p = 0: the straight column
         theta = np.zeros(N)
+        reached = unloaded
         for value in np.linspace(unloaded, target, steps + 1)[1:]:
             col = Column(_with_load(params, value))
             nxt = _solve_theta(col, theta, X)
             if nxt is None:
+                name = "F" if params.loading == "dead" else "Delta"
                 raise EquilibriumError(
-                    f"the equilibrium branch from the straight column cannot be followed past "
-                    f"{'F' if params.loading == 'dead' else 'Delta'} = {value:.6g} (a fold: buckling)")
-            theta = nxt
+                    f"the equilibrium branch from the straight column ends between {name} = {reached:.6g} "
+                    f"and {value:.6g} (a fold of the equilibria: buckling); no equilibrium at {name} = {target:.6g}")
+            theta, reached = nxt, value
     q = np.append(theta, X)
     return Equilibrium(q, float(_reaction(column, q)))
 
@@ -163,7 +166,7 @@ def linear_model(params: Parameters, eq: Equilibrium | None = None, p: float | N
     column = Column(params)
     q, N = eq.q, params.N
     w = column.constraint_vector(q)
-    if np.allclose(w[:N], 0.0):
+    if not np.any(w[:N]):
         basis = np.vstack([np.eye(N), np.zeros((1, N))])
     else:
         basis = null_space(w[None, :])
@@ -260,6 +263,7 @@ def _first_crossing(spectrum: "_Spectrum", which: int, grid: np.ndarray, tol: fl
     return None
 
 
+@single_blas_thread
 def critical_loads(params: Parameters, load_max: float | None = None, scan: int | None = None,
                    extend: int = 6, divergence: bool = True) -> CriticalLoads:
     """Flutter (a complex pair crossing to Re > 0) and divergence (a real eigenvalue > 0) thresholds.
@@ -361,11 +365,6 @@ def _control_value(params: Parameters, s: float, straight: bool) -> float:
 def flutter_load(params: Parameters, **options) -> float | None:
     """The critical compressive reaction for flutter (see ``critical_loads``)."""
     return critical_loads(params, divergence=False, **options).flutter
-
-
-def is_stable(params: Parameters, tol: float = 1e-10) -> bool:
-    lam = eigenvalues(params)
-    return bool(np.max(lam.real) <= tol * max(1.0, float(np.max(np.abs(lam)))))
 
 
 def det_identity_residual(params: Parameters, p: float, q=None) -> float:

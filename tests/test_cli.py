@@ -40,3 +40,10 @@ def test_bad_input_exits_with_one_line(setting, name):
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and name in lines[0]
+
+
+def test_statespace_without_equilibrium_is_a_one_line_error(tmp_path):
+    out = run("statespace", "--set", "beta0=0.1", "--set", "F=150", "--out", str(tmp_path / "x.json"))
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "fold of the equilibria" in lines[0]

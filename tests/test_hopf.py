@@ -24,7 +24,8 @@ def test_critical_eigenvalues_and_crossing(hopf):
     np.testing.assert_allclose(sorted(stable.imag), [-0.653007, 0.653007], atol=5e-7)
     np.testing.assert_allclose(stable.real, -0.625886, atol=5e-7)
     # the paper prints 0.0744935; the Jacobian of the nonlinear field and the closed-form quartic
-    # (implicit differentiation below) both give 0.0744747 (0.025 % lower)
+    # (implicit differentiation below) both give 0.0744747 (0.025 % lower): the paper's figure is
+    # only checked loosely here, the tight check is the independent one below (1e-6)
     assert h.crossing_speed == pytest.approx(0.0744935, rel=4e-4)
     rho = cf.rho_coefficients([0.5, 15, 15, 50], [0, 0, 1.5, 0], h.F)
     drho = cf.rho_coefficients([0.5, 15, 15, 50], [0, 0, 1.5, 0], h.F + 1.0) - rho

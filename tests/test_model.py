@@ -135,16 +135,42 @@ def test_energy_ledger_closes_with_all_dampings_and_inputs(loading):
     scale = max(abs(ledger[0]), float(np.max(run.E_diss)), float(np.max(np.abs(run.W_in))))
     assert np.max(np.abs(ledger - ledger[0])) < 1e-8 * scale
     assert run.E_diss[-1] > 1e-3 * scale  # the dampings really worked
-    residual = max(column.observe(y)["constraint_residual"] for y in run.y)
-    assert residual < 1e-12
 
 
-def test_long_headline_run_keeps_the_constraint():
-    params = default_parameters()
+@pytest.mark.parametrize("constraint, beta0", [("skate", 0.0), ("skate", 0.2), ("violin", 0.0), ("violin", 0.15)])
+def test_motion_obeys_the_constraint_as_the_paper_defines_it(constraint, beta0):
+    """Independent of a(q): the tip's velocity from central differences of its positions
+    (Eq. xywheel) must have no component along the skate's direction theta_N + beta0 (Eq. nhol),
+    or, for the violin bow, the velocity of the body point at the contact C with the cylinder
+    (Eqs. posA, velC) none along the cylinder's axis (Eq. stocazreut). At 15 instants of a 30 s
+    run started with a large kick (the motion must be large, beta0 != 0 may be stable at F = 80)."""
+    params = default_parameters(constraint=constraint, beta0=beta0, F=80.0)
     column = Column(params)
-    run = integrate(params, 300.0, t_eval=np.linspace(0, 300, 301), rtol=1e-9, atol=1e-11)
-    assert max(column.observe(y)["constraint_residual"] for y in run.y) < 1e-9
-    assert np.ptp(run.theta[-100:, 0]) > 0.05  # the flutter really developed (limit cycle, not rest)
+    h = 1e-3
+    centres = np.linspace(0.5, 30.0, 15)
+    t_eval = np.sort(np.concatenate([centres - h, centres, centres + h]))
+    y0 = initial_state(params, theta0=[0.05, -0.05], omega0=[0.2, -0.3])
+    run = integrate(params, 30.0 + 2 * h, y0=y0, t_eval=t_eval, rtol=1e-12, atol=1e-13)
+    tips = np.array([column.tip(y[: params.N + 1]) for y in run.y])
+    along_all, speeds = [], []
+    for k in range(len(centres)):
+        before, at, after = 3 * k, 3 * k + 1, 3 * k + 2
+        vx, vy = (tips[after] - tips[before]) / (2 * h)
+        thN, wN = run.theta[at, -1], run.omega[at, -1]
+        if constraint == "skate":
+            along = vx * math.cos(thN + beta0) + vy * math.sin(thN + beta0)
+            speed = math.hypot(vx, vy)
+        else:
+            xL, yL = tips[at]
+            tb = math.tan(beta0)
+            zeta = (yL + (params.length - xL) * tb) / (1 + tb * math.tan(thN))
+            vCx, vCy = vx + wN * zeta, vy + wN * zeta * math.tan(thN)
+            along = vCx * math.cos(beta0) + vCy * math.sin(beta0)
+            speed = math.hypot(vCx, vCy)
+        along_all.append(abs(along))
+        speeds.append(speed)
+    assert max(speeds) > 0.05  # the column really moves
+    assert max(along_all) < 1e-5 * max(speeds)  # the O(h^2) error of the differences
 
 
 def test_skate_across_the_guide_is_reported():

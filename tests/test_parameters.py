@@ -24,7 +24,7 @@ def test_overrides_by_name_and_pickling():
     assert default_parameters(constraint=2).constraint == "violin"
     assert pickle.loads(pickle.dumps(p)) == p
     assert p.value("m[1]") == 2.0
-    assert from_dimensionless([0.5, 15, 15, 50], [0, 0, 1.5, 0]) == default_parameters(F=100.0).replace(F=p.F * 0 + 83.971767)
+    assert from_dimensionless([0.5, 15, 15, 50], [0, 0, 1.5, 0]) == default_parameters()
 
 
 @pytest.mark.parametrize("override, name", [
@@ -42,7 +42,7 @@ def test_bad_values_name_the_parameter_and_range(override, name):
 
 def test_singular_mass_matrix_is_rejected():
     from nhfmu.model import Column
-    with pytest.raises(ParameterError, match="singular mass matrix"):
+    with pytest.raises(ParameterError, match="singular"):
         Column(default_parameters(m=[0.0, 0.0], ML=0.0, IrL=0.0))
 
 

@@ -222,5 +222,4 @@ def test_transfer_function_matches_fmu_frequency_response(fmu_path):
     G = np.array([sys["theta[2]", "torque[1]"](1j * w) for w in omegas])
     G_fmu = fmu_frequency_response(fmu_path, params, omegas, input="torque[1]", output="theta[2]")
     err = np.abs(G_fmu - G) / np.abs(G)
-    assert np.all(err < 0.02), err
-    assert np.all(err < 1e-3), err  # what it really is: ~1e-5
+    assert np.all(err < 1e-3), err  # the issue asks for 2 %; it really is ~1e-5

@@ -7,7 +7,8 @@ takes the inputs.
 
 A stepper has ``time``, ``params``, ``set_parameters(changes)``, ``advance(t_end)``,
 ``outputs_flat()`` (the outputs in the variable list's order), ``get_state()`` / ``set_state()``;
-it raises ``nhfmu.simulation.SimulationError`` when it cannot continue.
+it raises ``nhfmu.simulation.SimulationError`` when it cannot continue (``REFUSALS``: what the
+slave turns into a refusal instead of fmi2Fatal).
 """
 from __future__ import annotations
 
@@ -20,8 +21,13 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
+from .model import SingularConstraintError
 from .parameters import TUNABLE, ParameterError, Parameters, default_parameters
-from .simulation import SimulationError
+from .simulation import NonFiniteStateError, SimulationError
+
+#: what a stepper may raise for values it cannot simulate: refused with fmi2Error at initialization,
+#: fmi2Discard during a step, a warning (NaN outputs) on getReal; never a Python exception (fmi2Fatal)
+REFUSALS = (ParameterError, SimulationError, SingularConstraintError, NonFiniteStateError)
 
 _CAUSALITY = {"parameter": Fmi2Causality.parameter, "input": Fmi2Causality.input,
               "output": Fmi2Causality.output, "local": Fmi2Causality.local}
@@ -151,7 +157,7 @@ class ModelSlave(Fmi2Slave):
                 return
             try:
                 sim = self._build_stepper()
-            except (ParameterError, SimulationError) as exc:
+            except REFUSALS as exc:
                 self.log(f"outputs not available: {exc}", Fmi2Status.warning)
                 self._val[self._o0:self._o1] = [float("nan")] * (self._o1 - self._o0)
                 return
@@ -159,7 +165,7 @@ class ModelSlave(Fmi2Slave):
             self._apply_inputs()
         try:
             flat = sim.outputs_flat()
-        except SimulationError as exc:
+        except REFUSALS as exc:
             self.log(f"outputs not available: {exc}", Fmi2Status.warning)
             return
         self._val[self._o0:self._o1] = flat
@@ -228,7 +234,7 @@ class ModelSlave(Fmi2Slave):
         self._mode = "step"
         try:
             self._sim = self._build_stepper()
-        except (ParameterError, SimulationError) as exc:
+        except REFUSALS as exc:
             self._failed = str(exc)
             self._sim = None
             return self._reject(f"initialization refused: {exc}")
@@ -266,7 +272,7 @@ class ModelSlave(Fmi2Slave):
                     return False
             self._apply_inputs(always=self.inputs_are_samples)  # a sample at every communication point
             sim.advance(current_time + step_size)
-        except (SimulationError, ParameterError) as exc:
+        except REFUSALS as exc:
             self.log(f"do_step failed (fmi2Discard, terminated): {exc}", Fmi2Status.discard, "logTerminate")
             return False
         self._stale = True
@@ -301,4 +307,4 @@ class ModelSlave(Fmi2Slave):
         return pickle.loads(state)
 
 
-__all__ = ["ModelSlave", "read_build_config", "NHFMU_HOME"]
+__all__ = ["ModelSlave", "read_build_config", "NHFMU_HOME", "REFUSALS"]

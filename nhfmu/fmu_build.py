@@ -17,6 +17,7 @@ same for any ``FmuModel`` (``nhfmu.fmu_driven_build`` builds the driven column's
 from __future__ import annotations
 
 import json
+import math
 import shutil
 import subprocess
 import sys
@@ -25,7 +26,7 @@ import tempfile
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Callable, Mapping, Sequence
 from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
@@ -60,7 +61,31 @@ UNIT_EXPONENTS: dict[str, dict[str, int]] = {
 
 
 def _fmt(x) -> str:
+    """A value as the modelDescription writes it: the shortest text that reads back as the same float."""
+    return repr(float(x)) if isinstance(x, float) else str(x)
+
+
+def _show(x) -> str:
+    """A value as the README's variables table prints it."""
     return f"{x:.16g}" if isinstance(x, float) else str(x)
+
+
+def declared_bounds(spec) -> tuple[float | None, float | None]:
+    """The (min, max) a real parameter declares: FMI's min and max are inclusive, so an open
+    bound of the parameter (``min_open`` / ``max_open``) is declared as the nearest float inside it
+    (a normal float: the smallest positive normal one for an open lower bound 0)."""
+
+    def inside(bound, toward):
+        if bound is None:
+            return None
+        x = math.nextafter(float(bound), toward)
+        if x != 0.0 and abs(x) < sys.float_info.min:  # subnormal: not every XML reader accepts it
+            x = math.copysign(sys.float_info.min, x)
+        return x
+
+    lo = inside(spec.minimum, math.inf) if spec.min_open else spec.minimum
+    hi = inside(spec.maximum, -math.inf) if spec.max_open else spec.maximum
+    return (None if lo is None else float(lo)), (None if hi is None else float(hi))
 
 
 def _libpython() -> str | None:
@@ -108,8 +133,26 @@ def compile_shim(out: Path, libpython: str | None) -> bool:
     return res.returncode == 0 and out.exists()
 
 
+def package_sources(package_dir: Path = PACKAGE_DIR) -> list[Path]:
+    """The package's Python sources (paths relative to ``package_dir``): in a git checkout the
+    ``*.py`` files git tracks (untracked scratch files stay out), else every ``*.py`` file;
+    never ``__pycache__`` or compiled files."""
+    package_dir = Path(package_dir)
+    found = sorted(p.relative_to(package_dir) for p in package_dir.rglob("*.py") if "__pycache__" not in p.parts)
+    git = shutil.which("git")
+    if git is None:
+        return found
+    res = subprocess.run([git, "ls-files", "-z", "--", "."], cwd=package_dir, capture_output=True, text=True)
+    if res.returncode != 0:  # not a git checkout (an sdist, an installed copy)
+        return found
+    tracked = {Path(name) for name in res.stdout.split("\0") if name}
+    return [p for p in found if p in tracked]
+
+
 def _stage_package(dest: Path) -> None:
-    shutil.copytree(PACKAGE_DIR, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.c", "*.so"))
+    for rel in package_sources():
+        (dest / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(PACKAGE_DIR / rel, dest / rel)
 
 
 @dataclass(frozen=True)
@@ -119,14 +162,21 @@ class FmuModel:
     name: str
     slave_script: Path
     variables: Callable[[int], list[FmuVariable]]  # the FMU's variables for N bars
+    #: output base name -> the input base names it depends on within a communication point (its
+    #: values at t follow inputs set at t); an output not named depends on none (no direct feedthrough)
+    output_dependencies: Mapping[str, tuple[str, ...]] | None = None
 
 
+#: the column's inputs act through the next doStep only: no output depends on an input set at t
 COLUMN = FmuModel("NonholonomicColumn", SLAVE_SCRIPT, fmu_variables)
 
 
-def complete_model_description(xml_text: bytes, variables: Sequence[FmuVariable]) -> bytes:
-    """Add what pythonfmu leaves out: units, min/max, InitialUnknowns, generation tool (``variables``:
-    the FMU's variable list; the model name and description are the slave class's)."""
+def complete_model_description(xml_text: bytes, variables: Sequence[FmuVariable],
+                               output_dependencies: Mapping[str, tuple[str, ...]] | None = None) -> bytes:
+    """Add what pythonfmu leaves out: units, min/max, the outputs' dependencies on the inputs
+    (``output_dependencies``, see ``FmuModel``: an explicit ``dependencies`` attribute on every
+    output, "" for none, instead of FMI's default of all knowns), InitialUnknowns, generation tool
+    (``variables``: the FMU's variable list; the model name and description are the slave class's)."""
     root = ET.fromstring(xml_text)
     root.set("generationTool", GENERATION_TOOL)
     info = {v.name: v for v in variables}
@@ -148,11 +198,17 @@ def complete_model_description(xml_text: bytes, variables: Sequence[FmuVariable]
             if spec.kind == "choice":
                 typ.set("min", "1")
                 typ.set("max", str(len(spec.choices)))
-            else:
+            elif v.type == "Integer":
                 if spec.minimum is not None:
-                    typ.set("min", _fmt(float(spec.minimum)) if v.type == "Real" else str(int(spec.minimum)))
+                    typ.set("min", str(int(spec.minimum)))
                 if spec.maximum is not None:
-                    typ.set("max", _fmt(float(spec.maximum)))
+                    typ.set("max", str(int(spec.maximum)))
+            else:
+                lo, hi = declared_bounds(spec)
+                if lo is not None:
+                    typ.set("min", _fmt(lo))
+                if hi is not None:
+                    typ.set("max", _fmt(hi))
     # UnitDefinitions go before LogCategories / DefaultExperiment / ModelVariables
     units = ET.Element("UnitDefinitions")
     for name in used:
@@ -164,6 +220,20 @@ def complete_model_description(xml_text: bytes, variables: Sequence[FmuVariable]
                                                                   "DefaultExperiment", "ModelVariables"))
     root.insert(position, units)
     structure = root.find("ModelStructure")
+    names = [sv.get("name") for sv in variables.findall("ScalarVariable")]
+    inputs = {}  # input base name -> its 1-based indices
+    for index, name in enumerate(names, start=1):
+        if info[name].causality == "input":
+            inputs.setdefault(info[name].base, []).append(index)
+    deps = output_dependencies or {}
+    unknown_bases = set(deps) - {info[n].base for n in names if info[n].causality == "output"}
+    unknown_inputs = {b for bs in deps.values() for b in bs} - set(inputs)
+    if unknown_bases or unknown_inputs:
+        raise ValueError(f"output_dependencies names no such output {sorted(unknown_bases)} "
+                         f"or input {sorted(unknown_inputs)}")
+    for unknown in structure.find("Outputs").findall("Unknown"):
+        v = info[names[int(unknown.get("index")) - 1]]
+        unknown.set("dependencies", " ".join(str(i) for base in deps.get(v.base, ()) for i in inputs[base]))
     for old in structure.findall("InitialUnknowns"):
         structure.remove(old)
     if outputs:
@@ -207,7 +277,7 @@ def build_model_fmu(model: FmuModel, N: int = 2, out: str | Path = "fmus") -> Pa
                     continue  # the FMU refers to this machine's Python: no other platform can run it
                 data = src.read(item.filename)
                 if item.filename == "modelDescription.xml":
-                    data = complete_model_description(data, model.variables(N))
+                    data = complete_model_description(data, model.variables(N), model.output_dependencies)
                 elif have_shim and item.filename == f"binaries/linux64/{identifier}.so":
                     dst.writestr("binaries/linux64/pythonfmu-export.so", data)
                     data = shim.read_bytes()
@@ -225,11 +295,11 @@ def variables_table_markdown(N: int = 2) -> str:
     rows = ["| name | causality | variability | type | unit | start | description |",
             "|---|---|---|---|---|---|---|"]
     for v in fmu_variables(N):
-        start = "" if v.start is None else _fmt(v.start)
+        start = "" if v.start is None else _show(v.start)
         desc = v.description.replace("|", "\\|")
         rows.append(f"| `{v.name}` | {v.causality} | {v.variability} | {v.type} | {v.unit or ''} | {start} | {desc} |")
     return "\n".join(rows) + "\n"
 
 
 __all__ = ["COLUMN", "FmuModel", "build_fmu", "build_model_fmu", "complete_model_description",
-           "variables_table_markdown", "UNIT_EXPONENTS"]
+           "declared_bounds", "package_sources", "variables_table_markdown", "UNIT_EXPONENTS"]

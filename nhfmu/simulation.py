@@ -6,10 +6,11 @@ whose state persists across communication steps: the integrator runs freely in t
 values at a communication point come from its 7th-order dense output. It is restarted from
 the current communication point only when an input or a tunable parameter changes.
 
-The right-hand side is ``FastColumn``: the equations of ``nhfmu.model.Column`` in plain Python
-floats (no small-array numpy overhead), with Xdot and Xddot eliminated through the constraint
-(null-space form, an N x N system instead of the bordered (N+2) x (N+2) one). It is checked
-against ``Column.state_derivative`` / ``Column.observe`` in the tests.
+The right-hand side is generated code (``generate_core_source`` / ``compile_core``): the equations
+of ``nhfmu.model.Column`` unrolled for one N in plain Python floats, with the constants of one
+parameter set (``FastColumn``) inlined and Xdot and Xddot eliminated through the constraint
+(null-space form, an N x N system instead of the bordered (N+2) x (N+2) one). The tests check it
+against ``Column.state_derivative`` / ``Column.observe``.
 
 The integration state is z = [theta(N), X, omega(N), E_diss, W_in].
 """
@@ -45,16 +46,23 @@ class SimulationError(RuntimeError):
     """The integrator cannot continue (singular constraint, step size underflow, non-finite state)."""
 
 
-class FastColumn:
-    """``Column.state_derivative`` and ``Column.observe`` in scalar Python for speed.
+#: what Python float arithmetic raises in the generated core on an overflowed (or infinite) state
+_FLOAT_FAILURES = (ValueError, OverflowError, ZeroDivisionError)
 
-    ``deriv(z, Q)`` returns dz/dt of z = [theta, X, omega, E_diss, W_in] (a list); ``Q`` is the
-    generalized input (list of N + 1) or None."""
+
+class NonFiniteStateError(ArithmeticError):
+    """The right-hand side was handed a non-finite state (an overflowed stage of a too-long step:
+    the step is rejected; at a start or a communication point the simulation cannot continue)."""
+
+
+class FastColumn:
+    """The constants of one parameter set that the generated right-hand side inlines (plain floats
+    and nested lists, from ``Column``'s inertia and damping chains); ``compile_core`` turns them
+    into the function core(z, Q, want_p)."""
 
     def __init__(self, column: Column):
-        self.column = column
         p = column.params
-        N = self.N = p.N
+        self.N = p.N
         tl = lambda a: np.asarray(a, dtype=float).tolist()  # noqa: E731
         self.mu, self.s, self.Mxx = tl(column.inertia.mu), tl(column.inertia.s), float(column.inertia.total)
         self.IrL = float(column.inertia.rotational[-1, -1])
@@ -66,116 +74,7 @@ class FastColumn:
         self.spring = column.spring
         self.violin = column.violin
         self.K, self.Delta, self.F = float(p.K), float(p.Delta), float(p.F)
-        self.beta0 = float(p.beta0)
-        self.sinb, self.cosb = math.sin(self.beta0), math.cos(self.beta0)
-
-    # the core: everything at one state, optionally the reaction p
-    def _core(self, z, Q, want_p=False):
-        N = self.N
-        th = z[:N]
-        X = z[N]
-        w = z[N + 1: 2 * N + 1]
-        sn = [math.sin(x) for x in th]
-        cs = [math.cos(x) for x in th]
-        l = self.l
-        # constraint a(q), its time derivative a_dot . qdot needs Xd first
-        if self.violin:
-            sb, cb = self.sinb, self.cosb
-            sbt = [sb * cs[j] - cb * sn[j] for j in range(N - 1)]  # sin(beta0 - theta_j)
-            cbt = [cb * cs[j] + sb * sn[j] for j in range(N - 1)]
-            a = [l[j] * sbt[j] for j in range(N - 1)]
-            a.append((self.L - X) * sb - sum(a))
-            aX = cb
-        else:
-            sphi = sn[-1] * self.cosb + cs[-1] * self.sinb
-            cphi = cs[-1] * self.cosb - sn[-1] * self.sinb
-            spt = [sphi * cs[j] - cphi * sn[j] for j in range(N)]  # sin(phi - theta_j)
-            cpt = [cphi * cs[j] + sphi * sn[j] for j in range(N)]
-            a = [l[j] * spt[j] for j in range(N)]
-            aX = cphi
-        amax = max(abs(aX), max(abs(v) for v in a))
-        if not abs(aX) >= 1e-9 * amax:  # also catches NaN
-            raise SingularConstraintError(
-                f"the constraint cannot be solved for Xdot: a_X = {aX:.3g} "
-                f"(theta_N + beta0 = {th[-1] + self.beta0:.6g} rad is at +-pi/2)")
-        Xd = -sum(a[j] * w[j] for j in range(N)) / aX
-        # a_dot . qdot
-        if self.violin:
-            ad = [-l[j] * cbt[j] * w[j] for j in range(N - 1)]
-            adq = sum(ad[j] * w[j] for j in range(N - 1)) + (-Xd * self.sinb - sum(ad)) * w[N - 1]
-        else:
-            wN = w[-1]
-            adq = sum(l[j] * cpt[j] * (wN - w[j]) * w[j] for j in range(N)) - sphi * wN * Xd
-        # chain trig tables
-        cd = [[cs[j] * cs[k] + sn[j] * sn[k] for k in range(N)] for j in range(N)]  # cos(tj - tk)
-        sd = [[sn[j] * cs[k] - cs[j] * sn[k] for k in range(N)] for j in range(N)]  # sin(tj - tk)
-        mu, s, mu_c, s_c, rot_c = self.mu, self.s, self.mu_c, self.s_c, self.rot_c
-        w2 = [x * x for x in w]
-        # damping C qdot and the dissipated power
-        cx = [-s_c[j] * sn[j] for j in range(N)]
-        Cq = [sum((mu_c[j][k] * cd[j][k] + rot_c[j][k]) * w[k] for k in range(N)) + cx[j] * Xd for j in range(N)]
-        CqX = sum(cx[j] * w[j] for j in range(N)) + self.Cxx * Xd
-        diss = sum(Cq[j] * w[j] for j in range(N)) + CqX * Xd
-        # potential gradient
-        k = self.k
-        gV = []
-        for i in range(N):
-            g = k[i] * (th[i] - (th[i - 1] if i else 0.0))
-            if i + 1 < N:
-                g -= k[i + 1] * (th[i + 1] - th[i])
-            gV.append(g)
-        gX = self.K * (X - self.Delta) if self.spring else -self.F
-        # R = Q - h - C qdot - grad V
-        R = [-sum(mu[kk][j] * sd[kk][j] * w2[j] for j in range(N)) - Cq[kk] - gV[kk] for kk in range(N)]
-        RX = sum(s[j] * cs[j] * w2[j] for j in range(N)) - CqX - gX
-        if Q is not None:
-            for kk in range(N):
-                R[kk] += Q[kk]
-            RX += Q[N]
-            power = sum(Q[j] * w[j] for j in range(N)) + Q[N] * Xd
-        else:
-            power = 0.0
-        # null-space reduction: Xdd = b - c . omega_dot
-        c = [a[j] / aX for j in range(N)]
-        b = -adq / aX
-        Mxx = self.Mxx
-        m = [-s[j] * sn[j] for j in range(N)]
-        Mr = [[mu[j][kk] * cd[j][kk] - m[j] * c[kk] - c[j] * m[kk] + Mxx * c[j] * c[kk] for kk in range(N)]
-              for j in range(N)]
-        Mr[-1][-1] += self.IrL
-        rr = [R[j] - m[j] * b - c[j] * RX + Mxx * c[j] * b for j in range(N)]
-        wd = _solve_spd(Mr, rr)
-        out = (Xd, wd, diss, power)
-        if want_p:
-            Xdd = b - sum(c[j] * wd[j] for j in range(N))
-            p = (RX - sum(m[j] * wd[j] for j in range(N)) - Mxx * Xdd) / aX
-            residual = abs(sum(a[j] * w[j] for j in range(N)) + aX * Xd)
-            return out + (p, residual, cd, sn, cs)
-        return out
-
-    def deriv(self, z, Q=None):
-        N = self.N
-        Xd, wd, diss, power = self._core(z, Q)
-        return z[N + 1: 2 * N + 1] + [Xd] + wd + [diss, power]
-
-    def observe(self, z, Q=None) -> dict:
-        """The FMU's outputs at z (the same quantities as ``Column.observe`` plus the ledger)."""
-        N = self.N
-        Xd, wd, diss, power, p, residual, cd, sn, cs = self._core(z, Q, want_p=True)
-        th, X, w = z[:N], z[N], z[N + 1: 2 * N + 1]
-        mu, s = self.mu, self.s
-        # E_kin = 1/2 qdot^T M qdot
-        ek = sum(mu[j][k] * cd[j][k] * w[j] * w[k] for j in range(N) for k in range(N)) + self.IrL * w[-1] ** 2
-        ek += 2.0 * Xd * sum(-s[j] * sn[j] * w[j] for j in range(N)) + self.Mxx * Xd * Xd
-        k = self.k
-        ep = 0.5 * sum(k[i] * (th[i] - (th[i - 1] if i else 0.0)) ** 2 for i in range(N))
-        ep += 0.5 * self.K * (X - self.Delta) ** 2 if self.spring else -self.F * X
-        return {
-            "theta": list(th), "omega": list(w), "X": X, "Xdot": Xd, "p": p,
-            "xL": X + sum(self.l[j] * cs[j] for j in range(N)), "yL": sum(self.l[j] * sn[j] for j in range(N)),
-            "E_kin": 0.5 * ek, "E_pot": ep, "E_diss": z[2 * N + 1], "W_in": z[2 * N + 2],
-            "dissipation": diss, "power_in": power, "constraint_residual": residual,
-        }
+        self.sinb, self.cosb = math.sin(float(p.beta0)), math.cos(float(p.beta0))
 
 
 def _solve_spd(A, b):
@@ -233,6 +132,8 @@ class StepperState:
     n_steps: int
     n_rejected: int
     n_restarts: int
+    rtol: float
+    atol: float
 
 
 class Simulation:
@@ -271,18 +172,35 @@ class Simulation:
         self.fast = FastColumn(self.column)
         self._core = compile_core(self.fast)
 
+    def _eval(self, z: list, want_p):
+        """The generated core at z; what Python's float arithmetic raises on a state too large
+        (math.sin of an infinity: ValueError, x ** 2: OverflowError) becomes NonFiniteStateError."""
+        try:
+            return self._core(z, self.Q, want_p)
+        except _FLOAT_FAILURES:
+            raise _overflow() from None
+
     def _fun(self, z):
-        return np.array(self._core(z.tolist(), self.Q, False))
+        try:
+            return np.array(self._core(z.tolist(), self.Q, False))
+        except _FLOAT_FAILURES:
+            raise _overflow() from None
 
     def _start(self, initial=False):
-        """(Re)start the integrator at (self.t, self.z): new derivative, no dense interval."""
+        """(Re)start the integrator at (self.t, self.z): new derivative, no dense interval, and
+        for a first start the initial step size. Raises SimulationError, whatever goes wrong."""
         self.t_old = self.z_old = self.F = None
         try:
-            self.f = self._fun(self.z)
-        except SingularConstraintError as exc:
+            with np.errstate(all="ignore"):
+                f = self._fun(self.z)
+                if not np.all(np.isfinite(f)):
+                    raise SimulationError(f"non-finite derivative at the start (t = {self.t:.9g} s): "
+                                          f"the state {self.z.tolist()} is too large")
+                self.f = f
+                if initial or not getattr(self, "h_abs", None):
+                    self.h_abs = self._initial_step()
+        except (SingularConstraintError, NonFiniteStateError) as exc:
             raise SimulationError(str(exc)) from None
-        if initial or not getattr(self, "h_abs", None):
-            self.h_abs = self._initial_step()
 
     def _initial_step(self):
         z, f0 = self.z, self.f
@@ -290,10 +208,17 @@ class Simulation:
         rms = lambda v: float(np.sqrt(np.mean(v * v)))  # noqa: E731
         d0, d1 = rms(z / scale), rms(f0 / scale)
         h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
+        if not 0.0 < h0 < math.inf:
+            raise SimulationError(f"initial step size {h0!r} at t = {self.t:.9g} s: the state "
+                                  f"{z.tolist()} is too large (its norms overflow)")
         f1 = self._fun(z + h0 * f0)
         d2 = rms((f1 - f0) / scale) / h0
         h1 = max(1e-6, h0 * 1e-3) if (d1 <= 1e-15 and d2 <= 1e-15) else (0.01 / max(d1, d2)) ** (1 / 8)
-        return min(100 * h0, h1)
+        h = min(100 * h0, h1)
+        if not 0.0 < h < math.inf:
+            raise SimulationError(f"initial step size {h!r} at t = {self.t:.9g} s: the state "
+                                  f"{z.tolist()} is too large")
+        return h
 
     def _restart_at_time(self, reason: str):
         """Bring the integrator back to the communication time and restart it there."""
@@ -358,15 +283,18 @@ class Simulation:
                 f_new = fun(z_new)
             except SingularConstraintError as exc:
                 raise SimulationError(f"at t = {t:.9g} s: {exc}") from None
-            K[_NS] = f_new
-            scale = atol + np.maximum(np.abs(z), np.abs(z_new)) * rtol
-            err5 = (_E5 @ K[: _NS + 1]) / scale
-            err3 = (_E3 @ K[: _NS + 1]) / scale
-            e5, e3 = float(err5 @ err5), float(err3 @ err3)
-            if e5 == 0.0 and e3 == 0.0:
-                err = 0.0
+            except NonFiniteStateError:
+                err = math.inf  # a stage overflowed: reject the step
             else:
-                err = h * e5 / math.sqrt((e5 + 0.01 * e3) * z.size)
+                K[_NS] = f_new
+                scale = atol + np.maximum(np.abs(z), np.abs(z_new)) * rtol
+                err5 = (_E5 @ K[: _NS + 1]) / scale
+                err3 = (_E3 @ K[: _NS + 1]) / scale
+                e5, e3 = float(err5 @ err5), float(err3 @ err3)
+                if e5 == 0.0 and e3 == 0.0:
+                    err = 0.0
+                else:
+                    err = h * e5 / math.sqrt((e5 + 0.01 * e3) * z.size)
             if not math.isfinite(err):
                 err = math.inf
             if err < 1:
@@ -385,7 +313,7 @@ class Simulation:
             for i, (arow, c) in enumerate(_X_ROWS):
                 s = _NS + 1 + i
                 K[s] = fun(z + (arow @ K[:s]) * h)
-        except SingularConstraintError as exc:
+        except (SingularConstraintError, NonFiniteStateError) as exc:
             raise SimulationError(f"at t = {t:.9g} s: {exc}") from None
         F = np.empty((_dop.INTERPOLATOR_POWER, z.size))
         dz = z_new - z
@@ -429,8 +357,8 @@ class Simulation:
         out = getattr(self, "_out", None)
         if out is None:
             try:
-                out = self._out = self._core(self.state_vector().tolist(), self.Q, True)
-            except SingularConstraintError as exc:
+                out = self._out = self._eval(self.state_vector().tolist(), True)
+            except (SingularConstraintError, NonFiniteStateError) as exc:
                 raise SimulationError(str(exc)) from None
         return out
 
@@ -438,8 +366,8 @@ class Simulation:
         """The outputs at the communication time as one list, in the order of OUTPUTS (per-bar ones
         expanded): what the FMU's getReal returns."""
         try:
-            return self._core(self.state_vector().tolist(), self.Q, 2)
-        except SingularConstraintError as exc:
+            return self._eval(self.state_vector().tolist(), 2)
+        except (SingularConstraintError, NonFiniteStateError) as exc:
             raise SimulationError(str(exc)) from None
 
     # --- snapshot ----------------------------------------------------------------------
@@ -447,7 +375,7 @@ class Simulation:
         cp = lambda a: None if a is None else a.copy()  # noqa: E731
         return StepperState(self.params, None if self.Q is None else tuple(self.Q), self.inputs, self.t,
                             self.z.copy(), self.f.copy(), self.h_abs, self.t_old, cp(self.z_old), cp(self.F),
-                            self.time, self.n_steps, self.n_rejected, self.n_restarts)
+                            self.time, self.n_steps, self.n_rejected, self.n_restarts, self.rtol, self.atol)
 
     def set_state(self, st: StepperState) -> None:
         if st.params is not self.params and st.params != self.params:
@@ -458,6 +386,7 @@ class Simulation:
         self.t, self.z, self.f, self.h_abs = st.t, st.z.copy(), st.f.copy(), st.h_abs
         self.t_old, self.z_old, self.F = st.t_old, cp(st.z_old), cp(st.F)
         self.time, self.n_steps, self.n_rejected, self.n_restarts = st.time, st.n_steps, st.n_rejected, st.n_restarts
+        self.rtol, self.atol = st.rtol, st.atol
         self._out = None
 
 
@@ -545,8 +474,8 @@ def fmu_variables(N: int) -> list[FmuVariable]:
     return model_variables(N, START_SPECS, INPUTS, OUTPUTS)
 
 
-# --- code generation: the same equations as FastColumn._core, unrolled for one N with the
-# --- constants of one parameter set inlined (about 4x faster than the loops above) ---------------
+# --- code generation: the equations of Column, unrolled for one N with the constants of one
+# --- parameter set (FastColumn) inlined --------------------------------------------------------
 def _lit(x: float) -> str:
     return repr(float(x))
 
@@ -589,9 +518,13 @@ def generate_core_source(fc: "FastColumn") -> str:
             e(f"    a{j} = {_lit(l[j])} * (sphi * c{j} - cphi * s{j})")
             e(f"    cpt{j} = cphi * c{j} + sphi * s{j}")
         e("    aX = cphi")
+    e("    if not isfinite(aX):")
+    e("        raise _overflow()")
     e(f"    if not abs(aX) >= 1e-9 * max(abs(aX), {', '.join(f'abs(a{j})' for j in r)}):")
     e("        raise _singular(aX, th%d)" % (N - 1))
     e(f"    Xd = -{_sum([f'a{j} * w{j}' for j in r])} / aX")
+    e("    if not isfinite(Xd):")
+    e("        raise _overflow()")
     if fc.violin:
         for j in range(N - 1):
             e(f"    ad{j} = -{_lit(l[j])} * cbt{j} * w{j}")
@@ -687,8 +620,15 @@ def _singular(aX, thN):
         f"the constraint cannot be solved for Xdot: a_X = {aX:.3g} (theta_N + beta0 at +-pi/2; theta_N = {thN:.6g})")
 
 
+def _overflow():
+    return NonFiniteStateError("non-finite state (overflow)")
+
+
 def compile_core(fc: "FastColumn"):
-    """The generated core of ``fc`` as a function core(z, Q, want_p)."""
-    namespace = {"sin": math.sin, "cos": math.cos, "_solve_spd": _solve_spd, "_singular": _singular}
+    """The generated core of ``fc`` as a function core(z, Q, want_p): dz/dt (want_p false), the
+    output dict (true) or the flat output list in the order of OUTPUTS (2). Raises
+    SingularConstraintError where a_X vanishes, NonFiniteStateError for a non-finite state."""
+    namespace = {"sin": math.sin, "cos": math.cos, "isfinite": math.isfinite, "_solve_spd": _solve_spd,
+                 "_singular": _singular, "_overflow": _overflow}
     exec(compile(generate_core_source(fc), f"<nhfmu generated core N={fc.N}>", "exec"), namespace)
     return namespace["core"]

@@ -19,10 +19,10 @@ from fmpy.fmi1 import FMICallException  # noqa: E402
 
 from nhfmu.dynamics import integrate  # noqa: E402
 from nhfmu.fmu_build import UNIT_EXPONENTS, fmi_headers, variables_table_markdown  # noqa: E402
-from nhfmu.model import Column  # noqa: E402
+from nhfmu.model import Column, SingularConstraintError  # noqa: E402
 from nhfmu.parameters import PARAMETER_SPECS, default_parameters  # noqa: E402
-from nhfmu.simulation import (OUTPUTS, FastColumn, Simulation, SimulationError, compile_core,  # noqa: E402
-                              fmu_variables)
+from nhfmu.simulation import (OUTPUTS, FastColumn, NonFiniteStateError, Simulation,  # noqa: E402
+                              SimulationError, compile_core, fmu_variables)
 
 import ctypes  # noqa: E402
 
@@ -108,33 +108,74 @@ def reference_100():
 # --- the stepper and its generated right-hand side ----------------------------------------------
 @pytest.mark.parametrize("N", [1, 2, 3, 4])
 @pytest.mark.parametrize("constraint", ["skate", "violin"])
-def test_fast_rhs_matches_column(N, constraint):
-    rng = np.random.default_rng(N)
-    p = default_parameters(N, constraint=constraint, beta0=0.2, ce=0.7, ctL=0.4, crL=0.2, MX=0.5,
-                           loading="spring", K=30.0, Delta=0.1)
+@pytest.mark.parametrize("loading", ["dead", "spring"])
+@pytest.mark.parametrize("beta0", [0.0, 0.3])
+@pytest.mark.parametrize("inputs", [None, "random"])
+def test_generated_core_matches_column(N, constraint, loading, beta0, inputs):
+    """The FMU's right-hand side (generated code) against nhfmu.model.Column: derivatives, the
+    dissipated and input powers, p, the tip, the energies, with every damping source on."""
+    rng = np.random.default_rng([N, len(constraint), len(loading), int(10 * beta0), inputs is None])
+    p = default_parameters(N, constraint=constraint, beta0=beta0, ce=0.7, ci=1.1, ctL=0.4, crL=0.2, MX=0.5,
+                           loading=loading, K=30.0, Delta=0.1)
     column = Column(p)
-    fast = FastColumn(column)
-    core = compile_core(fast)
+    core = compile_core(FastColumn(column))
+    rel = 1e-11
     for _ in range(3):
         y = rng.normal(size=2 * N + 1) * 0.5
-        Q = column.generalized_input(rng.normal(), rng.normal(size=N))
+        Q = None if inputs is None else column.generalized_input(rng.normal(), rng.normal(size=N))
+        Ql = None if Q is None else Q.tolist()
         z = list(y) + [0.0, 0.0]
         ref = column.state_derivative(y, Q)
         obs = column.observe(y, Q)
         scale = np.abs(ref).max()
-        for d in (fast.deriv(z, Q.tolist()), core(z, Q.tolist(), False)):
-            assert np.abs(np.array(d[: 2 * N + 1]) - ref).max() <= 1e-11 * scale
-            assert d[-2] == pytest.approx(obs["dissipation"], rel=1e-11)
-            assert d[-1] == pytest.approx(Q @ obs["qdot"], rel=1e-11)
-        o = core(z, Q.tolist(), True)
+        d = core(z, Ql, False)
+        assert np.abs(np.array(d[: 2 * N + 1]) - ref).max() <= rel * scale
+        assert d[-2] == pytest.approx(obs["dissipation"], rel=rel)
+        assert obs["dissipation"] > 0.0
+        if Q is None:
+            assert d[-1] == 0.0
+        else:
+            assert d[-1] == pytest.approx(Q @ obs["qdot"], rel=rel)
+        o = core(z, Ql, True)
         for key in ("p", "xL", "yL", "E_kin", "E_pot"):
-            assert o[key] == pytest.approx(obs[key], rel=1e-10, abs=1e-12), key
+            assert o[key] == pytest.approx(obs[key], rel=rel), key
+        assert o["Xdot"] == pytest.approx(obs["qdot"][-1], rel=rel)
+        assert o["dissipation"] == d[-2] and o["power_in"] == d[-1]
         assert o["constraint_residual"] < 1e-14
-        flat = core(z, Q.tolist(), 2)
+        flat = core(z, Ql, 2)
         expected = []
         for base, _, _, per_bar in OUTPUTS:
             expected += list(o[base]) if per_bar else [o[base]]
         assert flat == expected
+
+
+def test_generated_core_tells_overflow_from_a_singular_constraint():
+    for constraint in ("skate", "violin"):
+        core = compile_core(FastColumn(Column(default_parameters(2, constraint=constraint))))
+        if constraint == "skate":  # a_X = cos(theta_N + beta0) (the violin's a_X is constant)
+            with pytest.raises(NonFiniteStateError, match=r"non-finite state \(overflow\)"):
+                core([0.0, math.nan, 0.0, 0.01, 0.01, 0.0, 0.0], None, False)
+        with pytest.raises(NonFiniteStateError, match=r"non-finite state \(overflow\)"):
+            core([math.nan, 0.1, 0.0, 0.01, 0.01, 0.0, 0.0], None, True)  # a_X finite, Xdot = nan
+    core = compile_core(FastColumn(Column(default_parameters(2))))
+    with pytest.raises(SingularConstraintError, match="a_X = "):
+        core([0.0, math.pi / 2, 0.0, 0.01, 0.01, 0.0, 0.0], None, False)
+
+
+@pytest.mark.parametrize("constraint", ["skate", "violin"])
+def test_huge_start_raises_simulation_error(constraint):
+    p = default_parameters(2, constraint=constraint)
+    with pytest.raises(SimulationError, match="non-finite derivative at the start"):
+        Simulation(p, omega0=[1e160, 0.0])
+    with pytest.raises(SimulationError, match="non-finite derivative at the start"):
+        Simulation(p, omega0=[1e300, 0.0])
+    with pytest.raises(SimulationError):
+        Simulation(p, theta0=[1e300, 1e300])
+    sim = Simulation(p)
+    sim.advance(0.1)
+    with pytest.raises(SimulationError):  # a restart at an absurd input: refused, not a Python error
+        sim.set_inputs(1e300, [1e300, -1e300])
+        sim.advance(0.2)
 
 
 def test_stepper_accuracy_and_step_independence(reference_100):
@@ -406,6 +447,203 @@ def test_singular_start_refused(fmu_path):
         inst.fmu.exitInitializationMode()
     assert "cannot be solved for Xdot" in inst.text()
     inst.close()
+
+
+def test_huge_start_refused_with_error_not_fatal(fmu_path):
+    """A finite but absurd start value: fmi2Error at exitInitializationMode with a message, and the
+    instance still answers getReal (NaN outputs, a warning) before and after, never fmi2Fatal."""
+    inst = Instance(fmu_path)
+    inst.fmu.setupExperiment(startTime=0.0)
+    inst.fmu.enterInitializationMode()
+    inst.set(**{"omega_start[1]": 1e300})
+    before = inst.get("theta[1]", "omega[1]", "p")  # the provisional stepper: refused, not Fatal
+    assert all(math.isnan(v) for v in before)
+    assert "outputs not available" in inst.text()
+    with pytest.raises(FMICallException, match="status 3"):
+        inst.fmu.exitInitializationMode()
+    assert "initialization refused" in inst.text() and "non-finite derivative at the start" in inst.text()
+    assert not any(status == 4 for status, _, _ in inst.messages)  # no fmi2Fatal logged
+    after = inst.get("theta[1]", "omega[1]", "p", "E_kin")
+    assert all(math.isnan(v) for v in after)
+    with pytest.raises(FMICallException, match="status 2"):
+        inst.fmu.doStep(0.0, 0.01)
+    inst.close()
+
+
+def _structure(fmu):
+    with zipfile.ZipFile(fmu) as z:
+        root = ET.fromstring(z.read("modelDescription.xml"))
+    names = [sv.get("name") for sv in root.find("ModelVariables").findall("ScalarVariable")]
+    return root, names
+
+
+def test_outputs_declare_no_direct_feedthrough(fmu_path, fmu_column_n3):
+    """The column's inputs act through the next doStep only: every output declares dependencies=""
+    (not FMI's default of every known, which shows a master a false algebraic loop)."""
+    for fmu in (fmu_path, fmu_column_n3):
+        root, names = _structure(fmu)
+        unknowns = root.find("ModelStructure").find("Outputs").findall("Unknown")
+        assert len(unknowns) == sum(v.causality == "output" for v in fmu_variables(len(
+            [n for n in names if n.startswith("theta[")])))
+        for u in unknowns:
+            assert u.get("dependencies") == "", names[int(u.get("index")) - 1]
+            assert u.get("dependenciesKind") is None
+        md = read_model_description(str(fmu))
+        assert all(o.dependencies == [] for o in md.outputs)
+
+
+def _feedthrough(fmu, inputs, outputs, start_inputs, start=None):
+    """{output: set of inputs} whose change at a communication point changes the output there."""
+    inst = Instance(fmu).initialize(start=start)
+    inst.set(**start_inputs)
+    inst.step(0.01, 20)
+    inst.set(**start_inputs)
+    base = inst.get(*outputs)
+    seen = {o: set() for o in outputs}
+    for name in inputs:
+        old = start_inputs.get(name, 0.0)
+        inst.set(**{name: old + 0.05})
+        now = inst.get(*outputs)
+        for o, a, b in zip(outputs, base, now):
+            if a != b:
+                seen[o].add(name)
+        inst.set(**{name: old})
+        assert inst.get(*outputs) == base
+    inst.close()
+    return seen
+
+
+def test_declared_dependencies_match_the_behaviour(fmu_path, fmu_driven):
+    """Set each input at a communication point and read the outputs there, before any doStep: the
+    column's outputs do not move (no feedthrough); the driven column's move as declared (all of
+    them with beta0 = 0.3; at beta0 = 0 the skate's a_N = l_N sin(beta0) vanishes, and with it the
+    dependence of Xdot on omega_in[N] and of torque[N] on F_in)."""
+    from nhfmu.driven import DRIVEN_OUTPUTS
+    from nhfmu.fmu_driven_build import DRIVEN_OUTPUT_DEPENDENCIES
+
+    driven_inputs = {"theta_in[1]": 0.1, "theta_in[2]": -0.05, "omega_in[1]": 0.2, "omega_in[2]": 0.1, "F_in": 0.5}
+    for fmu, start_inputs, start, exact in ((fmu_path, {"F_in": 0.3, "torque[1]": 0.2}, None, True),
+                                            (fmu_driven, driven_inputs, None, False),
+                                            (fmu_driven, driven_inputs, {"beta0": 0.3}, True)):
+        md = read_model_description(str(fmu))
+        inputs = [v.name for v in md.modelVariables if v.causality == "input"]
+        outputs = [v.name for v in md.modelVariables if v.causality == "output"]
+        declared = {o.variable.name: {d.name for d in o.dependencies} for o in md.outputs}
+        assert set(declared) == set(outputs)
+        seen = _feedthrough(fmu, inputs, outputs, start_inputs, start)
+        for o in outputs:
+            assert seen[o] <= declared[o], (fmu, o)  # no undeclared dependency
+        if exact:
+            assert seen == declared, fmu
+    assert declared["X"] == declared["E_diss"] == declared["W_in"] == set() and declared["p"] == set(inputs)
+    assert set(DRIVEN_OUTPUT_DEPENDENCIES) < {base for base, *_ in DRIVEN_OUTPUTS}
+
+
+def test_declared_min_max_are_accepted_and_just_outside_refused(fmu_path):
+    """FMI's min/max are inclusive: every declared bound is accepted by the parameter's own check
+    (open bounds declared as the nearest float inside), the next float outward is refused; the
+    text reads back as the same float (beta0's max no longer exceeds pi/2)."""
+    from nhfmu.parameters import ParameterError
+
+    root, names = _structure(fmu_path)
+    info = {v.name: v for v in fmu_variables(2)}
+    checked = set()
+    for sv in root.find("ModelVariables").findall("ScalarVariable"):
+        v = info[sv.get("name")]
+        typ = sv.find(v.type)
+        for attr, outward in (("min", -math.inf), ("max", math.inf)):
+            text = typ.get(attr)
+            if text is None:
+                continue
+            bound = float(text) if v.type == "Real" else int(text)
+            v.spec.check(bound, v.name)  # accepted
+            if v.type == "Integer":
+                beyond = bound + (1 if attr == "max" else -1)
+            else:
+                assert repr(bound) == text
+                exact = float(v.spec.minimum if attr == "min" else v.spec.maximum)
+                if v.spec.min_open if attr == "min" else v.spec.max_open:
+                    # the nearest float inside (the smallest normal one next to 0); the bound itself is refused
+                    inside = math.nextafter(exact, -outward)
+                    assert bound == inside or (exact == 0.0 and bound == math.copysign(sys.float_info.min, -outward))
+                    beyond = exact
+                else:
+                    assert bound == exact
+                    beyond = math.nextafter(bound, outward)
+            with pytest.raises(ParameterError):
+                v.spec.check(beyond, v.name)
+            checked.add((v.base, attr))
+    assert {("l", "min"), ("k", "min"), ("beta0", "min"), ("beta0", "max"), ("m", "min"), ("rtol", "max"),
+            ("constraint", "max")} <= checked
+    beta0 = next(sv for sv in root.find("ModelVariables") if sv.get("name") == "beta0").find("Real")
+    assert float(beta0.get("max")) < math.pi / 2 and float(beta0.get("min")) > -math.pi / 2
+    assert float(next(sv for sv in root.find("ModelVariables") if sv.get("name") == "l[1]").find("Real")
+                 .get("min")) > 0.0
+
+
+def test_state_carries_its_tolerances(fmu_path):
+    """An FMU state restored into an instance of other tolerances continues with its own: serialize
+    in an instance at rtol 1e-6, restore in one at rtol 1e-10, the same results bit for bit."""
+    names = ("theta[1]", "theta[2]", "omega[1]", "X", "p", "E_diss")
+    a = Instance(fmu_path, "a").initialize(start={"rtol": 1e-6})
+    a.step(0.01, 150)
+    blob = a.fmu.serializeFMUstate(a.fmu.getFMUstate())
+    t_saved = a.time
+    first = a.step(0.05, 60, record=names)
+    b = Instance(fmu_path, "b", unzip=a.unzip).initialize(start={"rtol": 1e-10})
+    b.step(0.01, 10)
+    reference = Instance(fmu_path, "c", unzip=a.unzip).initialize(start={"rtol": 1e-10})
+    reference.step(0.01, 150)
+    tight = reference.step(0.05, 60, record=names)
+    state = b.fmu.deSerializeFMUstate(blob)
+    b.fmu.setFMUstate(state)
+    b.time = t_saved
+    assert b.step(0.05, 60, record=names) == first
+    assert first != tight  # the tolerances do matter
+    for inst in (a, b, reference):
+        inst.close()
+    # the library: StepperState holds rtol and atol
+    loose = Simulation(default_parameters(2), rtol=1e-6)
+    loose.advance(1.5)
+    snap = loose.get_state()
+    loose.advance(4.0)
+    other = Simulation(default_parameters(2), rtol=1e-10)
+    other.set_state(snap)
+    assert (other.rtol, other.atol) == (1e-6, 1e-8)
+    other.advance(4.0)
+    assert np.array_equal(other.state_vector(), loose.state_vector())
+
+
+def test_fmu_carries_only_the_package_sources(fmu_path, tmp_path):
+    """The FMU's copy of nhfmu: the package's tracked *.py files, no __pycache__, no strays."""
+    import shutil
+
+    from nhfmu.fmu_build import PACKAGE_DIR, package_sources
+
+    with zipfile.ZipFile(fmu_path) as z:
+        copied = sorted(n[len("resources/nhfmu/"):] for n in z.namelist() if n.startswith("resources/nhfmu/"))
+    assert copied == sorted(p.as_posix() for p in package_sources())
+    assert copied and all(n.endswith(".py") and "__pycache__" not in n for n in copied)
+    assert "simulation.py" in copied and "fmi_slave.py" in copied
+    git = shutil.which("git")
+    if git is not None and subprocess.run([git, "rev-parse"], cwd=PACKAGE_DIR, capture_output=True).returncode == 0:
+        tracked = subprocess.run([git, "ls-files", "--", "."], cwd=PACKAGE_DIR, capture_output=True,
+                                 text=True).stdout.split()
+        assert set(copied) <= set(tracked)
+    # a package folder of its own: tracked files only in a checkout, every *.py outside one
+    pkg = tmp_path / "pkg"
+    (pkg / "__pycache__").mkdir(parents=True)
+    (pkg / "a.py").write_text("")
+    (pkg / "b.py").write_text("")
+    (pkg / "notes.txt").write_text("")
+    (pkg / "__pycache__" / "a.cpython-311.pyc").write_bytes(b"")
+    (pkg / "__pycache__" / "stray.py").write_text("")
+    if git is None or subprocess.run([git, "rev-parse"], cwd=pkg, capture_output=True).returncode != 0:
+        assert package_sources(pkg) == [Path("a.py"), Path("b.py")]  # not a checkout: every *.py
+    if git is not None:
+        subprocess.run([git, "init", "-q"], cwd=pkg, check=True)
+        subprocess.run([git, "add", "a.py"], cwd=pkg, check=True)
+        assert package_sources(pkg) == [Path("a.py")]  # b.py is not tracked
 
 
 # --- a non-Python host ---------------------------------------------------------------------------

@@ -1,7 +1,8 @@
 """Imported by the slave scripts before anything imports nhfmu or numpy (the build puts this file
 into the FMU's resources next to them and ``nhfmu_build.json``).
 
-In a host whose Python lacks numpy/scipy (the embedded interpreter of a C tool uses the base
+In a host whose Python lacks one of the third-party modules nhfmu imports (``modules`` in
+``nhfmu_build.json``: numpy, scipy, threadpoolctl) (the embedded interpreter of a C tool uses the base
 installation), fall back to the building machine's site-packages, when the Python version is the
 building one's."""
 import json
@@ -17,10 +18,10 @@ def prepare_imports(folder=os.path.dirname(os.path.abspath(__file__))):
             config = json.load(fh)
     if tuple(sys.version_info[:2]) != tuple(config.get("python", sys.version_info[:2])):
         return
-    try:
-        import numpy  # noqa: F401
-        import scipy  # noqa: F401
-    except ImportError:
+    import importlib.util
+
+    needed = config.get("modules", ["numpy", "scipy"])
+    if any(importlib.util.find_spec(name) is None for name in needed):
         for site in config.get("site_packages", []):
             if site not in sys.path and os.path.isdir(site):
                 sys.path.append(site)

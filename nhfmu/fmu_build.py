@@ -99,14 +99,19 @@ def _libpython() -> str | None:
     return None
 
 
+#: the third-party modules the FMU's copy of nhfmu imports
+RUNTIME_MODULES = ("numpy", "scipy", "threadpoolctl")
+
+
 def _site_packages() -> list[str]:
-    """Where this interpreter finds numpy and scipy (the slave's fallback in an embedded Python)."""
-    import numpy
-    import scipy
+    """Where this interpreter finds RUNTIME_MODULES (the slave's fallback in an embedded Python)."""
+    import importlib
 
     paths = []
-    for mod in (numpy, scipy):
-        p = str(Path(mod.__file__).resolve().parent.parent)
+    for name in RUNTIME_MODULES:
+        mod = importlib.import_module(name)
+        p = Path(mod.__file__).resolve().parent
+        p = str(p.parent if Path(mod.__file__).name == "__init__.py" else p)
         if p not in paths:
             paths.append(p)
     return paths
@@ -264,6 +269,7 @@ def build_model_fmu(model: FmuModel, N: int = 2, out: str | Path = "fmus") -> Pa
         stage.mkdir()
         _stage_package(stage / "nhfmu")
         config = {"N": N, "python": list(sys.version_info[:2]), "site_packages": _site_packages(),
+                  "modules": list(RUNTIME_MODULES),
                   "libpython": libpython, "status_layer": bool(have_shim)}
         (stage / "nhfmu_build.json").write_text(json.dumps(config, indent=1))
         raw = tmp / f"{identifier}.fmu"

@@ -1,13 +1,13 @@
 """The ``nhfmu`` command: analyze a case, build the FMU, export the state space, run the demo."""
+
 from __future__ import annotations
 
 import argparse
 import json
 import sys
 
-from .model import SingularConstraintError
-from .parameters import ParameterError, Parameters, default_parameters
-from .stability import EquilibriumError
+from .errors import NhfmuError, ParameterError
+from .physics.parameters import Parameters, default_parameters
 
 
 def _parse_value(text: str):
@@ -31,13 +31,20 @@ def parameters_from_args(bars: int, settings: list[str]) -> Parameters:
 
 
 def _add_case_arguments(parser: argparse.ArgumentParser):
-    parser.add_argument("--bars", type=int, default=2, metavar="N", help="number of bars (default 2)")
-    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                        help="override a parameter, e.g. --set ci=0 --set 'm[1]=2' --set constraint=violin")
+    parser.add_argument(
+        "--bars", type=int, default=2, metavar="N", help="number of bars (default 2)"
+    )
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="override a parameter, e.g. --set ci=0 --set 'm[1]=2' --set constraint=violin",
+    )
 
 
 def _cmd_analyze(args) -> int:
-    from .analysis import analyze, summary_text
+    from .analysis.summary import analyze, summary_text
 
     result = analyze(parameters_from_args(args.bars, args.set))
     print(json.dumps(result, indent=2) if args.json else summary_text(result))
@@ -45,21 +52,21 @@ def _cmd_analyze(args) -> int:
 
 
 def _cmd_build(args) -> int:
-    from .fmu_build import build_fmu
+    from .fmu.build import build_fmu
 
     print(build_fmu(N=args.bars, out=args.out))
     return 0
 
 
 def _cmd_statespace(args) -> int:
-    from .statespace import export_cli
+    from .linear.files import export_cli
 
     print(export_cli(parameters_from_args(args.bars, args.set), args.out))
     return 0
 
 
 def _cmd_demo(args) -> int:
-    from .demo import run_demo
+    from .scenarios.demo import run_demo
 
     return run_demo(out=args.out)
 
@@ -79,7 +86,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_case_arguments(ss)
     ss.add_argument("--out", required=True, metavar="FILE")
     ss.set_defaults(func=_cmd_statespace)
-    demo = sub.add_parser("demo", help="build the FMU, co-simulate the headline case, print the summary")
+    demo = sub.add_parser(
+        "demo", help="build the FMU, co-simulate the headline case, print the summary"
+    )
     demo.add_argument("--out", default="cosim/output", metavar="DIR")
     demo.set_defaults(func=_cmd_demo)
     return parser
@@ -90,7 +99,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except (ParameterError, EquilibriumError, SingularConstraintError, OSError) as exc:
+    except (NhfmuError, OSError) as exc:
         print(f"nhfmu: error: {exc}", file=sys.stderr)
         return 2
 

@@ -2,6 +2,7 @@
 
 ``fmu_path``: NonholonomicColumn_N2.fmu; ``fmu_dir``: the folder holding the three FMUs the
 co-simulation scenarios use (the column for N = 2 and 3, the driven column for N = 2)."""
+
 from __future__ import annotations
 
 import pytest
@@ -13,8 +14,7 @@ def _fmu_folder(tmp_path_factory):
 
 
 def _build(folder, kind, N):
-    from nhfmu.fmu_build import build_fmu
-    from nhfmu.fmu_driven_build import build_driven_fmu
+    from nhfmu.fmu.build import build_driven_fmu, build_fmu
 
     return (build_fmu if kind == "column" else build_driven_fmu)(N=N, out=folder)
 

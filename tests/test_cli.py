@@ -1,4 +1,5 @@
 """nhfmu analyze: the JSON fields and the one-line errors."""
+
 import json
 import subprocess
 import sys
@@ -9,7 +10,9 @@ import nhfmu
 
 
 def run(*args):
-    return subprocess.run([sys.executable, "-m", "nhfmu.cli", *args], capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "nhfmu.cli", *args], capture_output=True, text=True, timeout=120
+    )
 
 
 def test_analyze_json_headline():
@@ -29,12 +32,23 @@ def test_analyze_overrides():
     data = json.loads(run("analyze", "--json", "--set", "ci=0", "--set", "F=50").stdout)
     assert data["flutter_load"] == pytest.approx(76.2073, abs=1e-4)
     assert data["stable"] is True and data["hopf"] is None
-    data = json.loads(run("analyze", "--json", "--bars", "3", "--set", "m[1]=2", "--set", "constraint=violin").stdout)
+    data = json.loads(
+        run(
+            "analyze", "--json", "--bars", "3", "--set", "m[1]=2", "--set", "constraint=violin"
+        ).stdout
+    )
     assert data["N"] == 3 and data["constraint"] == "violin" and data["parameters"]["m[1]"] == 2.0
 
 
-@pytest.mark.parametrize("setting, name", [("m[1]=-2", "m[1]"), ("foo=1", "foo"), ("beta0=3", "beta0"),
-                                           ("constraint=wheel", "constraint")])
+@pytest.mark.parametrize(
+    "setting, name",
+    [
+        ("m[1]=-2", "m[1]"),
+        ("foo=1", "foo"),
+        ("beta0=3", "beta0"),
+        ("constraint=wheel", "constraint"),
+    ],
+)
 def test_bad_input_exits_with_one_line(setting, name):
     out = run("analyze", "--set", setting)
     assert out.returncode == 2
@@ -43,7 +57,9 @@ def test_bad_input_exits_with_one_line(setting, name):
 
 
 def test_statespace_without_equilibrium_is_a_one_line_error(tmp_path):
-    out = run("statespace", "--set", "beta0=0.1", "--set", "F=150", "--out", str(tmp_path / "x.json"))
+    out = run(
+        "statespace", "--set", "beta0=0.1", "--set", "F=150", "--out", str(tmp_path / "x.json")
+    )
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and "fold of the equilibria" in lines[0]

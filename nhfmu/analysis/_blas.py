@@ -3,6 +3,7 @@
 The eigenproblems here are small (2N x 2N); OpenBLAS spreading each over threads makes them 2-4x
 slower on a 2-core machine (N = 100 flutter load: 1.4 s threaded, 0.4 s single-threaded), and in
 process-pool or dask sweeps the threads of the workers oversubscribe the cores anyway."""
+
 from __future__ import annotations
 
 import functools

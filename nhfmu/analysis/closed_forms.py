@@ -12,6 +12,7 @@ identically and the loads come from rho_2^2 = 4 rho_0 rho_4 (Eq. bif2nodamp): P0
 Ziegler limit of vanishing damping along a direction phi of the 4-sphere of c = [c_tL, c_rL, c_i,
 c_e] is the same quadratic with rho_1, rho_3 of the unit direction and rho_2 of the undamped system.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -24,10 +25,17 @@ def _blocks(xi, c):
     ctL, crL, ci, ce = (np.asarray(x, dtype=float) for x in c)
     l = m = 0.5  # two bars of length L/2 and mass M/2, the mass of bar i at d~ l from hinge i
     # inertia chain form mu_jk = sum_r w_r A_rj A_rk: bar masses, the tip mass, the tip inertia
-    M = (m * (d * l) ** 2 + m * l**2 + ML * l**2, m * l * (d * l) + ML * l * l, m * (d * l) ** 2 + ML * l**2 + I)
+    M = (
+        m * (d * l) ** 2 + m * l**2 + ML * l**2,
+        m * l * (d * l) + ML * l * l,
+        m * (d * l) ** 2 + ML * l**2 + I,
+    )
     # damping: c_e along the bars (int_0^l s^2 ds = l^3/3, ...), c_tL at the tip, c_i at the hinges, c_rL
-    C = (ce * (l**3 / 3 + l**3) + ctL * l**2 + 2 * ci, ce * l**3 / 2 + ctL * l**2 - ci,
-         ce * l**3 / 3 + ctL * l**2 + ci + crL)
+    C = (
+        ce * (l**3 / 3 + l**3) + ctL * l**2 + 2 * ci,
+        ce * l**3 / 2 + ctL * l**2 - ci,
+        ce * l**3 / 3 + ctL * l**2 + ci + crL,
+    )
     return M, C, k1
 
 
@@ -116,9 +124,12 @@ def divergence_load(xi, c) -> float:
     rho0, rho1, A2, B2, A3, B3, rho4 = (float(np.asarray(x)) for x in _affine_rho(xi, c))
     P = np.polynomial.Polynomial
     r0, r1, r2, r3, r4 = P([rho0]), P([rho1]), P([A2, B2]), P([A3, B3]), P([rho4])
-    disc = (27 * (r1**2 * r4 + r0 * r3**2) - 9 * r2 * (8 * r0 * r4 + r1 * r3) + 2 * r2**3) ** 2 \
-        - 4 * (r2**2 - 3 * r1 * r3 + 12 * r0 * r4) ** 3
-    candidates = sorted(r.real for r in disc.roots() if abs(r.imag) <= 1e-9 * max(1.0, abs(r)) and r.real > 0)
+    disc = (
+        27 * (r1**2 * r4 + r0 * r3**2) - 9 * r2 * (8 * r0 * r4 + r1 * r3) + 2 * r2**3
+    ) ** 2 - 4 * (r2**2 - 3 * r1 * r3 + 12 * r0 * r4) ** 3
+    candidates = sorted(
+        r.real for r in disc.roots() if abs(r.imag) <= 1e-9 * max(1.0, abs(r)) and r.real > 0
+    )
     for p in candidates:
         for eps in (1e-7, 1e-5):  # just past the root, a pair of positive real eigenvalues
             lam = np.roots([rho0, rho1, A2 + B2 * p * (1 + eps), A3 + B3 * p * (1 + eps), rho4])

@@ -9,6 +9,7 @@ accepts complex arguments. Hence every derivative is exact to rounding:
 The first Lyapunov coefficient then follows Kuznetsov's formula (the paper's Eq. firstLyap) with
 J q = i w0 q, J^T p = -i w0 p, <q, q> = 1, <p, q> = 1.
 """
+
 from __future__ import annotations
 
 import math
@@ -16,10 +17,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._threads import single_blas_thread
-from .model import Column, x_is_cyclic
-from .parameters import Parameters
-from .stability import critical_loads, equilibrium
+from ..physics.model import Column, x_is_cyclic
+from ..physics.parameters import Parameters
+from ._blas import single_blas_thread
+from .equilibria import equilibrium
+from .stability import critical_loads
 
 _CAUCHY_POINTS = 32
 
@@ -76,8 +78,10 @@ def directional_derivatives(column: Column, x0, u, orders=(2, 3)) -> dict[int, n
 
 def bilinear(column: Column, x0, u, v) -> np.ndarray:
     """B(u, v) = (D^2 f (u + v) - D^2 f (u - v)) / 4."""
-    return (directional_derivatives(column, x0, u + v, (2,))[2]
-            - directional_derivatives(column, x0, u - v, (2,))[2]) / 4.0
+    return (
+        directional_derivatives(column, x0, u + v, (2,))[2]
+        - directional_derivatives(column, x0, u - v, (2,))[2]
+    ) / 4.0
 
 
 def trilinear(column: Column, x0, u, v, w) -> np.ndarray:
@@ -93,7 +97,9 @@ def first_lyapunov(column: Column, x0, J=None):
     """(l1, w0, q, p, eigenvalues of J) at x0 (Kuznetsov, Eq. firstLyap)."""
     J = jacobian(column, x0) if J is None else J
     lam, right = np.linalg.eig(J)
-    k = int(np.argmin(np.abs(lam.real) - 1e-3 * (lam.imag > 0)))  # the pair nearest the axis, Im > 0
+    k = int(
+        np.argmin(np.abs(lam.real) - 1e-3 * (lam.imag > 0))
+    )  # the pair nearest the axis, Im > 0
     if lam[k].imag < 0:
         k = int(np.argmin(np.abs(lam - np.conj(lam[k]))))
     w0 = float(lam[k].imag)

@@ -8,6 +8,7 @@ the 2N eigenvalues of the pencil (S^T M S, S^T C S, S^T (K + p0 G) S) are those 
 determinant (Eq. det) with the trivial non-holonomic zero removed. For beta0 = 0, w = e_X and
 S = [I; 0] gives the paper's N x N blocks (Eq. detb0-1).
 """
+
 from __future__ import annotations
 
 import math
@@ -15,23 +16,13 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import cholesky, null_space, solve_triangular
-from scipy.optimize import brentq, root
+from scipy.optimize import brentq
 
-from ._threads import single_blas_thread
-from .model import Column
-from .parameters import Parameters
-
-
-class EquilibriumError(RuntimeError):
-    """No equilibrium could be followed to the requested load (e.g. past a fold: buckling)."""
-
-
-@dataclass(frozen=True)
-class Equilibrium:
-    """q^QS = [theta, X] and the compressive reaction p^QS there."""
-
-    q: np.ndarray
-    p: float
+from ..errors import EquilibriumError
+from ..physics.model import Column
+from ..physics.parameters import Parameters
+from ._blas import single_blas_thread
+from .equilibria import Equilibrium, equilibrium, with_load
 
 
 @dataclass(frozen=True)
@@ -98,68 +89,9 @@ def hurwitz_determinants(rho) -> np.ndarray:
     return np.array([np.linalg.det(H[:k, :k]) for k in range(1, m + 1)])
 
 
-# --- equilibria ---------------------------------------------------------------------------
-def _load_value(params: Parameters) -> float:
-    return params.F if params.loading == "dead" else params.Delta
-
-
-def _with_load(params: Parameters, value: float) -> Parameters:
-    return params.replace(F=value) if params.loading == "dead" else params.replace(Delta=value)
-
-
-def _reaction(column: Column, q) -> float:
-    """p^QS from the X equation: dXi/dX + p a_X = 0."""
-    return -column.potential_gradient(q)[-1] / column.constraint_vector(q)[-1]
-
-
-def _residual(column: Column, theta, X):
-    q = np.append(theta, X)
-    a = column.constraint_vector(q)
-    p = _reaction(column, q)
-    return column.hinge_stiffness @ theta + p * a[:-1]
-
-
-def _solve_theta(column: Column, theta_guess, X):
-    sol = root(lambda th: _residual(column, th, X), theta_guess, method="hybr", tol=1e-13)
-    # judged by the residual itself: hybr reports "no progress" once it sits at rounding level
-    ok = np.all(np.isfinite(sol.x)) and np.max(np.abs(_residual(column, sol.x, X))) < 1e-11 * max(column.params.k)
-    return sol.x if ok else None
-
-
-def equilibrium(params: Parameters, X: float = 0.0, steps: int = 40, guess=None) -> Equilibrium:
-    """The quasi-static solution with X^QS = X prescribed (Eq. QSeqs).
-
-    For beta0 = 0 it is the straight column. Otherwise the branch is followed from the unloaded
-    straight column (load 0) to the case's load in ``steps`` steps, or solved from ``guess``."""
-    column = Column(params)
-    N = params.N
-    if params.beta0 == 0.0:
-        q = np.zeros(N + 1)
-        q[N] = X
-        return Equilibrium(q, float(_reaction(column, q)))
-    if guess is not None:
-        theta = _solve_theta(column, np.asarray(guess, float)[:N], X)
-        if theta is None:
-            raise EquilibriumError(f"no equilibrium found near theta = {list(guess)[:N]}")
-    else:
-        target = _load_value(params)
-        unloaded = 0.0 if params.loading == "dead" else X  # p = 0: the straight column
-        theta = np.zeros(N)
-        reached = unloaded
-        for value in np.linspace(unloaded, target, steps + 1)[1:]:
-            col = Column(_with_load(params, value))
-            nxt = _solve_theta(col, theta, X)
-            if nxt is None:
-                name = "F" if params.loading == "dead" else "Delta"
-                raise EquilibriumError(
-                    f"the equilibrium branch from the straight column ends between {name} = {reached:.6g} "
-                    f"and {value:.6g} (a fold of the equilibria: buckling); no equilibrium at {name} = {target:.6g}")
-            theta, reached = nxt, value
-    q = np.append(theta, X)
-    return Equilibrium(q, float(_reaction(column, q)))
-
-
-def linear_model(params: Parameters, eq: Equilibrium | None = None, p: float | None = None) -> LinearModel:
+def linear_model(
+    params: Parameters, eq: Equilibrium | None = None, p: float | None = None
+) -> LinearModel:
     """M, C, K, G, w at the equilibrium (default: ``equilibrium(params)``); ``p`` overrides p^QS
     (on the straight column with beta0 = 0 every p is an equilibrium)."""
     eq = eq or equilibrium(params)
@@ -170,8 +102,15 @@ def linear_model(params: Parameters, eq: Equilibrium | None = None, p: float | N
         basis = np.vstack([np.eye(N), np.zeros((1, N))])
     else:
         basis = null_space(w[None, :])
-    return LinearModel(column.inertia.matrix(q[:N]), column.damping.matrix(q[:N]), column.stiffness_matrix(),
-                       column.constraint_gradient(q), w, eq.p if p is None else float(p), basis)
+    return LinearModel(
+        column.inertia.matrix(q[:N]),
+        column.damping.matrix(q[:N]),
+        column.stiffness_matrix(),
+        column.constraint_gradient(q),
+        w,
+        eq.p if p is None else float(p),
+        basis,
+    )
 
 
 def eigenvalues(params: Parameters, p: float | None = None) -> np.ndarray:
@@ -193,7 +132,7 @@ class CriticalLoads:
     buckling_control: float | None = None
 
 
-def _growth(lam):
+def growth_rates(lam):
     """(largest Re of the complex eigenvalues, largest Re of the real ones)."""
     scale = max(1.0, float(np.max(np.abs(lam))))
     is_real = np.abs(lam.imag) <= 1e-7 * np.maximum(np.abs(lam), 1.0)
@@ -220,7 +159,7 @@ class _Spectrum:
         return self.equilibrium(s).p
 
     def equilibrium(self, s: float) -> Equilibrium:
-        params = _with_load(self.params, s)
+        params = with_load(self.params, s)
         if self._branch:
             nearest = min(self._branch, key=lambda item: abs(item[0] - s))
             try:
@@ -235,37 +174,49 @@ class _Spectrum:
     def __call__(self, s: float) -> np.ndarray:
         if s not in self.cache:
             if self.straight:
-                lin = LinearModel(self._lin.M, self._lin.C, self._lin.K, self._lin.G, self._lin.w, s,
-                                  self._lin.basis)
+                lin = LinearModel(
+                    self._lin.M,
+                    self._lin.C,
+                    self._lin.K,
+                    self._lin.G,
+                    self._lin.w,
+                    s,
+                    self._lin.basis,
+                )
             else:
-                params = _with_load(self.params, s)
+                params = with_load(self.params, s)
                 lin = linear_model(params, self.equilibrium(s))
             self.cache[s] = lin.eigenvalues()
         return self.cache[s]
 
 
-def _first_crossing(spectrum: "_Spectrum", which: int, grid: np.ndarray, tol: float) -> float | None:
+def _first_crossing(spectrum: _Spectrum, which: int, grid: np.ndarray, tol: float) -> float | None:
     """The smallest s on ``grid`` where growth[which] exceeds tol, refined by root finding."""
     prev = grid[0]
     for s in grid[1:]:
         try:
-            g = _growth(spectrum(s))[which]
+            g = growth_rates(spectrum(s))[which]
         except EquilibriumError:
             return None
         if g > tol:
             # with damping the growth rate passes smoothly through 0 (a Hopf crossing, or a real
             # eigenvalue leaving a merged pair): find its root; without damping it jumps from 0 to
             # > 0 (the eigenvalues collide on the axis): find where it exceeds the noise level
-            offset = 0.0 if spectrum.damped and _growth(spectrum(prev))[which] < 0 else tol
-            f = lambda x: _growth(spectrum(x))[which] - offset  # noqa: E731
+            offset = 0.0 if spectrum.damped and growth_rates(spectrum(prev))[which] < 0 else tol
+            f = lambda x: growth_rates(spectrum(x))[which] - offset  # noqa: E731
             return brentq(f, prev, s, xtol=1e-13 * max(1.0, abs(s)), rtol=1e-13, maxiter=200)
         prev = s
     return None
 
 
 @single_blas_thread
-def critical_loads(params: Parameters, load_max: float | None = None, scan: int | None = None,
-                   extend: int = 6, divergence: bool = True) -> CriticalLoads:
+def critical_loads(
+    params: Parameters,
+    load_max: float | None = None,
+    scan: int | None = None,
+    extend: int = 6,
+    divergence: bool = True,
+) -> CriticalLoads:
     """Flutter (a complex pair crossing to Re > 0) and divergence (a real eigenvalue > 0) thresholds.
 
     The load grows from 0 (straight column: the reaction p; beta0 != 0: F or Delta along the branch
@@ -280,7 +231,7 @@ def critical_loads(params: Parameters, load_max: float | None = None, scan: int 
         scan = 24 if params.N <= 10 else 2
     spectrum = _Spectrum(params)
     # the load scale: an Euler-like min(k_i / l_i) / N (N = 2 headline: 1; its flutter load ~ 76)
-    scale = min(k / l for k, l in zip(params.k, params.l)) / params.N
+    scale = min(k / l for k, l in zip(params.k, params.l, strict=False)) / params.N
     if params.loading == "spring" and not spectrum.straight:
         scale /= params.K  # the control parameter is Delta
     lam0 = spectrum(0.0)
@@ -292,7 +243,7 @@ def critical_loads(params: Parameters, load_max: float | None = None, scan: int 
 
     def unstable(s):
         try:
-            return max(_growth(spectrum(s))) > tol
+            return max(growth_rates(spectrum(s))) > tol
         except EquilibriumError:
             return True
 
@@ -375,3 +326,16 @@ def det_identity_residual(params: Parameters, p: float, q=None) -> float:
     block = column.hinge_stiffness + p * column.constraint_gradient(q)[:N, :N]
     target = math.prod(params.k)
     return abs(np.linalg.det(block) - target) / target
+
+
+__all__ = [
+    "LinearModel",
+    "linear_model",
+    "eigenvalues",
+    "hurwitz_determinants",
+    "CriticalLoads",
+    "critical_loads",
+    "flutter_load",
+    "growth_rates",
+    "det_identity_residual",
+]

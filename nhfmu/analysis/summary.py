@@ -3,15 +3,18 @@
 ``analyze(params)`` is pure (parameters in, a JSON-ready dict out), so sweeps can map it over a
 dask cluster or a process pool.
 """
+
 from __future__ import annotations
 
 from typing import Any
 
 import numpy as np
 
+from ..errors import EquilibriumError
+from ..physics.parameters import Parameters, dimensionless
+from .equilibria import equilibrium
 from .hopf import hopf_point
-from .parameters import Parameters, dimensionless
-from .stability import EquilibriumError, critical_loads, equilibrium, linear_model
+from .stability import critical_loads, linear_model
 
 
 def _clean(x):
@@ -29,9 +32,12 @@ def analyze(params: Parameters) -> dict[str, Any]:
         "flutter_load": _clean(loads.flutter),
         "divergence_load": _clean(loads.divergence),
         "buckling_load": _clean(loads.buckling),
-        "critical_control": {"name": control, "flutter": _clean(loads.flutter_control),
-                             "divergence": _clean(loads.divergence_control),
-                             "buckling": _clean(loads.buckling_control)},
+        "critical_control": {
+            "name": control,
+            "flutter": _clean(loads.flutter_control),
+            "divergence": _clean(loads.divergence_control),
+            "buckling": _clean(loads.buckling_control),
+        },
     }
     try:
         eq = equilibrium(params)
@@ -47,23 +53,32 @@ def analyze(params: Parameters) -> dict[str, Any]:
             stable=bool(np.max(lam.real) <= 1e-10 * scale),
         )
     hopf = hopf_point(params, loads.flutter_control) if loads.flutter is not None else None
-    result["hopf"] = None if hopf is None else {
-        "F": hopf.F,
-        "omega": hopf.omega,
-        "crossing_speed": hopf.crossing_speed,
-        "lyapunov": hopf.lyapunov,
-        "type": hopf.kind,
-        "eigenvalues": [[float(z.real), float(z.imag)] for z in hopf.eigenvalues],
-    }
+    result["hopf"] = (
+        None
+        if hopf is None
+        else {
+            "F": hopf.F,
+            "omega": hopf.omega,
+            "crossing_speed": hopf.crossing_speed,
+            "lyapunov": hopf.lyapunov,
+            "type": hopf.kind,
+            "eigenvalues": [[float(z.real), float(z.imag)] for z in hopf.eigenvalues],
+        }
+    )
     groups = dimensionless(params)
-    result["dimensionless"] = {"xi": list(groups["xi"]), "c": list(groups["c"]), "p": groups["p"],
-                               "T": groups["T"]}
+    result["dimensionless"] = {
+        "xi": list(groups["xi"]),
+        "c": list(groups["c"]),
+        "p": groups["p"],
+        "T": groups["T"],
+    }
     result["parameters"] = params.flat()
     return result
 
 
 def summary_text(result: dict[str, Any]) -> str:
     """A readable report of ``analyze``'s result."""
+
     def fmt(x, digits=6):
         return "none found" if x is None else f"{x:.{digits}f}"
 
@@ -73,11 +88,17 @@ def summary_text(result: dict[str, Any]) -> str:
         f"  flutter load    p_cr = {fmt(result['flutter_load'])}"
         + (f"   ({ctrl['name']} = {fmt(ctrl['flutter'])})" if ctrl["flutter"] is not None else ""),
         f"  divergence load p_cr = {fmt(result['divergence_load'])}"
-        + (f"   ({ctrl['name']} = {fmt(ctrl['divergence'])})" if ctrl["divergence"] is not None else ""),
+        + (
+            f"   ({ctrl['name']} = {fmt(ctrl['divergence'])})"
+            if ctrl["divergence"] is not None
+            else ""
+        ),
     ]
     if result["buckling_load"] is not None:
-        lines.append(f"  buckling (fold of the equilibria) p_cr = {fmt(result['buckling_load'])}   "
-                     f"({ctrl['name']} = {fmt(ctrl['buckling'])})")
+        lines.append(
+            f"  buckling (fold of the equilibria) p_cr = {fmt(result['buckling_load'])}   "
+            f"({ctrl['name']} = {fmt(ctrl['buckling'])})"
+        )
     if result["equilibrium"] is None:
         lines.append(f"  equilibrium: {result.get('note')}")
     else:
@@ -85,11 +106,17 @@ def summary_text(result: dict[str, Any]) -> str:
         lines.append(f"  equilibrium q = [{eq}], reaction p = {result['reaction']:.6g}")
         eig = ", ".join(f"{re:.6g}{im:+.6g}i" for re, im in result["eigenvalues"])
         lines.append(f"  eigenvalues at this load: {eig}")
-        lines.append(f"  straight/equilibrium configuration is {'STABLE' if result['stable'] else 'UNSTABLE'}")
+        lines.append(
+            f"  straight/equilibrium configuration is {'STABLE' if result['stable'] else 'UNSTABLE'}"
+        )
     hopf = result["hopf"]
     if hopf is None:
-        lines.append("  Hopf point: not applicable (no flutter, no damping, or not a dead load on a cyclic X)")
+        lines.append(
+            "  Hopf point: not applicable (no flutter, no damping, or not a dead load on a cyclic X)"
+        )
     else:
-        lines.append(f"  Hopf point at F = {hopf['F']:.6f}: omega0 = {hopf['omega']:.6f}, "
-                     f"dRe(lambda)/dF = {hopf['crossing_speed']:.6g}, l1 = {hopf['lyapunov']:.6g} ({hopf['type']})")
+        lines.append(
+            f"  Hopf point at F = {hopf['F']:.6f}: omega0 = {hopf['omega']:.6f}, "
+            f"dRe(lambda)/dF = {hopf['crossing_speed']:.6g}, l1 = {hopf['lyapunov']:.6g} ({hopf['type']})"
+        )
     return "\n".join(lines)

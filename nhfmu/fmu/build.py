@@ -1,19 +1,22 @@
-"""Build the NonholonomicColumn co-simulation FMU with pythonfmu and complete its modelDescription.
+"""Build the project's pythonfmu co-simulation FMUs and complete their modelDescriptions.
 
-``build_fmu(N)`` writes ``fmus/NonholonomicColumn_N{N}.fmu``; ``build_model_fmu(model, N)`` does the
-same for any ``FmuModel`` (``nhfmu.fmu_driven_build`` builds the driven column's FMU with it):
+``build_fmu(N)`` writes ``fmus/NonholonomicColumn_N{N}.fmu``, ``build_driven_fmu(N)``
+``fmus/NonholonomicDriven_N{N}.fmu`` (the driven column of Sec. 6); ``build_model_fmu(model, N)``
+does it for any ``FmuModel``:
 
-* the slave script (a thin adapter over ``nhfmu.fmi_slave``, here ``fmus/nonholonomic_column.py``)
-  with a copy of the ``nhfmu`` package, ``fmus/nhfmu_bootstrap.py`` and ``nhfmu_build.json`` (N, the
-  building interpreter's site-packages) in the resources, so the FMU imports its own physics from
-  any working directory and any virtual environment;
+* the slave script (a thin adapter over ``nhfmu.fmu.slave``, from the package data
+  ``nhfmu/fmu/resources/``) with a copy of the FMU's runtime part of the ``nhfmu`` package
+  (``nhfmu.errors``, ``nhfmu.physics``, ``nhfmu.fmu``), ``nhfmu_bootstrap.py`` and
+  ``nhfmu_build.json`` (N, the building interpreter's site-packages) in the resources, so the FMU
+  imports its own physics from any working directory and any virtual environment;
 * the modelDescription completed where bare pythonfmu 0.7 leaves gaps: unit definitions and a unit
   on every physical variable (from the parameter description), min/max, InitialUnknowns,
   generation tool;
-* with gcc available, a small C layer (``fmus/fmu_shim.c``) as the FMU's binary in front of
+* with gcc available, a small C layer (``resources/fmu_shim.c``) as the FMU's binary in front of
   pythonfmu's: it loads libpython globally in a non-Python host (no LD_PRELOAD needed) and turns
   logged errors into fmi2Error instead of pythonfmu's fmi2Fatal.
 """
+
 from __future__ import annotations
 
 import json
@@ -24,20 +27,22 @@ import sys
 import sysconfig
 import tempfile
 import zipfile
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Mapping, Sequence
 from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
-from .simulation import FmuVariable, fmu_variables
+from ..physics.parameters import SPECS
+from .variables import FmuVariable, driven_fmu_variables, fmu_variables
 
-PACKAGE_DIR = Path(__file__).resolve().parent
-REPO_DIR = PACKAGE_DIR.parent
-SLAVE_SCRIPT = REPO_DIR / "fmus" / "nonholonomic_column.py"
-SHIM_SOURCE = REPO_DIR / "fmus" / "fmu_shim.c"
-BOOTSTRAP = REPO_DIR / "fmus" / "nhfmu_bootstrap.py"  # imported by the slave scripts before nhfmu
-GENERATION_TOOL = "nhfmu.fmu_build (pythonfmu 0.7 + modelDescription post-processing)"
+PACKAGE_DIR = Path(__file__).resolve().parent.parent  # the nhfmu package
+RESOURCES = Path(__file__).resolve().parent / "resources"  # package data: slave scripts, C layer
+SHIM_SOURCE = RESOURCES / "fmu_shim.c"
+BOOTSTRAP = RESOURCES / "nhfmu_bootstrap.py"  # imported by the slave scripts before nhfmu
+#: the parts of the package an FMU imports at run time (the rest: analysis, linear, scenarios, CLI)
+RUNTIME_PARTS = ("__init__.py", "errors.py", "physics", "fmu")
+GENERATION_TOOL = "nhfmu.fmu.build (pythonfmu 0.7 + modelDescription post-processing)"
 
 #: SI base-unit exponents of every unit the variables use (FMI 2.0 BaseUnit attributes)
 UNIT_EXPONENTS: dict[str, dict[str, int]] = {
@@ -100,7 +105,7 @@ def _libpython() -> str | None:
 
 
 #: the third-party modules the FMU's copy of nhfmu imports
-RUNTIME_MODULES = ("numpy", "scipy", "threadpoolctl")
+RUNTIME_MODULES = ("numpy", "scipy")
 
 
 def _site_packages() -> list[str]:
@@ -130,10 +135,25 @@ def compile_shim(out: Path, libpython: str | None) -> bool:
     headers = fmi_headers()
     if gcc is None or not (headers / "fmi2Functions.h").exists() or libpython is None:
         return False
-    home = sys.base_prefix if sys.base_exec_prefix == sys.base_prefix else f"{sys.base_prefix}:{sys.base_exec_prefix}"
-    cmd = [gcc, "-shared", "-fPIC", "-O2", "-Wall", f"-I{headers}", f'-DNHFMU_LIBPYTHON="{libpython}"',
-           f'-DNHFMU_PYTHONHOME="{home}"',
-           str(SHIM_SOURCE), "-o", str(out), "-ldl"]
+    home = (
+        sys.base_prefix
+        if sys.base_exec_prefix == sys.base_prefix
+        else f"{sys.base_prefix}:{sys.base_exec_prefix}"
+    )
+    cmd = [
+        gcc,
+        "-shared",
+        "-fPIC",
+        "-O2",
+        "-Wall",
+        f"-I{headers}",
+        f'-DNHFMU_LIBPYTHON="{libpython}"',
+        f'-DNHFMU_PYTHONHOME="{home}"',
+        str(SHIM_SOURCE),
+        "-o",
+        str(out),
+        "-ldl",
+    ]
     res = subprocess.run(cmd, capture_output=True, text=True)
     return res.returncode == 0 and out.exists()
 
@@ -143,19 +163,33 @@ def package_sources(package_dir: Path = PACKAGE_DIR) -> list[Path]:
     ``*.py`` files git tracks (untracked scratch files stay out), else every ``*.py`` file;
     never ``__pycache__`` or compiled files."""
     package_dir = Path(package_dir)
-    found = sorted(p.relative_to(package_dir) for p in package_dir.rglob("*.py") if "__pycache__" not in p.parts)
+    found = sorted(
+        p.relative_to(package_dir)
+        for p in package_dir.rglob("*.py")
+        if "__pycache__" not in p.parts
+    )
     git = shutil.which("git")
     if git is None:
         return found
-    res = subprocess.run([git, "ls-files", "-z", "--", "."], cwd=package_dir, capture_output=True, text=True)
+    res = subprocess.run(
+        [git, "ls-files", "-z", "--", "."], cwd=package_dir, capture_output=True, text=True
+    )
     if res.returncode != 0:  # not a git checkout (an sdist, an installed copy)
         return found
     tracked = {Path(name) for name in res.stdout.split("\0") if name}
     return [p for p in found if p in tracked]
 
 
+def runtime_sources(package_dir: Path = PACKAGE_DIR) -> list[Path]:
+    """The sources an FMU carries: ``package_sources`` in ``RUNTIME_PARTS``, without the slave
+    scripts of ``resources/`` (they go to the FMU's resources folder themselves)."""
+    return [rel for rel in package_sources(package_dir)
+            if rel.parts[0] in RUNTIME_PARTS and "resources" not in rel.parts]
+
+
 def _stage_package(dest: Path) -> None:
-    for rel in package_sources():
+    """Copy ``runtime_sources()`` to ``dest``."""
+    for rel in runtime_sources():
         (dest / rel).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(PACKAGE_DIR / rel, dest / rel)
 
@@ -173,11 +207,35 @@ class FmuModel:
 
 
 #: the column's inputs act through the next doStep only: no output depends on an input set at t
-COLUMN = FmuModel("NonholonomicColumn", SLAVE_SCRIPT, fmu_variables)
+COLUMN = FmuModel("NonholonomicColumn", RESOURCES / "nonholonomic_column.py", fmu_variables)
+#: The driven FMU records its inputs as the prescribed motion at the communication point where they
+#: are set, and its outputs there follow them at once (direct feedthrough): the block velocity from
+#: the constraint at theta_in, omega_in; the reaction and the actuator torques from the Lagrange
+#: equations (the accelerations of the hold polynomial through the new sample, F_in on the block);
+#: the tip and the energies from the configuration. X, E_diss and W_in are integrated up to the
+#: communication point and depend on no input set there.
+DRIVEN_OUTPUT_DEPENDENCIES = {
+    "Xdot": ("theta_in", "omega_in"),
+    "p": ("F_in", "theta_in", "omega_in"),
+    "torque": ("F_in", "theta_in", "omega_in"),
+    "xL": ("theta_in",),
+    "yL": ("theta_in",),
+    "E_kin": ("theta_in", "omega_in"),
+    "E_pot": ("theta_in",),
+}
+DRIVEN = FmuModel(
+    "NonholonomicDriven",
+    RESOURCES / "nonholonomic_driven.py",
+    driven_fmu_variables,
+    DRIVEN_OUTPUT_DEPENDENCIES,
+)
 
 
-def complete_model_description(xml_text: bytes, variables: Sequence[FmuVariable],
-                               output_dependencies: Mapping[str, tuple[str, ...]] | None = None) -> bytes:
+def complete_model_description(
+    xml_text: bytes,
+    variables: Sequence[FmuVariable],
+    output_dependencies: Mapping[str, tuple[str, ...]] | None = None,
+) -> bytes:
     """Add what pythonfmu leaves out: units, min/max, the outputs' dependencies on the inputs
     (``output_dependencies``, see ``FmuModel``: an explicit ``dependencies`` attribute on every
     output, "" for none, instead of FMI's default of all knowns), InitialUnknowns, generation tool
@@ -221,8 +279,11 @@ def complete_model_description(xml_text: bytes, variables: Sequence[FmuVariable]
         exps = UNIT_EXPONENTS[name]
         ET.SubElement(u, "BaseUnit", {k: str(e) for k, e in exps.items()})
     children = list(root)
-    position = next(i for i, c in enumerate(children) if c.tag in ("TypeDefinitions", "LogCategories",
-                                                                  "DefaultExperiment", "ModelVariables"))
+    position = next(
+        i
+        for i, c in enumerate(children)
+        if c.tag in ("TypeDefinitions", "LogCategories", "DefaultExperiment", "ModelVariables")
+    )
     root.insert(position, units)
     structure = root.find("ModelStructure")
     names = [sv.get("name") for sv in variables.findall("ScalarVariable")]
@@ -234,11 +295,15 @@ def complete_model_description(xml_text: bytes, variables: Sequence[FmuVariable]
     unknown_bases = set(deps) - {info[n].base for n in names if info[n].causality == "output"}
     unknown_inputs = {b for bs in deps.values() for b in bs} - set(inputs)
     if unknown_bases or unknown_inputs:
-        raise ValueError(f"output_dependencies names no such output {sorted(unknown_bases)} "
-                         f"or input {sorted(unknown_inputs)}")
+        raise ValueError(
+            f"output_dependencies names no such output {sorted(unknown_bases)} "
+            f"or input {sorted(unknown_inputs)}"
+        )
     for unknown in structure.find("Outputs").findall("Unknown"):
         v = info[names[int(unknown.get("index")) - 1]]
-        unknown.set("dependencies", " ".join(str(i) for base in deps.get(v.base, ()) for i in inputs[base]))
+        unknown.set(
+            "dependencies", " ".join(str(i) for base in deps.get(v.base, ()) for i in inputs[base])
+        )
     for old in structure.findall("InitialUnknowns"):
         structure.remove(old)
     if outputs:
@@ -253,8 +318,6 @@ def build_model_fmu(model: FmuModel, N: int = 2, out: str | Path = "fmus") -> Pa
     """Build ``{out}/{model.name}_N{N}.fmu`` and return its path."""
     from pythonfmu.builder import FmuBuilder
 
-    from .parameters import SPECS
-
     N = SPECS["N"].check(N)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -268,22 +331,35 @@ def build_model_fmu(model: FmuModel, N: int = 2, out: str | Path = "fmus") -> Pa
         stage = tmp / "stage"
         stage.mkdir()
         _stage_package(stage / "nhfmu")
-        config = {"N": N, "python": list(sys.version_info[:2]), "site_packages": _site_packages(),
-                  "modules": list(RUNTIME_MODULES),
-                  "libpython": libpython, "status_layer": bool(have_shim)}
+        config = {
+            "N": N,
+            "python": list(sys.version_info[:2]),
+            "site_packages": _site_packages(),
+            "modules": list(RUNTIME_MODULES),
+            "libpython": libpython,
+            "status_layer": bool(have_shim),
+        }
         (stage / "nhfmu_build.json").write_text(json.dumps(config, indent=1))
         raw = tmp / f"{identifier}.fmu"
-        FmuBuilder.build_FMU(model.slave_script, dest=raw,
-                             project_files=[stage / "nhfmu", stage / "nhfmu_build.json", BOOTSTRAP],
-                             canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+        FmuBuilder.build_FMU(
+            model.slave_script,
+            dest=raw,
+            project_files=[stage / "nhfmu", stage / "nhfmu_build.json", BOOTSTRAP],
+            canGetAndSetFMUstate=True,
+            canSerializeFMUstate=True,
+        )
         # rewrite the archive: completed modelDescription, the C layer in front of pythonfmu's binary
         with zipfile.ZipFile(raw) as src, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as dst:
             for item in src.infolist():
-                if item.filename.startswith("binaries/") and not item.filename.startswith("binaries/linux64/"):
+                if item.filename.startswith("binaries/") and not item.filename.startswith(
+                    "binaries/linux64/"
+                ):
                     continue  # the FMU refers to this machine's Python: no other platform can run it
                 data = src.read(item.filename)
                 if item.filename == "modelDescription.xml":
-                    data = complete_model_description(data, model.variables(N), model.output_dependencies)
+                    data = complete_model_description(
+                        data, model.variables(N), model.output_dependencies
+                    )
                 elif have_shim and item.filename == f"binaries/linux64/{identifier}.so":
                     dst.writestr("binaries/linux64/pythonfmu-export.so", data)
                     data = shim.read_bytes()
@@ -296,16 +372,37 @@ def build_fmu(N: int = 2, out: str | Path = "fmus") -> Path:
     return build_model_fmu(COLUMN, N, out)
 
 
+def build_driven_fmu(N: int = 2, out: str | Path = "fmus") -> Path:
+    """Build ``{out}/NonholonomicDriven_N{N}.fmu`` (the driven column of Sec. 6) and return its path."""
+    return build_model_fmu(DRIVEN, N, out)
+
+
 def variables_table_markdown(N: int = 2) -> str:
     """The FMU's variables as a Markdown table (generated from the parameter description)."""
-    rows = ["| name | causality | variability | type | unit | start | description |",
-            "|---|---|---|---|---|---|---|"]
+    rows = [
+        "| name | causality | variability | type | unit | start | description |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for v in fmu_variables(N):
         start = "" if v.start is None else _show(v.start)
         desc = v.description.replace("|", "\\|")
-        rows.append(f"| `{v.name}` | {v.causality} | {v.variability} | {v.type} | {v.unit or ''} | {start} | {desc} |")
+        rows.append(
+            f"| `{v.name}` | {v.causality} | {v.variability} | {v.type} | {v.unit or ''} | {start} | {desc} |"
+        )
     return "\n".join(rows) + "\n"
 
 
-__all__ = ["COLUMN", "FmuModel", "build_fmu", "build_model_fmu", "complete_model_description",
-           "declared_bounds", "package_sources", "variables_table_markdown", "UNIT_EXPONENTS"]
+__all__ = [
+    "COLUMN",
+    "DRIVEN",
+    "DRIVEN_OUTPUT_DEPENDENCIES",
+    "FmuModel",
+    "build_driven_fmu",
+    "build_fmu",
+    "build_model_fmu",
+    "complete_model_description",
+    "declared_bounds",
+    "package_sources",
+    "variables_table_markdown",
+    "UNIT_EXPONENTS",
+]

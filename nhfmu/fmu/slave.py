@@ -1,15 +1,16 @@
 """The FMI plumbing of the project's pythonfmu slaves, once and generic (as the Reference FMUs keep
 it in fmi2Functions.c): variable registration from a variable list, setters with validation and
 logging, initialization, ``do_step`` with its refusals and pending tunables, FMU state, the C
-status layer's config. A slave script (``fmus/*.py``) is a thin adapter over ``ModelSlave`` naming
+status layer's config. A slave script (``nhfmu/fmu/resources/*.py``) is a thin adapter over ``ModelSlave`` naming
 its model: its variable list, how to build its stepper from the parameters and how the stepper
 takes the inputs.
 
 A stepper has ``time``, ``params``, ``set_parameters(changes)``, ``advance(t_end)``,
 ``outputs_flat()`` (the outputs in the variable list's order), ``get_state()`` / ``set_state()``;
-it raises ``nhfmu.simulation.SimulationError`` when it cannot continue (``REFUSALS``: what the
-slave turns into a refusal instead of fmi2Fatal).
+it raises an ``nhfmu.errors.NhfmuError`` (``REFUSALS``) when it cannot continue, which the slave
+turns into a refusal instead of fmi2Fatal.
 """
+
 from __future__ import annotations
 
 import json
@@ -21,20 +22,27 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
-from .model import SingularConstraintError
-from .parameters import TUNABLE, ParameterError, Parameters, default_parameters
-from .simulation import NonFiniteStateError, SimulationError
+from ..errors import NhfmuError, ParameterError
+from ..physics.parameters import TUNABLE, Parameters, default_parameters
 
 #: what a stepper may raise for values it cannot simulate: refused with fmi2Error at initialization,
 #: fmi2Discard during a step, a warning (NaN outputs) on getReal; never a Python exception (fmi2Fatal)
-REFUSALS = (ParameterError, SimulationError, SingularConstraintError, NonFiniteStateError)
+REFUSALS = NhfmuError
 
-_CAUSALITY = {"parameter": Fmi2Causality.parameter, "input": Fmi2Causality.input,
-              "output": Fmi2Causality.output, "local": Fmi2Causality.local}
-_VARIABILITY = {"fixed": Fmi2Variability.fixed, "tunable": Fmi2Variability.tunable,
-                "continuous": Fmi2Variability.continuous, "constant": Fmi2Variability.constant}
+_CAUSALITY = {
+    "parameter": Fmi2Causality.parameter,
+    "input": Fmi2Causality.input,
+    "output": Fmi2Causality.output,
+    "local": Fmi2Causality.local,
+}
+_VARIABILITY = {
+    "fixed": Fmi2Variability.fixed,
+    "tunable": Fmi2Variability.tunable,
+    "continuous": Fmi2Variability.continuous,
+    "constant": Fmi2Variability.constant,
+}
 #: the folder holding the nhfmu package this module belongs to (the FMU's resources in an FMU)
-NHFMU_HOME = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+NHFMU_HOME = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def read_build_config(*folders) -> dict:
@@ -57,8 +65,12 @@ class ModelSlave(Fmi2Slave):
     author = "nhfmu developers"
     license = "MIT"
     version = "0.1.0"
-    log_categories = dict(Fmi2Slave.log_categories, logTerminate=(
-        "the FMU cannot continue (a failed step): fmi2Terminated becomes true; reset or restore a state"))
+    log_categories = dict(
+        Fmi2Slave.log_categories,
+        logTerminate=(
+            "the FMU cannot continue (a failed step): fmi2Terminated becomes true; reset or restore a state"
+        ),
+    )
 
     # --- what an adapter names ---------------------------------------------------------------
     model = ""  #: the model identifier is f"{model}_N{N}"
@@ -72,7 +84,7 @@ class ModelSlave(Fmi2Slave):
 
     @staticmethod
     def variables(N: int) -> list:
-        """The FMU's variables for N bars in value-reference order (``nhfmu.simulation.FmuVariable``)."""
+        """The FMU's variables for N bars in value-reference order (``nhfmu.fmu.variables.FmuVariable``)."""
         raise NotImplementedError
 
     def make_stepper(self, params: Parameters, t0: float):
@@ -91,10 +103,14 @@ class ModelSlave(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         script = getattr(sys.modules.get(type(self).__module__), "__file__", None)
-        config = read_build_config(self.resources, script and os.path.dirname(os.path.abspath(script)))
+        config = read_build_config(
+            self.resources, script and os.path.dirname(os.path.abspath(script))
+        )
         N = self.N = int(config["N"])
         self.modelName = f"{self.model}_N{N}"
-        self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=self.stop_time, step_size=0.01)
+        self.default_experiment = DefaultExperiment(
+            start_time=0.0, stop_time=self.stop_time, step_size=0.01
+        )
         # with the C status layer of the build, a logged Error turns the call's status into fmi2Error;
         # without it the only non-OK status of a setter is the fmi2Fatal of a Python exception
         self._raise_on_error = not config.get("status_layer", False)
@@ -108,10 +124,16 @@ class ModelSlave(Fmi2Slave):
             else:
                 self._by_base.setdefault(v.base, []).append(vr)
             cls = Real if v.type == "Real" else Integer
-            self.register_variable(cls(v.name, causality=_CAUSALITY[v.causality],
-                                       variability=_VARIABILITY[v.variability], description=v.description,
-                                       getter=(lambda vr=vr: self._value(vr)),
-                                       setter=(lambda value, vr=vr: self._set(vr, value))))
+            self.register_variable(
+                cls(
+                    v.name,
+                    causality=_CAUSALITY[v.causality],
+                    variability=_VARIABILITY[v.variability],
+                    description=v.description,
+                    getter=(lambda vr=vr: self._value(vr)),
+                    setter=(lambda value, vr=vr: self._set(vr, value)),
+                )
+            )
         self._outputs = [vr for vr, v in enumerate(self._info) if v.causality == "output"]
         self._o0, self._o1 = self._outputs[0], self._outputs[-1] + 1
         assert self._outputs == list(range(self._o0, self._o1))  # the outputs are contiguous
@@ -153,13 +175,13 @@ class ModelSlave(Fmi2Slave):
         sim = self._sim
         if sim is None:
             if not self.outputs_before_initialization:
-                self._val[self._o0:self._o1] = [float("nan")] * (self._o1 - self._o0)
+                self._val[self._o0 : self._o1] = [float("nan")] * (self._o1 - self._o0)
                 return
             try:
                 sim = self._build_stepper()
             except REFUSALS as exc:
                 self.log(f"outputs not available: {exc}", Fmi2Status.warning)
-                self._val[self._o0:self._o1] = [float("nan")] * (self._o1 - self._o0)
+                self._val[self._o0 : self._o1] = [float("nan")] * (self._o1 - self._o0)
                 return
         elif self.inputs_are_samples:
             self._apply_inputs()
@@ -168,7 +190,7 @@ class ModelSlave(Fmi2Slave):
         except REFUSALS as exc:
             self.log(f"outputs not available: {exc}", Fmi2Status.warning)
             return
-        self._val[self._o0:self._o1] = flat
+        self._val[self._o0 : self._o1] = flat
         if self._sim is not None:
             self._stale = False
 
@@ -183,26 +205,32 @@ class ModelSlave(Fmi2Slave):
         return [int(val[vr]) for vr in vrs]
 
     def set_real(self, vrs, values):
-        for vr, value in zip(vrs, values):
+        for vr, value in zip(vrs, values, strict=False):
             self._set(vr, value)
 
     def set_integer(self, vrs, values):
-        for vr, value in zip(vrs, values):
+        for vr, value in zip(vrs, values, strict=False):
             self._set(vr, value)
 
     def _set(self, vr, value):
         info = self._info[vr]
         if info.causality == "input":
             if value != value or value in (float("inf"), float("-inf")):
-                return self._reject(f"input {info.name} = {value!r} refused: allowed a finite number")
+                return self._reject(
+                    f"input {info.name} = {value!r} refused: allowed a finite number"
+                )
             self._val[vr] = float(value)
             self._inputs_dirty = True
             return
         if info.causality != "parameter":
-            return self._reject(f"variable {info.name} is not settable (causality {info.causality})")
+            return self._reject(
+                f"variable {info.name} is not settable (causality {info.causality})"
+            )
         if self._mode == "step" and info.variability != "tunable":
-            return self._reject(f"parameter {info.name} is fixed: it cannot change after initialization "
-                                f"(tunable: {', '.join(TUNABLE)})")
+            return self._reject(
+                f"parameter {info.name} is fixed: it cannot change after initialization "
+                f"(tunable: {', '.join(TUNABLE)})"
+            )
         try:
             checked = info.spec.check(value, info.name)
         except ParameterError as exc:
@@ -216,8 +244,11 @@ class ModelSlave(Fmi2Slave):
 
     # --- the stepper of the parameter values ---------------------------------------------------
     def _parameters(self) -> Parameters:
-        changes = {v.name: self._val[vr] for vr, v in enumerate(self._info)
-                   if v.causality == "parameter" and v.spec is not None and v.base not in self.start_specs}
+        changes = {
+            v.name: self._val[vr]
+            for vr, v in enumerate(self._info)
+            if v.causality == "parameter" and v.spec is not None and v.base not in self.start_specs
+        }
         return default_parameters(self.N).replace(changes)
 
     def _build_stepper(self):
@@ -241,23 +272,34 @@ class ModelSlave(Fmi2Slave):
         self._inputs_dirty = True
         self._stale = True
         flat = ", ".join(f"{k} = {v}" for k, v in self._sim.params.flat().items())
-        starts = ", ".join(f"{v.name} = {self._val[vr]}" for vr, v in enumerate(self._info)
-                           if v.causality == "parameter" and v.base in self.start_specs)
+        starts = ", ".join(
+            f"{v.name} = {self._val[vr]}"
+            for vr, v in enumerate(self._info)
+            if v.causality == "parameter" and v.base in self.start_specs
+        )
         self.log(f"initialized {self.modelName}: {flat}; {starts} (nhfmu from {NHFMU_HOME})")
 
     def do_step(self, current_time, step_size):
         sim = self._sim
         if sim is None:
-            self.log(f"do_step refused: the instance is not initialized ({self._failed or 'no valid parameters'})",
-                     Fmi2Status.discard, "logTerminate")
+            self.log(
+                f"do_step refused: the instance is not initialized ({self._failed or 'no valid parameters'})",
+                Fmi2Status.discard,
+                "logTerminate",
+            )
             return False
         if not (step_size > 0.0 and step_size < float("inf")):
-            self.log(f"do_step refused: communication step size {step_size!r} (allowed a finite number > 0)",
-                     Fmi2Status.discard)
+            self.log(
+                f"do_step refused: communication step size {step_size!r} (allowed a finite number > 0)",
+                Fmi2Status.discard,
+            )
             return False
         if abs(current_time - sim.time) > 1e-9 * max(1.0, abs(sim.time)):
-            self.log(f"do_step refused: current communication point {current_time!r} differs from the "
-                     f"FMU's time {sim.time!r}", Fmi2Status.discard)
+            self.log(
+                f"do_step refused: current communication point {current_time!r} differs from the "
+                f"FMU's time {sim.time!r}",
+                Fmi2Status.discard,
+            )
             return False
         try:
             if self._pending:
@@ -267,22 +309,35 @@ class ModelSlave(Fmi2Slave):
                 except ParameterError as exc:
                     for name in pending:  # back to the values in effect
                         self._val[self._vr[name]] = sim.params.value(name)
-                    self.log(f"do_step refused (fmi2Discard), the previous values stay in effect: {exc}",
-                             Fmi2Status.discard)
+                    self.log(
+                        f"do_step refused (fmi2Discard), the previous values stay in effect: {exc}",
+                        Fmi2Status.discard,
+                    )
                     return False
-            self._apply_inputs(always=self.inputs_are_samples)  # a sample at every communication point
+            self._apply_inputs(
+                always=self.inputs_are_samples
+            )  # a sample at every communication point
             sim.advance(current_time + step_size)
         except REFUSALS as exc:
-            self.log(f"do_step failed (fmi2Discard, terminated): {exc}", Fmi2Status.discard, "logTerminate")
+            self.log(
+                f"do_step failed (fmi2Discard, terminated): {exc}",
+                Fmi2Status.discard,
+                "logTerminate",
+            )
             return False
         self._stale = True
         return True
 
     # --- FMU state: the whole stepper, integrator included ----------------------------------------
     def _get_fmu_state(self):
-        return {"values": list(self._val), "pending": dict(self._pending), "mode": self._mode,
-                "failed": self._failed, "dirty": self._inputs_dirty,
-                "sim": None if self._sim is None else self._sim.get_state()}
+        return {
+            "values": list(self._val),
+            "pending": dict(self._pending),
+            "mode": self._mode,
+            "failed": self._failed,
+            "dirty": self._inputs_dirty,
+            "sim": None if self._sim is None else self._sim.get_state(),
+        }
 
     def _set_fmu_state(self, state):
         self._val = list(state["values"])

@@ -1,6 +1,7 @@
 """Analysis and control design on the exported state space, with python-control.
 
-Pure functions: parameters in, results out (matplotlib only in ``plot_pole_paths``, imported there).
+Pure functions: parameters in, results out. (The FMU in a loop closed by these designs is
+``nhfmu.fmu.experiments.cosimulate``; the figures are drawn by ``nhfmu.scenarios``.)
 
 * ``pole_paths``: the poles of ``nhfmu.statespace.linearize`` as the load grows (a root locus in the
   load); ``load_crossings`` finds where they cross into the right half-plane (flutter: a complex
@@ -11,6 +12,7 @@ Pure functions: parameters in, results out (matplotlib only in ``plot_pole_paths
 * ``lqr_design``: an LQR state feedback through one input (default the base hinge torque
   ``torque[1]``) that stabilizes the straight column beyond the flutter load.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -18,17 +20,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq, linear_sum_assignment
 
-from .parameters import Parameters
-from .stability import flutter_load
+from ..analysis.equilibria import with_load
+from ..analysis.stability import flutter_load, growth_rates
+from ..physics.parameters import Parameters, default_parameters
 from .statespace import linearization
-
-
-def _load_name(params: Parameters) -> str:
-    return "F" if params.loading == "dead" else "Delta"
-
-
-def _at_load(params: Parameters, value: float) -> Parameters:
-    return params.replace({_load_name(params): float(value)})
 
 
 def nontrivial_poles(sys, keep_X: bool) -> np.ndarray:
@@ -42,7 +37,7 @@ def nontrivial_poles(sys, keep_X: bool) -> np.ndarray:
 def poles_at(params: Parameters, load: float | None = None) -> tuple[float, np.ndarray]:
     """(reaction p0, the 2N poles) of the linearized column at load F (dead) or Delta (spring)."""
     if load is not None:
-        params = _at_load(params, load)
+        params = with_load(params, load)
     lin = linearization(params)
     return lin.equilibrium.p, nontrivial_poles(lin.statespace(), lin.keep_X)
 
@@ -75,15 +70,6 @@ def pole_paths(params: Parameters, loads) -> PolePaths:
     return PolePaths(params, loads, np.array(reactions), np.array(rows))
 
 
-def _growth(lam: np.ndarray) -> tuple[float, float]:
-    """(largest Re of the complex poles, largest Re of the real poles)."""
-    scale = max(1.0, float(np.max(np.abs(lam))))
-    real = np.abs(lam.imag) <= 1e-7 * np.maximum(np.abs(lam), 1.0)
-    cplx = lam.real[~real].max() if np.any(~real) else -scale
-    rl = lam.real[real].max() if np.any(real) else -scale
-    return float(cplx), float(rl)
-
-
 @dataclass(frozen=True)
 class Crossings:
     """Loads (F or Delta) and reactions p0 where the poles of the exported system first cross:
@@ -95,7 +81,9 @@ class Crossings:
     divergence_p: float | None
 
 
-def load_crossings(params: Parameters, load_max: float, scan: int = 200, tol: float = 1e-10) -> Crossings:
+def load_crossings(
+    params: Parameters, load_max: float, scan: int = 200, tol: float = 1e-10
+) -> Crossings:
     """Scan the load from 0 to ``load_max`` on ``scan`` steps and refine each first crossing of
     the exported system's poles (python-control ``poles()``) by Brent's method.
 
@@ -106,15 +94,21 @@ def load_crossings(params: Parameters, load_max: float, scan: int = 200, tol: fl
     tol = tol * max(1.0, float(np.max(np.abs(poles_at(params, 0.0)[1]))))
 
     def g(which, s):
-        return _growth(poles_at(params, s)[1])[which] - tol
+        return growth_rates(poles_at(params, s)[1])[which] - tol
 
     grid = np.linspace(0.0, float(load_max), scan + 1)
-    values = [_growth(poles_at(params, s)[1]) for s in grid]
+    values = [growth_rates(poles_at(params, s)[1]) for s in grid]
     for which in (0, 1):
         for k in range(1, len(grid)):
             if values[k][which] > tol and values[k - 1][which] <= tol:
-                found[which] = brentq(lambda s: g(which, s), grid[k - 1], grid[k], xtol=1e-13 * max(1.0, grid[k]),
-                                      rtol=1e-14, maxiter=200)
+                found[which] = brentq(
+                    lambda s: g(which, s),
+                    grid[k - 1],
+                    grid[k],
+                    xtol=1e-13 * max(1.0, grid[k]),
+                    rtol=1e-14,
+                    maxiter=200,
+                )
                 break
     reaction = lambda s: None if s is None else float(poles_at(params, s)[0])  # noqa: E731
     return Crossings(found[0], reaction(found[0]), found[1], reaction(found[1]))
@@ -132,7 +126,7 @@ def modal_table(sys) -> list[Mode]:
     import control
 
     wn, zeta, poles = control.damp(sys, doprint=False)
-    return [Mode(complex(p), float(w), float(z)) for w, z, p in zip(wn, zeta, poles)]
+    return [Mode(complex(p), float(w), float(z)) for w, z, p in zip(wn, zeta, poles, strict=False)]
 
 
 @dataclass(frozen=True)
@@ -163,7 +157,9 @@ def _rank(M: np.ndarray, tol: float) -> int:
     return int(np.sum(s > tol * s[0])) if s.size and s[0] > 0 else 0
 
 
-def pair_controllability(sys, tol: float = 1e-9, keep_X: bool | None = None) -> dict[tuple[str, str], PairTest]:
+def pair_controllability(
+    sys, tol: float = 1e-9, keep_X: bool | None = None
+) -> dict[tuple[str, str], PairTest]:
     """For every (input, output): the ranks of ctrb(A, b) and obsv(A, c), and the modal measures.
 
     A mode counts as uncontrollable (unobservable) when its normalized modal measure is below
@@ -186,20 +182,32 @@ def pair_controllability(sys, tol: float = 1e-9, keep_X: bool | None = None) -> 
         ctrb = ctrb / np.maximum(np.linalg.norm(ctrb, axis=0), 1e-300)
         cr = _rank(ctrb, tol) if np.any(b) else 0
         nb = np.linalg.norm(b)
-        mc = [abs(W[:, k].conj() @ b) / (np.linalg.norm(W[:, k]) * nb) if nb > 0 else 0.0 for k in range(n)]
+        mc = [
+            abs(W[:, k].conj() @ b) / (np.linalg.norm(W[:, k]) * nb) if nb > 0 else 0.0
+            for k in range(n)
+        ]
         for i, yname in enumerate(sys.output_labels):
             c = C[i]
             obsv = np.asarray(control.obsv(A, c[None, :]))
             obsv = obsv / np.maximum(np.linalg.norm(obsv, axis=1), 1e-300)[:, None]
             orank = _rank(obsv, tol) if np.any(c) else 0
             nc = np.linalg.norm(c)
-            mo = [abs(c @ V[:, k]) / (nc * np.linalg.norm(V[:, k])) if nc > 0 else 0.0 for k in range(n)]
+            mo = [
+                abs(c @ V[:, k]) / (nc * np.linalg.norm(V[:, k])) if nc > 0 else 0.0
+                for k in range(n)
+            ]
             keep = [k for k in range(n) if k not in skip]
             out[(uname, yname)] = PairTest(
-                uname, yname, cr, orank, n - len(skip) if skip else n,
-                float(min(mc[k] for k in keep)), float(min(mo[k] for k in keep)),
+                uname,
+                yname,
+                cr,
+                orank,
+                n - len(skip) if skip else n,
+                float(min(mc[k] for k in keep)),
+                float(min(mo[k] for k in keep)),
                 tuple(complex(lam[k]) for k in keep if mc[k] < tol),
-                tuple(complex(lam[k]) for k in keep if mo[k] < tol))
+                tuple(complex(lam[k]) for k in keep if mo[k] < tol),
+            )
     return out
 
 
@@ -222,19 +230,28 @@ class LQRDesign:
 
     @property
     def gains(self) -> dict[str, float]:
-        return dict(zip(self.states, self.K.ravel().tolist()))
+        return dict(zip(self.states, self.K.ravel().tolist(), strict=False))
 
     def closed_loop(self):
         """The closed-loop StateSpace (the inputs now add to u = -K x)."""
         import control
 
         j = list(self.sys.input_labels).index(self.input)
-        A, B, C, D = (np.asarray(m, float) for m in (self.sys.A, self.sys.B, self.sys.C, self.sys.D))
+        A, B, C, D = (
+            np.asarray(m, float) for m in (self.sys.A, self.sys.B, self.sys.C, self.sys.D)
+        )
         Kfull = np.zeros((B.shape[1], A.shape[0]))
         Kfull[j] = self.K.ravel()
-        return control.ss(A - B @ Kfull, B, C - D @ Kfull, D, inputs=list(self.sys.input_labels),
-                          outputs=list(self.sys.output_labels), states=list(self.sys.state_labels),
-                          name=f"{self.sys.name}_lqr")
+        return control.ss(
+            A - B @ Kfull,
+            B,
+            C - D @ Kfull,
+            D,
+            inputs=list(self.sys.input_labels),
+            outputs=list(self.sys.output_labels),
+            states=list(self.sys.state_labels),
+            name=f"{self.sys.name}_lqr",
+        )
 
     def sampled_poles(self, h: float) -> np.ndarray:
         """The closed-loop poles with the feedback sampled every h and held (ZOH), as continuous
@@ -252,8 +269,14 @@ class LQRDesign:
         return lam[np.lexsort((-lam.imag, -lam.real))]
 
 
-def lqr_design(params: Parameters | None = None, load_factor: float | None = 1.5, input: str = "torque[1]",
-               Q=None, R=1.0, alpha: float = 0.0) -> LQRDesign:
+def lqr_design(
+    params: Parameters | None = None,
+    load_factor: float | None = 1.5,
+    input: str = "torque[1]",
+    Q=None,
+    R=1.0,
+    alpha: float = 0.0,
+) -> LQRDesign:
     """LQR state feedback (python-control ``lqr``) through ``input`` on the exported state space.
 
     Default case: the headline column (skate, c_i = 1.5) at F = ``load_factor`` x F_cr (F_cr its
@@ -262,11 +285,9 @@ def lqr_design(params: Parameters | None = None, load_factor: float | None = 1.5
     every closed-loop pole then has Re < -alpha)."""
     import control
 
-    from .parameters import default_parameters
-
     params = default_parameters() if params is None else params
     if load_factor is not None:
-        params = _at_load(params, load_factor * flutter_load(params))
+        params = with_load(params, load_factor * flutter_load(params))
     lin = linearization(params)
     sys = lin.statespace()
     j = list(sys.input_labels).index(input)
@@ -279,110 +300,32 @@ def lqr_design(params: Parameters | None = None, load_factor: float | None = 1.5
     K = np.asarray(K, float)
     closed = np.linalg.eigvals(A - b @ K)
     sort = lambda lam: lam[np.lexsort((-lam.imag, -lam.real))]  # noqa: E731
-    return LQRDesign(params, input, list(sys.state_labels), K, np.asarray(S, float), Q, R, float(alpha),
-                     sort(np.linalg.eigvals(A)), sort(closed), sys)
+    return LQRDesign(
+        params,
+        input,
+        list(sys.state_labels),
+        K,
+        np.asarray(S, float),
+        Q,
+        R,
+        float(alpha),
+        sort(np.linalg.eigvals(A)),
+        sort(closed),
+        sys,
+    )
 
 
-@dataclass(frozen=True)
-class LoopRun:
-    """Samples at the communication points t_k of an fmpy co-simulation of the FMU: the states
-    x = [theta, omega] the controller read, the block position X, the reaction p and the applied
-    input u_k (held over [t_k, t_k + h])."""
-
-    t: np.ndarray
-    x: np.ndarray
-    X: np.ndarray
-    p: np.ndarray
-    u: np.ndarray
-
-    @property
-    def norm(self) -> np.ndarray:
-        return np.linalg.norm(self.x, axis=1)
-
-
-def cosimulate(fmu, params: Parameters, t_end: float, h: float = 0.01, K=None, input: str = "torque[1]",
-               theta0=0.0, omega0=0.01, rtol: float = 1e-10) -> LoopRun:
-    """Co-simulate the nonlinear FMU (an ``FmuColumn`` or a path) from theta(0) = theta0,
-    thetadot(0) = omega0 over [0, t_end] with communication step h. With ``K`` (the gain of an
-    ``LQRDesign`` on the states [theta, omega] of the straight column) the loop is closed: at each
-    communication point the controller reads the FMU's outputs theta[i], omega[i] and writes
-    ``input`` = -K (x - x_eq) for the next step; without K the loop is open (input 0)."""
-    from .statespace import FmuColumn
-
-    own = not isinstance(fmu, FmuColumn)
-    runner = FmuColumn(fmu, params, rtol=rtol) if own else fmu
-    try:
-        lin = linearization(params)
-        if lin.keep_X:
-            raise ValueError("cosimulate feeds back [theta, omega]: it needs a case where X is cyclic")
-        N = params.N
-        names = lin.states
-        x_eq = lin.state_offsets
-        runner.initialize(theta=np.asarray(theta0, float) + lin.equilibrium.q[:N], omega=omega0,
-                          X=lin.equilibrium.q[N])
-        n = int(round(t_end / h))
-        gain = None if K is None else np.asarray(K, float).ravel()
-        xs, Xs, ps, us = np.empty((n + 1, len(names))), np.empty(n + 1), np.empty(n + 1), np.zeros(n + 1)
-        read = names + ["X", "p"]
-        for k in range(n + 1):
-            values = runner.get(read)
-            xs[k], Xs[k], ps[k] = values[: len(names)], values[-2], values[-1]
-            if k == n:
-                break
-            if gain is not None:
-                us[k] = -float(gain @ (xs[k] - x_eq))
-                runner.set_input(input, us[k])
-            runner.step(h)
-        us[n] = us[n - 1] if n else 0.0
-        return LoopRun(np.arange(n + 1) * h, xs, Xs, ps, us)
-    finally:
-        if own:
-            runner.close()
-
-
-def decay_rate(t, norm, t_from: float, t_to: float) -> float:
-    """The least-squares slope of log(norm) over [t_from, t_to]: the observed exponential rate."""
-    t, norm = np.asarray(t), np.asarray(norm)
-    sel = (t >= t_from) & (t <= t_to)
-    return float(np.polyfit(t[sel], np.log(norm[sel]), 1)[0])
-
-
-# --- figure -------------------------------------------------------------------------------------
-def plot_pole_paths(paths: dict, path, critical: dict | None = None):
-    """Real and imaginary parts of the poles against the reaction p (the paper's eigenvalue-vs-load
-    figures), one column per entry of ``paths`` ({label: PolePaths}); ``critical`` adds vertical
-    lines ({label: [(name, p), ...]}). Writes ``path`` and returns it."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(2, len(paths), figsize=(5.2 * len(paths), 6.4), sharex="col", squeeze=False)
-    for col, (label, pp) in enumerate(paths.items()):
-        ax_re, ax_im = axes[0, col], axes[1, col]
-        for j in range(pp.poles.shape[1]):
-            ax_re.plot(pp.reactions, pp.poles[:, j].real, lw=1.4)
-            ax_im.plot(pp.reactions, pp.poles[:, j].imag, lw=1.4)
-        for ax in (ax_re, ax_im):
-            ax.axhline(0.0, color="k", lw=0.6)
-            for name, p in (critical or {}).get(label, []):
-                if p is not None:
-                    ax.axvline(p, color="grey", ls="--", lw=0.8)
-                    if ax is ax_re:
-                        ax.annotate(f"{name}\n{p:.4f}", (p, ax_re.get_ylim()[1]), fontsize=7,
-                                    ha="right", va="top", rotation=90)
-        ax_re.set_title(label)
-        ax_re.set_ylabel("Re $\\lambda$ [1/s]")
-        ax_im.set_ylabel("Im $\\lambda$ [rad/s]")
-        ax_im.set_xlabel("reaction $p$ [N]")
-        ax_re.grid(alpha=0.3)
-        ax_im.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
-
-
-__all__ = ["PolePaths", "pole_paths", "poles_at", "nontrivial_poles", "Crossings", "load_crossings", "Mode",
-           "modal_table", "PairTest", "pair_controllability", "LQRDesign", "lqr_design", "LoopRun",
-           "cosimulate", "decay_rate", "plot_pole_paths"]
+__all__ = [
+    "PolePaths",
+    "pole_paths",
+    "poles_at",
+    "nontrivial_poles",
+    "Crossings",
+    "load_crossings",
+    "Mode",
+    "modal_table",
+    "PairTest",
+    "pair_controllability",
+    "LQRDesign",
+    "lqr_design",
+]

@@ -3,6 +3,7 @@
 This is the plain, tight-tolerance path used to check everything else (the FMU, the Hopf normal
 form, the energy ledger). The co-simulation FMU uses the stateful stepper of nhfmu.simulation.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -21,7 +22,11 @@ def initial_state(params: Parameters, theta0=None, omega0=None, X0: float = 0.0)
     """y0 = [theta, X, omega]; theta0 defaults to 0 and omega0 to the paper's 0.01 rad/s."""
     N = params.N
     theta = np.zeros(N) if theta0 is None else np.broadcast_to(np.asarray(theta0, float), (N,))
-    omega = np.full(N, DEFAULT_OMEGA0) if omega0 is None else np.broadcast_to(np.asarray(omega0, float), (N,))
+    omega = (
+        np.full(N, DEFAULT_OMEGA0)
+        if omega0 is None
+        else np.broadcast_to(np.asarray(omega0, float), (N,))
+    )
     return np.concatenate([theta, [float(X0)], omega])
 
 
@@ -45,11 +50,19 @@ class Trajectory:
 
     @property
     def omega(self):
-        return self.y[:, self.params.N + 1:]
+        return self.y[:, self.params.N + 1 :]
 
 
-def integrate(params: Parameters, t_end: float, y0=None, t_eval=None, rtol: float = 1e-10,
-              atol: float = 1e-12, inputs=None, column: Column | None = None) -> Trajectory:
+def integrate(
+    params: Parameters,
+    t_end: float,
+    y0=None,
+    t_eval=None,
+    rtol: float = 1e-10,
+    atol: float = 1e-12,
+    inputs=None,
+    column: Column | None = None,
+) -> Trajectory:
     """Integrate from y0 (default: ``initial_state(params)``) over [0, t_end].
 
     ``inputs(t) -> (F_in, torque)`` gives the external force and hinge torques; the dissipated
@@ -66,8 +79,15 @@ def integrate(params: Parameters, t_end: float, y0=None, t_eval=None, rtol: floa
         power_in = Q @ qdot if Q is not None else 0.0
         return np.concatenate([dy, [column.dissipation_power(y[: N + 1], qdot), power_in]])
 
-    sol = solve_ivp(rhs, (0.0, t_end), np.concatenate([y0, [0.0, 0.0]]), method="DOP853",
-                    t_eval=t_eval, rtol=rtol, atol=atol)
+    sol = solve_ivp(
+        rhs,
+        (0.0, t_end),
+        np.concatenate([y0, [0.0, 0.0]]),
+        method="DOP853",
+        t_eval=t_eval,
+        rtol=rtol,
+        atol=atol,
+    )
     if sol.status != 0:
         raise RuntimeError(f"integration failed at t = {sol.t[-1]:.6g}: {sol.message}")
     z = sol.y.T

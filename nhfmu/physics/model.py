@@ -19,25 +19,42 @@ The Lagrange equations with the reaction p as multiplier read
 with h_theta_k = sum_j mu_kj sin(theta_k - theta_j) thetadot_j^2, h_X = -sum_j s_j cos(theta_j) thetadot_j^2.
 All functions accept complex arguments (used for exact Cauchy-integral derivatives in nhfmu.hopf).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import ParameterError, SingularConstraintError
 from .parameters import Parameters
 
 _GAUSS = (0.5 - 0.5 / np.sqrt(3.0), 0.5 + 0.5 / np.sqrt(3.0))
+
+
+#: a_X smaller than this fraction of max |a_i| counts as zero: the constraint cannot be solved for Xdot
+SINGULAR_CONSTRAINT_RTOL = 1e-9
+
+
+def constraint_is_singular(a) -> bool:
+    """Whether a(q) = [a_theta, a_X] leaves Xdot undetermined (a_X ~ 0, or not finite)."""
+    a = np.asarray(a)
+    return not abs(a[-1]) >= SINGULAR_CONSTRAINT_RTOL * np.abs(a).max()
+
+
+def check_constraint(a, theta_N: float, beta0: float) -> None:
+    """Raise SingularConstraintError, with the explanation, where ``constraint_is_singular(a)``."""
+    if constraint_is_singular(a):
+        raise SingularConstraintError(
+            f"the constraint cannot be solved for Xdot: a_X = {np.real(a[-1]):.3g} "
+            f"(theta_N + beta0 = {np.real(theta_N) + beta0:.6g} rad is at +-pi/2)"
+        )
 
 
 def x_is_cyclic(params: Parameters) -> bool:
     """X enters neither V's Hessian nor a(q): dead loading with a skate (any beta0), or with a
     violin bow at beta0 = 0 (its a_N carries (L - X) sin beta0 otherwise)."""
     return params.loading == "dead" and (params.constraint == "skate" or params.beta0 == 0.0)
-
-
-class SingularConstraintError(RuntimeError):
-    """The constraint cannot be solved for Xdot (the skate stands across the block's guide)."""
 
 
 def chain_form(N: int, lengths, bars, positions, weights):
@@ -95,7 +112,9 @@ class Column:
         self.l, self.L = l, float(l.sum())
         bars = np.arange(N)
         # inertia: bar masses at d_i, the device mass at the tip, its inertia on theta_N, the block
-        mu, s, total = chain_form(N, l, np.append(bars, N - 1), np.append(d, l[-1]), np.append(m, params.ML))
+        mu, s, total = chain_form(
+            N, l, np.append(bars, N - 1), np.append(d, l[-1]), np.append(m, params.ML)
+        )
         rot = np.zeros((N, N))
         rot[-1, -1] = params.IrL
         self.inertia = ChainQuadratic(mu, s, total + params.MX, rot)
@@ -103,8 +122,13 @@ class Column:
         gauss_bars = np.repeat(bars, 2)
         gauss_pos = np.concatenate([[g * li for g in _GAUSS] for li in l])
         gauss_w = params.ce * np.repeat(l / 2.0, 2)
-        mu_c, s_c, total_c = chain_form(N, l, np.append(gauss_bars, N - 1), np.append(gauss_pos, l[-1]),
-                                        np.append(gauss_w, params.ctL))
+        mu_c, s_c, total_c = chain_form(
+            N,
+            l,
+            np.append(gauss_bars, N - 1),
+            np.append(gauss_pos, l[-1]),
+            np.append(gauss_w, params.ctL),
+        )
         rot_c = params.ci * hinge_matrix(np.ones(N))
         rot_c[-1, -1] += params.crL
         self.damping = ChainQuadratic(mu_c, s_c, total_c, rot_c)
@@ -117,18 +141,19 @@ class Column:
     def _check_mass(self):
         """Every rotation and the block must carry inertia: the mass matrix at the straight
         configuration must admit a Cholesky factorization with no vanishing pivot."""
-        from .parameters import ParameterError
-
         M = self.inertia.matrix(np.zeros(self.N))
         try:
             pivots = np.diag(np.linalg.cholesky(M)) ** 2
         except np.linalg.LinAlgError:
             pivots = np.zeros(1)
         if pivots.min() <= 1e-13 * np.abs(np.diag(M)).max():
-            raise ParameterError("m, d, ML, IrL", None,
-                                 "masses and lever arms that give every bar rotation some inertia: these "
-                                 "give a singular (or too ill-conditioned) mass matrix; e.g. m[i] > 0 with "
-                                 "d[i] > 0, or ML > 0 / IrL > 0 beyond bar i")
+            raise ParameterError(
+                "m, d, ML, IrL",
+                None,
+                "masses and lever arms that give every bar rotation some inertia: these "
+                "give a singular (or too ill-conditioned) mass matrix; e.g. m[i] > 0 with "
+                "d[i] > 0, or ML > 0 / IrL > 0 beyond bar i",
+            )
 
     # --- energies ------------------------------------------------------------------------
     def potential_energy(self, q):
@@ -200,10 +225,7 @@ class Column:
     def block_velocity(self, q, omega):
         """Xdot from the constraint, given the bar rates omega."""
         a = self.constraint_vector(q)
-        if abs(a[self.N]) < 1e-9 * np.abs(a).max():
-            raise SingularConstraintError(
-                f"the constraint cannot be solved for Xdot: a_X = {a[self.N]:.3g} "
-                f"(theta_N + beta0 = {np.real(q[self.N - 1]) + self.params.beta0:.6g} rad is at +-pi/2)")
+        check_constraint(a, q[self.N - 1], self.params.beta0)
         return -(a[: self.N] @ omega) / a[self.N]
 
     # --- dynamics --------------------------------------------------------------------------
@@ -248,7 +270,7 @@ class Column:
         """d/dt of the integration state y = [theta, X, omega] (Xdot eliminated by the constraint,
         which therefore holds to rounding at every instant)."""
         N = self.N
-        q, omega = y[: N + 1], y[N + 1:]
+        q, omega = y[: N + 1], y[N + 1 :]
         qdot = np.append(omega, self.block_velocity(q, omega))
         qddot, _ = self.accelerations(q, qdot, Q_in)
         return np.concatenate([qdot, qddot[:N]])
@@ -258,18 +280,22 @@ class Column:
         N = self.N
         y = np.concatenate([x[:N], np.zeros(1, dtype=np.result_type(x, float)), x[N:]])
         dy = self.state_derivative(y)
-        return np.concatenate([dy[:N], dy[N + 1:]])
+        return np.concatenate([dy[:N], dy[N + 1 :]])
 
     def observe(self, y, Q_in=None):
         """Velocities, reaction, tip, energies and the constraint residual at state y."""
         N = self.N
-        q, omega = y[: N + 1], y[N + 1:]
+        q, omega = y[: N + 1], y[N + 1 :]
         qdot = np.append(omega, self.block_velocity(q, omega))
         _, p = self.accelerations(q, qdot, Q_in)
         xL, yL = self.tip(q)
         return {
-            "qdot": qdot, "p": p, "xL": xL, "yL": yL,
-            "E_kin": self.kinetic_energy(q, qdot), "E_pot": self.potential_energy(q),
+            "qdot": qdot,
+            "p": p,
+            "xL": xL,
+            "yL": yL,
+            "E_kin": self.kinetic_energy(q, qdot),
+            "E_pot": self.potential_energy(q),
             "dissipation": self.dissipation_power(q, qdot),
             "constraint_residual": abs(self.constraint_vector(q) @ qdot),
         }

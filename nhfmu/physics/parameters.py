@@ -7,14 +7,18 @@ Defaults are the paper's headline case with L = 1 m, M = 1 kg and k = k_2 = 1 N 
 dimensional and dimensionless numbers coincide: xi = [d~, M~_L, I~_rL, k~_1] = [1/2, 15, 15, 50],
 c~_i = 1.5, skate, beta0 = 0, dead load F = 1.1 x 76.33797 N.
 """
+
 from __future__ import annotations
 
 import math
 import re
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields
-from typing import Any, Callable, Mapping
+from typing import Any
 
 import numpy as np
+
+from ..errors import ParameterError
 
 #: Flutter load of the headline case (paper, Sec. 5: F_cr ~ 76.338); the default dead load is 1.1 F_cr.
 HEADLINE_FLUTTER_LOAD = 76.33797
@@ -22,17 +26,6 @@ HEADLINE_K1 = 50.0
 
 CONSTRAINTS = ("skate", "violin")
 LOADINGS = ("dead", "spring")
-
-
-class ParameterError(ValueError):
-    """A parameter value outside its allowed range; the message names the parameter."""
-
-    def __init__(self, name: str, value: Any, allowed: str):
-        self.name, self.value, self.allowed = name, value, allowed
-        if value is None:
-            super().__init__(f"parameter {name!r} is not valid: expected {allowed}")
-        else:
-            super().__init__(f"parameter {name} = {value!r} is invalid: allowed {allowed}")
 
 
 @dataclass(frozen=True)
@@ -74,6 +67,10 @@ class ParameterSpec:
             return f"a finite number {lo} and {hi}"
         return f"a finite number {lo or hi}" if (lo or hi) else "a finite number"
 
+    def code(self, value: str) -> int:
+        """The FMI Integer of a choice: 1, 2, ... in the order of ``choices``."""
+        return self.choices.index(self.check(value)) + 1
+
     def check(self, value: Any, name: str | None = None) -> Any:
         """Return ``value`` coerced to this parameter's type, or raise ParameterError."""
         name = name or self.name
@@ -100,9 +97,13 @@ class ParameterSpec:
             if not number.is_integer() or number < self.minimum:
                 raise ParameterError(name, value, self.allowed)
             return int(number)
-        if self.minimum is not None and (number < self.minimum or (self.min_open and number == self.minimum)):
+        if self.minimum is not None and (
+            number < self.minimum or (self.min_open and number == self.minimum)
+        ):
             raise ParameterError(name, value, self.allowed)
-        if self.maximum is not None and (number > self.maximum or (self.max_open and number == self.maximum)):
+        if self.maximum is not None and (
+            number > self.maximum or (self.max_open and number == self.maximum)
+        ):
             raise ParameterError(name, value, self.allowed)
         return number
 
@@ -117,35 +118,126 @@ def _default_k(N: int, i: int) -> float:
 
 PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec("N", "integer", "1", "number of rigid bars", 2, minimum=1),
-    ParameterSpec("l", "real", "m", "length of bar i", _uniform(1.0), per_bar=True, minimum=0.0, min_open=True),
-    ParameterSpec("m", "real", "kg", "point mass of bar i", _uniform(1.0), per_bar=True, minimum=0.0),
-    ParameterSpec("d", "real", "m", "distance of the mass of bar i from hinge i (0 <= d[i] <= l[i])",
-                  _uniform(1.0, 0.5), per_bar=True, minimum=0.0),
-    ParameterSpec("k", "real", "N.m/rad", "rotational stiffness of hinge i (k[1] joins the block to bar 1)",
-                  _default_k, per_bar=True, minimum=0.0, min_open=True),
+    ParameterSpec(
+        "l", "real", "m", "length of bar i", _uniform(1.0), per_bar=True, minimum=0.0, min_open=True
+    ),
+    ParameterSpec(
+        "m", "real", "kg", "point mass of bar i", _uniform(1.0), per_bar=True, minimum=0.0
+    ),
+    ParameterSpec(
+        "d",
+        "real",
+        "m",
+        "distance of the mass of bar i from hinge i (0 <= d[i] <= l[i])",
+        _uniform(1.0, 0.5),
+        per_bar=True,
+        minimum=0.0,
+    ),
+    ParameterSpec(
+        "k",
+        "real",
+        "N.m/rad",
+        "rotational stiffness of hinge i (k[1] joins the block to bar 1)",
+        _default_k,
+        per_bar=True,
+        minimum=0.0,
+        min_open=True,
+    ),
     ParameterSpec("MX", "real", "kg", "mass of the sliding block", 0.0, minimum=0.0),
-    ParameterSpec("ML", "real", "kg", "mass of the non-holonomic device at the tip", 15.0, minimum=0.0),
-    ParameterSpec("IrL", "real", "kg.m2", "rotational inertia of the device at the tip", 15.0, minimum=0.0),
-    ParameterSpec("ce", "real", "N.s/m2", "external (air-drag) damping per unit length of the bars", 0.0,
-                  tunable=True, minimum=0.0),
-    ParameterSpec("ci", "real", "N.m.s/rad", "internal rotational damping of every hinge", 1.5,
-                  tunable=True, minimum=0.0),
-    ParameterSpec("ctL", "real", "N.s/m", "translational damping of the device at the tip", 0.0,
-                  tunable=True, minimum=0.0),
-    ParameterSpec("crL", "real", "N.m.s/rad", "rotational damping of the device at the tip", 0.0,
-                  tunable=True, minimum=0.0),
-    ParameterSpec("constraint", "choice", "1", "non-holonomic end constraint: 1 = skate, 2 = violin bow",
-                  "skate", choices=CONSTRAINTS),
-    ParameterSpec("beta0", "real", "rad", "misalignment of the constraint", 0.0,
-                  minimum=-math.pi / 2, maximum=math.pi / 2, min_open=True, max_open=True),
-    ParameterSpec("loading", "choice", "1", "loading of the block: 1 = dead load F, 2 = spring K compressed by Delta",
-                  "dead", choices=LOADINGS),
-    ParameterSpec("F", "real", "N", "dead load on the block (positive compresses the column)",
-                  round(1.1 * HEADLINE_FLUTTER_LOAD, 6), tunable=True),
-    ParameterSpec("K", "real", "N/m", "stiffness of the loading spring (spring loading; must be > 0 there)",
-                  100.0, tunable=True, minimum=0.0),
-    ParameterSpec("Delta", "real", "m", "imposed compressive displacement of the spring's far end", 0.0,
-                  tunable=True),
+    ParameterSpec(
+        "ML", "real", "kg", "mass of the non-holonomic device at the tip", 15.0, minimum=0.0
+    ),
+    ParameterSpec(
+        "IrL", "real", "kg.m2", "rotational inertia of the device at the tip", 15.0, minimum=0.0
+    ),
+    ParameterSpec(
+        "ce",
+        "real",
+        "N.s/m2",
+        "external (air-drag) damping per unit length of the bars",
+        0.0,
+        tunable=True,
+        minimum=0.0,
+    ),
+    ParameterSpec(
+        "ci",
+        "real",
+        "N.m.s/rad",
+        "internal rotational damping of every hinge",
+        1.5,
+        tunable=True,
+        minimum=0.0,
+    ),
+    ParameterSpec(
+        "ctL",
+        "real",
+        "N.s/m",
+        "translational damping of the device at the tip",
+        0.0,
+        tunable=True,
+        minimum=0.0,
+    ),
+    ParameterSpec(
+        "crL",
+        "real",
+        "N.m.s/rad",
+        "rotational damping of the device at the tip",
+        0.0,
+        tunable=True,
+        minimum=0.0,
+    ),
+    ParameterSpec(
+        "constraint",
+        "choice",
+        "1",
+        "non-holonomic end constraint: 1 = skate, 2 = violin bow",
+        "skate",
+        choices=CONSTRAINTS,
+    ),
+    ParameterSpec(
+        "beta0",
+        "real",
+        "rad",
+        "misalignment of the constraint",
+        0.0,
+        minimum=-math.pi / 2,
+        maximum=math.pi / 2,
+        min_open=True,
+        max_open=True,
+    ),
+    ParameterSpec(
+        "loading",
+        "choice",
+        "1",
+        "loading of the block: 1 = dead load F, 2 = spring K compressed by Delta",
+        "dead",
+        choices=LOADINGS,
+    ),
+    ParameterSpec(
+        "F",
+        "real",
+        "N",
+        "dead load on the block (positive compresses the column)",
+        round(1.1 * HEADLINE_FLUTTER_LOAD, 6),
+        tunable=True,
+    ),
+    ParameterSpec(
+        "K",
+        "real",
+        "N/m",
+        "stiffness of the loading spring (spring loading; must be > 0 there)",
+        100.0,
+        tunable=True,
+        minimum=0.0,
+    ),
+    ParameterSpec(
+        "Delta",
+        "real",
+        "m",
+        "imposed compressive displacement of the spring's far end",
+        0.0,
+        tunable=True,
+    ),
 )
 
 SPECS: dict[str, ParameterSpec] = {spec.name: spec for spec in PARAMETER_SPECS}
@@ -205,10 +297,12 @@ class Parameters:
                 seq = tuple(np.atleast_1d(np.asarray(raw, dtype=object)).tolist())
                 if len(seq) != N:
                     raise ParameterError(spec.name, raw, f"{N} values, one per bar (N = {N})")
-                values[spec.name] = tuple(spec.check(v, f"{spec.name}[{i}]") for i, v in enumerate(seq, 1))
+                values[spec.name] = tuple(
+                    spec.check(v, f"{spec.name}[{i}]") for i, v in enumerate(seq, 1)
+                )
             else:
                 values[spec.name] = spec.check(raw)
-        for i, (d, l) in enumerate(zip(values["d"], values["l"]), 1):
+        for i, (d, l) in enumerate(zip(values["d"], values["l"], strict=False), 1):
             if d > l:
                 raise ParameterError(f"d[{i}]", d, f"0 <= d[{i}] <= l[{i}] = {l:g}")
         if values["loading"] == "spring" and values["K"] <= 0:
@@ -225,11 +319,13 @@ class Parameters:
             raise ParameterError(name, None, f"an index 1..{self.N}")
         return getattr(self, base)[index - 1]
 
-    def replace(self, overrides: Mapping[str, Any] | None = None, **kwargs) -> "Parameters":
+    def replace(self, overrides: Mapping[str, Any] | None = None, **kwargs) -> Parameters:
         """A new set with some values changed: keys are names (``'F'``, ``'m[1]'``) or whole per-bar
         sequences (``m=[...]``). Changing ``N`` alone rebuilds the per-bar defaults for the new N."""
         changes = dict(overrides or {}, **kwargs)
-        current = {f.name: getattr(self, f.name) for f in fields(self) if not f.name.startswith("_")}
+        current = {
+            f.name: getattr(self, f.name) for f in fields(self) if not f.name.startswith("_")
+        }
         if "N" in changes:
             N = SPECS["N"].check(changes.pop("N"))
             if N != self.N:
@@ -258,6 +354,15 @@ class Parameters:
             else:
                 out[spec.name] = v
         return out
+
+    def coded(self) -> dict[str, float | int]:
+        """``flat()`` as an FMU takes its start values: without the structural N, choices as
+        their integer codes (``constraint = 'violin'`` -> 2)."""
+        return {
+            name: (SPECS[split_name(name)[0]].code(v) if isinstance(v, str) else v)
+            for name, v in self.flat().items()
+            if name != "N"
+        }
 
     def __eq__(self, other):
         return isinstance(other, Parameters) and self.flat() == other.flat()
@@ -288,8 +393,12 @@ class Parameters:
 def default_parameters(N: int = 2, **overrides) -> Parameters:
     """The paper's headline case for N bars (uniform bars, L = 1 m, M = 1 kg, k = [k~_1, 1, ..., 1])."""
     N = SPECS["N"].check(N)
-    values = {spec.name: (tuple(spec.default_for(N, i) for i in range(1, N + 1)) if spec.per_bar
-                          else spec.default) for spec in PARAMETER_SPECS}
+    values = {
+        spec.name: (
+            tuple(spec.default_for(N, i) for i in range(1, N + 1)) if spec.per_bar else spec.default
+        )
+        for spec in PARAMETER_SPECS
+    }
     values["N"] = N
     params = Parameters(**values)
     return params.replace(overrides) if overrides else params
@@ -323,8 +432,18 @@ def dimensionless(params: Parameters) -> dict[str, Any]:
     s = scales(params)
     sq = s.damping
     return {
-        "xi": (params.d[0] / params.l[0], params.ML / s.M, params.IrL / (s.L**2 * s.M), params.k[0] / s.k),
-        "c": (params.ctL * s.L / sq, params.crL / (s.L * sq), params.ci / (s.L * sq), params.ce * s.L**2 / sq),
+        "xi": (
+            params.d[0] / params.l[0],
+            params.ML / s.M,
+            params.IrL / (s.L**2 * s.M),
+            params.k[0] / s.k,
+        ),
+        "c": (
+            params.ctL * s.L / sq,
+            params.crL / (s.L * sq),
+            params.ci / (s.L * sq),
+            params.ce * s.L**2 / sq,
+        ),
         "F": params.F * s.L / s.k,
         "K": params.K * s.L**2 / s.k,
         "Delta": params.Delta / s.L,
@@ -342,38 +461,69 @@ def from_dimensionless(xi, c=(0.0, 0.0, 0.0, 0.0), N: int = 2, **overrides) -> P
     ctL, crL, ci, ce = (float(x) for x in c)
     base = default_parameters(N)
     l = 1.0 / N
-    values = dict(l=[l] * N, m=[1.0 / N] * N, d=[d_t * l] * N, k=[k1] + [1.0] * (N - 1),
-                  ML=ML, IrL=IrL, ctL=ctL, crL=crL, ci=ci, ce=ce)
+    values = dict(
+        l=[l] * N,
+        m=[1.0 / N] * N,
+        d=[d_t * l] * N,
+        k=[k1] + [1.0] * (N - 1),
+        ML=ML,
+        IrL=IrL,
+        ctL=ctL,
+        crL=crL,
+        ci=ci,
+        ce=ce,
+    )
     return base.replace(values).replace(overrides)
 
 
-def tunable_replace(params: Parameters, name: str, value) -> Parameters:
-    """Change one tunable parameter (the load or a damping), validating it; raises for a fixed one."""
-    base, _ = split_name(name)
-    if base not in TUNABLE:
-        raise ParameterError(name, value, f"a tunable parameter ({', '.join(TUNABLE)}); {name} is fixed")
-    return params.replace({name: value})
+def with_tunables(params: Parameters, changes: Mapping[str, Any]) -> Parameters:
+    """``params`` with tunable parameters (the load, the dampings) changed, ``{'F': 80.0, 'ci': 1.0}``;
+    raises ParameterError for a fixed parameter or an invalid value."""
+    for name in changes:
+        if split_name(name)[0] not in TUNABLE:
+            raise ParameterError(
+                name, changes[name], f"a tunable parameter ({', '.join(TUNABLE)}); {name} is fixed"
+            )
+    return params.replace(changes) if changes else params
 
 
 __all__ = [
-    "CONSTRAINTS", "LOADINGS", "PARAMETER_SPECS", "SPECS", "PER_BAR", "TUNABLE", "ParameterError",
-    "ParameterSpec", "Parameters", "default_parameters", "dimensionless", "from_dimensionless", "scales",
-    "Scales", "split_name", "tunable_replace",
+    "CONSTRAINTS",
+    "LOADINGS",
+    "PARAMETER_SPECS",
+    "SPECS",
+    "PER_BAR",
+    "TUNABLE",
+    "ParameterError",
+    "ParameterSpec",
+    "Parameters",
+    "default_parameters",
+    "dimensionless",
+    "from_dimensionless",
+    "scales",
+    "Scales",
+    "split_name",
+    "with_tunables",
+    "parameters_table_markdown",
 ]
 
 
 def parameters_table_markdown(N: int = 2) -> str:
     """The parameter table of the README, generated from PARAMETER_SPECS."""
-    rows = ["| name | unit | default (N = %d) | allowed | tunable in the FMU | description |" % N,
-            "|---|---|---|---|---|---|"]
+    rows = [
+        "| name | unit | default (N = %d) | allowed | tunable in the FMU | description |" % N,
+        "|---|---|---|---|---|---|",
+    ]
     for spec in PARAMETER_SPECS:
         name = f"`{spec.name}[i]`" if spec.per_bar else f"`{spec.name}`"
         if spec.per_bar:
             default = ", ".join(f"{spec.default_for(N, i):g}" for i in range(1, N + 1))
         elif spec.kind == "choice":
-            default = f"{spec.default} (= {spec.choices.index(spec.default) + 1})"
+            default = f"{spec.default} (= {spec.code(spec.default)})"
         else:
             default = f"{spec.default:g}"
-        rows.append(f"| {name} | {spec.unit} | {default} | {spec.allowed} | {'yes' if spec.tunable else 'no'} "
-                    f"| {spec.description} |")
+        rows.append(
+            f"| {name} | {spec.unit} | {default} | {spec.allowed} | {'yes' if spec.tunable else 'no'} "
+            f"| {spec.description} |"
+        )
     return "\n".join(rows)

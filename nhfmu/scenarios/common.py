@@ -6,24 +6,28 @@ Every script in cosim/ has ``run(out=..., short=False) -> dict`` (the figures of
 ``print_summary(summary)`` and ``main()`` (made by ``script`` below); the tests call ``run`` with
 ``short=True`` and their own FMU folder.
 """
+
 from __future__ import annotations
 
 import argparse
 import csv
 import os
-import sys
 from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parent.parent
-if str(REPO) not in sys.path:  # run as a script from a fresh checkout: find the nhfmu package
-    sys.path.insert(0, str(REPO))
+#: where the scenarios write their CSV and PNG files (relative to the working folder)
+DEFAULT_OUT = Path("cosim") / "output"
+#: where the scenarios find (or build) their FMUs: $NHFMU_FMU_DIR, else fmus/ in the working folder
+FMU_DIR = Path(os.environ.get("NHFMU_FMU_DIR", "fmus"))
 
-DEFAULT_OUT = REPO / "cosim" / "output"
-FMU_DIR = Path(os.environ.get("NHFMU_FMU_DIR", REPO / "fmus"))
-
-COLORS = {"skate": "tab:blue", "violin": "tab:red", "free": "k", "driven": "tab:orange", "other": "tab:green"}
+COLORS = {
+    "skate": "tab:blue",
+    "violin": "tab:red",
+    "free": "k",
+    "driven": "tab:orange",
+    "other": "tab:green",
+}
 #: the initial state of the scenarios that start near rest: straight, thetadot_i(0) = 0.01
 KICK = {"theta_start": [0, 0], "omega_start": [0.01, 0.01]}
 
@@ -32,55 +36,47 @@ KICK = {"theta_start": [0, 0], "omega_start": [0.01, 0.01]}
 def headline_params(**kw):
     """The paper's headline double pendulum, xi^ = [1/2, 15, 15, 50], c_i = 1.5 (``kw``: constraint,
     F, ... as ``from_dimensionless`` takes them)."""
-    from nhfmu.parameters import from_dimensionless
+    from ..physics.parameters import from_dimensionless
 
     return from_dimensionless([0.5, 15, 15, 50], c=[0, 0, 1.5, 0], N=2, **kw)
 
 
 def flutter_control(params) -> float:
     """The flutter load that controls the onset (``critical_loads(..., divergence=False)``)."""
-    from nhfmu.stability import critical_loads
+    from ..analysis.stability import critical_loads
 
     return critical_loads(params, divergence=False).flutter_control
 
 
 # --- FMUs -------------------------------------------------------------------------------------
 def _sources_mtime() -> float:
-    files = list((REPO / "nhfmu").glob("*.py")) + list((REPO / "fmus").glob("*.py")) + list((REPO / "fmus").glob("*.c"))
+    """The newest modification time of the package's sources (an FMU built before it is stale)."""
+    package = Path(__file__).resolve().parent.parent
+    files = [f for pattern in ("*.py", "*.c", "*.h") for f in package.rglob(pattern)]
     return max(f.stat().st_mtime for f in files)
 
 
-def ensure_fmu(kind: str = "column", N: int = 2, folder: str | Path | None = None, quiet: bool = False) -> Path:
+def ensure_fmu(
+    kind: str = "column", N: int = 2, folder: str | Path | None = None, quiet: bool = False
+) -> Path:
     """The path of ``NonholonomicColumn_N{N}.fmu`` (kind 'column') or ``NonholonomicDriven_N{N}.fmu``
-    (kind 'driven') in ``folder`` (default fmus/), built when missing or older than the sources."""
+    (kind 'driven') in ``folder`` (default ``FMU_DIR``), built when missing or older than the sources."""
+    from ..fmu import build
+
     folder = Path(folder) if folder is not None else FMU_DIR
-    name = {"column": "NonholonomicColumn", "driven": "NonholonomicDriven"}[kind]
-    path = folder / f"{name}_N{N}.fmu"
+    model = {"column": build.COLUMN, "driven": build.DRIVEN}[kind]
+    path = folder / f"{model.name}_N{N}.fmu"
     if not path.exists() or path.stat().st_mtime < _sources_mtime():
         if not quiet:
             print(f"building {path} ...", flush=True)
-        if kind == "column":
-            from nhfmu.fmu_build import build_fmu
-
-            path = build_fmu(N=N, out=folder)
-        else:
-            from nhfmu.fmu_driven_build import build_driven_fmu
-
-            path = build_driven_fmu(N=N, out=folder)
+        path = build.build_model_fmu(model, N=N, out=folder)
     return path
 
 
 def fmu_start_values(params, **extra) -> dict:
-    """The FMU start values of a parameter set (choices as their integer codes) plus ``extra``
+    """The FMU start values of a parameter set (``Parameters.coded``) plus ``extra``
     (``theta_start=[...]`` per-bar lists are expanded)."""
-    from nhfmu.parameters import SPECS
-
-    values = {}
-    for key, value in params.flat().items():
-        if key == "N":
-            continue
-        spec = SPECS[key.split("[")[0]]
-        values[key] = spec.choices.index(value) + 1 if spec.kind == "choice" else value
+    values = params.coded()
     for key, value in extra.items():
         if isinstance(value, (list, tuple, np.ndarray)):
             values.update({f"{key}[{i}]": float(v) for i, v in enumerate(value, 1)})
@@ -89,18 +85,41 @@ def fmu_start_values(params, **extra) -> dict:
     return values
 
 
+def instance(fmu_path, start_values: dict, name: str = "fmu"):
+    """An initialized ``nhfmu.fmu.host.FmuInstance`` of ``fmu_path`` with ``start_values``, for a
+    hand-written master loop."""
+    from ..fmu.host import FmuInstance
+
+    return FmuInstance(fmu_path, name=name).initialize(start_values)
+
+
 def progress_bar(total: float, desc: str, enabled: bool = True):
     """A tqdm bar over simulated seconds (a no-op object when disabled)."""
     from tqdm import tqdm
 
-    return tqdm(total=round(total, 6), desc=desc, unit="s", disable=not enabled, leave=True,
-                bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total:.0f} s [{elapsed}<{remaining}]")
+    return tqdm(
+        total=round(total, 6),
+        desc=desc,
+        unit="s",
+        disable=not enabled,
+        leave=True,
+        bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total:.0f} s [{elapsed}<{remaining}]",
+    )
 
 
-def simulate(fmu_path, stop_time: float, start_values: dict, outputs, step: float = 0.01,
-             desc: str = "co-simulation", progress: bool = True) -> dict:
+def simulate(
+    fmu_path,
+    stop_time: float,
+    start_values: dict,
+    outputs,
+    step: float = 0.01,
+    desc: str = "co-simulation",
+    progress: bool = True,
+) -> dict:
     """One FMU through ``fmpy.simulate_fmu`` with a progress bar; returns {name: array} with 'time'."""
     import fmpy
+
+    from ..fmu.host import unzipped
 
     bar = progress_bar(stop_time, desc, progress)
     last = [0.0]
@@ -112,55 +131,19 @@ def simulate(fmu_path, stop_time: float, start_values: dict, outputs, step: floa
         return True
 
     try:
-        res = fmpy.simulate_fmu(str(fmu_path), start_time=0.0, stop_time=stop_time, step_size=step,
-                                output_interval=step, start_values=start_values, output=list(outputs),
-                                step_finished=step_finished)
+        res = fmpy.simulate_fmu(
+            unzipped(fmu_path),
+            start_time=0.0,
+            stop_time=stop_time,
+            step_size=step,
+            output_interval=step,
+            start_values=start_values,
+            output=list(outputs),
+            step_finished=step_finished,
+        )
     finally:
         bar.close()
     return {name: np.asarray(res[name]) for name in res.dtype.names}
-
-
-class Slave:
-    """One FMU instance for a hand-written master loop: set/get by name, step, terminate."""
-
-    def __init__(self, fmu_path, start_values: dict, name: str = "fmu", t0: float = 0.0):
-        from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Slave
-
-        self.md = read_model_description(str(fmu_path))
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.types = {v.name: v.type for v in self.md.modelVariables}
-        self.unzipdir = extract(str(fmu_path))
-        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
-                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
-        self.fmu.instantiate()
-        self.fmu.setupExperiment(startTime=t0)
-        self.fmu.enterInitializationMode()
-        self.set(start_values)
-        self.fmu.exitInitializationMode()
-        self.time = t0
-
-    def set(self, values: dict):
-        from nhfmu.statespace import set_fmu_values
-
-        set_fmu_values(self.fmu, self.vr, self.types, values)
-
-    def vrs(self, names):
-        return [self.vr[n] for n in names]
-
-    def get(self, vrs) -> list:
-        return self.fmu.getReal(vrs)
-
-    def step(self, h: float):
-        self.fmu.doStep(currentCommunicationPoint=self.time, communicationStepSize=h)
-        self.time += h
-
-    def close(self):
-        import shutil
-
-        self.fmu.terminate()
-        self.fmu.freeInstance()
-        shutil.rmtree(self.unzipdir, ignore_errors=True)
 
 
 # --- measurements ------------------------------------------------------------------------------
@@ -187,10 +170,15 @@ def return_map(t, states: np.ndarray, trigger, last: int = 5) -> dict:
     times, pts = section_points(t, states, trigger)
     if len(times) < last + 1:
         return {"residual": np.inf, "periods": np.diff(times), "points": pts, "times": times}
-    size = np.max(np.ptp(states[len(states) // 2:], axis=0))
-    steps = np.abs(np.diff(pts[-(last + 1):], axis=0)).max(axis=1)
-    return {"residual": float(steps.max() / size), "periods": np.diff(times), "points": pts, "times": times,
-            "period": float(np.mean(np.diff(times[-(last + 1):])))}
+    size = np.max(np.ptp(states[len(states) // 2 :], axis=0))
+    steps = np.abs(np.diff(pts[-(last + 1) :], axis=0)).max(axis=1)
+    return {
+        "residual": float(steps.max() / size),
+        "periods": np.diff(times),
+        "points": pts,
+        "times": times,
+        "period": float(np.mean(np.diff(times[-(last + 1) :]))),
+    }
 
 
 def mean_velocities(t, X, times) -> np.ndarray:
@@ -201,7 +189,10 @@ def mean_velocities(t, X, times) -> np.ndarray:
 
 def velocity_figures(v) -> dict:
     """The mean of per-period mean velocities ``v`` and their spread relative to it."""
-    return {"mean_velocity": float(np.mean(v)), "mean_velocity_spread": float(np.ptp(v) / abs(np.mean(v)))}
+    return {
+        "mean_velocity": float(np.mean(v)),
+        "mean_velocity_spread": float(np.ptp(v) / abs(np.mean(v))),
+    }
 
 
 def cycle_amplitudes(t, x, trigger) -> tuple[np.ndarray, np.ndarray]:
@@ -209,7 +200,7 @@ def cycle_amplitudes(t, x, trigger) -> tuple[np.ndarray, np.ndarray]:
     (mid times, amplitudes)."""
     times = upward_crossings(t, trigger)
     mids, amps = [], []
-    for a, b in zip(times[:-1], times[1:]):
+    for a, b in zip(times[:-1], times[1:], strict=False):
         m = (t >= a) & (t <= b)
         if m.sum() > 3:
             mids.append(0.5 * (a + b))
@@ -225,7 +216,12 @@ def ledger(res: dict, extra_work=None) -> dict:
         balance = balance - extra_work
     scale = max(np.max(np.abs(res[k])) for k in ("E_kin", "E_pot", "E_diss", "W_in"))
     drift = balance - balance[0]
-    return {"balance": balance, "drift": drift, "closure": float(np.max(np.abs(drift)) / scale), "scale": scale}
+    return {
+        "balance": balance,
+        "drift": drift,
+        "closure": float(np.max(np.abs(drift)) / scale),
+        "scale": scale,
+    }
 
 
 # --- files ---------------------------------------------------------------------------------------
@@ -295,12 +291,22 @@ def save(fig, path: Path, grid=None, **grid_kw) -> Path:
 def plot_ledger(ax, t, res: dict, title: str, extra_work=None, extra_label: str | None = None):
     """The energy ledger on one axis: E_kin, E_pot, E_diss, W_in and the balance's drift."""
     led = ledger(res, extra_work)
-    for key, label in (("E_kin", "kinetic $E_{kin}$"), ("E_pot", "potential $E_{pot}$ (springs + load)"),
-                       ("E_diss", "dissipated $E_{diss}$"), ("W_in", "input work $W_{in}$")):
+    for key, label in (
+        ("E_kin", "kinetic $E_{kin}$"),
+        ("E_pot", "potential $E_{pot}$ (springs + load)"),
+        ("E_diss", "dissipated $E_{diss}$"),
+        ("W_in", "input work $W_{in}$"),
+    ):
         ax.plot(t, res[key], label=label, lw=1)
     if extra_work is not None:
         ax.plot(t, extra_work, label=extra_label or "extra work", lw=1)
-    ax.plot(t, led["drift"], "k--", lw=1.2, label=f"balance drift (max {led['closure']:.1e} of the largest term)")
+    ax.plot(
+        t,
+        led["drift"],
+        "k--",
+        lw=1.2,
+        label=f"balance drift (max {led['closure']:.1e} of the largest term)",
+    )
     ax.set_xlabel("time t [s]")
     ax.set_ylabel("energy [J]")
     ax.set_title(title)
@@ -313,7 +319,7 @@ def ledger_figure(path: Path, panels, figsize, ncols: int | None = None) -> Path
     """A row of ``ncols`` (default: one per panel) energy ledgers, the panels (t, res, title) from
     the left, written to ``path``."""
     fig, axes = figure(1, ncols or len(panels), figsize=figsize, squeeze=False)
-    for ax, (t, res, title) in zip(axes.flat, panels):
+    for ax, (t, res, title) in zip(axes.flat, panels, strict=False):
         plot_ledger(ax, t, res, title)
     return save(fig, path)
 
@@ -333,12 +339,16 @@ def report_figures(summary: dict) -> None:
 
 
 # --- the command line ----------------------------------------------------------------------------
-def script(module: str, run, print_summary, doc: str, short_help: str = "shorter run (as the tests)",
-           long_help: str | None = None):
-    """The command line of a scenario script, ``python cosim/<name>.py [--out DIR] [--short]`` (and
+def script(
+    run,
+    print_summary,
+    doc: str,
+    short_help: str = "shorter run (as the tests)",
+    long_help: str | None = None,
+):
+    """The command line of a scenario, ``python cosim/<name>.py [--out DIR] [--short]`` (and
     ``--long`` when ``long_help`` is given, exclusive with --short): returns its ``main(argv=None)``,
-    ``print_summary(run(out, short[, long]))``, and calls it when ``module`` (the script's
-    ``__name__``) is ``"__main__"``."""
+    ``print_summary(run(out, short[, long]))``."""
 
     def main(argv=None) -> None:
         parser = argparse.ArgumentParser(description=doc.splitlines()[0])
@@ -351,6 +361,4 @@ def script(module: str, run, print_summary, doc: str, short_help: str = "shorter
         extra = {"long": args.long} if long_help is not None else {}
         print_summary(run(args.out, args.short, **extra))
 
-    if module == "__main__":
-        main()
     return main

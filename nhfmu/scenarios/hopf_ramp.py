@@ -12,14 +12,12 @@ the work of the load change, -integral X dF.
 
     python cosim/hopf_ramp.py [--out DIR] [--short]
 """
+
 from __future__ import annotations
 
 import numpy as np
 
-try:
-    from . import common
-except ImportError:  # run as a script
-    import common
+from . import common
 
 OUTPUTS = ["theta[1]", "theta[2]", "omega[1]", "omega[2]", "X", "E_kin", "E_pot", "E_diss", "W_in"]
 
@@ -27,23 +25,23 @@ OUTPUTS = ["theta[1]", "theta[2]", "omega[1]", "omega[2]", "X", "E_kin", "E_pot"
 def ramp_run(fmu, params, F_cr, rate, F_start, F_end, step=0.02, tread=0.5, progress=True) -> dict:
     """F(t) = F_start + rate t (updated every ``tread`` seconds) up to F_end; outputs every step."""
     stop = (F_end - F_start) / rate
-    slave = common.Slave(fmu, common.fmu_start_values(params.replace(F=F_start), **common.KICK), name="ramp")
-    vrs = slave.vrs(OUTPUTS)
-    vr_F = slave.vr["F"]
+    slave = common.instance(
+        fmu, common.fmu_start_values(params.replace(F=F_start), **common.KICK), name="ramp"
+    )
     n = int(round(stop / step))
     every = max(1, int(round(tread / step)))
     rows = np.empty((n + 1, len(OUTPUTS)))
     F = np.empty(n + 1)
-    rows[0] = slave.get(vrs)
+    rows[0] = slave.get(OUTPUTS)
     F[0] = F_start
     bar = common.progress_bar(stop, "Hopf ramp", progress)
     try:
         for k in range(n):
             if k % every == 0 and k:
                 F_now = F_start + rate * k * step
-                slave.fmu.setReal([vr_F], [F_now])
+                slave.set({"F": F_now})
             slave.step(step)
-            rows[k + 1] = slave.get(vrs)
+            rows[k + 1] = slave.get(OUTPUTS)
             F[k + 1] = F_start + rate * (k // every) * every * step
             if (k + 1) % 50 == 0:
                 bar.update(50 * step)
@@ -56,8 +54,10 @@ def ramp_run(fmu, params, F_cr, rate, F_start, F_end, step=0.02, tread=0.5, prog
     return res
 
 
-def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, plots: bool = True) -> dict:
-    from nhfmu.hopf import hopf_point
+def run(
+    out=None, short: bool = False, fmu_dir=None, progress: bool = True, plots: bool = True
+) -> dict:
+    from ..analysis.hopf import hopf_point
 
     out = common.out_dir(out)
     params = common.headline_params()
@@ -77,38 +77,73 @@ def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, plot
     slope, intercept = np.polyfit(np.log(dF[window]), np.log(amp[window]), 1)
     near = window & (dF < 0.4 * (F_end - F_cr))
     ratio = amp[near] / predicted[near]
-    load_work = -np.concatenate([[0.0], np.cumsum(res["X"][:-1] * np.diff(res["F"]))])  # change of -F X at fixed X
+    load_work = -np.concatenate(
+        [[0.0], np.cumsum(res["X"][:-1] * np.diff(res["F"]))]
+    )  # change of -F X at fixed X
     led = common.ledger(res, extra_work=load_work)
     summary = {
-        "F_cr": F_cr, "lyapunov": hopf.lyapunov, "crossing_speed": hopf.crossing_speed, "omega0": hopf.omega,
-        "rate": rate, "exponent": float(slope), "fit_range": [float(dF[window].min()), float(dF[window].max())],
+        "F_cr": F_cr,
+        "lyapunov": hopf.lyapunov,
+        "crossing_speed": hopf.crossing_speed,
+        "omega0": hopf.omega,
+        "rate": rate,
+        "exponent": float(slope),
+        "fit_range": [float(dF[window].min()), float(dF[window].max())],
         "amplitude_over_prediction_near": [float(ratio.min()), float(ratio.max())],
-        "ledger_closure": led["closure"], "n_cycles_fitted": int(window.sum()),
+        "ledger_closure": led["closure"],
+        "n_cycles_fitted": int(window.sum()),
     }
     common.write_outputs(out / "hopf_ramp.csv", res, OUTPUTS, lead=("time", "F"), every=5)
-    common.write_csv(out / "hopf_ramp_cycles.csv", {"time": tm, "F": Fm, "amplitude_theta1": amp,
-                                                    "normal_form_theta1": predicted})
+    common.write_csv(
+        out / "hopf_ramp_cycles.csv",
+        {"time": tm, "F": Fm, "amplitude_theta1": amp, "normal_form_theta1": predicted},
+    )
     figures = []
     if plots:
         fig, axes = common.figure(1, 3, figsize=(17, 5))
         ax = axes[0]
-        ax.plot(res["F"], res["theta[1]"], lw=0.4, color="tab:blue", label=r"$\theta_1$ during the ramp")
+        ax.plot(
+            res["F"], res["theta[1]"], lw=0.4, color="tab:blue", label=r"$\theta_1$ during the ramp"
+        )
         ax.plot(Fm, amp, "o", ms=3, color="k", label="measured amplitude per cycle")
         Fg = np.linspace(F_cr, F_end, 200)
-        ax.plot(Fg, [hopf.cycle_amplitude(F)[0] for F in Fg], "r--", label=r"normal form $2|q_1||z|$")
+        ax.plot(
+            Fg, [hopf.cycle_amplitude(F)[0] for F in Fg], "r--", label=r"normal form $2|q_1||z|$"
+        )
         ax.axvline(F_cr, color="0.5", ls=":", label=f"F_cr = {F_cr:.4f} N")
-        common.decorate(ax, "dead load F [N]", r"$\theta_1$ [rad]",
-                        f"ramp dF/dt = {rate:g} N/s through the Hopf point", dict(fontsize=8))
+        common.decorate(
+            ax,
+            "dead load F [N]",
+            r"$\theta_1$ [rad]",
+            f"ramp dF/dt = {rate:g} N/s through the Hopf point",
+            dict(fontsize=8),
+        )
         ax = axes[1]
         ok = dF > 0
         ax.loglog(dF[ok], amp[ok], "o", ms=3, color="k", label="measured")
         ax.loglog(dF[ok], predicted[ok], "r--", label=f"normal form (l1 = {hopf.lyapunov:.4f})")
-        ax.loglog(dF[window], np.exp(intercept) * dF[window] ** slope, "b-", lw=2,
-                  label=f"fit: exponent {slope:.3f}")
-        common.decorate(ax, r"$F - F_{cr}$ [N]", r"amplitude of $\theta_1$ [rad]",
-                        r"amplitude $\propto (F - F_{cr})^{1/2}$", dict(fontsize=8))
-        common.plot_ledger(axes[2], t, res, "energy ledger (ramped load)", extra_work=load_work,
-                           extra_label=r"load change $-\int X\,dF$")
+        ax.loglog(
+            dF[window],
+            np.exp(intercept) * dF[window] ** slope,
+            "b-",
+            lw=2,
+            label=f"fit: exponent {slope:.3f}",
+        )
+        common.decorate(
+            ax,
+            r"$F - F_{cr}$ [N]",
+            r"amplitude of $\theta_1$ [rad]",
+            r"amplitude $\propto (F - F_{cr})^{1/2}$",
+            dict(fontsize=8),
+        )
+        common.plot_ledger(
+            axes[2],
+            t,
+            res,
+            "energy ledger (ramped load)",
+            extra_work=load_work,
+            extra_label=r"load change $-\int X\,dF$",
+        )
         figures.append(common.save(fig, out / "hopf_ramp.png", grid=axes, which="both"))
     summary["figures"] = [str(f) for f in figures]
     summary["res"] = res
@@ -116,17 +151,22 @@ def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, plot
 
 
 def print_summary(s: dict) -> None:
-    common.report("Hopf onset by a slow ramp of F", {
-        "F_cr [N], omega0 [rad/s]": f"{s['F_cr']:.6f}, {s['omega0']:.6f}",
-        "l1, dRe(lambda)/dF": f"{s['lyapunov']:.6g}, {s['crossing_speed']:.6g}",
-        "ramp rate [N/s]": s["rate"],
-        "fitted exponent of F - F_cr": s["exponent"],
-        "fit range of F - F_cr [N]": f"{s['fit_range'][0]:.3f} .. {s['fit_range'][1]:.3f} "
-                                     f"({s['n_cycles_fitted']} cycles)",
-        "measured / normal form (near F_cr)": "{:.4f} .. {:.4f}".format(*s["amplitude_over_prediction_near"]),
-        "energy ledger closure (with -int X dF)": s["ledger_closure"],
-    })
+    common.report(
+        "Hopf onset by a slow ramp of F",
+        {
+            "F_cr [N], omega0 [rad/s]": f"{s['F_cr']:.6f}, {s['omega0']:.6f}",
+            "l1, dRe(lambda)/dF": f"{s['lyapunov']:.6g}, {s['crossing_speed']:.6g}",
+            "ramp rate [N/s]": s["rate"],
+            "fitted exponent of F - F_cr": s["exponent"],
+            "fit range of F - F_cr [N]": f"{s['fit_range'][0]:.3f} .. {s['fit_range'][1]:.3f} "
+            f"({s['n_cycles_fitted']} cycles)",
+            "measured / normal form (near F_cr)": "{:.4f} .. {:.4f}".format(
+                *s["amplitude_over_prediction_near"]
+            ),
+            "energy ledger closure (with -int X dF)": s["ledger_closure"],
+        },
+    )
     common.report_figures(s)
 
 
-main = common.script(__name__, run, print_summary, __doc__, short_help="faster ramp (as the tests)")
+main = common.script(run, print_summary, __doc__, short_help="faster ramp (as the tests)")

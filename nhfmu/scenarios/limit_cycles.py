@@ -9,17 +9,28 @@ critical load, and the energy ledger closes.
 
     python cosim/limit_cycles.py [--out DIR] [--short]
 """
+
 from __future__ import annotations
 
 import numpy as np
 
-try:
-    from . import common
-except ImportError:  # run as a script
-    import common
+from . import common
 
-OUTPUTS = ["theta[1]", "theta[2]", "omega[1]", "omega[2]", "X", "Xdot", "p", "xL", "yL",
-           "E_kin", "E_pot", "E_diss", "W_in"]
+OUTPUTS = [
+    "theta[1]",
+    "theta[2]",
+    "omega[1]",
+    "omega[2]",
+    "X",
+    "Xdot",
+    "p",
+    "xL",
+    "yL",
+    "E_kin",
+    "E_pot",
+    "E_diss",
+    "W_in",
+]
 CONSTRAINTS = ("skate", "violin")
 LABEL = {"skate": "'skate'", "violin": "'violin bow'"}
 
@@ -40,16 +51,26 @@ def run_case(constraint: str, stop_time: float, fmu_dir=None, progress: bool = T
     """One constraint through the FMU; the run and its measured cycle."""
     params, F_cr = headline(constraint)
     fmu = common.ensure_fmu("column", 2, fmu_dir)
-    res = common.simulate(fmu, stop_time, common.fmu_start_values(params, **common.KICK), OUTPUTS,
-                          desc=f"limit cycle, {constraint}", progress=progress)
+    res = common.simulate(
+        fmu,
+        stop_time,
+        common.fmu_start_values(params, **common.KICK),
+        OUTPUTS,
+        desc=f"limit cycle, {constraint}",
+        progress=progress,
+    )
     t = res["time"]
     states = np.column_stack([res[n] for n in OUTPUTS[:4]])
     rm = common.return_map(t, states, res["omega[1]"], last=5)
     v = common.mean_velocities(t, res["X"], rm["times"])
     tail = t >= rm["times"][-2]
     return {
-        "params": params, "F_cr": F_cr, "res": res, "return_map": rm,
-        "period": rm["period"], "return_residual": rm["residual"],
+        "params": params,
+        "F_cr": F_cr,
+        "res": res,
+        "return_map": rm,
+        "period": rm["period"],
+        "return_residual": rm["residual"],
         **common.velocity_figures(v[-5:]),
         "mean_velocities": v,
         "amplitudes": 0.5 * np.ptp(states[tail], axis=0),
@@ -59,7 +80,7 @@ def run_case(constraint: str, stop_time: float, fmu_dir=None, progress: bool = T
 
 
 def plot(cases: dict, out) -> list:
-    fig, axes = common.figure(2, 4, figsize=(17, 7.5))
+    fig, axes = common.figure(len(cases), 4, figsize=(17, 3.75 * len(cases)), squeeze=False)
     for row, (constraint, c) in enumerate(cases.items()):
         res, t, rm = c["res"], c["res"]["time"], c["return_map"]
         cycle = t >= rm["times"][-2]
@@ -67,31 +88,78 @@ def plot(cases: dict, out) -> list:
         ax.plot(t, res["X"], color=common.COLORS[constraint], lw=1.2, label=r"block $\chi = X/L$")
         t1 = rm["times"][-6]
         X1 = np.interp(t1, t, res["X"])
-        ax.plot(t, X1 + c["mean_velocity"] * (t - t1), "k--", lw=0.9,
-                label=f"mean velocity {c['mean_velocity']:.5f} m/s")
-        common.decorate(ax, "time t [s]", r"block position $X$ [m]",
-                        f"{LABEL[constraint]}: F = 1.1 F_cr = {c['params'].F:.4f} N", dict(fontsize=8))
+        ax.plot(
+            t,
+            X1 + c["mean_velocity"] * (t - t1),
+            "k--",
+            lw=0.9,
+            label=f"mean velocity {c['mean_velocity']:.5f} m/s",
+        )
+        common.decorate(
+            ax,
+            "time t [s]",
+            r"block position $X$ [m]",
+            f"{LABEL[constraint]}: F = 1.1 F_cr = {c['params'].F:.4f} N",
+            dict(fontsize=8),
+        )
         for j in (0, 1):
             ax = axes[row, 1 + j]
-            ax.plot(res[f"theta[{j + 1}]"], res[f"omega[{j + 1}]"], color="0.7", lw=0.5, label="transient")
-            ax.plot(res[f"theta[{j + 1}]"][cycle], res[f"omega[{j + 1}]"][cycle], color="navy", lw=2,
-                    label=f"limit cycle (period {c['period']:.4f} s)")
-            ax.plot(rm["points"][-1, j], rm["points"][-1, 2 + j], "o", color="tab:orange", ms=5,
-                    label=r"return-map point ($\dot\theta_1 = 0$)")
-            common.decorate(ax, rf"$\theta_{j + 1}$ [rad]", rf"$\dot\theta_{j + 1}$ [rad/s]",
-                            rf"phase portrait of bar {j + 1}", dict(fontsize=7, loc="best", framealpha=0.6))
+            ax.plot(
+                res[f"theta[{j + 1}]"],
+                res[f"omega[{j + 1}]"],
+                color="0.7",
+                lw=0.5,
+                label="transient",
+            )
+            ax.plot(
+                res[f"theta[{j + 1}]"][cycle],
+                res[f"omega[{j + 1}]"][cycle],
+                color="navy",
+                lw=2,
+                label=f"limit cycle (period {c['period']:.4f} s)",
+            )
+            ax.plot(
+                rm["points"][-1, j],
+                rm["points"][-1, 2 + j],
+                "o",
+                color="tab:orange",
+                ms=5,
+                label=r"return-map point ($\dot\theta_1 = 0$)",
+            )
+            common.decorate(
+                ax,
+                rf"$\theta_{j + 1}$ [rad]",
+                rf"$\dot\theta_{j + 1}$ [rad/s]",
+                rf"phase portrait of bar {j + 1}",
+                dict(fontsize=7, loc="best", framealpha=0.6),
+            )
         ax = axes[row, 3]
         window = t >= rm["times"][-4]
         ax.plot(res["xL"][window], res["yL"][window], color=common.COLORS[constraint], lw=1.2)
-        common.decorate(ax, r"tip $x_L$ [m]", r"tip $y_L$ [m]", "trajectory of the tip (last 3 periods)")
-    return [common.save(fig, out / "limit_cycles.png", grid=axes[:len(cases)].flat),
-            common.ledger_figure(out / "limit_cycles_energy.png",
-                                 [(c["res"]["time"], c["res"], f"energy ledger, {LABEL[constraint]}")
-                                  for constraint, c in cases.items()], figsize=(13, 4.5), ncols=2)]
+        common.decorate(
+            ax, r"tip $x_L$ [m]", r"tip $y_L$ [m]", "trajectory of the tip (last 3 periods)"
+        )
+    return [
+        common.save(fig, out / "limit_cycles.png", grid=axes.flat),
+        common.ledger_figure(
+            out / "limit_cycles_energy.png",
+            [
+                (c["res"]["time"], c["res"], f"energy ledger, {LABEL[constraint]}")
+                for constraint, c in cases.items()
+            ],
+            figsize=(6.5 * len(cases), 4.5),
+        ),
+    ]
 
 
-def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, constraints=CONSTRAINTS,
-        plots: bool = True) -> dict:
+def run(
+    out=None,
+    short: bool = False,
+    fmu_dir=None,
+    progress: bool = True,
+    constraints=CONSTRAINTS,
+    plots: bool = True,
+) -> dict:
     out = common.out_dir(out)
     stop = 200.0 if short else 300.0
     cases = {c: run_case(c, stop, fmu_dir, progress) for c in constraints}
@@ -101,17 +169,22 @@ def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, cons
     summary = {}
     for constraint, c in cases.items():
         summary[constraint] = {
-            "F_cr": c["F_cr"], "F": c["params"].F, "period": c["period"],
-            "return_residual": c["return_residual"], "mean_velocity": c["mean_velocity"],
+            "F_cr": c["F_cr"],
+            "F": c["params"].F,
+            "period": c["period"],
+            "return_residual": c["return_residual"],
+            "mean_velocity": c["mean_velocity"],
             "mean_velocity_spread": c["mean_velocity_spread"],
-            "amplitudes": [float(a) for a in c["amplitudes"]], "ledger_closure": c["ledger"]["closure"],
+            "amplitudes": [float(a) for a in c["amplitudes"]],
+            "ledger_closure": c["ledger"]["closure"],
             "tip_speed_ratio": c["tip_speed_ratio"],
         }
     if len(cases) == 2:
         s, v = summary["skate"], summary["violin"]
         summary["same_critical_load"] = abs(s["F_cr"] - v["F_cr"]) / s["F_cr"]
-        summary["cycle_difference"] = float(np.max(np.abs(np.subtract(s["amplitudes"], v["amplitudes"])))
-                                            / np.max(s["amplitudes"]))
+        summary["cycle_difference"] = float(
+            np.max(np.abs(np.subtract(s["amplitudes"], v["amplitudes"]))) / np.max(s["amplitudes"])
+        )
     summary["figures"] = [str(p) for p in figures]
     summary["cases"] = cases
     return summary
@@ -122,21 +195,29 @@ def print_summary(summary: dict) -> None:
         if constraint not in summary:
             continue
         s = summary[constraint]
-        common.report(f"limit cycle, {LABEL[constraint]} (F = {s['F']:.6f} N = 1.1 x {s['F_cr']:.6f} N)", {
-            "period [s]": s["period"],
-            "return-map residual (last 5 returns)": s["return_residual"],
-            "mean block velocity [m/s]": s["mean_velocity"],
-            "its relative spread (last 5 periods)": s["mean_velocity_spread"],
-            "half peak-to-peak theta1, theta2 [rad]": ", ".join(f"{a:.4f}" for a in s["amplitudes"][:2]),
-            "tip speed min / max (corners: ~0)": s["tip_speed_ratio"],
-            "energy ledger closure": s["ledger_closure"],
-        })
+        common.report(
+            f"limit cycle, {LABEL[constraint]} (F = {s['F']:.6f} N = 1.1 x {s['F_cr']:.6f} N)",
+            {
+                "period [s]": s["period"],
+                "return-map residual (last 5 returns)": s["return_residual"],
+                "mean block velocity [m/s]": s["mean_velocity"],
+                "its relative spread (last 5 periods)": s["mean_velocity_spread"],
+                "half peak-to-peak theta1, theta2 [rad]": ", ".join(
+                    f"{a:.4f}" for a in s["amplitudes"][:2]
+                ),
+                "tip speed min / max (corners: ~0)": s["tip_speed_ratio"],
+                "energy ledger closure": s["ledger_closure"],
+            },
+        )
     if "cycle_difference" in summary:
-        common.report("skate vs violin bow", {
-            "relative difference of F_cr": summary["same_critical_load"],
-            "relative difference of the cycles' amplitudes": summary["cycle_difference"],
-        })
+        common.report(
+            "skate vs violin bow",
+            {
+                "relative difference of F_cr": summary["same_critical_load"],
+                "relative difference of the cycles' amplitudes": summary["cycle_difference"],
+            },
+        )
     common.report_figures(summary)
 
 
-main = common.script(__name__, run, print_summary, __doc__)
+main = common.script(run, print_summary, __doc__)

@@ -16,20 +16,40 @@ of each column closes (for the driven ones the input work is the actuators').
 
     python cosim/locomotion.py [--out DIR] [--short]
 """
+
 from __future__ import annotations
 
 import numpy as np
 
-try:
-    from . import common
-except ImportError:  # run as a script
-    import common
+from . import common
 
-FREE_OUT = ["theta[1]", "theta[2]", "omega[1]", "omega[2]", "X", "Xdot", "p", "E_kin", "E_pot", "E_diss", "W_in"]
+FREE_OUT = [
+    "theta[1]",
+    "theta[2]",
+    "omega[1]",
+    "omega[2]",
+    "X",
+    "Xdot",
+    "p",
+    "E_kin",
+    "E_pot",
+    "E_diss",
+    "W_in",
+]
 DRIVEN_OUT = ["X", "Xdot", "p", "torque[1]", "torque[2]", "E_kin", "E_pot", "E_diss", "W_in"]
 #: driven column B: other masses, stiffnesses, damping, block mass, and a dead load that opposes the motion
-OTHER = {"m[1]": 2.0, "m[2]": 1.0, "ML": 5.0, "IrL": 1.0, "MX": 3.0, "k[1]": 10.0, "k[2]": 4.0, "ci": 0.3,
-         "ce": 0.2, "F": -100.0}
+OTHER = {
+    "m[1]": 2.0,
+    "m[2]": 1.0,
+    "ML": 5.0,
+    "IrL": 1.0,
+    "MX": 3.0,
+    "k[1]": 10.0,
+    "k[2]": 4.0,
+    "ci": 0.3,
+    "ce": 0.2,
+    "F": -100.0,
+}
 
 
 def cases():
@@ -42,26 +62,27 @@ def couple(stop: float, step: float, fmu_dir=None, progress: bool = True) -> dic
     free_params, driven_params = cases()
     free_fmu = common.ensure_fmu("column", 2, fmu_dir)
     driven_fmu = common.ensure_fmu("driven", 2, fmu_dir)
-    free = common.Slave(free_fmu, common.fmu_start_values(free_params, **common.KICK), name="free")
-    driven = {name: common.Slave(driven_fmu, common.fmu_start_values(p), name=name)
-              for name, p in driven_params.items()}
-    out_vrs = free.vrs(FREE_OUT)
-    couple_out = free.vrs(["theta[1]", "theta[2]", "omega[1]", "omega[2]"])
+    free = common.instance(
+        free_fmu, common.fmu_start_values(free_params, **common.KICK), name="free"
+    )
+    driven = {
+        name: common.instance(driven_fmu, common.fmu_start_values(p), name=name)
+        for name, p in driven_params.items()
+    }
+    couple_out = ["theta[1]", "theta[2]", "omega[1]", "omega[2]"]
     in_names = ["theta_in[1]", "theta_in[2]", "omega_in[1]", "omega_in[2]"]
     n = int(round(stop / step))
     rows = {"free": np.empty((n + 1, len(FREE_OUT)))}
     rows.update({name: np.empty((n + 1, len(DRIVEN_OUT))) for name in driven})
-    d_vrs = {name: s.vrs(DRIVEN_OUT) for name, s in driven.items()}
-    d_in = {name: s.vrs(in_names) for name, s in driven.items()}
     bar = common.progress_bar(stop, "free + 2 driven FMUs", progress)
     try:
         for k in range(n + 1):
-            y = free.get(out_vrs)
+            y = free.get(FREE_OUT)
             rows["free"][k] = y
             u = free.get(couple_out)
             for name, s in driven.items():  # the connection theta -> theta_in, omega -> omega_in
-                s.fmu.setReal(d_in[name], u)
-                rows[name][k] = s.get(d_vrs[name])
+                s.set(dict(zip(in_names, u, strict=False)))
+                rows[name][k] = s.get(DRIVEN_OUT)
             if k == n:
                 break
             free.step(step)
@@ -81,7 +102,9 @@ def couple(stop: float, step: float, fmu_dir=None, progress: bool = True) -> dic
     return {"res": res, "free_params": free_params, "driven_params": driven_params}
 
 
-def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, plots: bool = True) -> dict:
+def run(
+    out=None, short: bool = False, fmu_dir=None, progress: bool = True, plots: bool = True
+) -> dict:
     out = common.out_dir(out)
     stop = 100.0 if short else 300.0
     step = 0.02
@@ -103,17 +126,23 @@ def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, plot
             **common.velocity_figures(v),
             "p_mean_cycle": float(np.mean(r["p"][cyc])),
             "p_difference": float(np.max(np.abs(r["p"][cyc] - free["p"][cyc]))),
-            "torque_max": float(np.max(np.abs(np.column_stack([r["torque[1]"], r["torque[2]"]])[cyc]))),
+            "torque_max": float(
+                np.max(np.abs(np.column_stack([r["torque[1]"], r["torque[2]"]])[cyc]))
+            ),
             "ledger_closure": common.ledger(r)["closure"],
             "actuator_work": float(r["W_in"][-1]),
             "F": float(run_["driven_params"][name].F),
         }
     v_free = common.mean_velocities(t, free["X"], rm["times"])[-3:]
-    summary["free"] = {"mean_velocity": float(np.mean(v_free)), "p_mean_cycle": float(np.mean(free["p"][t >= rm["times"][-4]])),
-                       "ledger_closure": common.ledger(free)["closure"], "F": float(run_["free_params"].F)}
+    summary["free"] = {
+        "mean_velocity": float(np.mean(v_free)),
+        "p_mean_cycle": float(np.mean(free["p"][t >= rm["times"][-4]])),
+        "ledger_closure": common.ledger(free)["closure"],
+        "F": float(run_["free_params"].F),
+    }
     cols = {"time": t}
     cols.update({f"free_{c}": free[c] for c in FREE_OUT})
-    for name, tag in zip(names, ("A", "B")):
+    for name, tag in zip(names, ("A", "B"), strict=False):
         cols.update({f"driven{tag}_{c}": res[name][c] for c in DRIVEN_OUT})
     common.write_csv(out / "locomotion.csv", cols)
     figures = []
@@ -123,64 +152,121 @@ def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, plot
         ax = axes[0, 0]
         ax.plot(t, free["X"], "k", lw=2.5, label=f"free column (F = {summary['free']['F']:.2f} N)")
         for name in names:
-            ax.plot(t, res[name]["X"], "--", color=colors[name], lw=1.3,
-                    label=f"driven {name}, F = {summary[name]['F']:.0f} N "
-                          f"(max |dX| = {summary[name]['X_error']:.1e} m)")
-        common.decorate(ax, "time t [s]", "block position X [m]",
-                        r"$\chi(\tau)$: the driven columns move exactly like the free one", dict(fontsize=8))
+            ax.plot(
+                t,
+                res[name]["X"],
+                "--",
+                color=colors[name],
+                lw=1.3,
+                label=f"driven {name}, F = {summary[name]['F']:.0f} N "
+                f"(max |dX| = {summary[name]['X_error']:.1e} m)",
+            )
+        common.decorate(
+            ax,
+            "time t [s]",
+            "block position X [m]",
+            r"$\chi(\tau)$: the driven columns move exactly like the free one",
+            dict(fontsize=8),
+        )
         ax = axes[0, 1]
         for name in names:
-            ax.semilogy(t[1:], np.abs(res[name]["X"] - free["X"])[1:] + 1e-16, color=colors[name], lw=0.8,
-                        label=f"driven {name}")
-        common.decorate(ax, "time t [s]", r"$|X_{driven} - X_{free}|$ [m]",
-                        f"agreement of X (communication step {step} s; A and B coincide)", dict(fontsize=8))
+            ax.semilogy(
+                t[1:],
+                np.abs(res[name]["X"] - free["X"])[1:] + 1e-16,
+                color=colors[name],
+                lw=0.8,
+                label=f"driven {name}",
+            )
+        common.decorate(
+            ax,
+            "time t [s]",
+            r"$|X_{driven} - X_{free}|$ [m]",
+            f"agreement of X (communication step {step} s; A and B coincide)",
+            dict(fontsize=8),
+        )
         window = t >= rm["times"][-4]
         ax = axes[1, 0]
         ax.plot(t[window], free["p"][window], "k", lw=2, label="free column")
         for name in names:
-            ax.plot(t[window], res[name]["p"][window], "--", color=colors[name], lw=1.3, label=f"driven {name}")
-        common.decorate(ax, "time t [s]", "reaction p [N]",
-                        "reaction of the constraint on the limit cycle (last 3 periods)", dict(fontsize=8))
+            ax.plot(
+                t[window],
+                res[name]["p"][window],
+                "--",
+                color=colors[name],
+                lw=1.3,
+                label=f"driven {name}",
+            )
+        common.decorate(
+            ax,
+            "time t [s]",
+            "reaction p [N]",
+            "reaction of the constraint on the limit cycle (last 3 periods)",
+            dict(fontsize=8),
+        )
         ax = axes[1, 1]
         for name in names:
             for j, ls in ((1, "-"), (2, ":")):
-                ax.plot(t[window], res[name][f"torque[{j}]"][window], ls, color=colors[name], lw=1.2,
-                        label=f"driven {name}: torque[{j}]")
-        common.decorate(ax, "time t [s]", "actuator torque [N m]",
-                        "torques that impose the rotations (A needs none)", dict(fontsize=8))
+                ax.plot(
+                    t[window],
+                    res[name][f"torque[{j}]"][window],
+                    ls,
+                    color=colors[name],
+                    lw=1.2,
+                    label=f"driven {name}: torque[{j}]",
+                )
+        common.decorate(
+            ax,
+            "time t [s]",
+            "actuator torque [N m]",
+            "torques that impose the rotations (A needs none)",
+            dict(fontsize=8),
+        )
         figures.append(common.save(fig, out / "locomotion.png", grid=axes.flat))
-        figures.append(common.ledger_figure(
-            out / "locomotion_energy.png",
-            [(t, free, "energy ledger, free column")]
-            + [(t, res[name], f"energy ledger, driven {name}\n($W_{{in}}$: actuators)") for name in names],
-            figsize=(17, 4.5)))
+        figures.append(
+            common.ledger_figure(
+                out / "locomotion_energy.png",
+                [(t, free, "energy ledger, free column")]
+                + [
+                    (t, res[name], f"energy ledger, driven {name}\n($W_{{in}}$: actuators)")
+                    for name in names
+                ],
+                figsize=(17, 4.5),
+            )
+        )
     summary["figures"] = [str(f) for f in figures]
     summary["res"] = res
     return summary
 
 
 def print_summary(s: dict) -> None:
-    common.report(f"locomotion: free column -> 2 driven FMUs ({s['stop']:g} s, step {s['step']} s)", {
-        "free: return-map residual": s["free_return_residual"],
-        "free: mean velocity [m/s]": s["free"]["mean_velocity"],
-        "free: mean reaction p on the cycle [N]": s["free"]["p_mean_cycle"],
-        "free: energy ledger closure": s["free"]["ledger_closure"],
-    })
+    common.report(
+        f"locomotion: free column -> 2 driven FMUs ({s['stop']:g} s, step {s['step']} s)",
+        {
+            "free: return-map residual": s["free_return_residual"],
+            "free: mean velocity [m/s]": s["free"]["mean_velocity"],
+            "free: mean reaction p on the cycle [N]": s["free"]["p_mean_cycle"],
+            "free: energy ledger closure": s["free"]["ledger_closure"],
+        },
+    )
     for name in s:
         if not name.startswith(("A ", "B ")):
             continue
         r = s[name]
-        common.report(f"driven {name}, dead load F = {r['F']:g} N", {
-            "max |X - X_free| [m]": r["X_error"], "max |Xdot - Xdot_free| [m/s]": r["Xdot_error"],
-            "mean velocity [m/s]": r["mean_velocity"],
-            "its relative spread (last 3 periods)": r["mean_velocity_spread"],
-            "mean reaction p on the cycle [N]": r["p_mean_cycle"],
-            "max |p - p_free| on the cycle [N]": r["p_difference"],
-            "max actuator torque on the cycle [N m]": r["torque_max"],
-            "work of the actuators [J]": r["actuator_work"],
-            "energy ledger closure": r["ledger_closure"],
-        })
+        common.report(
+            f"driven {name}, dead load F = {r['F']:g} N",
+            {
+                "max |X - X_free| [m]": r["X_error"],
+                "max |Xdot - Xdot_free| [m/s]": r["Xdot_error"],
+                "mean velocity [m/s]": r["mean_velocity"],
+                "its relative spread (last 3 periods)": r["mean_velocity_spread"],
+                "mean reaction p on the cycle [N]": r["p_mean_cycle"],
+                "max |p - p_free| on the cycle [N]": r["p_difference"],
+                "max actuator torque on the cycle [N m]": r["torque_max"],
+                "work of the actuators [J]": r["actuator_work"],
+                "energy ledger closure": r["ledger_closure"],
+            },
+        )
     common.report_figures(s)
 
 
-main = common.script(__name__, run, print_summary, __doc__)
+main = common.script(run, print_summary, __doc__)

@@ -12,23 +12,32 @@
    c_i = 1.5, the paper's eigenvalue-vs-load figures) with the library's critical loads.
 
 Run:  python cosim/lqr_flutter_suppression.py [--out cosim/output] [--fmu PATH] [--alpha 0]
+(the FMU is built into fmus/ when missing or older than the sources)
 Writes summary JSON and figures to the output folder (git-ignored).
 """
+
 from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from nhfmu.control_design import (cosimulate, decay_rate, load_crossings, lqr_design, modal_table,
-                                  pair_controllability, plot_pole_paths, pole_paths)
-from nhfmu.parameters import default_parameters, from_dimensionless
-from nhfmu.stability import critical_loads, flutter_load
-from nhfmu.statespace import FmuColumn, linearize
+from ..analysis.stability import critical_loads, flutter_load
+from ..fmu.experiments import cosimulate, decay_rate
+from ..fmu.host import ColumnInstance
+from ..linear.control import (
+    load_crossings,
+    lqr_design,
+    modal_table,
+    pair_controllability,
+    pole_paths,
+)
+from ..linear.statespace import linearize
+from ..physics.parameters import default_parameters, from_dimensionless
+from . import common
 
 XI_HAT = (0.5, 15.0, 15.0, 50.0)
 
@@ -62,8 +71,55 @@ def limit_cycle(t, x, t_from):
     m, spread = best
     period = float(np.mean(times[m:] - times[:-m]))
     amplitude = (np.abs(x[t >= t_from]).max(axis=0)).tolist()
-    return {"period": period, "crossings_per_period": m, "section_return_spread": spread,
-            "max_abs_state_on_cycle": amplitude}
+    return {
+        "period": period,
+        "crossings_per_period": m,
+        "section_return_spread": spread,
+        "max_abs_state_on_cycle": amplitude,
+    }
+
+
+def plot_pole_paths(paths: dict, path, critical: dict | None = None):
+    """Real and imaginary parts of the poles against the reaction p (the paper's eigenvalue-vs-load
+    figures), one column per entry of ``paths`` ({label: PolePaths}); ``critical`` adds vertical
+    lines ({label: [(name, p), ...]}). Writes ``path`` and returns it."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(
+        2, len(paths), figsize=(5.2 * len(paths), 6.4), sharex="col", squeeze=False
+    )
+    for col, (label, pp) in enumerate(paths.items()):
+        ax_re, ax_im = axes[0, col], axes[1, col]
+        for j in range(pp.poles.shape[1]):
+            ax_re.plot(pp.reactions, pp.poles[:, j].real, lw=1.4)
+            ax_im.plot(pp.reactions, pp.poles[:, j].imag, lw=1.4)
+        for ax in (ax_re, ax_im):
+            ax.axhline(0.0, color="k", lw=0.6)
+            for name, p in (critical or {}).get(label, []):
+                if p is not None:
+                    ax.axvline(p, color="grey", ls="--", lw=0.8)
+                    if ax is ax_re:
+                        ax.annotate(
+                            f"{name}\n{p:.4f}",
+                            (p, ax_re.get_ylim()[1]),
+                            fontsize=7,
+                            ha="right",
+                            va="top",
+                            rotation=90,
+                        )
+        ax_re.set_title(label)
+        ax_re.set_ylabel("Re $\\lambda$ [1/s]")
+        ax_im.set_ylabel("Im $\\lambda$ [rad/s]")
+        ax_im.set_xlabel("reaction $p$ [N]")
+        ax_re.grid(alpha=0.3)
+        ax_im.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
 
 
 def pole_path_figure(out: Path, load_max: float = 130.0, n: int = 261):
@@ -75,8 +131,12 @@ def pole_path_figure(out: Path, load_max: float = 130.0, n: int = 261):
         cross = load_crossings(params, load_max)
         paths[label] = pp
         critical[label] = [("flutter", ref.flutter), ("divergence", ref.divergence)]
-        numbers[f"ci={ci}"] = {"flutter_library": ref.flutter, "flutter_statespace": cross.flutter_p,
-                               "divergence_library": ref.divergence, "divergence_statespace": cross.divergence_p}
+        numbers[f"ci={ci}"] = {
+            "flutter_library": ref.flutter,
+            "flutter_statespace": cross.flutter_p,
+            "divergence_library": ref.divergence,
+            "divergence_statespace": cross.divergence_p,
+        }
     path = plot_pole_paths(paths, out / "pole_paths.png", critical)
     return path, numbers
 
@@ -107,7 +167,9 @@ def time_history_figure(out: Path, closed, opened, design, h):
     fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
     for i in range(2):
         axes[i].plot(opened.x[:, i], opened.x[:, i + 2], color="tab:red", lw=0.5, label="open loop")
-        axes[i].plot(closed.x[:, i], closed.x[:, i + 2], color="tab:blue", lw=1.2, label="closed loop")
+        axes[i].plot(
+            closed.x[:, i], closed.x[:, i + 2], color="tab:blue", lw=1.2, label="closed loop"
+        )
         axes[i].set_xlabel(f"$\\theta_{i + 1}$")
         axes[i].set_ylabel(f"$\\dot\\theta_{i + 1}$")
         axes[i].grid(alpha=0.3)
@@ -115,7 +177,9 @@ def time_history_figure(out: Path, closed, opened, design, h):
     axes[2].semilogy(closed.t, closed.norm, color="tab:blue", label="|x| closed loop (FMU)")
     sigma = design.sampled_poles(h).real.max()
     anchor = closed.norm[-1] * np.exp(sigma * (closed.t - closed.t[-1]))
-    axes[2].semilogy(closed.t, anchor, "k--", lw=0.8, label=f"slowest closed-loop pole: exp({sigma:.4f} t)")
+    axes[2].semilogy(
+        closed.t, anchor, "k--", lw=0.8, label=f"slowest closed-loop pole: exp({sigma:.4f} t)"
+    )
     axes[2].set_xlabel("t [s]")
     axes[2].legend()
     axes[2].grid(alpha=0.3)
@@ -127,11 +191,15 @@ def time_history_figure(out: Path, closed, opened, design, h):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default="cosim/output")
-    ap.add_argument("--fmu", default=None, help="an existing NonholonomicColumn_N2.fmu (default: build one)")
+    ap.add_argument(
+        "--fmu", default=None, help="an existing NonholonomicColumn_N2.fmu (default: build one)"
+    )
     ap.add_argument("--h", type=float, default=0.01, help="communication step [s]")
     ap.add_argument("--t-closed", type=float, default=60.0)
     ap.add_argument("--t-open", type=float, default=300.0)
-    ap.add_argument("--alpha", type=float, default=0.0, help="prescribed degree of stability of the LQR")
+    ap.add_argument(
+        "--alpha", type=float, default=0.0, help="prescribed degree of stability of the LQR"
+    )
     ap.add_argument("--no-figures", action="store_true")
     args = ap.parse_args(argv)
     out = Path(args.out)
@@ -141,9 +209,7 @@ def main(argv=None) -> int:
     if args.fmu:
         fmu_path = Path(args.fmu)
     else:
-        from nhfmu.fmu_build import build_fmu
-
-        fmu_path = build_fmu(N=2, out=out)
+        fmu_path = common.ensure_fmu("column", 2)
     base = default_parameters()
     F_cr = flutter_load(base)
     design = lqr_design(base, load_factor=1.5, alpha=args.alpha)
@@ -151,7 +217,7 @@ def main(argv=None) -> int:
     sys_open = linearize(params)
     h = args.h
 
-    with FmuColumn(fmu_path, params, rtol=1e-10) as runner:
+    with ColumnInstance(fmu_path, params, rtol=1e-10) as runner:
         closed = cosimulate(runner, params, args.t_closed, h, K=design.K)
         opened = cosimulate(runner, params, args.t_open, h)
 
@@ -167,27 +233,54 @@ def main(argv=None) -> int:
     controllability = pair_controllability(sys_open)
 
     summary = {
-        "case": {"F": params.F, "F_over_F_cr": params.F / F_cr, "F_cr": F_cr, "ci": params.ci,
-                 "constraint": params.constraint, "h": h, "omega0": 0.01},
+        "case": {
+            "F": params.F,
+            "F_over_F_cr": params.F / F_cr,
+            "F_cr": F_cr,
+            "ci": params.ci,
+            "constraint": params.constraint,
+            "h": h,
+            "omega0": 0.01,
+        },
         "open_loop_poles": [str(complex(p)) for p in design.open_poles],
-        "lqr": {"Q": design.Q.tolist(), "R": design.R.tolist(), "alpha": design.alpha, "gains": design.gains,
-                "closed_loop_poles": [str(complex(p)) for p in design.closed_poles],
-                "closed_loop_poles_sampled_h": [str(complex(p)) for p in sampled],
-                "damping": [{"pole": str(m.pole), "wn": m.natural_frequency, "zeta": m.damping_ratio}
-                            for m in modal_table(design.closed_loop())]},
-        "controllability_torque1": {y: {"controllable": t.controllable, "observable": t.observable}
-                                    for (u, y), t in controllability.items() if u == "torque[1]"},
-        "closed_loop": {"t_end": args.t_closed, "max_abs_torque": float(np.abs(closed.u).max()),
-                        "t_of_max_torque": float(closed.t[np.argmax(np.abs(closed.u))]),
-                        "norm_start": float(closed.norm[0]), "norm_end": float(closed.norm[-1]),
-                        "max_abs_theta": np.abs(closed.x[:, :2]).max(axis=0).tolist(),
-                        "decay_rate_observed": rate, "decay_window": [t_from, t_to],
-                        "slowest_pole_real_continuous": float(design.closed_poles.real.max()),
-                        "slowest_pole_real_sampled": float(sampled.real.max()),
-                        "decay_rate_relative_error_vs_sampled": abs(rate / sampled.real.max() - 1)},
-        "open_loop": {"t_end": args.t_open, "max_abs_state": np.abs(opened.x).max(axis=0).tolist(),
-                      "limit_cycle": cycle, "mean_block_speed_second_half":
-                      float((opened.X[-1] - opened.X[len(opened.X) // 2]) / (args.t_open / 2))},
+        "lqr": {
+            "Q": design.Q.tolist(),
+            "R": design.R.tolist(),
+            "alpha": design.alpha,
+            "gains": design.gains,
+            "closed_loop_poles": [str(complex(p)) for p in design.closed_poles],
+            "closed_loop_poles_sampled_h": [str(complex(p)) for p in sampled],
+            "damping": [
+                {"pole": str(m.pole), "wn": m.natural_frequency, "zeta": m.damping_ratio}
+                for m in modal_table(design.closed_loop())
+            ],
+        },
+        "controllability_torque1": {
+            y: {"controllable": t.controllable, "observable": t.observable}
+            for (u, y), t in controllability.items()
+            if u == "torque[1]"
+        },
+        "closed_loop": {
+            "t_end": args.t_closed,
+            "max_abs_torque": float(np.abs(closed.u).max()),
+            "t_of_max_torque": float(closed.t[np.argmax(np.abs(closed.u))]),
+            "norm_start": float(closed.norm[0]),
+            "norm_end": float(closed.norm[-1]),
+            "max_abs_theta": np.abs(closed.x[:, :2]).max(axis=0).tolist(),
+            "decay_rate_observed": rate,
+            "decay_window": [t_from, t_to],
+            "slowest_pole_real_continuous": float(design.closed_poles.real.max()),
+            "slowest_pole_real_sampled": float(sampled.real.max()),
+            "decay_rate_relative_error_vs_sampled": abs(rate / sampled.real.max() - 1),
+        },
+        "open_loop": {
+            "t_end": args.t_open,
+            "max_abs_state": np.abs(opened.x).max(axis=0).tolist(),
+            "limit_cycle": cycle,
+            "mean_block_speed_second_half": float(
+                (opened.X[-1] - opened.X[len(opened.X) // 2]) / (args.t_open / 2)
+            ),
+        },
     }
     if not args.no_figures:
         path, numbers = pole_path_figure(out)
@@ -197,26 +290,36 @@ def main(argv=None) -> int:
     (out / "lqr_summary.json").write_text(json.dumps(summary, indent=1) + "\n")
 
     c = summary["closed_loop"]
-    print(f"F = {params.F:.6f} N = 1.5 F_cr (F_cr = {F_cr:.6f}); open-loop poles {np.round(design.open_poles, 5)}")
-    print(f"LQR gains {({k: round(v, 4) for k, v in design.gains.items()})}")
-    print(f"closed-loop poles {np.round(design.closed_poles, 5)} (sampled at h = {h}: {np.round(sampled, 5)})")
-    print(f"closed loop on the FMU: |x| {c['norm_start']:.3g} -> {c['norm_end']:.3g} in {args.t_closed:g} s, "
-          f"largest torque {c['max_abs_torque']:.4f} N m at t = {c['t_of_max_torque']:.2f} s")
-    print(f"decay rate observed {rate:.6f} 1/s over [{t_from:.1f}, {t_to:.1f}] s vs slowest closed-loop pole "
-          f"{design.closed_poles.real.max():.6f} (sampled {sampled.real.max():.6f}; "
-          f"relative difference {c['decay_rate_relative_error_vs_sampled']:.2e})")
+    print(
+        f"F = {params.F:.6f} N = 1.5 F_cr (F_cr = {F_cr:.6f}); open-loop poles {np.round(design.open_poles, 5)}"
+    )
+    print(f"LQR gains { ({k: round(v, 4) for k, v in design.gains.items()}) }")
+    print(
+        f"closed-loop poles {np.round(design.closed_poles, 5)} (sampled at h = {h}: {np.round(sampled, 5)})"
+    )
+    print(
+        f"closed loop on the FMU: |x| {c['norm_start']:.3g} -> {c['norm_end']:.3g} in {args.t_closed:g} s, "
+        f"largest torque {c['max_abs_torque']:.4f} N m at t = {c['t_of_max_torque']:.2f} s"
+    )
+    print(
+        f"decay rate observed {rate:.6f} 1/s over [{t_from:.1f}, {t_to:.1f}] s vs slowest closed-loop pole "
+        f"{design.closed_poles.real.max():.6f} (sampled {sampled.real.max():.6f}; "
+        f"relative difference {c['decay_rate_relative_error_vs_sampled']:.2e})"
+    )
     if cycle:
-        print(f"open loop: limit cycle, period {cycle['period']:.4f} s, section spread "
-              f"{cycle['section_return_spread']:.2e}, max |theta| {np.round(cycle['max_abs_state_on_cycle'][:2], 4)}")
+        print(
+            f"open loop: limit cycle, period {cycle['period']:.4f} s, section spread "
+            f"{cycle['section_return_spread']:.2e}, max |theta| {np.round(cycle['max_abs_state_on_cycle'][:2], 4)}"
+        )
     else:
         print("open loop: no limit cycle detected")
     if "pole_paths" in summary:
         for key, v in summary["pole_paths"].items():
-            print(f"pole paths {key}: flutter {v['flutter_statespace']:.8f} (library {v['flutter_library']:.8f}), "
-                  f"divergence {v['divergence_statespace']:.8f} (library {v['divergence_library']:.8f})")
-    print(f"written to {out}/ (lqr_summary.json{'' if args.no_figures else ', pole_paths.png, lqr_*.png'})")
+            print(
+                f"pole paths {key}: flutter {v['flutter_statespace']:.8f} (library {v['flutter_library']:.8f}), "
+                f"divergence {v['divergence_statespace']:.8f} (library {v['divergence_library']:.8f})"
+            )
+    print(
+        f"written to {out}/ (lqr_summary.json{'' if args.no_figures else ', pole_paths.png, lqr_*.png'})"
+    )
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

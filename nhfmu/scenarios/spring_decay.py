@@ -11,36 +11,46 @@ energy ledger closes.
 
     python cosim/spring_decay.py [--out DIR] [--short]
 """
+
 from __future__ import annotations
 
 import numpy as np
 
-try:
-    from . import common
-except ImportError:  # run as a script
-    import common
+from . import common
 
 N = 3
-OUTPUTS = [f"theta[{i}]" for i in range(1, N + 1)] + [f"omega[{i}]" for i in range(1, N + 1)] + [
-    "X", "p", "xL", "yL", "E_kin", "E_pot", "E_diss", "W_in"]
+OUTPUTS = (
+    [f"theta[{i}]" for i in range(1, N + 1)]
+    + [f"omega[{i}]" for i in range(1, N + 1)]
+    + ["X", "p", "xL", "yL", "E_kin", "E_pot", "E_diss", "W_in"]
+)
 
 
 def case():
-    from nhfmu.parameters import from_dimensionless
+    from ..physics.parameters import from_dimensionless
 
-    return from_dimensionless([0.5, 1, 0, 10], c=[0, 0, 0.2, 0], N=N, loading="spring", K=40, Delta=0.2)
+    return from_dimensionless(
+        [0.5, 1, 0, 10], c=[0, 0, 0.2, 0], N=N, loading="spring", K=40, Delta=0.2
+    )
 
 
-def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, plots: bool = True) -> dict:
-    from nhfmu.stability import critical_loads
+def run(
+    out=None, short: bool = False, fmu_dir=None, progress: bool = True, plots: bool = True
+) -> dict:
+    from ..analysis.stability import critical_loads
 
     out = common.out_dir(out)
     params = case()
     loads = critical_loads(params, divergence=False)
     stop = 90.0 if short else 120.0
-    res = common.simulate(common.ensure_fmu("column", N, fmu_dir), stop,
-                          common.fmu_start_values(params, theta_start=[1e-7] * N, omega_start=[0.0] * N),
-                          OUTPUTS, desc="spring loading, N = 3", progress=progress)
+    res = common.simulate(
+        common.ensure_fmu("column", N, fmu_dir),
+        stop,
+        common.fmu_start_values(params, theta_start=[1e-7] * N, omega_start=[0.0] * N),
+        OUTPUTS,
+        desc="spring loading, N = 3",
+        progress=progress,
+    )
     t = res["time"]
     spring = params.K * (params.Delta - res["X"])
     theta = np.column_stack([res[f"theta[{i}]"] for i in range(1, N + 1)])
@@ -51,11 +61,16 @@ def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, plot
     late = t >= t[-1] - 10.0
     led = common.ledger(res)
     summary = {
-        "flutter_load": float(loads.flutter), "initial_spring_force": float(spring[0]),
-        "final_spring_force": float(spring[-1]), "time_spring_below_flutter": t_relieved,
+        "flutter_load": float(loads.flutter),
+        "initial_spring_force": float(spring[0]),
+        "final_spring_force": float(spring[-1]),
+        "time_spring_below_flutter": t_relieved,
         "spring_above_after_peak": float(np.max(spring[i_peak:]) / loads.flutter),
-        "growth": float(size[i_peak] / 1e-7), "peak_rotation": float(size[i_peak]), "t_peak": float(t[i_peak]),
-        "late_rotation": float(size[late].max()), "decay": float(size[late].max() / size[i_peak]),
+        "growth": float(size[i_peak] / 1e-7),
+        "peak_rotation": float(size[i_peak]),
+        "t_peak": float(t[i_peak]),
+        "late_rotation": float(size[late].max()),
+        "decay": float(size[late].max() / size[i_peak]),
         "ledger_closure": led["closure"],
     }
     common.write_outputs(out / "spring_decay.csv", res, OUTPUTS, spring_force=spring)
@@ -65,21 +80,34 @@ def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, plot
         ax = axes[0, 0]
         for i in range(1, N + 1):
             ax.plot(t, res[f"theta[{i}]"], lw=1, label=rf"$\theta_{i}$")
-        common.decorate(ax, "time t [s]", r"rotation $\theta_i$ [rad]",
-                        r"bar rotations ($\theta_i(0) = 10^{-7}$): growth, then decay", {})
+        common.decorate(
+            ax,
+            "time t [s]",
+            r"rotation $\theta_i$ [rad]",
+            r"bar rotations ($\theta_i(0) = 10^{-7}$): growth, then decay",
+            {},
+        )
         ax = axes[0, 1]
         ax.plot(t, res["X"], "k", lw=1.2, label=r"block $\chi = X/L$")
         common.decorate(ax, "time t [s]", "block position X [m]")
         ax2 = ax.twinx()
         ax2.plot(t, spring, color="tab:red", lw=1, label=r"spring force $K(\Delta - X)$")
-        ax2.axhline(loads.flutter, color="tab:red", ls="--", lw=1, label=f"flutter load {loads.flutter:.4f} N")
+        ax2.axhline(
+            loads.flutter,
+            color="tab:red",
+            ls="--",
+            lw=1,
+            label=f"flutter load {loads.flutter:.4f} N",
+        )
         ax2.set_ylabel("spring force [N]", color="tab:red")
         common.twin_legend(ax, ax2, loc="center right", fontsize=8)
         ax.set_title("the block moves and relieves the spring")
         ax = axes[1, 0]
         active = size > 1e-3 * size[i_peak]
         ax.plot(res["xL"][active], res["yL"][active], color="tab:blue", lw=0.8)
-        common.decorate(ax, r"tip $x_L$ [m]", r"tip $y_L$ [m]", "trajectory of the skate (tip): sharp corners")
+        common.decorate(
+            ax, r"tip $x_L$ [m]", r"tip $y_L$ [m]", "trajectory of the skate (tip): sharp corners"
+        )
         common.plot_ledger(axes[1, 1], t, res, "energy ledger (spring loading)")
         figures.append(common.save(fig, out / "spring_decay.png", grid=axes.flat))
     summary["figures"] = [str(f) for f in figures]
@@ -88,17 +116,20 @@ def run(out=None, short: bool = False, fmu_dir=None, progress: bool = True, plot
 
 
 def print_summary(s: dict) -> None:
-    common.report("spring loading, N = 3 (Fig. defspring)", {
-        "flutter load p_cr [N]": s["flutter_load"],
-        "spring force at start K Delta [N]": s["initial_spring_force"],
-        "spring force at the end [N]": s["final_spring_force"],
-        "below p_cr from t [s]": s["time_spring_below_flutter"],
-        "growth of the rotations (peak / 1e-7)": s["growth"],
-        "peak rotation [rad] at t [s]": f"{s['peak_rotation']:.4f} at {s['t_peak']:.2f}",
-        "decay (last 10 s / peak)": s["decay"],
-        "energy ledger closure": s["ledger_closure"],
-    })
+    common.report(
+        "spring loading, N = 3 (Fig. defspring)",
+        {
+            "flutter load p_cr [N]": s["flutter_load"],
+            "spring force at start K Delta [N]": s["initial_spring_force"],
+            "spring force at the end [N]": s["final_spring_force"],
+            "below p_cr from t [s]": s["time_spring_below_flutter"],
+            "growth of the rotations (peak / 1e-7)": s["growth"],
+            "peak rotation [rad] at t [s]": f"{s['peak_rotation']:.4f} at {s['t_peak']:.2f}",
+            "decay (last 10 s / peak)": s["decay"],
+            "energy ledger closure": s["ledger_closure"],
+        },
+    )
     common.report_figures(s)
 
 
-main = common.script(__name__, run, print_summary, __doc__)
+main = common.script(run, print_summary, __doc__)

@@ -4,15 +4,16 @@ Prints: the flutter load of a uniform N = 100 column (goal < 0.5 s), the N = 2 c
 10^6 parameter points (goal >= 10^6 points/s), and the cost of one right-hand-side evaluation for
 N = 2, 10, 50, 200 (goal: growth no worse than N^2).
 """
+
 import math
 import time
 
 import numpy as np
 
-from nhfmu import closed_forms
-from nhfmu.model import Column
-from nhfmu.parameters import default_parameters
-from nhfmu.stability import flutter_load
+from nhfmu.analysis import closed_forms
+from nhfmu.analysis.stability import flutter_load
+from nhfmu.physics.model import Column
+from nhfmu.physics.parameters import default_parameters
 
 
 def best_of(fn, repeat=3):
@@ -37,11 +38,18 @@ def main():
 
     n = 10**6
     rng = np.random.default_rng(0)
-    xi = [rng.uniform(0.1, 1, n), rng.uniform(0, 20, n), rng.uniform(0, 20, n), rng.uniform(1, 60, n)]
+    xi = [
+        rng.uniform(0.1, 1, n),
+        rng.uniform(0, 20, n),
+        rng.uniform(0, 20, n),
+        rng.uniform(1, 60, n),
+    ]
     c = [rng.uniform(0, 1, n) for _ in range(4)]
     seconds, loads = best_of(lambda: closed_forms.flutter_load(xi, c))
-    print(f"N = 2 closed-form flutter loads: {n:.0e} points in {seconds:.3f} s = {n / seconds:.3g} points/s "
-          f"(goal >= 1e6); {np.isnan(loads).sum()} points without flutter")
+    print(
+        f"N = 2 closed-form flutter loads: {n:.0e} points in {seconds:.3f} s = {n / seconds:.3g} points/s "
+        f"(goal >= 1e6); {np.isnan(loads).sum()} points without flutter"
+    )
 
     print("one right-hand-side evaluation, Column.state_derivative (goal: growth <= N^2):")
     previous = None
@@ -53,8 +61,13 @@ def main():
         for _ in range(reps):
             column.state_derivative(y)
         per_call = (time.perf_counter() - t0) / reps
-        growth = "" if previous is None else (
-            f"   exponent vs N = {previous[0]}: {math.log(per_call / previous[1]) / math.log(N / previous[0]):.2f}")
+        growth = (
+            ""
+            if previous is None
+            else (
+                f"   exponent vs N = {previous[0]}: {math.log(per_call / previous[1]) / math.log(N / previous[0]):.2f}"
+            )
+        )
         print(f"  N = {N:<4} {per_call * 1e6:9.1f} us{growth}")
         previous = (N, per_call)
 

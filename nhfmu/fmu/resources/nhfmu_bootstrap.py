@@ -5,6 +5,7 @@ In a host whose Python lacks one of the third-party modules nhfmu imports (``mod
 ``nhfmu_build.json``: numpy, scipy, threadpoolctl) (the embedded interpreter of a C tool uses the base
 installation), fall back to the building machine's site-packages, when the Python version is the
 building one's."""
+
 import json
 import os
 import sys

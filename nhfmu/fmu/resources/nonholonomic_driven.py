@@ -1,34 +1,43 @@
-"""pythonfmu slave of the NonholonomicDriven FMU: a thin adapter over ``nhfmu.fmi_slave.ModelSlave``
+"""pythonfmu slave of the NonholonomicDriven FMU: a thin adapter over ``nhfmu.fmu.slave.ModelSlave``
 (the FMI plumbing), no physics.
 
 The column of Sec. 6 of the paper with its bar rotations imposed (inputs ``theta_in[i]`` and their
 rates ``omega_in[i]``, plus ``F_in``); its free coordinate is the block's X. The variables come
-from ``nhfmu.driven.driven_fmu_variables`` (built on ``nhfmu.parameters.PARAMETER_SPECS``), the
-stepping is ``nhfmu.driven.DrivenSimulation``. N and the building machine's environment are read
-from ``nhfmu_build.json`` in the resources (written by ``nhfmu.fmu_driven_build``).
+from ``nhfmu.fmu.variables.driven_fmu_variables`` (built on ``nhfmu.physics.parameters.PARAMETER_SPECS``),
+the stepping is ``nhfmu.fmu.driven_stepper.DrivenSimulation``. N and the building machine's
+environment are read from ``nhfmu_build.json`` in the resources (written by ``nhfmu.fmu.build``).
 
 Inputs follow FMI 2.0 co-simulation: the values set before ``doStep(t, h)`` are those at t; within
 the step the motion is the Hermite polynomial through the last ``hold_samples`` input samples.
 """
+
 import nhfmu_bootstrap  # noqa: F401  (first: numpy/scipy for an embedded Python)
 
-from nhfmu import driven as _drv  # noqa: E402
-from nhfmu.fmi_slave import ModelSlave  # noqa: E402
+from nhfmu.fmu import driven_stepper as _drv  # noqa: E402
+from nhfmu.fmu import variables as _var
+from nhfmu.fmu.slave import ModelSlave  # noqa: E402
 
 
 class NonholonomicDriven(ModelSlave):
     model = "NonholonomicDriven"
-    description = ("Column of N rigid bars with a non-holonomic end constraint whose bar rotations are "
-                   "imposed (inputs): the block X moves by the constraint alone (locomotion, Sec. 6 of "
-                   "Cazzolli, Dal Corso & Bigoni); outputs X, Xdot, the reaction p and the actuator torques")
+    description = (
+        "Column of N rigid bars with a non-holonomic end constraint whose bar rotations are "
+        "imposed (inputs): the block X moves by the constraint alone (locomotion, Sec. 6 of "
+        "Cazzolli, Dal Corso & Bigoni); outputs X, Xdot, the reaction p and the actuator torques"
+    )
     stop_time = 100.0
-    start_specs = _drv.DRIVEN_START
+    start_specs = _var.DRIVEN_START
     inputs_are_samples = True  # the imposed motion: one hold sample per communication point
-    variables = staticmethod(_drv.driven_fmu_variables)
+    variables = staticmethod(_var.driven_fmu_variables)
 
     def make_stepper(self, params, t0):
-        return _drv.DrivenSimulation(params, X0=self.current("X_start"), t0=t0,
-                                     hold_samples=self.current("hold_samples"), substeps=self.current("substeps"))
+        return _drv.DrivenSimulation(
+            params,
+            X0=self.current("X_start"),
+            t0=t0,
+            hold_samples=self.current("hold_samples"),
+            substeps=self.current("substeps"),
+        )
 
     def restore_stepper(self, state):
         return _drv.DrivenSimulation(state["params"])

@@ -1,18 +1,13 @@
 """Short versions of the co-simulation scenarios (cosim/*.py) through the built FMUs with fmpy: each
 asserts the figures of merit its run measures, and every scenario's energy ledger closes."""
-import sys
+
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-
-REPO = Path(__file__).resolve().parent.parent
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
-
-from cosim import common  # noqa: E402
+from nhfmu.scenarios import common
 
 
 @pytest.fixture
@@ -39,11 +34,16 @@ def test_driven_fmu_validates_with_units(fmu_dir):
     assert units["p"] == "N" and units["torque[1]"] == "N.m" and units["F"] == "N"
     causality = {v.name: v.causality for v in md.modelVariables}
     assert {n for n, c in causality.items() if c == "input"} == {
-        "F_in", "theta_in[1]", "theta_in[2]", "omega_in[1]", "omega_in[2]"}
+        "F_in",
+        "theta_in[1]",
+        "theta_in[2]",
+        "omega_in[1]",
+        "omega_in[2]",
+    }
 
 
 def test_scenario1_limit_cycles(fmu_dir, out):
-    from cosim import limit_cycles
+    from nhfmu.scenarios import limit_cycles
 
     s = limit_cycles.run(out, short=True, fmu_dir=fmu_dir, progress=False)
     for c in ("skate", "violin"):
@@ -63,7 +63,7 @@ def test_scenario1_limit_cycles(fmu_dir, out):
 
 
 def test_scenario2_spring_loading_decays(fmu_dir, out):
-    from cosim import spring_decay
+    from nhfmu.scenarios import spring_decay
 
     s = spring_decay.run(out, short=True, fmu_dir=fmu_dir, progress=False)
     assert s["initial_spring_force"] > 2 * s["flutter_load"]  # compressed beyond flutter
@@ -76,7 +76,7 @@ def test_scenario2_spring_loading_decays(fmu_dir, out):
 
 
 def test_scenario3_misaligned_violin(fmu_dir, out):
-    from cosim import misaligned_violin
+    from nhfmu.scenarios import misaligned_violin
 
     s = misaligned_violin.run(out, short=True, fmu_dir=fmu_dir, progress=False)
     assert s["equilibrium_error"] < 1e-6  # the paper's non-trivial equilibrium
@@ -95,7 +95,7 @@ def test_scenario3_misaligned_violin(fmu_dir, out):
 
 
 def test_scenario4_hopf_ramp_sqrt_growth(fmu_dir, out):
-    from cosim import hopf_ramp
+    from nhfmu.scenarios import hopf_ramp
 
     s = hopf_ramp.run(out, short=True, fmu_dir=fmu_dir, progress=False)
     assert abs(s["exponent"] - 0.5) < 0.05
@@ -107,7 +107,7 @@ def test_scenario4_hopf_ramp_sqrt_growth(fmu_dir, out):
 
 
 def test_scenario5_locomotion_two_fmus(fmu_dir, out, monkeypatch):
-    from cosim import locomotion
+    from nhfmu.scenarios import locomotion
 
     s = locomotion.run(out, short=True, fmu_dir=fmu_dir, progress=False)
     A, B = s["A (same column)"], s["B (other column)"]
@@ -116,17 +116,23 @@ def test_scenario5_locomotion_two_fmus(fmu_dir, out, monkeypatch):
         assert r["mean_velocity_spread"] < 5e-3
         assert abs(r["mean_velocity"] / s["free"]["mean_velocity"] - 1) < 1e-6
         assert r["ledger_closure"] < 1e-5
-    assert B["F"] < 0 < s["free"]["F"]  # a load opposing the motion, dragged at the same mean velocity
-    assert B["actuator_work"] > 0.5 * abs(B["F"]) * B["mean_velocity"] * s["stop"] * 0.5  # by the actuators
+    assert (
+        B["F"] < 0 < s["free"]["F"]
+    )  # a load opposing the motion, dragged at the same mean velocity
+    assert (
+        B["actuator_work"] > 0.5 * abs(B["F"]) * B["mean_velocity"] * s["stop"] * 0.5
+    )  # by the actuators
     assert B["p_difference"] > 50.0  # the reaction differs
-    assert A["p_difference"] < 1e-2 * abs(s["free"]["p_mean_cycle"])  # the same column reacts the same
+    assert A["p_difference"] < 1e-2 * abs(
+        s["free"]["p_mean_cycle"]
+    )  # the same column reacts the same
     assert A["torque_max"] < 1e-4 * B["torque_max"]  # and needs no actuator torque
     assert s["free"]["ledger_closure"] < 1e-7
     _figures_exist(s)
 
 
 def test_demo_runs_the_headline_case(fmu_dir, out, monkeypatch, capsys):
-    from nhfmu.demo import run_demo
+    from nhfmu.scenarios.demo import run_demo
 
     monkeypatch.setattr(common, "FMU_DIR", fmu_dir)
     start = time.perf_counter()

@@ -1,18 +1,19 @@
 """The linearized state space: analytic vs the library's stability eigenvalues and finite differences,
-the file round trip, and the agreement with the FMU itself (finite-difference Jacobian, frequency response)."""
+and the file round trip (the agreement with the FMU itself: tests/fmu/test_experiments.py)."""
+
 import json
 
 import numpy as np
 import pytest
 
-import control
-
-from nhfmu.model import Column  # noqa: E402
-from nhfmu.parameters import ParameterError, default_parameters  # noqa: E402
-from nhfmu.stability import linear_model  # noqa: E402
-from nhfmu.statespace import (  # noqa: E402
-    export_cli, input_matrix, linearization, linearize, load_statespace, save_statespace, x_is_cyclic,
+from nhfmu.analysis.stability import linear_model  # noqa: E402
+from nhfmu.linear.files import export_cli, load_statespace, save_statespace  # noqa: E402
+from nhfmu.linear.statespace import input_matrix, linearization, linearize  # noqa: E402
+from nhfmu.physics.model import (
+    Column,  # noqa: E402
+    x_is_cyclic,  # noqa: E402
 )
+from nhfmu.physics.parameters import ParameterError, default_parameters  # noqa: E402
 
 # cases: (parameters, expected number of states); X kept only where it is not cyclic
 CASES = {
@@ -23,8 +24,12 @@ CASES = {
     "skate-misaligned": (default_parameters(beta0=0.1, F=10.0), 4),
     "violin-misaligned": (default_parameters(constraint="violin", beta0=0.1), 5),
     "spring": (default_parameters(loading="spring", Delta=0.5), 5),
-    "spring-violin-misaligned": (default_parameters(loading="spring", Delta=0.5, beta0=0.1, constraint="violin",
-                                                    ce=0.3, ctL=0.2, crL=0.1), 5),
+    "spring-violin-misaligned": (
+        default_parameters(
+            loading="spring", Delta=0.5, beta0=0.1, constraint="violin", ce=0.3, ctL=0.2, crL=0.1
+        ),
+        5,
+    ),
 }
 
 
@@ -44,8 +49,11 @@ def test_states_and_eigenvalues_match_stability(case):
     assert sys.nstates == nx and sys.ninputs == N + 1 and sys.noutputs == 2 * N + 2
     assert lin.keep_X == (not x_is_cyclic(params)) == (nx == 2 * N + 1)
     assert list(sys.input_labels) == [f"torque[{i}]" for i in range(1, N + 1)] + ["F_in"]
-    assert list(sys.output_labels) == ([f"theta[{i}]" for i in range(1, N + 1)]
-                                       + [f"omega[{i}]" for i in range(1, N + 1)] + ["yL", "p"])
+    assert list(sys.output_labels) == (
+        [f"theta[{i}]" for i in range(1, N + 1)]
+        + [f"omega[{i}]" for i in range(1, N + 1)]
+        + ["yL", "p"]
+    )
     assert ("X" in sys.state_labels) == lin.keep_X
     lam = np.linalg.eigvals(sys.A)
     ref = linear_model(params, lin.equilibrium).eigenvalues()
@@ -79,7 +87,7 @@ def test_matches_finite_differences_of_the_nonlinear_model(case):
     def f(y, u):
         dy = column.state_derivative(y, Bq @ u)
         obs = column.observe(y, Bq @ u)
-        out = np.concatenate([y[:N], y[N + 1:], [obs["yL"], obs["p"]]])
+        out = np.concatenate([y[:N], y[N + 1 :], [obs["yL"], obs["p"]]])
         return dy[idx], out
 
     h, u0 = 1e-6, np.zeros(N + 1)
@@ -160,18 +168,26 @@ def test_mat_file_is_matlab_readable_struct(tmp_path):
     raw = loadmat(path)
     assert raw["A"].shape == (4, 4) and raw["D"].shape == (6, 3)
     assert float(raw["parameters"]["k_1"][0, 0][0, 0]) == 50.0
-    assert [str(s[0]) for s in raw["outputs"].ravel()] == ["theta[1]", "theta[2]", "omega[1]", "omega[2]", "yL", "p"]
+    assert [str(s[0]) for s in raw["outputs"].ravel()] == [
+        "theta[1]",
+        "theta[2]",
+        "omega[1]",
+        "omega[2]",
+        "yL",
+        "p",
+    ]
 
 
 def test_export_rejects_unknown_suffix(tmp_path):
     with pytest.raises(ParameterError, match="--out"):
         export_cli(default_parameters(), tmp_path / "lin.txt")
-    with pytest.raises(ValueError, match="file type"):
+    with pytest.raises(ParameterError, match="a file name ending in .npz, .mat, .json"):
         save_statespace(linearize(), tmp_path / "lin.csv", default_parameters())
 
 
 def test_cli_statespace(tmp_path, capsys):
     import nhfmu.cli as cli
+
     out = tmp_path / "cli.npz"
     assert cli.main(["statespace", "--set", "ci=0", "--set", "F=70", "--out", str(out)]) == 0
     back, meta = load_statespace(out)
@@ -194,32 +210,9 @@ def test_import_is_light():
     import subprocess
     import sys
 
-    code = "import sys, nhfmu.statespace as s; assert callable(s.linearize); print('fmpy' in sys.modules)"
+    code = (
+        "import sys, nhfmu.linear.statespace as s; assert callable(s.linearize); "
+        "print('fmpy' in sys.modules or 'pythonfmu' in sys.modules)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
-
-
-# --- agreement with the FMU itself ------------------------------------------------------------
-@pytest.mark.parametrize("case", ["headline", "violin-misaligned", "spring"])
-def test_A_B_match_fmu_finite_differences(fmu_path, case):
-    from nhfmu.statespace import fmu_jacobian
-
-    params, _ = CASES[case]
-    lin = linearization(params)
-    A, B = fmu_jacobian(fmu_path, params)
-    for fd, ref in ((A, lin.A), (B, lin.B)):
-        scale = np.abs(ref).max()
-        assert np.max(np.abs(fd - ref)) < 1e-5 * scale
-
-
-def test_transfer_function_matches_fmu_frequency_response(fmu_path):
-    """torque[1] -> theta[N] at a stable load (0.94 F_cr, c_i = 1.5), three frequencies, 2 %."""
-    from nhfmu.statespace import fmu_frequency_response
-
-    params = default_parameters(F=72.0)
-    sys = linearize(params)
-    omegas = [0.4, 1.2, 3.0]
-    G = np.array([sys["theta[2]", "torque[1]"](1j * w) for w in omegas])
-    G_fmu = fmu_frequency_response(fmu_path, params, omegas, input="torque[1]", output="theta[2]")
-    err = np.abs(G_fmu - G) / np.abs(G)
-    assert np.all(err < 1e-3), err  # the issue asks for 2 %; it really is ~1e-5

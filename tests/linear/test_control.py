@@ -1,20 +1,26 @@
-"""python-control analysis of the exported state space and the LQR flutter suppression on the FMU."""
+"""python-control analysis of the exported state space and the LQR design (its run on the FMU:
+tests/fmu/test_experiments.py)."""
+
 import numpy as np
 import pytest
 
-import control
-
-from nhfmu.control_design import (  # noqa: E402
-    cosimulate, decay_rate, load_crossings, lqr_design, modal_table, pair_controllability, pole_paths,
+from nhfmu.analysis.stability import critical_loads, eigenvalues  # noqa: E402
+from nhfmu.linear.control import (  # noqa: E402
+    load_crossings,
+    lqr_design,
+    modal_table,
+    pair_controllability,
+    pole_paths,
 )
-from nhfmu.parameters import default_parameters, from_dimensionless  # noqa: E402
-from nhfmu.stability import critical_loads, eigenvalues  # noqa: E402
-from nhfmu.statespace import linearize  # noqa: E402
+from nhfmu.linear.statespace import linearize  # noqa: E402
+from nhfmu.physics.parameters import default_parameters, from_dimensionless  # noqa: E402
 
 XI_HAT = (0.5, 15.0, 15.0, 50.0)
 
 
-@pytest.mark.parametrize("ci, flutter, divergence", [(0.0, 76.2073, 95.4109), (1.5, 76.33797, 108.9157)])
+@pytest.mark.parametrize(
+    "ci, flutter, divergence", [(0.0, 76.2073, 95.4109), (1.5, 76.33797, 108.9157)]
+)
 def test_crossings_of_the_pole_paths_sit_at_the_critical_loads(ci, flutter, divergence):
     params = from_dimensionless(XI_HAT, (0.0, 0.0, ci, 0.0), N=2)
     cross = load_crossings(params, 130.0, scan=130)
@@ -84,31 +90,9 @@ def test_lqr_stabilizes_at_one_and_a_half_flutter_loads():
     assert d.input == "torque[1]" and d.K.shape == (1, 4)
     assert np.sum(d.open_poles.real > 0) == 2  # past divergence: two real unstable poles
     assert np.all(d.closed_poles.real < -0.28)
-    assert np.allclose(np.sort(d.closed_loop().poles().real), np.sort(d.closed_poles.real), atol=1e-9)
+    assert np.allclose(
+        np.sort(d.closed_loop().poles().real), np.sort(d.closed_poles.real), atol=1e-9
+    )
     assert np.all(d.sampled_poles(0.01).real < 0)
     fast = lqr_design(alpha=0.5)
     assert np.all(fast.closed_poles.real < -0.5)
-
-
-# --- on the FMU -------------------------------------------------------------------------------
-def test_lqr_closed_loop_decays_on_the_fmu_while_the_open_loop_flutters(fmu_path):
-    from nhfmu.statespace import FmuColumn
-
-    d = lqr_design()
-    h = 0.01
-    with FmuColumn(fmu_path, d.params, rtol=1e-10) as runner:
-        closed = cosimulate(runner, d.params, 40.0, h, K=d.K, omega0=0.01)
-        opened = cosimulate(runner, d.params, 20.0, h, omega0=0.01)
-    # open loop: the flutter grows to the large limit cycle (|theta_1| > 1 rad within 20 s)
-    assert np.abs(opened.x[:, 0]).max() > 1.0
-    assert np.all(opened.u == 0.0)
-    # closed loop: decays by more than 4 decades, the torque stays small (the first step is the largest)
-    assert closed.norm[-1] < 1e-4 * closed.norm[0]
-    assert np.abs(closed.x[:, :2]).max() < 0.1  # ~0.067 rad on theta_1, vs > 1 rad open loop
-    u_max = np.abs(closed.u).max()
-    assert u_max == pytest.approx(abs(d.K[0, 2:].sum()) * 0.01, rel=1e-9)  # -K x(0), x(0) = [0, 0, .01, .01]
-    assert u_max < 2.5
-    # the observed decay rate is the slowest closed-loop pole (as sampled by the loop)
-    rate = decay_rate(closed.t, closed.norm, 25.0, 40.0)
-    assert rate == pytest.approx(d.sampled_poles(h).real.max(), rel=2e-3)
-    assert rate == pytest.approx(d.closed_poles.real.max(), rel=5e-3)

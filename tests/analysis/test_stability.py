@@ -1,14 +1,21 @@
 """Linear stability: the paper's printed loads, the general-N identities, and independent checks."""
+
 import math
 
 import numpy as np
 import pytest
 
-from nhfmu import closed_forms as cf
-from nhfmu.model import Column
-from nhfmu.parameters import default_parameters, from_dimensionless
-from nhfmu.stability import (critical_loads, det_identity_residual, eigenvalues, equilibrium,
-                             hurwitz_determinants, linear_model)
+from nhfmu.analysis import closed_forms as cf
+from nhfmu.analysis.stability import (
+    critical_loads,
+    det_identity_residual,
+    eigenvalues,
+    equilibrium,
+    hurwitz_determinants,
+    linear_model,
+)
+from nhfmu.physics.model import Column
+from nhfmu.physics.parameters import default_parameters, from_dimensionless
 
 XI = [0.5, 15, 15, 50]
 
@@ -34,8 +41,9 @@ def test_internal_damping_headline_loads():
     assert loads.flutter == pytest.approx(64 / 723 * 1.5**2 + 4410529058 / 57927483, rel=1e-10)
 
 
-@pytest.mark.parametrize("source, limit", [
-    ("ci", 76.1388), ("ce", 40.9964), ("ctL", 24902 / 479), ("crL", 12694 / 247)])
+@pytest.mark.parametrize(
+    "source, limit", [("ci", 76.1388), ("ce", 40.9964), ("ctL", 24902 / 479), ("crL", 12694 / 247)]
+)
 def test_single_damping_limits_numeric_path(source, limit):
     """r -> 0 along one damping source: the Ziegler paradox (numeric eigenvalue path, r = 1e-4)."""
     loads = critical_loads(headline(**{source: 1e-4}))
@@ -55,8 +63,15 @@ def test_translational_and_rotational_paradox_is_viscosity_independent():
 def test_skate_and_violin_share_critical_loads_at_beta0_zero(N):
     rng = np.random.default_rng(N)
     params = default_parameters(N).replace(
-        m=rng.uniform(0.1, 1, N).tolist(), k=rng.uniform(1, 20, N).tolist(), ML=2.0, IrL=0.5,
-        ci=0.3, ce=0.2, ctL=0.1, crL=0.05)
+        m=rng.uniform(0.1, 1, N).tolist(),
+        k=rng.uniform(1, 20, N).tolist(),
+        ML=2.0,
+        IrL=0.5,
+        ci=0.3,
+        ce=0.2,
+        ctL=0.1,
+        crL=0.05,
+    )
     skate = critical_loads(params.replace(constraint="skate"))
     violin = critical_loads(params.replace(constraint="violin"))
     # a single bar is never destabilized (GG = 0 for N = 1); longer chains are
@@ -66,8 +81,11 @@ def test_skate_and_violin_share_critical_loads_at_beta0_zero(N):
         if a is not None:
             assert a == pytest.approx(b, rel=1e-9)
     p = 0.7 * (skate.flutter or skate.divergence or 10.0)
-    np.testing.assert_allclose(np.sort_complex(eigenvalues(params.replace(constraint="skate"), p=p)),
-                               np.sort_complex(eigenvalues(params.replace(constraint="violin"), p=p)), atol=1e-9)
+    np.testing.assert_allclose(
+        np.sort_complex(eigenvalues(params.replace(constraint="skate"), p=p)),
+        np.sort_complex(eigenvalues(params.replace(constraint="violin"), p=p)),
+        atol=1e-9,
+    )
 
 
 @pytest.mark.parametrize("constraint", ["skate", "violin"])
@@ -75,8 +93,9 @@ def test_skate_and_violin_share_critical_loads_at_beta0_zero(N):
 def test_det_K_plus_pG_is_product_of_stiffnesses(constraint, N):
     rng = np.random.default_rng(10 + N)
     for _ in range(4):
-        params = default_parameters(N).replace(k=rng.uniform(0.5, 30, N).tolist(), constraint=constraint,
-                                               beta0=rng.uniform(-1.2, 1.2))
+        params = default_parameters(N).replace(
+            k=rng.uniform(0.5, 30, N).tolist(), constraint=constraint, beta0=rng.uniform(-1.2, 1.2)
+        )
         q = np.append(rng.uniform(-1, 1, N), rng.uniform(-1, 1))
         assert det_identity_residual(params, rng.uniform(-200, 200), q) < 1e-9
 
@@ -88,15 +107,21 @@ def test_linearization_matches_finite_difference_jacobian_of_nonlinear_field():
     column = Column(params)
     n = 6
     h = 1e-6
-    J = np.column_stack([(column.reduced_field(h * e) - column.reduced_field(-h * e)) / (2 * h) for e in np.eye(n)])
-    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(J)), np.sort_complex(eigenvalues(params)), atol=1e-7)
+    J = np.column_stack(
+        [(column.reduced_field(h * e) - column.reduced_field(-h * e)) / (2 * h) for e in np.eye(n)]
+    )
+    np.testing.assert_allclose(
+        np.sort_complex(np.linalg.eigvals(J)), np.sort_complex(eigenvalues(params)), atol=1e-7
+    )
 
 
 def test_characteristic_coefficients_and_hurwitz_at_flutter():
     params = headline(ci=1.5)
     for p in (10.0, 60.0, 100.0):
         rho_numeric = linear_model(params, p=p).characteristic_coefficients()
-        np.testing.assert_allclose(rho_numeric, cf.rho_coefficients(XI, [0, 0, 1.5, 0], p), rtol=1e-10)
+        np.testing.assert_allclose(
+            rho_numeric, cf.rho_coefficients(XI, [0, 0, 1.5, 0], p), rtol=1e-10
+        )
     P = critical_loads(params).flutter
     D = hurwitz_determinants(cf.rho_coefficients(XI, [0, 0, 1.5, 0], P))
     assert abs(D[2]) < 1e-9 * abs(D[1] * cf.rho_coefficients(XI, [0, 0, 1.5, 0], P)[3])
@@ -111,7 +136,12 @@ def test_misaligned_violin_bow_equilibrium_and_flutter():
     assert eq.q[1] == pytest.approx(0.701512, abs=5e-7)
     lam = linear_model(params, eq).eigenvalues()
     assert np.sum(lam.real > 0) == 2 and np.all(np.abs(lam.imag) > 0.1)
-    assert np.all(np.abs(Column(params).potential_gradient(eq.q) + eq.p * Column(params).constraint_vector(eq.q)) < 1e-10)
+    assert np.all(
+        np.abs(
+            Column(params).potential_gradient(eq.q) + eq.p * Column(params).constraint_vector(eq.q)
+        )
+        < 1e-10
+    )
     loads = critical_loads(params)
     assert loads.flutter_control == pytest.approx(78.276, rel=2e-4)
 
@@ -121,9 +151,13 @@ def test_long_uniform_skate_column_tends_to_becks_column():
     no tip device, beta0 = 0) under the skate behaves like Beck's column under a follower force.
     Richardson extrapolation from N = 20, 40 gives Beck's 20.05 EI/L^2 undamped and the known
     Ziegler-paradox value 10.94 EI/L^2 for vanishing internal (Kelvin-Voigt-like) damping."""
+
     def load(N, ci):
-        return critical_loads(default_parameters(N).replace(k=[float(N)] * N, ML=0.0, IrL=0.0, ci=ci),
-                              divergence=False).flutter
+        return critical_loads(
+            default_parameters(N).replace(k=[float(N)] * N, ML=0.0, IrL=0.0, ci=ci),
+            divergence=False,
+        ).flutter
+
     assert 2 * load(40, 0.0) - load(20, 0.0) == pytest.approx(20.05, rel=3e-3)
     assert 2 * load(40, 1e-3) - load(20, 1e-3) == pytest.approx(10.94, rel=3e-3)
 
@@ -138,5 +172,8 @@ def test_buckling_of_misaligned_constraints():
     lin = linear_model(at, equilibrium(at))
     assert abs(np.linalg.det(lin.reduced()[2])) < 1e-4 * math.prod(skate.k)
     assert np.min(np.abs(lin.eigenvalues())) < 1e-6
-    assert critical_loads(default_parameters(constraint="violin", beta0=math.pi / 100)).buckling is None
+    assert (
+        critical_loads(default_parameters(constraint="violin", beta0=math.pi / 100)).buckling
+        is None
+    )
     assert critical_loads(default_parameters()).buckling is None

@@ -1,12 +1,13 @@
 """The Hopf point at the flutter load, and a simulation that proves the first Lyapunov coefficient."""
+
 import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from nhfmu import closed_forms as cf
-from nhfmu.dynamics import integrate
-from nhfmu.hopf import hopf_point
-from nhfmu.parameters import default_parameters, from_dimensionless
+from nhfmu.analysis import closed_forms as cf
+from nhfmu.analysis.hopf import hopf_point
+from nhfmu.physics.dynamics import integrate
+from nhfmu.physics.parameters import default_parameters, from_dimensionless
 
 
 @pytest.fixture(scope="module", params=["skate", "violin"])
@@ -63,7 +64,9 @@ def _l1(source, value):
     return hopf_point(params, F).lyapunov
 
 
-@pytest.mark.parametrize("source, bracket, paper", [("ci", (15, 30), 22.07), ("ce", (300, 700), 482.14)])
+@pytest.mark.parametrize(
+    "source, bracket, paper", [("ci", (15, 30), 22.07), ("ce", (300, 700), 482.14)]
+)
 def test_lyapunov_sign_changes_with_one_damping_source(source, bracket, paper):
     """Skate, xi-hat: l1 changes sign at c_i ~ 22.07 and c_e ~ 482.14 (paper, from Mathematica); ours
     22.114 and 479.58, within the ~2 % the paper's l1 itself carries."""

@@ -1,11 +1,17 @@
 """The single parameter description: defaults, overrides, errors that name the parameter."""
+
 import math
 import pickle
 
 import pytest
 
-from nhfmu.parameters import (PARAMETER_SPECS, ParameterError, default_parameters, dimensionless,
-                              from_dimensionless)
+from nhfmu.physics.parameters import (
+    PARAMETER_SPECS,
+    ParameterError,
+    default_parameters,
+    dimensionless,
+    from_dimensionless,
+)
 
 
 def test_defaults_are_the_headline_case():
@@ -27,12 +33,25 @@ def test_overrides_by_name_and_pickling():
     assert from_dimensionless([0.5, 15, 15, 50], [0, 0, 1.5, 0]) == default_parameters()
 
 
-@pytest.mark.parametrize("override, name", [
-    ({"m[1]": -1}, "m[1]"), ({"k[2]": 0}, "k[2]"), ({"beta0": math.pi / 2}, "beta0"), ({"F": math.nan}, "F"),
-    ({"loading": "spring", "K": 0}, "K"), ({"ci": -0.1}, "ci"), ({"d[2]": 0.6}, "d[2]"), ({"l[1]": 0}, "l[1]"),
-    ({"constraint": "wheel"}, "constraint"), ({"N": 0}, "N"), ({"N": 2.5}, "N"), ({"m[3]": 1}, "m[3]"),
-    ({"bogus": 1}, "bogus"), ({"IrL": math.inf}, "IrL"),
-])
+@pytest.mark.parametrize(
+    "override, name",
+    [
+        ({"m[1]": -1}, "m[1]"),
+        ({"k[2]": 0}, "k[2]"),
+        ({"beta0": math.pi / 2}, "beta0"),
+        ({"F": math.nan}, "F"),
+        ({"loading": "spring", "K": 0}, "K"),
+        ({"ci": -0.1}, "ci"),
+        ({"d[2]": 0.6}, "d[2]"),
+        ({"l[1]": 0}, "l[1]"),
+        ({"constraint": "wheel"}, "constraint"),
+        ({"N": 0}, "N"),
+        ({"N": 2.5}, "N"),
+        ({"m[3]": 1}, "m[3]"),
+        ({"bogus": 1}, "bogus"),
+        ({"IrL": math.inf}, "IrL"),
+    ],
+)
 def test_bad_values_name_the_parameter_and_range(override, name):
     with pytest.raises(ParameterError) as err:
         default_parameters().replace(override)
@@ -41,7 +60,8 @@ def test_bad_values_name_the_parameter_and_range(override, name):
 
 
 def test_singular_mass_matrix_is_rejected():
-    from nhfmu.model import Column
+    from nhfmu.physics.model import Column
+
     with pytest.raises(ParameterError, match="singular"):
         Column(default_parameters(m=[0.0, 0.0], ML=0.0, IrL=0.0))
 
@@ -55,7 +75,7 @@ def test_every_spec_has_unit_description_and_valid_default():
 def test_readme_parameter_table_is_generated_from_the_description():
     from pathlib import Path
 
-    from nhfmu.parameters import parameters_table_markdown
+    from nhfmu.physics.parameters import parameters_table_markdown
 
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
     assert parameters_table_markdown(2) in readme

@@ -1,13 +1,14 @@
 """The nonlinear model against an independent symbolic Lagrangian derivation, and its invariants."""
+
 import math
 
 import numpy as np
 import pytest
 import sympy as sp
 
-from nhfmu.dynamics import integrate, initial_state
-from nhfmu.model import Column, SingularConstraintError
-from nhfmu.parameters import default_parameters, from_dimensionless
+from nhfmu.physics.dynamics import initial_state, integrate
+from nhfmu.physics.model import Column, SingularConstraintError
+from nhfmu.physics.parameters import default_parameters, from_dimensionless
 
 
 def symbolic_accelerations(params):
@@ -22,7 +23,7 @@ def symbolic_accelerations(params):
     L = sum(l)
 
     def vel(expr):
-        return sum(sp.diff(expr, qi) * qdi for qi, qdi in zip(q, qd))
+        return sum(sp.diff(expr, qi) * qdi for qi, qdi in zip(q, qd, strict=False))
 
     T = sp.Rational(1, 2) * params.MX * Xd**2
     Fd = 0
@@ -32,25 +33,60 @@ def symbolic_accelerations(params):
         T += sp.Rational(1, 2) * m[i] * (vel(xi) ** 2 + vel(yi) ** 2)
         Xs = X + sum(l[j] * sp.cos(th[j]) for j in range(i)) + s * sp.cos(th[i])
         Ys = sum(l[j] * sp.sin(th[j]) for j in range(i)) + s * sp.sin(th[i])
-        Fd += sp.Rational(1, 2) * params.ce * sp.integrate(sp.expand(vel(Xs) ** 2 + vel(Ys) ** 2), (s, 0, l[i]))
+        Fd += (
+            sp.Rational(1, 2)
+            * params.ce
+            * sp.integrate(sp.expand(vel(Xs) ** 2 + vel(Ys) ** 2), (s, 0, l[i]))
+        )
     xL = X + sum(l[j] * sp.cos(th[j]) for j in range(N))
     yL = sum(l[j] * sp.sin(th[j]) for j in range(N))
-    T += sp.Rational(1, 2) * params.ML * (vel(xL) ** 2 + vel(yL) ** 2) + sp.Rational(1, 2) * params.IrL * w[-1] ** 2
-    Fd += sp.Rational(1, 2) * params.ctL * (vel(xL) ** 2 + vel(yL) ** 2) + sp.Rational(1, 2) * params.crL * w[-1] ** 2
-    Fd += sp.Rational(1, 2) * params.ci * (w[0] ** 2 + sum((w[i] - w[i - 1]) ** 2 for i in range(1, N)))
-    V = sp.Rational(1, 2) * k[0] * th[0] ** 2 + sum(sp.Rational(1, 2) * k[i] * (th[i] - th[i - 1]) ** 2 for i in range(1, N))
-    V += sp.Rational(1, 2) * params.K * (X - params.Delta) ** 2 if params.loading == "spring" else -params.F * X
+    T += (
+        sp.Rational(1, 2) * params.ML * (vel(xL) ** 2 + vel(yL) ** 2)
+        + sp.Rational(1, 2) * params.IrL * w[-1] ** 2
+    )
+    Fd += (
+        sp.Rational(1, 2) * params.ctL * (vel(xL) ** 2 + vel(yL) ** 2)
+        + sp.Rational(1, 2) * params.crL * w[-1] ** 2
+    )
+    Fd += (
+        sp.Rational(1, 2)
+        * params.ci
+        * (w[0] ** 2 + sum((w[i] - w[i - 1]) ** 2 for i in range(1, N)))
+    )
+    V = sp.Rational(1, 2) * k[0] * th[0] ** 2 + sum(
+        sp.Rational(1, 2) * k[i] * (th[i] - th[i - 1]) ** 2 for i in range(1, N)
+    )
+    V += (
+        sp.Rational(1, 2) * params.K * (X - params.Delta) ** 2
+        if params.loading == "spring"
+        else -params.F * X
+    )
     b0 = params.beta0
-    if params.constraint == "skate":  # velocity of the tip along the skate's edge vanishes... across it
+    if (
+        params.constraint == "skate"
+    ):  # velocity of the tip along the skate's edge vanishes... across it
         constraint = vel(xL) * sp.cos(th[-1] + b0) + vel(yL) * sp.sin(th[-1] + b0)
     else:  # contact point C on the cylinder through (L, 0) at angle beta0 (Eqs. posA, velC, stocazreut)
         zeta = (yL + (L - xL) * sp.tan(b0)) / (1 + sp.tan(b0) * sp.tan(th[-1]))
-        constraint = (vel(xL) + w[-1] * zeta) * sp.cos(b0) + (vel(yL) + w[-1] * zeta * sp.tan(th[-1])) * sp.sin(b0)
+        constraint = (vel(xL) + w[-1] * zeta) * sp.cos(b0) + (
+            vel(yL) + w[-1] * zeta * sp.tan(th[-1])
+        ) * sp.sin(b0)
     a = [sp.diff(constraint, v) for v in qd]
     Mm = sp.Matrix([[sp.diff(T, vi, vj) for vj in qd] for vi in qd])
-    rest = sp.Matrix([sum(sp.diff(sp.diff(T, vi), qj) * qdj for qj, qdj in zip(q, qd)) - sp.diff(T, qi)
-                      + sp.diff(V, qi) + sp.diff(Fd, vi) for qi, vi in zip(q, qd)])
-    adot_qd = sum(sp.diff(a[i], qj) * qdj * qd[i] for i in range(N + 1) for qj, qdj in zip(q, qd))
+    rest = sp.Matrix(
+        [
+            sum(sp.diff(sp.diff(T, vi), qj) * qdj for qj, qdj in zip(q, qd, strict=False))
+            - sp.diff(T, qi)
+            + sp.diff(V, qi)
+            + sp.diff(Fd, vi)
+            for qi, vi in zip(q, qd, strict=False)
+        ]
+    )
+    adot_qd = sum(
+        sp.diff(a[i], qj) * qdj * qd[i]
+        for i in range(N + 1)
+        for qj, qdj in zip(q, qd, strict=False)
+    )
     return sp.lambdify([q, qd], [Mm, rest, sp.Matrix(a), adot_qd], "numpy")
 
 
@@ -67,9 +103,22 @@ def test_equations_of_motion_match_symbolic_lagrangian(case):
     rng = np.random.default_rng(7)
     N = case["N"]
     params = default_parameters(N).replace(
-        {"constraint": case["constraint"], "beta0": case["beta0"], "loading": case["loading"],
-         "ce": 0.7, "ci": 0.4, "ctL": 0.3, "crL": 0.2, "K": 30.0, "Delta": 0.05, "MX": 0.8, "F": 12.0,
-         "m": rng.uniform(0.2, 1.0, N).tolist(), "l": rng.uniform(0.3, 0.8, N).tolist()})
+        {
+            "constraint": case["constraint"],
+            "beta0": case["beta0"],
+            "loading": case["loading"],
+            "ce": 0.7,
+            "ci": 0.4,
+            "ctL": 0.3,
+            "crL": 0.2,
+            "K": 30.0,
+            "Delta": 0.05,
+            "MX": 0.8,
+            "F": 12.0,
+            "m": rng.uniform(0.2, 1.0, N).tolist(),
+            "l": rng.uniform(0.3, 0.8, N).tolist(),
+        }
+    )
     params = params.replace(d=[0.3 * li for li in params.l], k=rng.uniform(1.0, 5.0, N).tolist())
     fn = symbolic_accelerations(params)
     column = Column(params)
@@ -94,8 +143,12 @@ def test_constraint_gradient_matches_finite_differences(constraint):
     column = Column(params)
     q = np.array([0.1, -0.3, 0.25, 0.4, 0.2])
     h = 1e-6
-    fd = np.column_stack([(column.constraint_vector(q + h * e) - column.constraint_vector(q - h * e)) / (2 * h)
-                          for e in np.eye(len(q))])
+    fd = np.column_stack(
+        [
+            (column.constraint_vector(q + h * e) - column.constraint_vector(q - h * e)) / (2 * h)
+            for e in np.eye(len(q))
+        ]
+    )
     np.testing.assert_allclose(column.constraint_gradient(q), fd, atol=1e-9)
 
 
@@ -105,30 +158,53 @@ def test_headline_matrices_are_the_papers_double_pendulum():
     params = from_dimensionless([0.5, 15, 15, 50], [ctL, crL, ci, ce], MX=0.4)
     column = Column(params)
     d, ML, I, MX = 0.5, 15, 15, 0.4
-    M = np.array([[(d**2 + 1 + 2 * ML) / 8, (d + 2 * ML) / 8, 0], [(d + 2 * ML) / 8, I + (d**2 + 2 * ML) / 8, 0],
-                  [0, 0, MX + 1 + ML]])
-    C = np.array([[2 * ci + ctL / 4 + ce / 6, ctL / 4 + ce / 16 - ci, 0],
-                  [ctL / 4 + ce / 16 - ci, crL + ci + ctL / 4 + ce / 24, 0], [0, 0, ctL + ce]])
+    M = np.array(
+        [
+            [(d**2 + 1 + 2 * ML) / 8, (d + 2 * ML) / 8, 0],
+            [(d + 2 * ML) / 8, I + (d**2 + 2 * ML) / 8, 0],
+            [0, 0, MX + 1 + ML],
+        ]
+    )
+    C = np.array(
+        [
+            [2 * ci + ctL / 4 + ce / 6, ctL / 4 + ce / 16 - ci, 0],
+            [ctL / 4 + ce / 16 - ci, crL + ci + ctL / 4 + ce / 24, 0],
+            [0, 0, ctL + ce],
+        ]
+    )
     np.testing.assert_allclose(column.inertia.matrix(np.zeros(2)), M, atol=1e-14)
     np.testing.assert_allclose(column.damping.matrix(np.zeros(2)), C, atol=1e-14)
-    np.testing.assert_allclose(column.constraint_gradient(np.zeros(3)), 0.5 * np.array([[-1, 1, 0], [0, 0, 0], [0, 0, 0]]))
+    np.testing.assert_allclose(
+        column.constraint_gradient(np.zeros(3)), 0.5 * np.array([[-1, 1, 0], [0, 0, 0], [0, 0, 0]])
+    )
 
 
 @pytest.mark.parametrize("loading", ["dead", "spring"])
 def test_energy_ledger_closes_with_all_dampings_and_inputs(loading):
     """E_kin + V + int(dissipation) - int(input power) is constant over tau = 100 to 1e-8 relative."""
-    params = default_parameters(2, loading=loading, ce=0.3, ci=0.5, ctL=0.2, crL=0.1, K=40.0, Delta=0.2,
-                                constraint="violin", beta0=0.05)
+    params = default_parameters(
+        2,
+        loading=loading,
+        ce=0.3,
+        ci=0.5,
+        ctL=0.2,
+        crL=0.1,
+        K=40.0,
+        Delta=0.2,
+        constraint="violin",
+        beta0=0.05,
+    )
     column = Column(params)
 
     def inputs(t):
         return 0.3 * math.sin(0.7 * t), [0.05 * math.cos(1.3 * t), -0.02 * math.sin(0.4 * t)]
 
     y0 = initial_state(params, theta0=[0.01, -0.02])
-    run = integrate(params, 100.0, y0=y0, t_eval=np.linspace(0, 100, 201), inputs=inputs, rtol=1e-11, atol=1e-13)
-    N = params.N
+    run = integrate(
+        params, 100.0, y0=y0, t_eval=np.linspace(0, 100, 201), inputs=inputs, rtol=1e-11, atol=1e-13
+    )
     ledger = []
-    for y, diss, work in zip(run.y, run.E_diss, run.W_in):
+    for y, diss, work in zip(run.y, run.E_diss, run.W_in, strict=False):
         obs = column.observe(y)
         ledger.append(obs["E_kin"] + obs["E_pot"] + diss - work)
     ledger = np.array(ledger)
@@ -137,7 +213,9 @@ def test_energy_ledger_closes_with_all_dampings_and_inputs(loading):
     assert run.E_diss[-1] > 1e-3 * scale  # the dampings really worked
 
 
-@pytest.mark.parametrize("constraint, beta0", [("skate", 0.0), ("skate", 0.2), ("violin", 0.0), ("violin", 0.15)])
+@pytest.mark.parametrize(
+    "constraint, beta0", [("skate", 0.0), ("skate", 0.2), ("violin", 0.0), ("violin", 0.15)]
+)
 def test_motion_obeys_the_constraint_as_the_paper_defines_it(constraint, beta0):
     """Independent of a(q): the tip's velocity from central differences of its positions
     (Eq. xywheel) must have no component along the skate's direction theta_N + beta0 (Eq. nhol),

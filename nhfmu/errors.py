@@ -1,0 +1,65 @@
+"""Every refusal of nhfmu, under one base class.
+
+The command line and the FMU layer catch ``NhfmuError``; the second base of each class keeps the
+built-in meaning (a bad value is a ``ValueError``, a failed run a ``RuntimeError``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class NhfmuError(Exception):
+    """Base of every error nhfmu raises on purpose (bad input, a case it cannot solve)."""
+
+
+class ParameterError(NhfmuError, ValueError):
+    """A parameter value outside its allowed range; the message names the parameter."""
+
+    def __init__(self, name: str, value: Any, allowed: str):
+        self.name, self.value, self.allowed = name, value, allowed
+        if value is None:
+            super().__init__(f"parameter {name!r} is not valid: expected {allowed}")
+        else:
+            super().__init__(f"parameter {name} = {value!r} is invalid: allowed {allowed}")
+
+
+class SingularConstraintError(NhfmuError, RuntimeError):
+    """The constraint cannot be solved for Xdot (the skate stands across the block's guide)."""
+
+
+class EquilibriumError(NhfmuError, RuntimeError):
+    """No equilibrium could be found or followed to the requested load (e.g. past a fold: buckling)."""
+
+
+class LinearizationError(NhfmuError, ValueError):
+    """The state space cannot be formed as asked (e.g. X dropped where it is not cyclic)."""
+
+
+class SimulationError(NhfmuError, RuntimeError):
+    """A time integration cannot continue (singular constraint, step size underflow, overflow)."""
+
+
+class NonFiniteStateError(SimulationError, ArithmeticError):
+    """The right-hand side was handed a non-finite state (an overflowed stage of a too-long step:
+    the step is rejected; at a start or a communication point the simulation cannot continue)."""
+
+
+class FmuError(NhfmuError, RuntimeError):
+    """An FMU call returned a status other than fmi2OK; the message carries the FMU's own log."""
+
+    def __init__(self, message: str, status: int | None = None, log: tuple[str, ...] = ()):
+        self.status, self.log = status, tuple(log)
+        super().__init__(message)
+
+
+__all__ = [
+    "NhfmuError",
+    "ParameterError",
+    "SingularConstraintError",
+    "EquilibriumError",
+    "LinearizationError",
+    "SimulationError",
+    "NonFiniteStateError",
+    "FmuError",
+]

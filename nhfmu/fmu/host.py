@@ -1,0 +1,285 @@
+"""One fmpy host for the project's FMUs: the library's FMU experiments, the scenarios, the tests.
+
+``FmuInstance`` is one co-simulation instance through fmpy's ``FMU2Slave``: values set and read
+by name, initialization, steps, FMU states. It collects the FMU's log messages, and any call that
+returns a status other than fmi2OK raises ``nhfmu.errors.FmuError`` carrying the messages that
+call logged. ``ColumnInstance`` adds what the column's experiments need (start in a given state
+with given inputs, read the state back).
+
+An FMU file is extracted once per process (``unzipped``): every instance of it shares the folder,
+and fmpy loads its binary once.
+"""
+
+from __future__ import annotations
+
+import atexit
+import ctypes
+import shutil
+import tempfile
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import FmuError
+from ..physics.parameters import Parameters
+
+_STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+_EXTRACTED: dict[tuple, str] = {}
+_libc = ctypes.CDLL(None)
+_libc.calloc.restype = ctypes.c_void_p
+_libc.calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
+_libc.free.argtypes = [ctypes.c_void_p]
+
+
+def _remove_extracted() -> None:
+    for folder in _EXTRACTED.values():
+        shutil.rmtree(folder, ignore_errors=True)
+    _EXTRACTED.clear()
+
+
+atexit.register(_remove_extracted)
+
+
+def unzipped(fmu_path) -> str:
+    """The folder this process extracted ``fmu_path`` into (extracted on the first call, and
+    again only when the file changes; removed at exit)."""
+    from fmpy import extract
+
+    path = Path(fmu_path).resolve()
+    stat = path.stat()
+    key = (str(path), stat.st_mtime_ns, stat.st_size)
+    folder = _EXTRACTED.get(key)
+    if folder is None:
+        folder = _EXTRACTED[key] = extract(
+            str(path), unzipdir=tempfile.mkdtemp(prefix="nhfmu_fmu_")
+        )
+    return folder
+
+
+def set_values(fmu, variables: Mapping, values: Mapping[str, float | int]) -> None:
+    """Set {name: value} on an fmpy FMU2 instance by the ``variables`` ({name: ScalarVariable}) of
+    its model description: Real and Integer variables, each type in one call."""
+    reals = [
+        (variables[k].valueReference, float(v))
+        for k, v in values.items()
+        if variables[k].type == "Real"
+    ]
+    ints = [
+        (variables[k].valueReference, int(v))
+        for k, v in values.items()
+        if variables[k].type == "Integer"
+    ]
+    if reals:
+        fmu.setReal([r for r, _ in reals], [v for _, v in reals])
+    if ints:
+        fmu.setInteger([r for r, _ in ints], [v for _, v in ints])
+
+
+class FmuInstance:
+    """One co-simulation instance of an FMU, driven through fmpy.
+
+    ``fmu_path``: the .fmu file; ``name``: the instance name; ``logging``: the FMU's debug logging
+    (messages with status fmi2OK); messages of any other status are always collected in
+    ``messages`` as (status, category, text)."""
+
+    def __init__(self, fmu_path, name: str = "instance", logging: bool = False):
+        from fmpy import read_model_description
+        from fmpy.fmi2 import (
+            FMU2Slave,
+            fmi2CallbackAllocateMemoryTYPE,
+            fmi2CallbackFreeMemoryTYPE,
+            fmi2CallbackFunctions,
+            fmi2CallbackLoggerTYPE,
+        )
+
+        self.path = str(fmu_path)
+        self.md = read_model_description(self.path)
+        self.variables = {v.name: v for v in self.md.modelVariables}
+        self.vr = {name: v.valueReference for name, v in self.variables.items()}
+        self.messages: list[tuple[int, str, str]] = []
+
+        def log(env, instance, status, category, message):
+            self.messages.append(
+                (int(status), (category or b"").decode(), (message or b"").decode())
+            )
+
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(log)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
+        self._callbacks = (
+            callbacks  # the FMU keeps pointers into it: it lives as long as the instance
+        )
+        self.fmu = FMU2Slave(
+            guid=self.md.guid,
+            unzipDirectory=unzipped(self.path),
+            modelIdentifier=self.md.coSimulation.modelIdentifier,
+            instanceName=name,
+        )
+        self._call(
+            "fmi2Instantiate", lambda: self.fmu.instantiate(callbacks=callbacks, loggingOn=logging)
+        )
+        self.time = 0.0
+        self.initialized = False
+        self.closed = False
+
+    # --- calls and their status ---------------------------------------------------------------
+    def _call(self, what: str, call):
+        """Run ``call``; a status other than fmi2OK (an fmpy exception, or a status returned)
+        raises FmuError with the messages logged during it."""
+        from fmpy.fmi1 import FMICallException
+
+        mark = len(self.messages)
+        try:
+            status = call()
+        except FMICallException as exc:
+            status = exc.status
+        except Exception as exc:  # fmpy's "Failed to instantiate model"
+            raise FmuError(f"{what} failed for {self.path}: {exc}{self._log_since(mark)}") from None
+        if isinstance(status, int) and status != 0:
+            label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+            raise FmuError(
+                f"{what} returned fmi2{label}{self._log_since(mark)}",
+                status,
+                tuple(m for _, _, m in self.messages[mark:]),
+            )
+        return status
+
+    def _log_since(self, mark: int) -> str:
+        lines = [m for _, _, m in self.messages[mark:]]
+        return (": " + " | ".join(lines)) if lines else " (the FMU logged nothing)"
+
+    def text(self) -> str:
+        """Every message collected so far, one a line."""
+        return "\n".join(m for _, _, m in self.messages)
+
+    # --- values -------------------------------------------------------------------------------
+    def set(self, values: Mapping[str, float | int]) -> None:
+        """Set variables by name (Real or Integer by their declared type)."""
+        unknown = [k for k in values if k not in self.variables]
+        if unknown:
+            raise FmuError(f"{self.path} has no variable {', '.join(unknown)}")
+        self._call("fmi2Set", lambda: set_values(self.fmu, self.variables, values))
+
+    def get(self, names: Iterable[str]) -> np.ndarray:
+        """The Real variables ``names`` (a list) as an array."""
+        vrs = [self.vr[n] for n in names]
+        return np.array(self._call("fmi2GetReal", lambda: self.fmu.getReal(vrs)), dtype=float)
+
+    def get_integer(self, names: Iterable[str]) -> list[int]:
+        vrs = [self.vr[n] for n in names]
+        return list(self._call("fmi2GetInteger", lambda: self.fmu.getInteger(vrs)))
+
+    # --- life cycle ---------------------------------------------------------------------------
+    def initialize(
+        self,
+        start: Mapping[str, float | int] | None = None,
+        t0: float = 0.0,
+        tolerance: float | None = None,
+    ) -> FmuInstance:
+        """Set the start values, set up the experiment at t0 and initialize (after a run: reset first)."""
+        if self.initialized:
+            self.reset()
+        if start:
+            self.set(start)
+        self._call(
+            "fmi2SetupExperiment",
+            lambda: self.fmu.setupExperiment(tolerance=tolerance, startTime=t0),
+        )
+        self._call("fmi2EnterInitializationMode", self.fmu.enterInitializationMode)
+        self._call("fmi2ExitInitializationMode", self.fmu.exitInitializationMode)
+        self.time = float(t0)
+        self.initialized = True
+        return self
+
+    def reset(self) -> None:
+        self._call("fmi2Reset", self.fmu.reset)
+        self.initialized = False
+        self.time = 0.0
+
+    def step(self, h: float) -> None:
+        """One communication step of size h from the current time."""
+        from fmpy.fmi2 import fmi2True
+
+        self._call(
+            f"fmi2DoStep(t = {self.time:.9g} s, h = {h:g} s)",
+            lambda: self.fmu.fmi2DoStep(self.fmu.component, self.time, h, fmi2True),
+        )
+        self.time += h
+
+    def get_state(self):
+        """A snapshot (the FMU's state and the communication time)."""
+        return self._call("fmi2GetFMUstate", self.fmu.getFMUstate), self.time
+
+    def set_state(self, snapshot) -> None:
+        self._call("fmi2SetFMUstate", lambda: self.fmu.setFMUstate(snapshot[0]))
+        self.time = snapshot[1]
+
+    def free_state(self, snapshot) -> None:
+        self._call("fmi2FreeFMUstate", lambda: self.fmu.freeFMUstate(snapshot[0]))
+
+    def close(self) -> None:
+        """Terminate (when initialized) and free the instance; the FMU's binary stays loaded for
+        the next instance of this process."""
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            if self.initialized:
+                self._call("fmi2Terminate", self.fmu.terminate)
+        finally:
+            self.fmu.fmi2FreeInstance(self.fmu.component)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class ColumnInstance(FmuInstance):
+    """An instance of the NonholonomicColumn FMU for the parameters ``params``: ``start`` puts it
+    in a state [theta, X, omega] with inputs u = [torque[1..N], F_in]; ``state`` reads it back."""
+
+    def __init__(self, fmu_path, params: Parameters, rtol: float = 1e-12, name: str = "column"):
+        super().__init__(fmu_path, name=name)
+        self.params = params
+        self.rtol = float(rtol)
+        built_for = self.variables.get("N")
+        if built_for is not None and int(built_for.start) != params.N:
+            self.close()
+            raise FmuError(
+                f"{self.path} is built for N = {built_for.start}, the parameters have N = {params.N}"
+            )
+        N = params.N
+        self.state_names = (
+            [f"theta[{i}]" for i in range(1, N + 1)]
+            + ["X"]
+            + [f"omega[{i}]" for i in range(1, N + 1)]
+        )
+        self.input_names = [f"torque[{i}]" for i in range(1, N + 1)] + ["F_in"]
+
+    def start(self, theta=None, omega=None, X: float = 0.0, inputs=None) -> ColumnInstance:
+        """(Re)initialize at time 0 in the state [theta, X, omega] (default: at rest, straight) with
+        the inputs u = [torque[1..N], F_in] (default 0)."""
+        N = self.params.N
+        theta = np.zeros(N) if theta is None else np.broadcast_to(np.asarray(theta, float), (N,))
+        omega = np.zeros(N) if omega is None else np.broadcast_to(np.asarray(omega, float), (N,))
+        values = self.params.coded()
+        values.update({f"theta_start[{i}]": theta[i - 1] for i in range(1, N + 1)})
+        values.update({f"omega_start[{i}]": omega[i - 1] for i in range(1, N + 1)})
+        values.update(X_start=X, rtol=self.rtol)
+        u = np.zeros(N + 1) if inputs is None else np.asarray(inputs, float)
+        values.update(dict(zip(self.input_names, u, strict=False)))
+        return self.initialize(values)
+
+    def set_inputs(self, u) -> None:
+        self.set(dict(zip(self.input_names, (float(v) for v in u), strict=False)))
+
+    def state(self) -> np.ndarray:
+        """[theta, X, omega] read from the outputs."""
+        return self.get(self.state_names)
+
+
+__all__ = ["ColumnInstance", "FmuInstance", "set_values", "unzipped"]

@@ -1,0 +1,240 @@
+"""The variables of the project's FMUs, in value-reference order: one list per model, built from
+``nhfmu.physics.parameters.PARAMETER_SPECS`` (the physical parameters) and the FMU-only parameters,
+inputs and outputs below. The pythonfmu slaves register these, the builds write the
+modelDescription's units, bounds and descriptions from them, and the README tables are generated
+from them.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+from ..physics.dynamics import DEFAULT_OMEGA0
+from ..physics.parameters import PARAMETER_SPECS, ParameterSpec, default_parameters
+
+# --- the column's FMU-only parameters: initial state and solver (the physical ones: PARAMETER_SPECS)
+START_SPECS: tuple[ParameterSpec, ...] = (
+    ParameterSpec(
+        "theta_start", "real", "rad", "initial rotation of bar i", lambda N, i: 0.0, per_bar=True
+    ),
+    ParameterSpec(
+        "omega_start",
+        "real",
+        "rad/s",
+        "initial rotation rate of bar i",
+        lambda N, i: DEFAULT_OMEGA0,
+        per_bar=True,
+    ),
+    ParameterSpec(
+        "X_start",
+        "real",
+        "m",
+        "initial position of the sliding block (its velocity follows from the constraint)",
+        0.0,
+    ),
+    ParameterSpec(
+        "rtol",
+        "real",
+        "1",
+        "relative tolerance of the internal adaptive integrator (DOP853)",
+        1e-8,
+        minimum=1e-14,
+        maximum=1e-2,
+    ),
+)
+START = {spec.name: spec for spec in START_SPECS}
+
+
+# --- the FMU interface: every variable, in value-reference order --------------------------------
+@dataclass(frozen=True)
+class FmuVariable:
+    """One FMU variable (the slave registers these, fmu_build writes units and docs from them)."""
+
+    name: str
+    type: str  # "Real" or "Integer"
+    causality: str  # parameter, input, output, local
+    variability: str  # fixed, tunable, continuous, constant
+    unit: str | None
+    description: str
+    start: float | int | None = None
+    spec: ParameterSpec | None = None
+    base: str = ""  # the name without index
+    index: int | None = None  # bar index 1..N for per-bar variables
+
+
+#: outputs: (name, unit, description, per bar)
+OUTPUTS = (
+    ("theta", "rad", "rotation of bar i from the straight configuration", True),
+    ("omega", "rad/s", "rotation rate of bar i", True),
+    ("X", "m", "position of the sliding block", False),
+    ("Xdot", "m/s", "velocity of the sliding block (from the constraint)", False),
+    ("p", "N", "reaction of the non-holonomic constraint (its Lagrange multiplier)", False),
+    ("xL", "m", "x coordinate of the tip (the constrained end)", False),
+    ("yL", "m", "y coordinate of the tip (the constrained end)", False),
+    ("E_kin", "J", "kinetic energy", False),
+    ("E_pot", "J", "potential energy (hinge springs and load)", False),
+    ("E_diss", "J", "energy dissipated by the viscous sources since the start", False),
+    ("W_in", "J", "work done by the inputs F_in and torque[i] since the start", False),
+    (
+        "constraint_residual",
+        "m/s",
+        "|a(q) . qdot|, the violation of the constraint (zero to rounding)",
+        False,
+    ),
+)
+#: inputs: (name, unit, description, per bar)
+INPUTS = (
+    ("F_in", "N", "force on the block added to the load (positive compresses the column)", False),
+    (
+        "torque",
+        "N.m",
+        "torque at hinge i, turning bar i against the bar before it (against the block at hinge 1)",
+        True,
+    ),
+)
+
+
+def _per_bar_text(text: str, i: int) -> str:
+    return re.sub(r"\bi\b", str(i), text)
+
+
+def model_variables(N: int, start_specs, inputs, outputs) -> list[FmuVariable]:
+    """An FMU's variables for N bars in value-reference order: the physical parameters (from
+    PARAMETER_SPECS: one source of truth), the FMU-only parameters ``start_specs``, the ``inputs``
+    and ``outputs`` ((name, unit, description, per bar) rows), the structural N."""
+    defaults = default_parameters(N).flat()
+    out: list[FmuVariable] = []
+    for spec in [s for s in PARAMETER_SPECS if s.name != "N"] + list(start_specs):
+        typ = "Real" if spec.kind == "real" else "Integer"
+        names = (
+            [(f"{spec.name}[{i}]", i) for i in range(1, N + 1)]
+            if spec.per_bar
+            else [(spec.name, None)]
+        )
+        for name, i in names:
+            if name in defaults:
+                v = defaults[name]
+                start = spec.code(v) if spec.kind == "choice" else v
+            else:
+                start = spec.default_for(N, i)
+                start = float(start) if typ == "Real" else start
+            desc = _per_bar_text(spec.description, i) if i else spec.description
+            out.append(
+                FmuVariable(
+                    name,
+                    typ,
+                    "parameter",
+                    "tunable" if spec.tunable else "fixed",
+                    spec.unit if typ == "Real" else None,
+                    f"{desc} (allowed: {spec.allowed})",
+                    start,
+                    spec,
+                    spec.name,
+                    i,
+                )
+            )
+    for group, causality in ((inputs, "input"), (outputs, "output")):
+        for base, unit, desc, per_bar in group:
+            names = [(f"{base}[{i}]", i) for i in range(1, N + 1)] if per_bar else [(base, None)]
+            for name, i in names:
+                out.append(
+                    FmuVariable(
+                        name,
+                        "Real",
+                        causality,
+                        "continuous",
+                        unit,
+                        _per_bar_text(desc, i) if i else desc,
+                        0.0 if causality == "input" else None,
+                        None,
+                        base,
+                        i,
+                    )
+                )
+    out.append(
+        FmuVariable(
+            "N",
+            "Integer",
+            "local",
+            "constant",
+            None,
+            "number of rigid bars (structural: fixed by the build, one FMU per N)",
+            N,
+            None,
+            "N",
+        )
+    )
+    return out
+
+
+def fmu_variables(N: int) -> list[FmuVariable]:
+    """The NonholonomicColumn FMU's variables for N bars, parameters first."""
+    return model_variables(N, START_SPECS, INPUTS, OUTPUTS)
+
+
+# --- the driven column's FMU (Sec. 6): its FMU-only parameters, inputs and outputs -------------
+DRIVEN_START_SPECS: tuple[ParameterSpec, ...] = (
+    START["X_start"],
+    ParameterSpec(
+        "hold_samples",
+        "integer",
+        "1",
+        "number of input samples (theta_in, omega_in at the last "
+        "communication points) whose Hermite polynomial prescribes the motion within a step: "
+        "1 linear, 2 cubic, 3 quintic",
+        3,
+        minimum=1,
+    ),
+    ParameterSpec(
+        "substeps",
+        "integer",
+        "1",
+        "integration steps per communication step (RK4 for X, Simpson for the energy ledger)",
+        1,
+        minimum=1,
+    ),
+)
+DRIVEN_START = {spec.name: spec for spec in DRIVEN_START_SPECS}
+
+#: inputs: (name, unit, description, per bar)
+DRIVEN_INPUTS = (
+    ("F_in", "N", "force on the block added to the load (positive compresses the column)", False),
+    ("theta_in", "rad", "imposed rotation of bar i", True),
+    ("omega_in", "rad/s", "imposed rotation rate of bar i", True),
+)
+#: outputs: (name, unit, description, per bar)
+DRIVEN_OUTPUTS = (
+    ("X", "m", "position of the sliding block (the free coordinate)", False),
+    ("Xdot", "m/s", "velocity of the sliding block (from the constraint)", False),
+    ("p", "N", "reaction of the non-holonomic constraint (its Lagrange multiplier)", False),
+    ("torque", "N.m", "actuator torque at hinge i that imposes the rotations", True),
+    ("xL", "m", "x coordinate of the tip (the constrained end)", False),
+    ("yL", "m", "y coordinate of the tip (the constrained end)", False),
+    ("E_kin", "J", "kinetic energy", False),
+    ("E_pot", "J", "potential energy (hinge springs and load)", False),
+    ("E_diss", "J", "energy dissipated by the viscous sources since the start", False),
+    ("W_in", "J", "work done by the actuators and F_in since the start", False),
+)
+
+
+def driven_fmu_variables(N: int) -> list[FmuVariable]:
+    """The driven FMU's variables for N bars: the physical parameters of PARAMETER_SPECS, the
+    FMU-only ones above, the inputs and the outputs (value-reference order)."""
+    return model_variables(N, DRIVEN_START_SPECS, DRIVEN_INPUTS, DRIVEN_OUTPUTS)
+
+
+__all__ = [
+    "FmuVariable",
+    "model_variables",
+    "fmu_variables",
+    "driven_fmu_variables",
+    "START_SPECS",
+    "START",
+    "INPUTS",
+    "OUTPUTS",
+    "DRIVEN_START_SPECS",
+    "DRIVEN_START",
+    "DRIVEN_INPUTS",
+    "DRIVEN_OUTPUTS",
+]

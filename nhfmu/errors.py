@@ -29,7 +29,8 @@ class SingularConstraintError(NhfmuError, RuntimeError):
 
 
 class EquilibriumError(NhfmuError, RuntimeError):
-    """No equilibrium could be found or followed to the requested load (e.g. past a fold: buckling)."""
+    """No equilibrium could be found or followed to the requested load (e.g. past a fold:
+    buckling)."""
 
 
 class LinearizationError(NhfmuError, ValueError):

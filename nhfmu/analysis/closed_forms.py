@@ -2,9 +2,10 @@
 
 The characteristic polynomial rho_0 W^4 + ... + rho_4 of det(MM W^2 + CC W + KK + p GG) follows
 from the Cayley-Hamilton identity det(A + B) = det A + det B + tr A tr B - tr(AB) for 2 x 2
-matrices (Eq. polyN22), written out entry by entry. Here MM, CC are the 2 x 2 blocks of the dimensionless inertia and damping
-matrices, built by the same chain-form rule as the general-N model (nhfmu.model), written out for
-two uniform bars so that whole arrays of parameter points are evaluated at once.
+matrices (Eq. polyN22), written out entry by entry. Here MM, CC are the 2 x 2 blocks of the
+dimensionless inertia and damping matrices, built by the same chain-form rule as the general-N
+model (nhfmu.model), written out for two uniform bars so that whole arrays of parameter points are
+evaluated at once.
 
 rho_2 and rho_3 are affine in p, so the Routh-Hurwitz flutter condition D_3 = 0 (Eq. detflutter)
 is a quadratic in p: the flutter load is its first positive root. Without damping D_3 vanishes
@@ -30,7 +31,8 @@ def _blocks(xi, c):
         m * l * (d * l) + ML * l * l,
         m * (d * l) ** 2 + ML * l**2 + I,
     )
-    # damping: c_e along the bars (int_0^l s^2 ds = l^3/3, ...), c_tL at the tip, c_i at the hinges, c_rL
+    # damping: c_e along the bars (int_0^l s^2 ds = l^3/3, ...), c_tL at the tip, c_i at the
+    # hinges, c_rL
     C = (
         ce * (l**3 / 3 + l**3) + ctL * l**2 + 2 * ci,
         ce * l**3 / 2 + ctL * l**2 - ci,
@@ -41,7 +43,8 @@ def _blocks(xi, c):
 
 def rho_coefficients(xi, c, p):
     """rho_0 .. rho_4 (stacked on the last axis) at reaction p~ (Eq. polyN22), with
-    KK + p GG = [[1 + k1 - p l, -1 + p l], [-1, 1]] (skate; the violin bow's transpose has the same traces)."""
+    KK + p GG = [[1 + k1 - p l, -1 + p l], [-1, 1]] (skate; the violin bow's transpose has the same
+    traces)."""
     (M11, M12, M22), (C11, C12, C22), k1 = _blocks(xi, c)
     p = np.asarray(p, dtype=float)
     l = 0.5
@@ -99,8 +102,8 @@ def undamped_loads(xi):
 
 
 def flutter_load(xi, c):
-    """P_d(c, xi): the flutter reaction with damping c = [c~_tL, c~_rL, c~_i, c~_e] (arrays broadcast).
-    Falls back to P0 where all damping vanishes."""
+    """P_d(c, xi): the flutter reaction with damping c = [c~_tL, c~_rL, c~_i, c~_e] (arrays
+    broadcast). Falls back to P0 where all damping vanishes."""
     coeffs = _affine_rho(xi, c)
     damped = _flutter_from_affine(*coeffs)
     undamped = undamped_loads(xi)[0]

@@ -82,8 +82,9 @@ def equilibrium(params: Parameters, X: float = 0.0, steps: int = 40, guess=None)
             if nxt is None:
                 name = "F" if params.loading == "dead" else "Delta"
                 raise EquilibriumError(
-                    f"the equilibrium branch from the straight column ends between {name} = {reached:.6g} "
-                    f"and {value:.6g} (a fold of the equilibria: buckling); no equilibrium at {name} = {target:.6g}"
+                    "the equilibrium branch from the straight column ends between "
+                    f"{name} = {reached:.6g} and {value:.6g} (a fold of the equilibria: buckling); "
+                    f"no equilibrium at {name} = {target:.6g}"
                 )
             theta, reached = nxt, value
     q = np.append(theta, X)

@@ -27,7 +27,8 @@ from .equilibria import Equilibrium, equilibrium, with_load
 
 @dataclass(frozen=True)
 class LinearModel:
-    """The matrices of Eq. (ELlineqs) at an equilibrium, and the reduced (2N-state) companion form."""
+    """The matrices of Eq. (ELlineqs) at an equilibrium, and the reduced (2N-state) companion
+    form."""
 
     M: np.ndarray
     C: np.ndarray
@@ -203,7 +204,7 @@ def _first_crossing(spectrum: _Spectrum, which: int, grid: np.ndarray, tol: floa
             # eigenvalue leaving a merged pair): find its root; without damping it jumps from 0 to
             # > 0 (the eigenvalues collide on the axis): find where it exceeds the noise level
             offset = 0.0 if spectrum.damped and growth_rates(spectrum(prev))[which] < 0 else tol
-            f = lambda x: growth_rates(spectrum(x))[which] - offset  # noqa: E731
+            f = lambda x, offset=offset: growth_rates(spectrum(x))[which] - offset  # noqa: E731
             return brentq(f, prev, s, xtol=1e-13 * max(1.0, abs(s)), rtol=1e-13, maxiter=200)
         prev = s
     return None
@@ -217,7 +218,8 @@ def critical_loads(
     extend: int = 6,
     divergence: bool = True,
 ) -> CriticalLoads:
-    """Flutter (a complex pair crossing to Re > 0) and divergence (a real eigenvalue > 0) thresholds.
+    """Flutter (a complex pair crossing to Re > 0) and divergence (a real eigenvalue > 0)
+    thresholds.
 
     The load grows from 0 (straight column: the reaction p; beta0 != 0: F or Delta along the branch
     of equilibria). Up to ``load_max`` (default: the first instability bracketed by doubling or
@@ -225,8 +227,8 @@ def critical_loads(
     load is scanned on ``scan`` steps per interval (default 24 for N <= 10, else 2: the doubling
     bracket alone, for speed), and each first crossing is refined by Brent's method to ~1e-13
     relative. After the first instability the search goes on over ``extend`` doublings.
-    A growth rate counts as positive above 1e-10 of the median eigenvalue modulus. ``divergence=False``
-    looks for flutter only."""
+    A growth rate counts as positive above 1e-10 of the median eigenvalue modulus.
+    ``divergence=False`` looks for flutter only."""
     if scan is None:
         scan = 24 if params.N <= 10 else 2
     spectrum = _Spectrum(params)

@@ -84,7 +84,8 @@ def summary_text(result: dict[str, Any]) -> str:
 
     ctrl = result["critical_control"]
     lines = [
-        f"Column: N = {result['N']}, {result['constraint']} constraint, {result['loading']} loading",
+        f"Column: N = {result['N']}, {result['constraint']} constraint, "
+        f"{result['loading']} loading",
         f"  flutter load    p_cr = {fmt(result['flutter_load'])}"
         + (f"   ({ctrl['name']} = {fmt(ctrl['flutter'])})" if ctrl["flutter"] is not None else ""),
         f"  divergence load p_cr = {fmt(result['divergence_load'])}"
@@ -107,16 +108,19 @@ def summary_text(result: dict[str, Any]) -> str:
         eig = ", ".join(f"{re:.6g}{im:+.6g}i" for re, im in result["eigenvalues"])
         lines.append(f"  eigenvalues at this load: {eig}")
         lines.append(
-            f"  straight/equilibrium configuration is {'STABLE' if result['stable'] else 'UNSTABLE'}"
+            "  straight/equilibrium configuration is "
+            f"{'STABLE' if result['stable'] else 'UNSTABLE'}"
         )
     hopf = result["hopf"]
     if hopf is None:
         lines.append(
-            "  Hopf point: not applicable (no flutter, no damping, or not a dead load on a cyclic X)"
+            "  Hopf point: not applicable "
+            "(no flutter, no damping, or not a dead load on a cyclic X)"
         )
     else:
         lines.append(
             f"  Hopf point at F = {hopf['F']:.6f}: omega0 = {hopf['omega']:.6f}, "
-            f"dRe(lambda)/dF = {hopf['crossing_speed']:.6g}, l1 = {hopf['lyapunov']:.6g} ({hopf['type']})"
+            f"dRe(lambda)/dF = {hopf['crossing_speed']:.6g}, "
+            f"l1 = {hopf['lyapunov']:.6g} ({hopf['type']})"
         )
     return "\n".join(lines)

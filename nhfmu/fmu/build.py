@@ -66,7 +66,8 @@ UNIT_EXPONENTS: dict[str, dict[str, int]] = {
 
 
 def _fmt(x) -> str:
-    """A value as the modelDescription writes it: the shortest text that reads back as the same float."""
+    """A value as the modelDescription writes it: the shortest text that reads back as the same
+    float."""
     return repr(float(x)) if isinstance(x, float) else str(x)
 
 
@@ -94,7 +95,8 @@ def declared_bounds(spec) -> tuple[float | None, float | None]:
 
 
 def _libpython() -> str | None:
-    """The absolute path of the building interpreter's shared libpython (None for a static build)."""
+    """The absolute path of the building interpreter's shared libpython (None for a static
+    build)."""
     if not sysconfig.get_config_var("Py_ENABLE_SHARED"):
         return None
     name = sysconfig.get_config_var("INSTSONAME") or sysconfig.get_config_var("LDLIBRARY")
@@ -130,7 +132,8 @@ def fmi_headers() -> Path:
 
 
 def compile_shim(out: Path, libpython: str | None) -> bool:
-    """Compile the C layer; False when gcc or the headers are missing (then the bare pythonfmu binary is used)."""
+    """Compile the C layer; False when gcc or the headers are missing (then the bare pythonfmu
+    binary is used)."""
     gcc = shutil.which("gcc") or shutil.which("cc")
     headers = fmi_headers()
     if gcc is None or not (headers / "fmi2Functions.h").exists() or libpython is None:
@@ -183,8 +186,11 @@ def package_sources(package_dir: Path = PACKAGE_DIR) -> list[Path]:
 def runtime_sources(package_dir: Path = PACKAGE_DIR) -> list[Path]:
     """The sources an FMU carries: ``package_sources`` in ``RUNTIME_PARTS``, without the slave
     scripts of ``resources/`` (they go to the FMU's resources folder themselves)."""
-    return [rel for rel in package_sources(package_dir)
-            if rel.parts[0] in RUNTIME_PARTS and "resources" not in rel.parts]
+    return [
+        rel
+        for rel in package_sources(package_dir)
+        if rel.parts[0] in RUNTIME_PARTS and "resources" not in rel.parts
+    ]
 
 
 def _stage_package(dest: Path) -> None:
@@ -202,7 +208,8 @@ class FmuModel:
     slave_script: Path
     variables: Callable[[int], list[FmuVariable]]  # the FMU's variables for N bars
     #: output base name -> the input base names it depends on within a communication point (its
-    #: values at t follow inputs set at t); an output not named depends on none (no direct feedthrough)
+    #: values at t follow inputs set at t); an output not named depends on none (no direct
+    #: feedthrough)
     output_dependencies: Mapping[str, tuple[str, ...]] | None = None
 
 
@@ -239,7 +246,8 @@ def complete_model_description(
     """Add what pythonfmu leaves out: units, min/max, the outputs' dependencies on the inputs
     (``output_dependencies``, see ``FmuModel``: an explicit ``dependencies`` attribute on every
     output, "" for none, instead of FMI's default of all knowns), InitialUnknowns, generation tool
-    (``variables``: the FMU's variable list; the model name and description are the slave class's)."""
+    (``variables``: the FMU's variable list; the model name and description are the slave
+    class's)."""
     root = ET.fromstring(xml_text)
     root.set("generationTool", GENERATION_TOOL)
     info = {v.name: v for v in variables}
@@ -348,13 +356,15 @@ def build_model_fmu(model: FmuModel, N: int = 2, out: str | Path = "fmus") -> Pa
             canGetAndSetFMUstate=True,
             canSerializeFMUstate=True,
         )
-        # rewrite the archive: completed modelDescription, the C layer in front of pythonfmu's binary
+        # rewrite the archive: completed modelDescription, the C layer in front of pythonfmu's
+        # binary
         with zipfile.ZipFile(raw) as src, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as dst:
             for item in src.infolist():
                 if item.filename.startswith("binaries/") and not item.filename.startswith(
                     "binaries/linux64/"
                 ):
-                    continue  # the FMU refers to this machine's Python: no other platform can run it
+                    # the FMU refers to this machine's Python: no other platform can run it
+                    continue
                 data = src.read(item.filename)
                 if item.filename == "modelDescription.xml":
                     data = complete_model_description(
@@ -373,7 +383,8 @@ def build_fmu(N: int = 2, out: str | Path = "fmus") -> Path:
 
 
 def build_driven_fmu(N: int = 2, out: str | Path = "fmus") -> Path:
-    """Build ``{out}/NonholonomicDriven_N{N}.fmu`` (the driven column of Sec. 6) and return its path."""
+    """Build ``{out}/NonholonomicDriven_N{N}.fmu`` (the driven column of Sec. 6) and return its
+    path."""
     return build_model_fmu(DRIVEN, N, out)
 
 
@@ -387,7 +398,8 @@ def variables_table_markdown(N: int = 2) -> str:
         start = "" if v.start is None else _show(v.start)
         desc = v.description.replace("|", "\\|")
         rows.append(
-            f"| `{v.name}` | {v.causality} | {v.variability} | {v.type} | {v.unit or ''} | {start} | {desc} |"
+            f"| `{v.name}` | {v.causality} | {v.variability} | {v.type} | {v.unit or ''} "
+            f"| {start} | {desc} |"
         )
     return "\n".join(rows) + "\n"
 

@@ -108,7 +108,8 @@ def generate_core_source(fc: FastColumn) -> str:
             e(f"    cbt{j} = {_lit(cb)} * c{j} + {_lit(sb)} * s{j}")
             e(f"    a{j} = {_lit(l[j])} * ({_lit(sb)} * c{j} - {_lit(cb)} * s{j})")
         e(
-            f"    a{N - 1} = ({_lit(fc.L)} - X) * {_lit(sb)} - {_sum([f'a{j}' for j in range(N - 1)])}"
+            f"    a{N - 1} = ({_lit(fc.L)} - X) * {_lit(sb)} - "
+            f"{_sum([f'a{j}' for j in range(N - 1)])}"
         )
         e(f"    aX = {_lit(cb)}")
     else:
@@ -121,9 +122,10 @@ def generate_core_source(fc: FastColumn) -> str:
     e("    if not isfinite(aX):")
     e("        raise _overflow()")
     e(
-        f"    if not abs(aX) >= {SINGULAR_CONSTRAINT_RTOL!r} * max(abs(aX), {', '.join(f'abs(a{j})' for j in r)}):"
+        f"    if not abs(aX) >= {SINGULAR_CONSTRAINT_RTOL!r} * "
+        f"max(abs(aX), {', '.join(f'abs(a{j})' for j in r)}):"
     )
-    e("        raise _singular(aX, th%d)" % (N - 1))
+    e(f"        raise _singular(aX, th{N - 1})")
     e(f"    Xd = -{_sum([f'a{j} * w{j}' for j in r])} / aX")
     e("    if not isfinite(Xd):")
     e("        raise _overflow()")
@@ -136,7 +138,8 @@ def generate_core_source(fc: FastColumn) -> str:
         )
     else:
         e(
-            f"    adq = {_sum([f'{_lit(l[j])} * cpt{j} * (w{N - 1} - w{j}) * w{j}' for j in r])} - sphi * w{N - 1} * Xd"
+            f"    adq = {_sum([f'{_lit(l[j])} * cpt{j} * (w{N - 1} - w{j}) * w{j}' for j in r])}"
+            f" - sphi * w{N - 1} * Xd"
         )
     for j in r:
         for k in range(j + 1, N):
@@ -207,7 +210,8 @@ def generate_core_source(fc: FastColumn) -> str:
         e("    " + ", ".join(f"d{j}" for j in r) + " = d")
     e("    if not want_p:")
     e(
-        f"        return [{', '.join(f'w{j}' for j in r)}, Xd, {', '.join(f'd{j}' for j in r)}, diss, power]"
+        f"        return [{', '.join(f'w{j}' for j in r)}, Xd, "
+        f"{', '.join(f'd{j}' for j in r)}, diss, power]"
     )
     e(f"    Xdd = b - {_sum([f'k{j} * d{j}' for j in r])}")
     e(f"    p = (RX - {_sum([f'm{j} * d{j}' for j in r])} - {Mxx} * Xdd) / aX")
@@ -235,15 +239,19 @@ def generate_core_source(fc: FastColumn) -> str:
     )
     e("    if want_p == 2:")
     e(
-        f"        return [{', '.join(f'th{j}' for j in r)}, {', '.join(f'w{j}' for j in r)}, X, Xd, p, "
-        f"X + {_sum([f'{_lit(l[j])} * c{j}' for j in r])}, {_sum([f'{_lit(l[j])} * s{j}' for j in r])}, "
+        f"        return [{', '.join(f'th{j}' for j in r)}, "
+        f"{', '.join(f'w{j}' for j in r)}, X, Xd, p, "
+        f"X + {_sum([f'{_lit(l[j])} * c{j}' for j in r])}, "
+        f"{_sum([f'{_lit(l[j])} * s{j}' for j in r])}, "
         f"ek, ep, z[{2 * N + 1}], z[{2 * N + 2}], res]"
     )
     e(
-        f"    return {{'theta': [{', '.join(f'th{j}' for j in r)}], 'omega': [{', '.join(f'w{j}' for j in r)}], "
+        f"    return {{'theta': [{', '.join(f'th{j}' for j in r)}], "
+        f"'omega': [{', '.join(f'w{j}' for j in r)}], "
         f"'X': X, 'Xdot': Xd, 'p': p, 'xL': X + {_sum([f'{_lit(l[j])} * c{j}' for j in r])}, "
         f"'yL': {_sum([f'{_lit(l[j])} * s{j}' for j in r])}, 'E_kin': ek, 'E_pot': ep, "
-        f"'E_diss': z[{2 * N + 1}], 'W_in': z[{2 * N + 2}], 'dissipation': diss, 'power_in': power, "
+        f"'E_diss': z[{2 * N + 1}], 'W_in': z[{2 * N + 2}], "
+        f"'dissipation': diss, 'power_in': power, "
         f"'constraint_residual': res}}"
     )
     return "\n".join(L) + "\n"
@@ -251,7 +259,8 @@ def generate_core_source(fc: FastColumn) -> str:
 
 def _singular(aX, thN):
     return SingularConstraintError(
-        f"the constraint cannot be solved for Xdot: a_X = {aX:.3g} (theta_N + beta0 at +-pi/2; theta_N = {thN:.6g})"
+        f"the constraint cannot be solved for Xdot: a_X = {aX:.3g} "
+        f"(theta_N + beta0 at +-pi/2; theta_N = {thN:.6g})"
     )
 
 

@@ -32,8 +32,8 @@ def fmu_jacobian(
 ):
     """(A, B) of the FMU itself by central finite differences around the equilibrium.
 
-    ``fmu`` is a ``ColumnInstance`` or an FMU path. Each column perturbs one state (through the FMU's
-    start values, re-initialized with fmi2Reset) or one input (the equilibrium restored with
+    ``fmu`` is a ``ColumnInstance`` or an FMU path. Each column perturbs one state (through the
+    FMU's start values, re-initialized with fmi2Reset) or one input (the equilibrium restored with
     fmi2SetFMUstate, the input set, one step) by +-eps and takes one communication step h; the
     central differences give the Jacobian of the step map, exp(h [A B; 0 0]) for the FMU's
     zero-order-hold inputs, and the matrix logarithm / h recovers [A B] with no O(h) error.
@@ -94,7 +94,8 @@ def fmu_frequency_response(
     fit: float = 10.0,
     samples: int = 64,
 ):
-    """The frequency response input -> output identified from small-amplitude co-simulation of the FMU.
+    """The frequency response input -> output identified from small-amplitude co-simulation of the
+    FMU.
 
     For each omega the FMU starts at rest at the (stable) equilibrium and is driven by
     u_k = amplitude sin(omega t_k), held over each communication step h = T / ``samples``

@@ -178,7 +178,8 @@ class FmuInstance:
         t0: float = 0.0,
         tolerance: float | None = None,
     ) -> FmuInstance:
-        """Set the start values, set up the experiment at t0 and initialize (after a run: reset first)."""
+        """Set the start values, set up the experiment at t0 and initialize (after a run: reset
+        first)."""
         if self.initialized:
             self.reset()
         if start:
@@ -250,7 +251,8 @@ class ColumnInstance(FmuInstance):
         if built_for is not None and int(built_for.start) != params.N:
             self.close()
             raise FmuError(
-                f"{self.path} is built for N = {built_for.start}, the parameters have N = {params.N}"
+                f"{self.path} is built for N = {built_for.start}, "
+                f"the parameters have N = {params.N}"
             )
         N = params.N
         self.state_names = (

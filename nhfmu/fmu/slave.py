@@ -1,9 +1,9 @@
 """The FMI plumbing of the project's pythonfmu slaves, once and generic (as the Reference FMUs keep
 it in fmi2Functions.c): variable registration from a variable list, setters with validation and
-logging, initialization, ``do_step`` with its refusals and pending tunables, FMU state, the C
-status layer's config. A slave script (``nhfmu/fmu/resources/*.py``) is a thin adapter over ``ModelSlave`` naming
-its model: its variable list, how to build its stepper from the parameters and how the stepper
-takes the inputs.
+logging, initialization, ``do_step`` with its refusals and pending tunables, FMU state, the C status
+layer's config. A slave script (``nhfmu/fmu/resources/*.py``) is a thin adapter over ``ModelSlave``
+naming its model: its variable list, how to build its stepper from the parameters and how the
+stepper takes the inputs.
 
 A stepper has ``time``, ``params``, ``set_parameters(changes)``, ``advance(t_end)``,
 ``outputs_flat()`` (the outputs in the variable list's order), ``get_state()`` / ``set_state()``;
@@ -26,7 +26,8 @@ from ..errors import NhfmuError, ParameterError
 from ..physics.parameters import TUNABLE, Parameters, default_parameters
 
 #: what a stepper may raise for values it cannot simulate: refused with fmi2Error at initialization,
-#: fmi2Discard during a step, a warning (NaN outputs) on getReal; never a Python exception (fmi2Fatal)
+#: fmi2Discard during a step, a warning (NaN outputs) on getReal; never a Python exception
+#: (fmi2Fatal)
 REFUSALS = NhfmuError
 
 _CAUSALITY = {
@@ -68,23 +69,27 @@ class ModelSlave(Fmi2Slave):
     log_categories = dict(
         Fmi2Slave.log_categories,
         logTerminate=(
-            "the FMU cannot continue (a failed step): fmi2Terminated becomes true; reset or restore a state"
+            "the FMU cannot continue (a failed step): fmi2Terminated becomes true; "
+            "reset or restore a state"
         ),
     )
 
     # --- what an adapter names ---------------------------------------------------------------
     model = ""  #: the model identifier is f"{model}_N{N}"
     stop_time = 100.0  #: of the DefaultExperiment (step 0.01 s)
-    start_specs: dict = {}  #: the FMU-only parameters (initial state, solver) by name: not in Parameters
-    #: False: the inputs take effect at the next do_step, fed when changed. True: the stepper records
-    #: them as a sample at every communication point, and the outputs there follow them at once.
+    #: the FMU-only parameters (initial state, solver) by name: not in Parameters
+    start_specs: dict = {}
+    #: False: the inputs take effect at the next do_step, fed when changed. True: the stepper
+    #: records them as a sample at every communication point, and the outputs there follow them at
+    #: once.
     inputs_are_samples = False
     #: before initialization, outputs from a provisional stepper of the current values (else NaN)
     outputs_before_initialization = False
 
     @staticmethod
     def variables(N: int) -> list:
-        """The FMU's variables for N bars in value-reference order (``nhfmu.fmu.variables.FmuVariable``)."""
+        """The FMU's variables for N bars in value-reference order
+        (``nhfmu.fmu.variables.FmuVariable``)."""
         raise NotImplementedError
 
     def make_stepper(self, params: Parameters, t0: float):
@@ -111,13 +116,15 @@ class ModelSlave(Fmi2Slave):
         self.default_experiment = DefaultExperiment(
             start_time=0.0, stop_time=self.stop_time, step_size=0.01
         )
-        # with the C status layer of the build, a logged Error turns the call's status into fmi2Error;
-        # without it the only non-OK status of a setter is the fmi2Fatal of a Python exception
+        # with the C status layer of the build, a logged Error turns the call's status into
+        # fmi2Error; without it the only non-OK status of a setter is the fmi2Fatal of a Python
+        # exception
         self._raise_on_error = not config.get("status_layer", False)
         self._info = self.variables(N)
         self._val = [v.start for v in self._info]
         self._vr = {v.name: vr for vr, v in enumerate(self._info)}
-        self._by_base = {}  # base name -> value reference, or the list of them for per-bar variables
+        # base name -> value reference, or the list of them for per-bar variables
+        self._by_base = {}
         for vr, v in enumerate(self._info):
             if v.index is None:
                 self._by_base[v.base or v.name] = vr
@@ -283,14 +290,16 @@ class ModelSlave(Fmi2Slave):
         sim = self._sim
         if sim is None:
             self.log(
-                f"do_step refused: the instance is not initialized ({self._failed or 'no valid parameters'})",
+                "do_step refused: the instance is not initialized "
+                f"({self._failed or 'no valid parameters'})",
                 Fmi2Status.discard,
                 "logTerminate",
             )
             return False
         if not (step_size > 0.0 and step_size < float("inf")):
             self.log(
-                f"do_step refused: communication step size {step_size!r} (allowed a finite number > 0)",
+                f"do_step refused: communication step size {step_size!r} "
+                "(allowed a finite number > 0)",
                 Fmi2Status.discard,
             )
             return False

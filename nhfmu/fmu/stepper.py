@@ -26,7 +26,8 @@ from ..physics.model import Column
 from ..physics.parameters import Parameters, with_tunables
 from .codegen import FastColumn, compile_core, overflow_error
 
-#: absolute tolerance = ATOL_RATIO * rtol (the same ratio as nhfmu.physics.dynamics.integrate's defaults)
+#: absolute tolerance = ATOL_RATIO * rtol (the same ratio as nhfmu.physics.dynamics.integrate's
+#: defaults)
 ATOL_RATIO = 1e-2
 
 #: what Python float arithmetic raises in the generated core on an overflowed (or infinite) state

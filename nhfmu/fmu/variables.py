@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from ..physics.dynamics import DEFAULT_OMEGA0
 from ..physics.parameters import PARAMETER_SPECS, ParameterSpec, default_parameters
 
-# --- the column's FMU-only parameters: initial state and solver (the physical ones: PARAMETER_SPECS)
+# --- the column's FMU-only parameters: initial state, solver (the physical ones: PARAMETER_SPECS)
 START_SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec(
         "theta_start", "real", "rad", "initial rotation of bar i", lambda N, i: 0.0, per_bar=True

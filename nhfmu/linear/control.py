@@ -102,7 +102,7 @@ def load_crossings(
         for k in range(1, len(grid)):
             if values[k][which] > tol and values[k - 1][which] <= tol:
                 found[which] = brentq(
-                    lambda s: g(which, s),
+                    lambda s, which=which: g(which, s),
                     grid[k - 1],
                     grid[k],
                     xtol=1e-13 * max(1.0, grid[k]),

@@ -1,4 +1,5 @@
-"""Files of the linearized column: A, B, C, D with the signal names, the equilibrium and the parameters.
+"""Files of the linearized column: A, B, C, D with the signal names, the equilibrium and the
+parameters.
 
 python-control has no file format of its own and its StateSpace does not pickle, hence
 ``save_statespace`` / ``load_statespace`` for ``.npz``, ``.mat`` (scipy.io, MATLAB 5) and ``.json``;
@@ -133,7 +134,8 @@ def _parameters_from_flat(flat: dict) -> Parameters:
 
 def load_statespace(path):
     """Read a file of ``save_statespace`` back: (StateSpace, metadata) with metadata keys
-    ``parameters`` (a Parameters), ``equilibrium`` (an Equilibrium), ``name``, ``format_version``."""
+    ``parameters`` (a Parameters), ``equilibrium`` (an Equilibrium), ``name``,
+    ``format_version``."""
     import control
 
     path = Path(path)
@@ -201,8 +203,8 @@ def load_statespace(path):
 
 
 def export_cli(params: Parameters, out_path) -> Path:
-    """``nhfmu statespace [--set NAME=VALUE]... --out FILE``: linearize at the case's equilibrium and
-    write FILE (.npz, .mat or .json). Returns the path written."""
+    """``nhfmu statespace [--set NAME=VALUE]... --out FILE``: linearize at the case's equilibrium
+    and write FILE (.npz, .mat or .json). Returns the path written."""
     out_path = Path(out_path)
     if out_path.suffix.lower() not in SUFFIXES:
         raise ParameterError("--out", str(out_path), f"a file name ending in {', '.join(SUFFIXES)}")

@@ -1,16 +1,17 @@
 """The linearized column at an equilibrium as a python-control ``StateSpace``, and its files.
 
-At the equilibrium q0 = [theta0, X0] with reaction p0 (``nhfmu.analysis.equilibria.equilibrium``: the
-straight column for beta0 = 0, the solved branch for beta0 != 0) the equations of motion
+At the equilibrium q0 = [theta0, X0] with reaction p0 (``nhfmu.analysis.equilibria.equilibrium``:
+the straight column for beta0 = 0, the solved branch for beta0 != 0) the equations of motion
 linearize to (the paper's Eq. ELlineqs, with the inputs)
 
     M qddot + C qdot + (K + p0 G) q + p w = B_q u,        w . qdot = 0,
 
 with M, C, K, G, w the analytic matrices of ``nhfmu.analysis.stability.linear_model`` and B_q the
 (constant) generalized input of ``Column.generalized_input``: u = [torque[1..N], F_in]. The
-constraint gives Xdot = -(w_theta . omega) / w_X, i.e. qdot = T omega with T = [I; -w_theta^T / w_X],
-and the bordered system [M w; w^T 0] [qddot; p] = [f; 0], f = B_q u - C T omega - (K + p0 G) q,
-gives the accelerations and the first-order change p of the reaction.
+constraint gives Xdot = -(w_theta . omega) / w_X, i.e. qdot = T omega with
+T = [I; -w_theta^T / w_X], and the bordered system [M w; w^T 0] [qddot; p] = [f; 0],
+f = B_q u - C T omega - (K + p0 G) q, gives the accelerations and the first-order change p of the
+reaction.
 
 States (the minimal set):
 

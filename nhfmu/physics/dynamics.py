@@ -1,4 +1,5 @@
-"""Reference time integration of the nonlinear column (scipy's DOP853 on the state [theta, X, omega]).
+"""Reference time integration of the nonlinear column (scipy's DOP853 on the state
+[theta, X, omega]).
 
 This is the plain, tight-tolerance path used to check everything else (the FMU, the Hopf normal
 form, the energy ledger). The co-simulation FMU uses the stateful stepper of nhfmu.simulation.

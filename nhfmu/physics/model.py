@@ -16,7 +16,8 @@ Everything here follows from the energies of Sec. 3 of the paper, with q = [thet
 
 The Lagrange equations with the reaction p as multiplier read
     M qddot + h(q, qdot) + C qdot + grad V + p a = Q_in,      a . qdot = 0,
-with h_theta_k = sum_j mu_kj sin(theta_k - theta_j) thetadot_j^2, h_X = -sum_j s_j cos(theta_j) thetadot_j^2.
+with h_theta_k = sum_j mu_kj sin(theta_k - theta_j) thetadot_j^2,
+h_X = -sum_j s_j cos(theta_j) thetadot_j^2.
 All functions accept complex arguments (used for exact Cauchy-integral derivatives in nhfmu.hopf).
 """
 
@@ -32,7 +33,8 @@ from .parameters import Parameters
 _GAUSS = (0.5 - 0.5 / np.sqrt(3.0), 0.5 + 0.5 / np.sqrt(3.0))
 
 
-#: a_X smaller than this fraction of max |a_i| counts as zero: the constraint cannot be solved for Xdot
+#: a_X smaller than this fraction of max |a_i| counts as zero: the constraint cannot be solved for
+#: Xdot
 SINGULAR_CONSTRAINT_RTOL = 1e-9
 
 
@@ -73,7 +75,8 @@ def chain_form(N: int, lengths, bars, positions, weights):
 
 
 def hinge_matrix(stiffness) -> np.ndarray:
-    """The tridiagonal matrix of 1/2 sum_i k_i (theta_i - theta_{i-1})^2 with theta_0 = 0 (Eq. K2stiff)."""
+    """The tridiagonal matrix of 1/2 sum_i k_i (theta_i - theta_{i-1})^2 with theta_0 = 0
+    (Eq. K2stiff)."""
     k = np.asarray(stiffness, dtype=float)
     N = len(k)
     K = np.zeros((N, N))
@@ -103,7 +106,8 @@ class ChainQuadratic:
 
 
 class Column:
-    """The column of a parameter set: constant chain data, and the state-dependent terms of its EOM."""
+    """The column of a parameter set: constant chain data, and the state-dependent terms of its
+    EOM."""
 
     def __init__(self, params: Parameters):
         self.params = params

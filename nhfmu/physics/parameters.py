@@ -20,7 +20,8 @@ import numpy as np
 
 from ..errors import ParameterError
 
-#: Flutter load of the headline case (paper, Sec. 5: F_cr ~ 76.338); the default dead load is 1.1 F_cr.
+#: Flutter load of the headline case (paper, Sec. 5: F_cr ~ 76.338); the default dead load is
+#: 1.1 F_cr.
 HEADLINE_FLUTTER_LOAD = 76.33797
 HEADLINE_K1 = 50.0
 
@@ -248,8 +249,8 @@ _INDEXED = re.compile(r"^\s*([A-Za-z_]\w*)\s*\[\s*(\d+)\s*\]\s*$")
 
 
 def split_name(name: str, whole: bool = False) -> tuple[str, int | None]:
-    """``'m[2]'`` -> ``('m', 2)``, ``'F'`` -> ``('F', None)``; raises ParameterError for an unknown name.
-    With ``whole``, a bare per-bar name (``'m'``, all bars at once) is accepted too."""
+    """``'m[2]'`` -> ``('m', 2)``, ``'F'`` -> ``('F', None)``; raises ParameterError for an unknown
+    name. With ``whole``, a bare per-bar name (``'m'``, all bars at once) is accepted too."""
     match = _INDEXED.match(name)
     base, index = (match.group(1), int(match.group(2))) if match else (name.strip(), None)
     spec = SPECS.get(base)
@@ -321,7 +322,8 @@ class Parameters:
 
     def replace(self, overrides: Mapping[str, Any] | None = None, **kwargs) -> Parameters:
         """A new set with some values changed: keys are names (``'F'``, ``'m[1]'``) or whole per-bar
-        sequences (``m=[...]``). Changing ``N`` alone rebuilds the per-bar defaults for the new N."""
+        sequences (``m=[...]``). Changing ``N`` alone rebuilds the per-bar defaults for the new
+        N."""
         changes = dict(overrides or {}, **kwargs)
         current = {
             f.name: getattr(self, f.name) for f in fields(self) if not f.name.startswith("_")
@@ -391,7 +393,8 @@ class Parameters:
 
 
 def default_parameters(N: int = 2, **overrides) -> Parameters:
-    """The paper's headline case for N bars (uniform bars, L = 1 m, M = 1 kg, k = [k~_1, 1, ..., 1])."""
+    """The paper's headline case for N bars (uniform bars, L = 1 m, M = 1 kg,
+    k = [k~_1, 1, ..., 1])."""
     N = SPECS["N"].check(N)
     values = {
         spec.name: (
@@ -427,8 +430,8 @@ def scales(params: Parameters) -> Scales:
 
 
 def dimensionless(params: Parameters) -> dict[str, Any]:
-    """The paper's groups: xi = [d~, M~_L, I~_rL, k~_1] (d~ of bar 1), c = [c~_tL, c~_rL, c~_i, c~_e],
-    and p~ (of the load), F~, K~, Delta~, M~_X, the time scale T."""
+    """The paper's groups: xi = [d~, M~_L, I~_rL, k~_1] (d~ of bar 1),
+    c = [c~_tL, c~_rL, c~_i, c~_e], and p~ (of the load), F~, K~, Delta~, M~_X, the time scale T."""
     s = scales(params)
     sq = s.damping
     return {
@@ -477,8 +480,8 @@ def from_dimensionless(xi, c=(0.0, 0.0, 0.0, 0.0), N: int = 2, **overrides) -> P
 
 
 def with_tunables(params: Parameters, changes: Mapping[str, Any]) -> Parameters:
-    """``params`` with tunable parameters (the load, the dampings) changed, ``{'F': 80.0, 'ci': 1.0}``;
-    raises ParameterError for a fixed parameter or an invalid value."""
+    """``params`` with tunable parameters (the load, the dampings) changed,
+    ``{'F': 80.0, 'ci': 1.0}``; raises ParameterError for a fixed parameter or an invalid value."""
     for name in changes:
         if split_name(name)[0] not in TUNABLE:
             raise ParameterError(
@@ -511,7 +514,7 @@ __all__ = [
 def parameters_table_markdown(N: int = 2) -> str:
     """The parameter table of the README, generated from PARAMETER_SPECS."""
     rows = [
-        "| name | unit | default (N = %d) | allowed | tunable in the FMU | description |" % N,
+        f"| name | unit | default (N = {N:d}) | allowed | tunable in the FMU | description |",
         "|---|---|---|---|---|---|",
     ]
     for spec in PARAMETER_SPECS:
@@ -523,7 +526,7 @@ def parameters_table_markdown(N: int = 2) -> str:
         else:
             default = f"{spec.default:g}"
         rows.append(
-            f"| {name} | {spec.unit} | {default} | {spec.allowed} | {'yes' if spec.tunable else 'no'} "
-            f"| {spec.description} |"
+            f"| {name} | {spec.unit} | {default} | {spec.allowed} "
+            f"| {'yes' if spec.tunable else 'no'} | {spec.description} |"
         )
     return "\n".join(rows)

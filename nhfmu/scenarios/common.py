@@ -59,8 +59,9 @@ def _sources_mtime() -> float:
 def ensure_fmu(
     kind: str = "column", N: int = 2, folder: str | Path | None = None, quiet: bool = False
 ) -> Path:
-    """The path of ``NonholonomicColumn_N{N}.fmu`` (kind 'column') or ``NonholonomicDriven_N{N}.fmu``
-    (kind 'driven') in ``folder`` (default ``FMU_DIR``), built when missing or older than the sources."""
+    """The path of ``NonholonomicColumn_N{N}.fmu`` (kind 'column') or
+    ``NonholonomicDriven_N{N}.fmu`` (kind 'driven') in ``folder`` (default ``FMU_DIR``), built when
+    missing or older than the sources."""
     from ..fmu import build
 
     folder = Path(folder) if folder is not None else FMU_DIR
@@ -103,7 +104,9 @@ def progress_bar(total: float, desc: str, enabled: bool = True):
         unit="s",
         disable=not enabled,
         leave=True,
-        bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total:.0f} s [{elapsed}<{remaining}]",
+        bar_format=(
+            "{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total:.0f} s [{elapsed}<{remaining}]"
+        ),
     )
 
 
@@ -116,7 +119,8 @@ def simulate(
     desc: str = "co-simulation",
     progress: bool = True,
 ) -> dict:
-    """One FMU through ``fmpy.simulate_fmu`` with a progress bar; returns {name: array} with 'time'."""
+    """One FMU through ``fmpy.simulate_fmu`` with a progress bar; returns {name: array} with
+    'time'."""
     import fmpy
 
     from ..fmu.host import unzipped
@@ -258,7 +262,8 @@ def figure(nrows=1, ncols=1, **kw):
 
 
 def decorate(ax, xlabel=None, ylabel=None, title=None, legend=None):
-    """Axis labels, title and a legend (``legend``: the keyword arguments of ``ax.legend``; None: no legend)."""
+    """Axis labels, title and a legend (``legend``: the keyword arguments of ``ax.legend``; None: no
+    legend)."""
     if xlabel is not None:
         ax.set_xlabel(xlabel)
     if ylabel is not None:
@@ -347,8 +352,8 @@ def script(
     long_help: str | None = None,
 ):
     """The command line of a scenario, ``python cosim/<name>.py [--out DIR] [--short]`` (and
-    ``--long`` when ``long_help`` is given, exclusive with --short): returns its ``main(argv=None)``,
-    ``print_summary(run(out, short[, long]))``."""
+    ``--long`` when ``long_help`` is given, exclusive with --short): returns its
+    ``main(argv=None)``, ``print_summary(run(out, short[, long]))``."""
 
     def main(argv=None) -> None:
         parser = argparse.ArgumentParser(description=doc.splitlines()[0])

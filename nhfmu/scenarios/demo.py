@@ -33,7 +33,8 @@ def run_demo(out: str | Path = common.DEFAULT_OUT, progress: bool = True) -> int
     )
     print(f"  data: {Path(out) / 'limit_cycles_skate.csv'}")
     print(
-        f"\nlimit cycle checks {'passed' if ok else 'FAILED'}; demo wall time {time.perf_counter() - start:.1f} s"
+        f"\nlimit cycle checks {'passed' if ok else 'FAILED'}; "
+        f"demo wall time {time.perf_counter() - start:.1f} s"
     )
     return 0 if ok else 1
 

@@ -3,8 +3,8 @@
 The headline column ('skate', xi^ = [1/2, 15, 15, 50], c_i = 1.5) starts near rest (thetadot = 0.01)
 at F = 0.99 F_cr, and one co-simulation of the NonholonomicColumn FMU (a hand-written fmpy master
 loop: the tunable F is set between communication steps, a staircase of 0.05 s ... 0.5 s treads)
-ramps F up to 1.1 F_cr. The amplitude of each oscillation is measured against the load of its
-cycle and compared with the library's normal form (nhfmu.hopf: |z|^2 = -Re(lambda)'(F - F_cr)/(l1 w0)).
+ramps F up to 1.1 F_cr. The amplitude of each oscillation is measured against the load of its cycle
+and compared with the library's normal form (nhfmu.hopf: |z|^2 = -Re(lambda)'(F - F_cr)/(l1 w0)).
 
 Checks: the amplitude grows like (F - F_cr)^(1/2) (log-log slope over the tracked part of the ramp),
 its agreement with the normal-form prediction close to F_cr, and the energy ledger closure with
@@ -72,7 +72,8 @@ def run(
     Fm = np.interp(tm, t, res["F"])
     dF = Fm - F_cr
     predicted = np.array([hopf.cycle_amplitude(F)[0] if F > F_cr else np.nan for F in Fm])
-    # the amplitude tracks the cycle once it has caught up after the delayed growth of a slow passage
+    # the amplitude tracks the cycle once it has caught up after the delayed growth of a slow
+    # passage
     window = (dF > 0.25 * (F_end - F_cr)) & (dF < 0.75 * (F_end - F_cr))
     slope, intercept = np.polyfit(np.log(dF[window]), np.log(amp[window]), 1)
     near = window & (dF < 0.4 * (F_end - F_cr))

@@ -3,9 +3,9 @@
 xi^ = [1/2, 15, 15, 50], c_i = 1.5, F = 1.1 F_cr (F_cr = 76.338), theta(0) = 0, thetadot(0) = 0.01,
 'skate' and 'violin bow'. Both run through the NonholonomicColumn FMU with fmpy.simulate_fmu.
 
-Checks: the orbit is periodic (Poincare return map on omega_1 = 0 upwards), the block's mean velocity
-over each of the last periods is constant, skate and violin bow reach different cycles at the same
-critical load, and the energy ledger closes.
+Checks: the orbit is periodic (Poincare return map on omega_1 = 0 upwards), the block's mean
+velocity over each of the last periods is constant, skate and violin bow reach different cycles at
+the same critical load, and the energy ledger closes.
 
     python cosim/limit_cycles.py [--out DIR] [--short]
 """
@@ -42,7 +42,8 @@ def headline(constraint: str):
 
 
 def tip_speed_ratio(t, x, y) -> float:
-    """min / max of the tip's speed over a cycle: ~0 where its trajectory has cusps (sharp corners)."""
+    """min / max of the tip's speed over a cycle: ~0 where its trajectory has cusps (sharp
+    corners)."""
     speed = np.hypot(np.gradient(x, t), np.gradient(y, t))
     return float(speed.min() / speed.max())
 

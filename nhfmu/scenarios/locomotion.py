@@ -37,7 +37,8 @@ FREE_OUT = [
     "W_in",
 ]
 DRIVEN_OUT = ["X", "Xdot", "p", "torque[1]", "torque[2]", "E_kin", "E_pot", "E_diss", "W_in"]
-#: driven column B: other masses, stiffnesses, damping, block mass, and a dead load that opposes the motion
+#: driven column B: other masses, stiffnesses, damping, block mass, and a dead load that opposes
+#: the motion
 OTHER = {
     "m[1]": 2.0,
     "m[2]": 1.0,

@@ -291,35 +291,43 @@ def main(argv=None) -> int:
 
     c = summary["closed_loop"]
     print(
-        f"F = {params.F:.6f} N = 1.5 F_cr (F_cr = {F_cr:.6f}); open-loop poles {np.round(design.open_poles, 5)}"
+        f"F = {params.F:.6f} N = 1.5 F_cr (F_cr = {F_cr:.6f}); "
+        f"open-loop poles {np.round(design.open_poles, 5)}"
     )
     print(f"LQR gains { ({k: round(v, 4) for k, v in design.gains.items()}) }")
     print(
-        f"closed-loop poles {np.round(design.closed_poles, 5)} (sampled at h = {h}: {np.round(sampled, 5)})"
+        f"closed-loop poles {np.round(design.closed_poles, 5)} "
+        f"(sampled at h = {h}: {np.round(sampled, 5)})"
     )
     print(
-        f"closed loop on the FMU: |x| {c['norm_start']:.3g} -> {c['norm_end']:.3g} in {args.t_closed:g} s, "
+        f"closed loop on the FMU: |x| {c['norm_start']:.3g} -> {c['norm_end']:.3g} "
+        f"in {args.t_closed:g} s, "
         f"largest torque {c['max_abs_torque']:.4f} N m at t = {c['t_of_max_torque']:.2f} s"
     )
     print(
-        f"decay rate observed {rate:.6f} 1/s over [{t_from:.1f}, {t_to:.1f}] s vs slowest closed-loop pole "
+        f"decay rate observed {rate:.6f} 1/s over [{t_from:.1f}, {t_to:.1f}] s "
+        "vs slowest closed-loop pole "
         f"{design.closed_poles.real.max():.6f} (sampled {sampled.real.max():.6f}; "
         f"relative difference {c['decay_rate_relative_error_vs_sampled']:.2e})"
     )
     if cycle:
         print(
             f"open loop: limit cycle, period {cycle['period']:.4f} s, section spread "
-            f"{cycle['section_return_spread']:.2e}, max |theta| {np.round(cycle['max_abs_state_on_cycle'][:2], 4)}"
+            f"{cycle['section_return_spread']:.2e}, "
+            f"max |theta| {np.round(cycle['max_abs_state_on_cycle'][:2], 4)}"
         )
     else:
         print("open loop: no limit cycle detected")
     if "pole_paths" in summary:
         for key, v in summary["pole_paths"].items():
             print(
-                f"pole paths {key}: flutter {v['flutter_statespace']:.8f} (library {v['flutter_library']:.8f}), "
-                f"divergence {v['divergence_statespace']:.8f} (library {v['divergence_library']:.8f})"
+                f"pole paths {key}: flutter {v['flutter_statespace']:.8f} "
+                f"(library {v['flutter_library']:.8f}), "
+                f"divergence {v['divergence_statespace']:.8f} "
+                f"(library {v['divergence_library']:.8f})"
             )
     print(
-        f"written to {out}/ (lqr_summary.json{'' if args.no_figures else ', pole_paths.png, lqr_*.png'})"
+        f"written to {out}/ "
+        f"(lqr_summary.json{'' if args.no_figures else ', pole_paths.png, lqr_*.png'})"
     )
     return 0

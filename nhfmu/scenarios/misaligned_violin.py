@@ -65,7 +65,8 @@ def frozen_growth(params, X_values):
 
 def reflection_distance(cycle: np.ndarray, centre: np.ndarray) -> float:
     """How far the cycle is from its point reflection x -> 2 centre - x (0 for the perfect system's
-    symmetric cycle): max over the reflected points of the distance to the cycle, relative to its size."""
+    symmetric cycle): max over the reflected points of the distance to the cycle, relative to its
+    size."""
     mirrored = 2.0 * centre - cycle
     d = np.sqrt(((mirrored[:, None, :] - cycle[None, :, :]) ** 2).sum(axis=2)).min(axis=1)
     return float(d.max() / np.max(np.ptp(cycle, axis=0)))

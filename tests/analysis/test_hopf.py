@@ -1,4 +1,5 @@
-"""The Hopf point at the flutter load, and a simulation that proves the first Lyapunov coefficient."""
+"""The Hopf point at the flutter load, and a simulation that proves the first Lyapunov
+coefficient."""
 
 import numpy as np
 import pytest
@@ -68,8 +69,8 @@ def _l1(source, value):
     "source, bracket, paper", [("ci", (15, 30), 22.07), ("ce", (300, 700), 482.14)]
 )
 def test_lyapunov_sign_changes_with_one_damping_source(source, bracket, paper):
-    """Skate, xi-hat: l1 changes sign at c_i ~ 22.07 and c_e ~ 482.14 (paper, from Mathematica); ours
-    22.114 and 479.58, within the ~2 % the paper's l1 itself carries."""
+    """Skate, xi-hat: l1 changes sign at c_i ~ 22.07 and c_e ~ 482.14 (paper, from Mathematica);
+    ours 22.114 and 479.58, within the ~2 % the paper's l1 itself carries."""
     root = brentq(lambda v: _l1(source, v), *bracket, xtol=1e-6)
     assert root == pytest.approx(paper, rel=0.01)
     assert _l1(source, 0.9 * root) * _l1(source, 1.1 * root) < 0

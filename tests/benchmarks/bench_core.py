@@ -26,14 +26,15 @@ def best_of(fn, repeat=3):
 
 
 def uniform_column(N, ci):
-    """A uniform chain (EI = k_i l_i = 1, no tip device): the skate column tends to Beck's column."""
+    """A uniform chain (EI = k_i l_i = 1, no tip device): the skate column tends to Beck's
+    column."""
     return default_parameters(N).replace(k=[float(N)] * N, ML=0.0, IrL=0.0, ci=ci)
 
 
 def main():
     print("flutter load of a uniform N = 100 column (goal < 0.5 s):")
     for ci in (0.01, 0.0):
-        seconds, load = best_of(lambda: flutter_load(uniform_column(100, ci)), repeat=2)
+        seconds, load = best_of(lambda ci=ci: flutter_load(uniform_column(100, ci)), repeat=2)
         print(f"  c_i = {ci:<5}  p_cr = {load:.6f} N   {seconds:.3f} s")
 
     n = 10**6
@@ -47,7 +48,8 @@ def main():
     c = [rng.uniform(0, 1, n) for _ in range(4)]
     seconds, loads = best_of(lambda: closed_forms.flutter_load(xi, c))
     print(
-        f"N = 2 closed-form flutter loads: {n:.0e} points in {seconds:.3f} s = {n / seconds:.3g} points/s "
+        f"N = 2 closed-form flutter loads: {n:.0e} points in {seconds:.3f} s "
+        f"= {n / seconds:.3g} points/s "
         f"(goal >= 1e6); {np.isnan(loads).sum()} points without flutter"
     )
 
@@ -65,7 +67,8 @@ def main():
             ""
             if previous is None
             else (
-                f"   exponent vs N = {previous[0]}: {math.log(per_call / previous[1]) / math.log(N / previous[0]):.2f}"
+                f"   exponent vs N = {previous[0]}: "
+                f"{math.log(per_call / previous[1]) / math.log(N / previous[0]):.2f}"
             )
         )
         print(f"  N = {N:<4} {per_call * 1e6:9.1f} us{growth}")

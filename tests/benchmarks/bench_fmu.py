@@ -2,9 +2,9 @@
 
 Prints, for the default case tau = 0 -> T (1000 s), output every 0.01 s:
   1. the FMU through fmpy.simulate_fmu;
-  2. a plain scipy.integrate.solve_ivp script of the same model (Column.state_derivative, the default
-     RK45 at the FMU's rtol = 1e-8, the same output grid): what a researcher would write instead;
-     the same with DOP853 for reference;
+  2. a plain scipy.integrate.solve_ivp script of the same model (Column.state_derivative, the
+     default RK45 at the FMU's rtol = 1e-8, the same output grid): what a researcher would write
+     instead; the same with DOP853 for reference;
   3. an empty pythonfmu FMU with the same outputs stepped the same number of times (the floor of
      any pythonfmu FMU under fmpy);
 and the ratios FMU / plain script (goal <= 0.2) and FMU / floor (goal <= 3).

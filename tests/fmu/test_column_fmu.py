@@ -27,7 +27,8 @@ from nhfmu.physics.parameters import PARAMETER_SPECS, default_parameters
 
 
 def steps(inst, h, n, record=None):
-    """n communication steps of size h; the Real variables ``record`` after each (a list of lists)."""
+    """n communication steps of size h; the Real variables ``record`` after each (a list of
+    lists)."""
     rows = []
     for _ in range(n):
         inst.step(h)
@@ -48,7 +49,7 @@ def reference_100():
     return out
 
 
-# --- the FMU's modelDescription ---------------------------------------------------------------------
+# --- the FMU's modelDescription ------------------------------------------------------------------
 def test_validate_fmu_reports_no_problems(fmu_path):
     from fmpy.validation import validate_fmu
 
@@ -59,7 +60,10 @@ def test_model_description_is_complete(fmu_path):
     with zipfile.ZipFile(fmu_path) as z:
         root = ET.fromstring(z.read("modelDescription.xml"))
         names = z.namelist()
-    assert "resources/nhfmu/fmu/stepper.py" in names and "resources/nhfmu/physics/parameters.py" in names
+    assert (
+        "resources/nhfmu/fmu/stepper.py" in names
+        and "resources/nhfmu/physics/parameters.py" in names
+    )
     assert (
         root.get("generationTool").startswith("nhfmu")
         and root.get("author")
@@ -67,10 +71,7 @@ def test_model_description_is_complete(fmu_path):
     )
     assert root.get("version")
     exp = root.find("DefaultExperiment")
-    assert (
-        float(exp.get("stopTime")) == 200.0
-        and float(exp.get("stepSize")) == 0.01
-    )
+    assert float(exp.get("stopTime")) == 200.0 and float(exp.get("stepSize")) == 0.01
     units = {u.get("name"): u for u in root.find("UnitDefinitions")}
     for name, u in units.items():
         base = u.find("BaseUnit")
@@ -105,17 +106,9 @@ def test_model_description_is_complete(fmu_path):
     ms = root.find("ModelStructure")
     assert [u.get("index") for u in ms.find("Outputs")] == outputs
     assert [u.get("index") for u in ms.find("InitialUnknowns")] == outputs
-    tunable = {
-        sv.get("name")
-        for sv in variables
-        if sv.get("variability") == "tunable"
-    }
+    tunable = {sv.get("name") for sv in variables if sv.get("variability") == "tunable"}
     assert tunable == {"F", "K", "Delta", "ce", "ci", "ctL", "crL"}
-    assert "N" not in {
-        sv.get("name")
-        for sv in variables
-        if sv.get("causality") == "parameter"
-    }
+    assert "N" not in {sv.get("name") for sv in variables if sv.get("causality") == "parameter"}
 
 
 def test_variables_table_is_generated_from_the_description():
@@ -130,7 +123,7 @@ def test_variables_table_is_generated_from_the_description():
     )
 
 
-# --- fmpy: simulate_fmu ---------------------------------------------------------------------------------
+# --- fmpy: simulate_fmu --------------------------------------------------------------------------
 def test_default_simulation_reproduces_the_limit_cycle(fmu_path):
     res = fmpy.simulate_fmu(str(fmu_path))  # the DefaultExperiment: 200 s, step 0.01 s
     assert res["time"][-1] == pytest.approx(200.0) and len(res) > 500
@@ -206,7 +199,7 @@ def test_start_values_torque_input_and_energy_ledger(fmu_path):
     assert np.abs(ledger - ledger[0]).max() < 1e-6 * max(1.0, np.abs(res["E_pot"]).max())
 
 
-# --- low-level fmpy: tunables, state, reset, instances, bad input -----------------------------------
+# --- low-level fmpy: tunables, state, reset, instances, bad input --------------------------------
 def test_tunable_change_mid_run_restarts_and_matches_reference(fmu_path):
     inst = FmuInstance(fmu_path, logging=True).initialize()
     steps(inst, 0.01, 1000)
@@ -358,7 +351,8 @@ def test_integrator_failure_discards_and_terminates(fmu_path):
     assert inst.fmu.getBooleanStatus(3)  # fmi2Terminated: a master stops here (no hang)
     assert inst.fmu.getRealStatus(2) == pytest.approx(0.1)  # fmi2LastSuccessfulTime
     inst.close()
-    # fmpy.simulate_fmu stops at the failure (fmi2Terminated) and returns what it has: no hang, no NaN
+    # fmpy.simulate_fmu stops at the failure (fmi2Terminated) and returns what it has: no hang, no
+    # NaN
     res = fmpy.simulate_fmu(
         str(fmu_path),
         stop_time=5.0,
@@ -409,9 +403,7 @@ def test_huge_start_refused_with_error_not_fatal(fmu_path):
 def _structure(fmu):
     with zipfile.ZipFile(fmu) as z:
         root = ET.fromstring(z.read("modelDescription.xml"))
-    names = [
-        sv.get("name") for sv in root.find("ModelVariables").findall("ScalarVariable")
-    ]
+    names = [sv.get("name") for sv in root.find("ModelVariables").findall("ScalarVariable")]
     return root, names
 
 
@@ -513,7 +505,8 @@ def test_declared_min_max_are_accepted_and_just_outside_refused(fmu_path):
                 assert repr(bound) == text
                 exact = float(v.spec.minimum if attr == "min" else v.spec.maximum)
                 if v.spec.min_open if attr == "min" else v.spec.max_open:
-                    # the nearest float inside (the smallest normal one next to 0); the bound itself is refused
+                    # the nearest float inside (the smallest normal one next to 0); the bound
+                    # itself is refused
                     inside = math.nextafter(exact, -outward)
                     assert bound == inside or (
                         exact == 0.0 and bound == math.copysign(sys.float_info.min, -outward)
@@ -534,13 +527,8 @@ def test_declared_min_max_are_accepted_and_just_outside_refused(fmu_path):
         ("rtol", "max"),
         ("constraint", "max"),
     } <= checked
-    beta0 = next(
-        sv for sv in root.find("ModelVariables") if sv.get("name") == "beta0"
-    ).find("Real")
-    assert (
-        float(beta0.get("max")) < math.pi / 2
-        and float(beta0.get("min")) > -math.pi / 2
-    )
+    beta0 = next(sv for sv in root.find("ModelVariables") if sv.get("name") == "beta0").find("Real")
+    assert float(beta0.get("max")) < math.pi / 2 and float(beta0.get("min")) > -math.pi / 2
     assert (
         float(
             next(sv for sv in root.find("ModelVariables") if sv.get("name") == "l[1]")
@@ -598,7 +586,9 @@ def test_fmu_carries_only_the_package_sources(fmu_path, tmp_path):
     assert copied == sorted(p.as_posix() for p in runtime_sources())
     assert copied and all(n.endswith(".py") and "__pycache__" not in n for n in copied)
     assert "fmu/stepper.py" in copied and "fmu/slave.py" in copied and "physics/model.py" in copied
-    assert not any(n.startswith(("analysis/", "linear/", "scenarios/")) or n == "cli.py" for n in copied)
+    assert not any(
+        n.startswith(("analysis/", "linear/", "scenarios/")) or n == "cli.py" for n in copied
+    )
     git = shutil.which("git")
     if (
         git is not None

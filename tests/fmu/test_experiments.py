@@ -1,5 +1,6 @@
 """The FMU against the linear analysis: A and B by finite differences of the FMU itself, a transfer
-function identified by co-simulation, and the LQR loop closed around the FMU (nhfmu.fmu.experiments)."""
+function identified by co-simulation, and the LQR loop closed around the FMU
+(nhfmu.fmu.experiments)."""
 
 import numpy as np
 import pytest
@@ -47,7 +48,8 @@ def test_lqr_closed_loop_decays_on_the_fmu_while_the_open_loop_flutters(fmu_path
     # open loop: the flutter grows to the large limit cycle (|theta_1| > 1 rad within 20 s)
     assert np.abs(opened.x[:, 0]).max() > 1.0
     assert np.all(opened.u == 0.0)
-    # closed loop: decays by more than 4 decades, the torque stays small (the first step is the largest)
+    # closed loop: decays by more than 4 decades, the torque stays small (the first step is the
+    # largest)
     assert closed.norm[-1] < 1e-4 * closed.norm[0]
     assert np.abs(closed.x[:, :2]).max() < 0.1  # ~0.067 rad on theta_1, vs > 1 rad open loop
     u_max = np.abs(closed.u).max()

@@ -1,5 +1,5 @@
-"""The column FMU's stepper (nhfmu.fmu.stepper) and its generated right-hand side (nhfmu.fmu.codegen)
-against the library's model and a tight reference integration."""
+"""The column FMU's stepper (nhfmu.fmu.stepper) and its generated right-hand side
+(nhfmu.fmu.codegen) against the library's model and a tight reference integration."""
 
 import math
 

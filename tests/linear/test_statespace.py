@@ -1,5 +1,6 @@
-"""The linearized state space: analytic vs the library's stability eigenvalues and finite differences,
-and the file round trip (the agreement with the FMU itself: tests/fmu/test_experiments.py)."""
+"""The linearized state space: analytic vs the library's stability eigenvalues and finite
+differences, and the file round trip (the agreement with the FMU itself:
+tests/fmu/test_experiments.py)."""
 
 import json
 
@@ -196,7 +197,8 @@ def test_cli_statespace(tmp_path, capsys):
 
 
 def test_statespace_does_not_pickle():
-    """Why the file formats exist (if python-control ever pickles, the files are still the exchange)."""
+    """Why the file formats exist (if python-control ever pickles, the files are still the
+    exchange)."""
     import pickle
 
     try:

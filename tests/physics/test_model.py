@@ -66,7 +66,8 @@ def symbolic_accelerations(params):
         params.constraint == "skate"
     ):  # velocity of the tip along the skate's edge vanishes... across it
         constraint = vel(xL) * sp.cos(th[-1] + b0) + vel(yL) * sp.sin(th[-1] + b0)
-    else:  # contact point C on the cylinder through (L, 0) at angle beta0 (Eqs. posA, velC, stocazreut)
+    else:  # contact point C on the cylinder through (L, 0) at angle beta0
+        # (Eqs. posA, velC, stocazreut)
         zeta = (yL + (L - xL) * sp.tan(b0)) / (1 + sp.tan(b0) * sp.tan(th[-1]))
         constraint = (vel(xL) + w[-1] * zeta) * sp.cos(b0) + (
             vel(yL) + w[-1] * zeta * sp.tan(th[-1])
@@ -181,7 +182,8 @@ def test_headline_matrices_are_the_papers_double_pendulum():
 
 @pytest.mark.parametrize("loading", ["dead", "spring"])
 def test_energy_ledger_closes_with_all_dampings_and_inputs(loading):
-    """E_kin + V + int(dissipation) - int(input power) is constant over tau = 100 to 1e-8 relative."""
+    """E_kin + V + int(dissipation) - int(input power) is constant over tau = 100 to 1e-8
+    relative."""
     params = default_parameters(
         2,
         loading=loading,

@@ -2,16 +2,18 @@
 into the FMU's resources next to them and ``nhfmu_build.json``).
 
 In a host whose Python lacks one of the third-party modules nhfmu imports (``modules`` in
-``nhfmu_build.json``: numpy, scipy, threadpoolctl) (the embedded interpreter of a C tool uses the base
-installation), fall back to the building machine's site-packages, when the Python version is the
-building one's."""
+``nhfmu_build.json``: numpy, scipy, threadpoolctl) (the embedded interpreter of a C tool uses the
+base installation), fall back to the building machine's site-packages, when the Python version is
+the building one's."""
 
 import json
 import os
 import sys
 
 
-def prepare_imports(folder=os.path.dirname(os.path.abspath(__file__))):
+def prepare_imports(folder=None):
+    if folder is None:
+        folder = os.path.dirname(os.path.abspath(__file__))
     path = os.path.join(folder, "nhfmu_build.json")
     config = {}
     if os.path.isfile(path):

@@ -3,9 +3,10 @@
 
 The column of Sec. 6 of the paper with its bar rotations imposed (inputs ``theta_in[i]`` and their
 rates ``omega_in[i]``, plus ``F_in``); its free coordinate is the block's X. The variables come
-from ``nhfmu.fmu.variables.driven_fmu_variables`` (built on ``nhfmu.physics.parameters.PARAMETER_SPECS``),
-the stepping is ``nhfmu.fmu.driven_stepper.DrivenSimulation``. N and the building machine's
-environment are read from ``nhfmu_build.json`` in the resources (written by ``nhfmu.fmu.build``).
+from ``nhfmu.fmu.variables.driven_fmu_variables`` (built on
+``nhfmu.physics.parameters.PARAMETER_SPECS``), the stepping is
+``nhfmu.fmu.driven_stepper.DrivenSimulation``. N and the building machine's environment are read
+from ``nhfmu_build.json`` in the resources (written by ``nhfmu.fmu.build``).
 
 Inputs follow FMI 2.0 co-simulation: the values set before ``doStep(t, h)`` are those at t; within
 the step the motion is the Hermite polynomial through the last ``hold_samples`` input samples.

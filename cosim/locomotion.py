@@ -1,4 +1,4 @@
-"""Scenario 5 (paper Sec. 6, Eq. 96): locomotion by imposed rotations, two kinds of FMU coupled.
+"""Scenario 5 (paper Sec. 7, Eq. (96)): locomotion by imposed rotations, two kinds of FMU coupled.
 
 The scenario lives in the package (``nhfmu.scenarios.locomotion``): this script is its command line,
 ``python cosim/locomotion.py --help``.

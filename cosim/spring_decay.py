@@ -1,4 +1,4 @@
-"""Scenario 2 (paper Fig. defspring): spring loading makes the flutter oscillation decay.
+"""Scenario 2 (paper Fig. 11): spring loading makes the flutter oscillation decay.
 
 The scenario lives in the package (``nhfmu.scenarios.spring_decay``): this script is its command
 line, ``python cosim/spring_decay.py --help``.

@@ -2,14 +2,14 @@
 
 The characteristic polynomial rho_0 W^4 + ... + rho_4 of det(MM W^2 + CC W + KK + p GG) follows
 from the Cayley-Hamilton identity det(A + B) = det A + det B + tr A tr B - tr(AB) for 2 x 2
-matrices (Eq. polyN22), written out entry by entry. Here MM, CC are the 2 x 2 blocks of the
+matrices (Eq. (61)), written out entry by entry. Here MM, CC are the 2 x 2 blocks of the
 dimensionless inertia and damping matrices, built by the same chain-form rule as the general-N
 model (nhfmu.model), written out for two uniform bars so that whole arrays of parameter points are
 evaluated at once.
 
-rho_2 and rho_3 are affine in p, so the Routh-Hurwitz flutter condition D_3 = 0 (Eq. detflutter)
+rho_2 and rho_3 are affine in p, so the Routh-Hurwitz flutter condition D_3 = 0 (Eq. (65))
 is a quadratic in p: the flutter load is its first positive root. Without damping D_3 vanishes
-identically and the loads come from rho_2^2 = 4 rho_0 rho_4 (Eq. bif2nodamp): P0 and D0. The
+identically and the loads come from rho_2^2 = 4 rho_0 rho_4 (Eq. (68)): P0 and D0. The
 Ziegler limit of vanishing damping along a direction phi of the 4-sphere of c = [c_tL, c_rL, c_i,
 c_e] is the same quadratic with rho_1, rho_3 of the unit direction and rho_2 of the undamped system.
 """
@@ -42,7 +42,7 @@ def _blocks(xi, c):
 
 
 def rho_coefficients(xi, c, p):
-    """rho_0 .. rho_4 (stacked on the last axis) at reaction p~ (Eq. polyN22), with
+    """rho_0 .. rho_4 (stacked on the last axis) at reaction p~ (Eq. (61)), with
     KK + p GG = [[1 + k1 - p l, -1 + p l], [-1, 1]] (skate; the violin bow's transpose has the same
     traces)."""
     (M11, M12, M22), (C11, C12, C22), k1 = _blocks(xi, c)
@@ -95,7 +95,7 @@ def _flutter_from_affine(rho0, rho1, A2, B2, A3, B3, rho4):
 
 
 def undamped_loads(xi):
-    """(P0, D0): the flutter and divergence reactions without damping (Eq. explicitNodamp)."""
+    """(P0, D0): the flutter and divergence reactions without damping (Eq. (70))."""
     rho0, _, A2, B2, _, _, rho4 = _affine_rho(xi, [0.0] * 4)
     root = 2 * np.sqrt(rho0 * rho4)
     return (root - A2) / B2, (-root - A2) / B2
@@ -111,18 +111,18 @@ def flutter_load(xi, c):
 
 
 def direction(phi1, phi2, phi3):
-    """The unit damping direction of Eq. (Pfluphi): [c_tL, c_rL, c_i, c_e] / r."""
+    """The unit damping direction of Eq. (73): [c_tL, c_rL, c_i, c_e] / r."""
     s1, s2 = np.sin(phi1), np.sin(phi2)
     return [np.cos(phi1), s1 * np.cos(phi2), s1 * s2 * np.cos(phi3), s1 * s2 * np.sin(phi3)]
 
 
 def ziegler_limit(phi1, phi2, phi3, xi):
-    """P_d*(phi, xi) = lim_{r -> 0} P_d(r phi, xi) (Eq. Pflulim)."""
+    """P_d*(phi, xi) = lim_{r -> 0} P_d(r phi, xi) (Eq. (75))."""
     return _flutter_from_affine(*_affine_rho(xi, direction(phi1, phi2, phi3), undamped_rho2=True))
 
 
 def divergence_load(xi, c) -> float:
-    """D_d for one parameter point: the first real root of the quartic's discriminant (Eq. bifsN2)
+    """D_d for one parameter point: the first real root of the quartic's discriminant (Eq. (66))
     beyond which the characteristic polynomial has a real positive root."""
     rho0, rho1, A2, B2, A3, B3, rho4 = (float(np.asarray(x)) for x in _affine_rho(xi, c))
     P = np.polynomial.Polynomial

@@ -1,4 +1,4 @@
-"""Equilibria of the column (the quasi-static problem, Eq. QSeqs of the paper's Sec. 4).
+"""Equilibria of the column (the quasi-static problem, Eq. (24) of the paper's Sec. 4).
 
 With the block position X prescribed, an equilibrium solves K theta + p a_theta(q) = 0 with the
 reaction p from the X equation dXi/dX + p a_X = 0. For beta0 = 0 it is the straight column;
@@ -57,7 +57,7 @@ def _solve_theta(column: Column, theta_guess, X):
 
 
 def equilibrium(params: Parameters, X: float = 0.0, steps: int = 40, guess=None) -> Equilibrium:
-    """The quasi-static solution with X^QS = X prescribed (Eq. QSeqs).
+    """The quasi-static solution with X^QS = X prescribed (Eq. (24)).
 
     For beta0 = 0 it is the straight column. Otherwise the branch is followed from the unloaded
     straight column (load 0) to the case's load in ``steps`` steps, or solved from ``guess``."""

@@ -1,4 +1,4 @@
-"""Hopf bifurcation at the flutter load under a dead load (Sec. 5 of the paper), for general N.
+"""Hopf bifurcation at the flutter load under a dead load (Sec. 6 of the paper), for general N.
 
 The reduced field f(x) on x = [theta, thetadot] (X eliminated through the constraint; valid where
 X is cyclic: skate, or violin bow with beta0 = 0) is analytic, and the model is written so that it
@@ -6,7 +6,7 @@ accepts complex arguments. Hence every derivative is exact to rounding:
 * the Jacobian J by the complex step, J e_k = Im f(x0 + i h e_k) / h;
 * the multilinear forms B and C of Kuznetsov's expansion by Cauchy's integral of
   g(t) = f(x0 + t u) on a circle (an FFT of samples), with polarization for mixed arguments.
-The first Lyapunov coefficient then follows Kuznetsov's formula (the paper's Eq. firstLyap) with
+The first Lyapunov coefficient then follows Kuznetsov's formula (the paper's Eq. (91)) with
 J q = i w0 q, J^T p = -i w0 p, <q, q> = 1, <p, q> = 1.
 """
 
@@ -94,7 +94,7 @@ def trilinear(column: Column, x0, u, v, w) -> np.ndarray:
 
 
 def first_lyapunov(column: Column, x0, J=None):
-    """(l1, w0, q, p, eigenvalues of J) at x0 (Kuznetsov, Eq. firstLyap)."""
+    """(l1, w0, q, p, eigenvalues of J) at x0 (Kuznetsov, Eq. (91))."""
     J = jacobian(column, x0) if J is None else J
     lam, right = np.linalg.eig(J)
     k = int(

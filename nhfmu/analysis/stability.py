@@ -1,12 +1,12 @@
-"""Equilibria and linear stability of the column (Sec. 4 of the paper), for general N.
+"""Linear stability of the column at an equilibrium (Sec. 4 of the paper), for general N.
 
-At an equilibrium q0 with reaction p0 the linearized equations are (Eq. ELlineqs)
+At an equilibrium q0 with reaction p0 the linearized equations are (Eq. (32))
     M qddot + C qdot + (K + p0 G) q + p w = 0,     w . qdot = 0,
 with M, C the inertia and damping matrices at q0, K = d^2V/dq^2, G = da/dq and w = a(q0).
 On the hyperplane w . q = 0 (a basis S of it: q = S eta) the reaction drops out of S^T(...) and
 the 2N eigenvalues of the pencil (S^T M S, S^T C S, S^T (K + p0 G) S) are those of the bordered
-determinant (Eq. det) with the trivial non-holonomic zero removed. For beta0 = 0, w = e_X and
-S = [I; 0] gives the paper's N x N blocks (Eq. detb0-1).
+determinant (Eq. (43)) with the trivial non-holonomic zero removed. For beta0 = 0, w = e_X and
+S = [I; 0] gives the paper's N x N blocks (Eq. (49)).
 """
 
 from __future__ import annotations
@@ -27,8 +27,7 @@ from .equilibria import Equilibrium, equilibrium, with_load
 
 @dataclass(frozen=True)
 class LinearModel:
-    """The matrices of Eq. (ELlineqs) at an equilibrium, and the reduced (2N-state) companion
-    form."""
+    """The matrices of Eq. (32) at an equilibrium, and the reduced (2N-state) companion form."""
 
     M: np.ndarray
     C: np.ndarray
@@ -72,13 +71,13 @@ class LinearModel:
         return lam[np.lexsort((-lam.imag, -lam.real))]
 
     def characteristic_coefficients(self) -> np.ndarray:
-        """rho_0 .. rho_2N of det(S^T (M w^2 + C w + K + p G) S) = sum rho_j w^(2N-j) (Eq. pol)."""
+        """rho_0 .. rho_2N of det(S^T (M w^2 + C w + K + p G) S) = sum rho_j w^(2N-j) (Eq. (44))."""
         Mr, _, _ = self.reduced()
         return np.linalg.det(Mr) * np.real(np.poly(self.eigenvalues()))
 
 
 def hurwitz_determinants(rho) -> np.ndarray:
-    """D_1 .. D_m of the Hurwitz matrix of rho_0 w^m + ... + rho_m (Eq. hurwitzmat)."""
+    """D_1 .. D_m of the Hurwitz matrix of rho_0 w^m + ... + rho_m (Eq. (45))."""
     rho = np.asarray(rho, dtype=float)
     m = len(rho) - 1
     H = np.zeros((m, m))
@@ -321,7 +320,7 @@ def flutter_load(params: Parameters, **options) -> float | None:
 
 
 def det_identity_residual(params: Parameters, p: float, q=None) -> float:
-    """|det(KK + p GG) - prod k| / prod k on the N x N blocks (Eq. dekSimp), at q (default: 0)."""
+    """|det(KK + p GG) - prod k| / prod k on the N x N blocks (Eq. (37)), at q (default: 0)."""
     column = Column(params)
     q = np.zeros(params.N + 1) if q is None else np.asarray(q, float)
     N = params.N

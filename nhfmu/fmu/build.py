@@ -1,7 +1,7 @@
 """Build the project's pythonfmu co-simulation FMUs and complete their modelDescriptions.
 
 ``build_fmu(N)`` writes ``fmus/NonholonomicColumn_N{N}.fmu``, ``build_driven_fmu(N)``
-``fmus/NonholonomicDriven_N{N}.fmu`` (the driven column of Sec. 6); ``build_model_fmu(model, N)``
+``fmus/NonholonomicDriven_N{N}.fmu`` (the driven column of Sec. 7); ``build_model_fmu(model, N)``
 does it for any ``FmuModel``:
 
 * the slave script (a thin adapter over ``nhfmu.fmu.slave``, from the package data
@@ -383,7 +383,7 @@ def build_fmu(N: int = 2, out: str | Path = "fmus") -> Path:
 
 
 def build_driven_fmu(N: int = 2, out: str | Path = "fmus") -> Path:
-    """Build ``{out}/NonholonomicDriven_N{N}.fmu`` (the driven column of Sec. 6) and return its
+    """Build ``{out}/NonholonomicDriven_N{N}.fmu`` (the driven column of Sec. 7) and return its
     path."""
     return build_model_fmu(DRIVEN, N, out)
 

@@ -1,4 +1,4 @@
-"""The stepper of the ``NonholonomicDriven`` FMU (Sec. 6): X and the energy ledger of the driven
+"""The stepper of the ``NonholonomicDriven`` FMU (Sec. 7): X and the energy ledger of the driven
 column (``nhfmu.physics.driven``) over communication steps.
 
 ``DrivenSimulation`` integrates X by classical RK4 on the prescribed motion. Within a

@@ -173,7 +173,7 @@ def fmu_variables(N: int) -> list[FmuVariable]:
     return model_variables(N, START_SPECS, INPUTS, OUTPUTS)
 
 
-# --- the driven column's FMU (Sec. 6): its FMU-only parameters, inputs and outputs -------------
+# --- the driven column's FMU (Sec. 7): its FMU-only parameters, inputs and outputs -------------
 DRIVEN_START_SPECS: tuple[ParameterSpec, ...] = (
     START["X_start"],
     ParameterSpec(

@@ -2,7 +2,7 @@
 
 At the equilibrium q0 = [theta0, X0] with reaction p0 (``nhfmu.analysis.equilibria.equilibrium``:
 the straight column for beta0 = 0, the solved branch for beta0 != 0) the equations of motion
-linearize to (the paper's Eq. ELlineqs, with the inputs)
+linearize to (the paper's Eq. (32), with the inputs)
 
     M qddot + C qdot + (K + p0 G) q + p w = B_q u,        w . qdot = 0,
 

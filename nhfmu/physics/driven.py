@@ -1,4 +1,4 @@
-"""The driven column of Sec. 6 (locomotion, Eq. 96): bar rotations imposed, the block's X free.
+"""The driven column of Sec. 7 (locomotion, Eq. (96)): bar rotations imposed, the block's X free.
 
 The rotations theta(t) are prescribed (with their rates omega and accelerations alpha); what is
 left of the column of ``nhfmu.model.Column`` is its block coordinate X:

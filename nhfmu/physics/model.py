@@ -11,7 +11,7 @@ Everything here follows from the energies of Sec. 3 of the paper, with q = [thet
   sources (c_e along each bar, integrated exactly by a two-point Gauss rule, which is exact for
   the quadratic integrand, and c_tL at the tip) plus the rotational c_i (hinges) and c_rL (tip).
 * V = Xi(X) + 1/2 k_1 theta_1^2 + 1/2 sum_i k_i (theta_i - theta_{i-1})^2.
-* the constraint a(q) . qdot = 0 (skate, Eq. nhol2zieg; violin bow, Eq. nholreut with the exact
+* the constraint a(q) . qdot = 0 (skate, Eq. (10); violin bow, Eq. (14) with the exact
   coefficient (L - X) sin(beta0) - sum_{i<N} l_i sin(beta0 - theta_i) of thetadot_N).
 
 The Lagrange equations with the reaction p as multiplier read
@@ -76,7 +76,7 @@ def chain_form(N: int, lengths, bars, positions, weights):
 
 def hinge_matrix(stiffness) -> np.ndarray:
     """The tridiagonal matrix of 1/2 sum_i k_i (theta_i - theta_{i-1})^2 with theta_0 = 0
-    (Eq. K2stiff)."""
+    (Eq. (27))."""
     k = np.asarray(stiffness, dtype=float)
     N = len(k)
     K = np.zeros((N, N))
@@ -173,7 +173,7 @@ class Column:
         return np.append(self.hinge_stiffness @ theta, load)
 
     def stiffness_matrix(self):
-        """K = d^2 V / dq^2 (constant, Eq. kblock)."""
+        """K = d^2 V / dq^2 (constant, Eq. (33))."""
         N = self.N
         K = np.zeros((N + 1, N + 1))
         K[:N, :N] = self.hinge_stiffness
@@ -209,7 +209,7 @@ class Column:
         return a
 
     def constraint_gradient(self, q):
-        """G = da/dq (the geometric stiffness matrix of Eq. gblock at an equilibrium)."""
+        """G = da/dq (the geometric stiffness matrix of Eq. (35) at an equilibrium)."""
         N, l, theta = self.N, self.l, q[: self.N]
         G = np.zeros((N + 1, N + 1), dtype=np.result_type(q, float))
         idx = np.arange(N - 1)
@@ -280,7 +280,7 @@ class Column:
         return np.concatenate([qdot, qddot[:N]])
 
     def reduced_field(self, x):
-        """f(x) on x = [theta, thetadot] with X = 0 (Sec. 5; exact where X is cyclic)."""
+        """f(x) on x = [theta, thetadot] with X = 0 (Sec. 6; exact where X is cyclic)."""
         N = self.N
         y = np.concatenate([x[:N], np.zeros(1, dtype=np.result_type(x, float)), x[N:]])
         dy = self.state_derivative(y)

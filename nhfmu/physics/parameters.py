@@ -20,7 +20,7 @@ import numpy as np
 
 from ..errors import ParameterError
 
-#: Flutter load of the headline case (paper, Sec. 5: F_cr ~ 76.338); the default dead load is
+#: Flutter load of the headline case (paper, Sec. 5.2: F_cr ~ 76.338); the default dead load is
 #: 1.1 F_cr.
 HEADLINE_FLUTTER_LOAD = 76.33797
 HEADLINE_K1 = 50.0
@@ -407,7 +407,7 @@ def default_parameters(N: int = 2, **overrides) -> Parameters:
     return params.replace(overrides) if overrides else params
 
 
-# --- the paper's dimensionless groups (Sec. 4) -------------------------------------------
+# --- the paper's dimensionless groups (Sec. 5) -------------------------------------------
 @dataclass(frozen=True)
 class Scales:
     """Reference length L, bar mass M, stiffness k = k_2 and time T = L sqrt(M/k)."""

@@ -1,4 +1,4 @@
-"""Scenario 1 (paper Fig. RZcycles): limit cycles of the double pendulum under a dead load.
+"""Scenario 1 (paper Fig. 12): limit cycles of the double pendulum under a dead load.
 
 xi^ = [1/2, 15, 15, 50], c_i = 1.5, F = 1.1 F_cr (F_cr = 76.338), theta(0) = 0, thetadot(0) = 0.01,
 'skate' and 'violin bow'. Both run through the NonholonomicColumn FMU with fmpy.simulate_fmu.

@@ -1,4 +1,4 @@
-"""Scenario 5 (paper Sec. 6, Eq. 96): locomotion by imposed rotations, two kinds of FMU coupled.
+"""Scenario 5 (paper Sec. 7, Eq. (96)): locomotion by imposed rotations, two kinds of FMU coupled.
 
 One fmpy master loop couples the free column (NonholonomicColumn_N2, the headline 'skate' case at
 F = 1.1 F_cr, from thetadot = 0.01) to two driven columns (NonholonomicDriven_N2): its outputs

@@ -1,4 +1,4 @@
-"""Scenario 3 (paper Fig. Hopfimperfection): the misaligned violin bow, beta0 = pi/100, F = 80 N.
+"""Scenario 3 (paper Fig. 14): the misaligned violin bow, beta0 = pi/100, F = 80 N.
 
 The imperfect column starts from its non-trivial equilibrium (paper: theta1 ~ -0.050282,
 theta2 ~ 0.701512) with thetadot = 0.01 and is compared with the perfect one (beta0 = 0, from
@@ -250,7 +250,7 @@ def run(
 
 def print_summary(s: dict) -> None:
     common.report(
-        f"misaligned violin bow, beta0 = pi/100, F = {F:g} N (Fig. Hopfimperfection)",
+        f"misaligned violin bow, beta0 = pi/100, F = {F:g} N (Fig. 14)",
         {
             "equilibrium theta1, theta2 [rad]": ", ".join(f"{v:.6f}" for v in s["equilibrium"]),
             "  max deviation from the paper's": s["equilibrium_error"],

@@ -1,4 +1,4 @@
-"""Scenario 2 (paper Fig. defspring): spring loading makes the flutter oscillation decay.
+"""Scenario 2 (paper Fig. 11): spring loading makes the flutter oscillation decay.
 
 N = 3, xi- = [1/2, 1, 0, 10], K~ = 40, Delta~ = 0.2, c~_i = 0.2, 'skate', theta_i(0) = 1e-7,
 thetadot_i(0) = 0, through the NonholonomicColumn_N3 FMU with fmpy.simulate_fmu. The spring,
@@ -117,7 +117,7 @@ def run(
 
 def print_summary(s: dict) -> None:
     common.report(
-        "spring loading, N = 3 (Fig. defspring)",
+        "spring loading, N = 3 (Fig. 11)",
         {
             "flutter load p_cr [N]": s["flutter_load"],
             "spring force at start K Delta [N]": s["initial_spring_force"],

@@ -49,8 +49,8 @@ def test_ziegler_limits_of_single_sources():
 
 
 def test_directions_recovering_P0():
-    """c_i - c_e: the paper's Eq. (flulimitcice) and its exact maximiser (SM: phi3 = 0.944919...;
-    the main text's 'phi3 ~ 0.995' disagrees with the SM's own closed form); c_tL - c_rL:
+    """c_i - c_e: the paper's Eq. (82) and its exact maximiser (SM: phi3 = 0.944919...; the
+    main text's 'phi3 ~ 0.995' disagrees with the SM's own closed form); c_tL - c_rL:
     phi1 ~ 0.771."""
     P0 = cf.undamped_loads(XI)[0]
     for f in (0.3, 0.8, 1.2):

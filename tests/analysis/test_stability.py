@@ -129,7 +129,7 @@ def test_characteristic_coefficients_and_hurwitz_at_flutter():
 
 
 def test_misaligned_violin_bow_equilibrium_and_flutter():
-    """Sec. 5.2: beta0 = pi/100, F = 80: theta ~ (-0.050282, 0.701512), unstable, flutter near
+    """Sec. 6.2: beta0 = pi/100, F = 80: theta ~ (-0.050282, 0.701512), unstable, flutter near
     78.276."""
     params = default_parameters(constraint="violin", beta0=math.pi / 100, F=80.0)
     eq = equilibrium(params)

@@ -1,4 +1,4 @@
-"""The driven column of Sec. 6 (nhfmu.driven): its Lagrange rows against the free column's, the
+"""The driven column of Sec. 7 (nhfmu.driven): its Lagrange rows against the free column's, the
 free motion replayed (same reaction, no actuator torque), X from the constraint whatever the
 column's masses, the input hold, and the driven FMU's modelDescription."""
 

@@ -66,8 +66,7 @@ def symbolic_accelerations(params):
         params.constraint == "skate"
     ):  # velocity of the tip along the skate's edge vanishes... across it
         constraint = vel(xL) * sp.cos(th[-1] + b0) + vel(yL) * sp.sin(th[-1] + b0)
-    else:  # contact point C on the cylinder through (L, 0) at angle beta0
-        # (Eqs. posA, velC, stocazreut)
+    else:  # contact point C on the cylinder through (L, 0) at angle beta0 (Eqs. (11), (12), (13))
         zeta = (yL + (L - xL) * sp.tan(b0)) / (1 + sp.tan(b0) * sp.tan(th[-1]))
         constraint = (vel(xL) + w[-1] * zeta) * sp.cos(b0) + (
             vel(yL) + w[-1] * zeta * sp.tan(th[-1])
@@ -154,7 +153,7 @@ def test_constraint_gradient_matches_finite_differences(constraint):
 
 
 def test_headline_matrices_are_the_papers_double_pendulum():
-    """Eqs. (M2), (C2), (G2) at the trivial equilibrium, all four dampings on."""
+    """Eqs. (55), (56), (58) at the trivial equilibrium, all four dampings on."""
     ctL, crL, ci, ce = 0.3, 0.7, 1.1, 1.9
     params = from_dimensionless([0.5, 15, 15, 50], [ctL, crL, ci, ce], MX=0.4)
     column = Column(params)
@@ -220,9 +219,9 @@ def test_energy_ledger_closes_with_all_dampings_and_inputs(loading):
 )
 def test_motion_obeys_the_constraint_as_the_paper_defines_it(constraint, beta0):
     """Independent of a(q): the tip's velocity from central differences of its positions
-    (Eq. xywheel) must have no component along the skate's direction theta_N + beta0 (Eq. nhol),
+    (Eq. (7)) must have no component along the skate's direction theta_N + beta0 (Eq. (9)),
     or, for the violin bow, the velocity of the body point at the contact C with the cylinder
-    (Eqs. posA, velC) none along the cylinder's axis (Eq. stocazreut). At 15 instants of a 30 s
+    (Eqs. (11), (12)) none along the cylinder's axis (Eq. (13)). At 15 instants of a 30 s
     run started with a large kick (the motion must be large, beta0 != 0 may be stable at F = 80)."""
     params = default_parameters(constraint=constraint, beta0=beta0, F=80.0)
     column = Column(params)

@@ -1,7 +1,7 @@
 """pythonfmu slave of the NonholonomicDriven FMU: a thin adapter over ``nhfmu.fmu.slave.ModelSlave``
 (the FMI plumbing), no physics.
 
-The column of Sec. 6 of the paper with its bar rotations imposed (inputs ``theta_in[i]`` and their
+The column of Sec. 7 of the paper with its bar rotations imposed (inputs ``theta_in[i]`` and their
 rates ``omega_in[i]``, plus ``F_in``); its free coordinate is the block's X. The variables come
 from ``nhfmu.fmu.variables.driven_fmu_variables`` (built on
 ``nhfmu.physics.parameters.PARAMETER_SPECS``), the stepping is
@@ -23,7 +23,7 @@ class NonholonomicDriven(ModelSlave):
     model = "NonholonomicDriven"
     description = (
         "Column of N rigid bars with a non-holonomic end constraint whose bar rotations are "
-        "imposed (inputs): the block X moves by the constraint alone (locomotion, Sec. 6 of "
+        "imposed (inputs): the block X moves by the constraint alone (locomotion, Sec. 7 of "
         "Cazzolli, Dal Corso & Bigoni); outputs X, Xdot, the reaction p and the actuator torques"
     )
     stop_time = 100.0

@@ -1,0 +1,219 @@
+"""The package as a whole: its layers import in one direction, ``import nhfmu`` and ``analyze``
+load no FMU tooling, and a wheel installed in a fresh virtual environment runs every command
+from an empty folder."""
+
+from __future__ import annotations
+
+import ast
+import json
+import os
+import subprocess
+import sys
+import venv
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+PACKAGE = REPO / "nhfmu"
+
+#: what each layer may import of nhfmu (besides itself): one direction, physics at the bottom
+ALLOWED = {
+    "physics": {"errors", "physics"},
+    "analysis": {"errors", "physics", "analysis"},
+    "linear": {"errors", "physics", "analysis", "linear"},
+    "fmu": {"errors", "physics", "analysis", "linear", "fmu"},
+    "scenarios": {"errors", "physics", "analysis", "linear", "fmu", "scenarios"},
+}
+#: the modules an FMU carries and runs (nhfmu.fmu.build.RUNTIME_PARTS): physics and each other only
+FMU_RUNTIME = {"variables", "stepper", "codegen", "slave", "driven_stepper"}
+FMU_TOOLING = ("fmpy", "pythonfmu")
+
+
+def _is_module(dotted: str) -> bool:
+    path = REPO.joinpath(*dotted.split("."))
+    return path.with_suffix(".py").is_file() or (path / "__init__.py").is_file()
+
+
+def _imports(path: Path) -> list[tuple[str, str]]:
+    """(imported module as a dotted path, the statement) of one source file: relative imports
+    resolved against the file's package, ``from package import module`` as the module."""
+    package = list(path.relative_to(REPO).with_suffix("").parts[:-1])
+    found = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom):
+            base = package[: len(package) - node.level + 1] if node.level else []
+            target = ".".join(base + ([node.module] if node.module else []))
+            for alias in node.names:
+                sub = f"{target}.{alias.name}"
+                found.append((sub if _is_module(sub) else target, ast.unparse(node)))
+        elif isinstance(node, ast.Import):
+            found += [(a.name, ast.unparse(node)) for a in node.names]
+    return found
+
+
+def _runtime_module(module: str) -> bool:
+    """A module an FMU may import at run time: nhfmu (its lazy __init__), errors, physics, and the
+    FMU runtime modules."""
+    parts = module.split(".")
+    if parts[0] != "nhfmu":
+        return True
+    if len(parts) == 1 or parts[1] in ("errors", "physics"):
+        return True
+    return parts[1] == "fmu" and (len(parts) == 2 or parts[2] in FMU_RUNTIME)
+
+
+def test_layers_import_in_one_direction():
+    """physics <- analysis <- linear; physics <- fmu (its runtime part imports nothing else);
+    fmpy and pythonfmu only in nhfmu.fmu and nhfmu.scenarios."""
+    problems = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        rel = path.relative_to(PACKAGE)
+        layer = rel.parts[0] if len(rel.parts) > 1 else None
+        runtime = layer == "fmu" and (path.stem in FMU_RUNTIME or rel.parts[1] == "resources")
+        for module, text in _imports(path):
+            parts = module.split(".")
+            if parts[0] in FMU_TOOLING and layer not in ("fmu", "scenarios"):
+                problems.append(f"{rel}: {text}")
+            if parts[0] != "nhfmu" or len(parts) < 2 or layer is None:
+                continue
+            if parts[1] not in ALLOWED[layer] or (runtime and not _runtime_module(module)):
+                problems.append(f"{rel}: {text}")
+    assert problems == []
+
+
+def test_layer_check_catches_an_upward_import(tmp_path):
+    """The check above sees a physics module importing the analysis (the kind of edit it guards)."""
+    bad = PACKAGE / "physics" / "_upward_probe.py"
+    bad.write_text("from ..analysis.stability import critical_loads\n")
+    try:
+        with pytest.raises(AssertionError):
+            test_layers_import_in_one_direction()
+    finally:
+        bad.unlink()
+
+
+def test_import_and_analyze_load_no_fmu_tooling():
+    code = (
+        "import sys, nhfmu\n"
+        "r = nhfmu.analyze(nhfmu.default_parameters())\n"
+        "print(round(r['flutter_load'], 6), sorted(m for m in sys.modules if m.split('.')[0] in "
+        f"{FMU_TOOLING!r}))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split(" ", 1) == ["76.33797", "[]\n"]
+
+
+def test_every_refusal_derives_from_one_base():
+    import nhfmu.errors as errors
+
+    classes = [getattr(errors, n) for n in errors.__all__]
+    assert all(issubclass(c, errors.NhfmuError) for c in classes)
+    defined = []
+    for path in PACKAGE.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ClassDef) and any(
+                getattr(b, "id", getattr(b, "attr", "")).endswith(("Error", "Exception"))
+                for b in node.bases
+            ):
+                defined.append(f"{path.relative_to(PACKAGE)}:{node.name}")
+    assert all(d.startswith("errors.py:") for d in defined), defined
+
+
+# --- the wheel, installed -----------------------------------------------------------------------
+def _run(cmd, cwd, env, timeout=600):
+    res = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+    assert res.returncode == 0, (
+        f"{' '.join(map(str, cmd))}\n{res.stdout[-2000:]}\n{res.stderr[-3000:]}"
+    )
+    return res.stdout
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    """A wheel of this checkout installed (with its dependencies) in a fresh virtual environment;
+    returns (its bin folder, an empty working folder, the environment for commands)."""
+    root = tmp_path_factory.mktemp("wheel")
+    env = {
+        "PATH": os.environ.get("PATH", "/usr/bin:/bin"),
+        "HOME": os.environ.get("HOME", str(root)),
+        "PIP_DISABLE_PIP_VERSION_CHECK": "1",
+    }
+    for key in ("PIP_INDEX_URL", "PIP_EXTRA_INDEX_URL", "PIP_FIND_LINKS", "PIP_CONFIG_FILE"):
+        if key in os.environ:
+            env[key] = os.environ[key]
+    _run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-deps",
+            "-q",
+            "-w",
+            str(root / "dist"),
+            str(REPO),
+        ],
+        root,
+        env,
+    )
+    wheels = list((root / "dist").glob("nhfmu-*.whl"))
+    assert len(wheels) == 1
+    venv.create(root / "venv", with_pip=True)
+    bin_dir = root / "venv" / "bin"
+    _run([str(bin_dir / "python"), "-m", "pip", "install", "-q", str(wheels[0])], root, env)
+    work = root / "empty"
+    work.mkdir()
+    return bin_dir, work, env
+
+
+def test_wheel_holds_the_package_data(installed):
+    bin_dir, work, env = installed
+    out = _run(
+        [
+            str(bin_dir / "python"),
+            "-c",
+            "import nhfmu, nhfmu.fmu.build as b; print(nhfmu.__file__); "
+            "print(sorted(p.name for p in b.RESOURCES.iterdir()))",
+        ],
+        work,
+        env,
+    )
+    location, resources = out.splitlines()
+    assert str(bin_dir.parent) in location  # the installed copy, not this checkout
+    assert {
+        "nonholonomic_column.py",
+        "nonholonomic_driven.py",
+        "nhfmu_bootstrap.py",
+        "fmu_shim.c",
+    } <= set(eval(resources))
+
+
+def test_installed_commands_run_from_an_empty_folder(installed):
+    bin_dir, work, env = installed
+    nhfmu = str(bin_dir / "nhfmu")
+    built = [
+        Path(_run([nhfmu, "build"], work, env).strip()),
+        Path(_run([nhfmu, "build", "--bars", "3"], work, env).strip()),
+    ]
+    assert [p.name for p in built] == ["NonholonomicColumn_N2.fmu", "NonholonomicColumn_N3.fmu"]
+    assert all(p.parent == work / "fmus" and p.stat().st_size > 10_000 for p in built)
+    report = _run(
+        [
+            str(bin_dir / "python"),
+            "-c",
+            "import sys, json, fmpy.validation as v; "
+            "print(json.dumps([v.validate_fmu(p) for p in sys.argv[1:]]))",
+            *map(str, built),
+        ],
+        work,
+        env,
+    )
+    assert json.loads(report) == [[], []]
+    summary = json.loads(_run([nhfmu, "analyze", "--json"], work, env))
+    assert summary["flutter_load"] == pytest.approx(76.33797, abs=1e-5)
+    written = _run([nhfmu, "statespace", "--out", "lin.json"], work, env).strip()
+    assert json.loads((work / written).read_text())["format"] == "nhfmu-statespace"
+    demo = _run([nhfmu, "demo"], work, env)
+    assert "limit cycle checks passed" in demo
+    assert (work / "cosim" / "output" / "limit_cycles.png").stat().st_size > 10_000

@@ -40,3 +40,19 @@ def fmu_driven(_fmu_folder):
 def fmu_dir(_fmu_folder, fmu_path, fmu_column_n3, fmu_driven):
     """The folder of the three FMUs the co-simulation scenarios use."""
     return _fmu_folder
+
+
+@pytest.fixture(scope="session")
+def reference_100():
+    """theta, X, omega at 100 s of the default case, both constraints (keyed by their FMU codes
+    1, 2), DOP853 at rtol 1e-12."""
+    from nhfmu.physics.dynamics import integrate
+    from nhfmu.physics.parameters import default_parameters
+
+    out = {}
+    for code, name in ((1, "skate"), (2, "violin")):
+        tr = integrate(
+            default_parameters(2, constraint=name), 100.0, rtol=1e-12, atol=1e-14, t_eval=[100.0]
+        )
+        out[code] = tr.y[-1]
+    return out

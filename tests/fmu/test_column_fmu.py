@@ -37,18 +37,6 @@ def steps(inst, h, n, record=None):
     return rows
 
 
-@pytest.fixture(scope="session")
-def reference_100():
-    """theta, X, omega at 100 s of the default case, both constraints, DOP853 at rtol 1e-12."""
-    out = {}
-    for code, name in ((1, "skate"), (2, "violin")):
-        tr = integrate(
-            default_parameters(2, constraint=name), 100.0, rtol=1e-12, atol=1e-14, t_eval=[100.0]
-        )
-        out[code] = tr.y[-1]
-    return out
-
-
 # --- the FMU's modelDescription ------------------------------------------------------------------
 def test_validate_fmu_reports_no_problems(fmu_path):
     from fmpy.validation import validate_fmu

@@ -10,21 +10,8 @@ from nhfmu.errors import NonFiniteStateError, SimulationError, SingularConstrain
 from nhfmu.fmu.codegen import FastColumn, compile_core
 from nhfmu.fmu.stepper import Simulation
 from nhfmu.fmu.variables import OUTPUTS
-from nhfmu.physics.dynamics import integrate
 from nhfmu.physics.model import Column
 from nhfmu.physics.parameters import default_parameters
-
-
-@pytest.fixture(scope="session")
-def reference_100():
-    """theta, X, omega at 100 s of the default case, both constraints, DOP853 at rtol 1e-12."""
-    out = {}
-    for code, name in ((1, "skate"), (2, "violin")):
-        tr = integrate(
-            default_parameters(2, constraint=name), 100.0, rtol=1e-12, atol=1e-14, t_eval=[100.0]
-        )
-        out[code] = tr.y[-1]
-    return out
 
 
 @pytest.mark.parametrize("N", [1, 2, 3, 4])

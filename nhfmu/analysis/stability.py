@@ -1,0 +1,342 @@
+"""Linear stability of the column at an equilibrium (Sec. 4 of the paper), for general N.
+
+At an equilibrium q0 with reaction p0 the linearized equations are (Eq. (32))
+    M qddot + C qdot + (K + p0 G) q + p w = 0,     w . qdot = 0,
+with M, C the inertia and damping matrices at q0, K = d^2V/dq^2, G = da/dq and w = a(q0).
+On the hyperplane w . q = 0 (a basis S of it: q = S eta) the reaction drops out of S^T(...) and
+the 2N eigenvalues of the pencil (S^T M S, S^T C S, S^T (K + p0 G) S) are those of the bordered
+determinant (Eq. (43)) with the trivial non-holonomic zero removed. For beta0 = 0, w = e_X and
+S = [I; 0] gives the paper's N x N blocks (Eq. (49)).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import cholesky, null_space, solve_triangular
+from scipy.optimize import brentq
+
+from ..errors import EquilibriumError
+from ..physics.model import Column
+from ..physics.parameters import Parameters
+from ._blas import single_blas_thread
+from .equilibria import Equilibrium, equilibrium, with_load
+
+
+@dataclass(frozen=True)
+class LinearModel:
+    """The matrices of Eq. (32) at an equilibrium, and the reduced (2N-state) companion form."""
+
+    M: np.ndarray
+    C: np.ndarray
+    K: np.ndarray
+    G: np.ndarray
+    w: np.ndarray
+    p: float
+    basis: np.ndarray  # S: (N+1) x N, columns span the hyperplane w . q = 0
+
+    def reduced(self):
+        """(S^T M S, S^T C S, S^T (K + p G) S)."""
+        S = self.basis
+        return S.T @ self.M @ S, S.T @ self.C @ S, S.T @ (self.K + self.p * self.G) @ S
+
+    def companion(self) -> np.ndarray:
+        """A 2N x 2N state matrix of the reduced system, in the coordinates zeta = L^T eta where
+        S^T M S = L L^T (symmetric scaling keeps the small eigenvalues accurate for large N)."""
+        Mr, Cr, Kr = self.reduced()
+        n = Mr.shape[0]
+        L = cholesky(Mr, lower=True)
+        Linv = solve_triangular(L, np.eye(n), lower=True)
+        A = np.zeros((2 * n, 2 * n))
+        A[:n, n:] = np.eye(n)
+        A[n:, :n] = -Linv @ Kr @ Linv.T
+        A[n:, n:] = -Linv @ Cr @ Linv.T
+        return A
+
+    def eigenvalues(self) -> np.ndarray:
+        """The 2N non-trivial eigenvalues, sorted by decreasing real part.
+
+        Without damping lambda^2 = -s with s the N eigenvalues of L^-1 Kr L^-T: half the size,
+        and a stable pair comes out exactly on the imaginary axis (no rounding noise in Re)."""
+        if not np.any(self.C):
+            Mr, _, Kr = self.reduced()
+            n = Mr.shape[0]
+            Linv = solve_triangular(cholesky(Mr, lower=True), np.eye(n), lower=True)
+            root = np.sqrt(-np.linalg.eigvals(Linv @ Kr @ Linv.T).astype(complex))
+            lam = np.concatenate([root, -root])
+        else:
+            lam = np.linalg.eigvals(self.companion())
+        return lam[np.lexsort((-lam.imag, -lam.real))]
+
+    def characteristic_coefficients(self) -> np.ndarray:
+        """rho_0 .. rho_2N of det(S^T (M w^2 + C w + K + p G) S) = sum rho_j w^(2N-j) (Eq. (44))."""
+        Mr, _, _ = self.reduced()
+        return np.linalg.det(Mr) * np.real(np.poly(self.eigenvalues()))
+
+
+def hurwitz_determinants(rho) -> np.ndarray:
+    """D_1 .. D_m of the Hurwitz matrix of rho_0 w^m + ... + rho_m (Eq. (45))."""
+    rho = np.asarray(rho, dtype=float)
+    m = len(rho) - 1
+    H = np.zeros((m, m))
+    for i in range(m):
+        for j in range(m):
+            idx = 2 * (i + 1) - (j + 1)
+            if 0 <= idx <= m:
+                H[i, j] = rho[idx]
+    return np.array([np.linalg.det(H[:k, :k]) for k in range(1, m + 1)])
+
+
+def linear_model(
+    params: Parameters, eq: Equilibrium | None = None, p: float | None = None
+) -> LinearModel:
+    """M, C, K, G, w at the equilibrium (default: ``equilibrium(params)``); ``p`` overrides p^QS
+    (on the straight column with beta0 = 0 every p is an equilibrium)."""
+    eq = eq or equilibrium(params)
+    column = Column(params)
+    q, N = eq.q, params.N
+    w = column.constraint_vector(q)
+    if not np.any(w[:N]):
+        basis = np.vstack([np.eye(N), np.zeros((1, N))])
+    else:
+        basis = null_space(w[None, :])
+    return LinearModel(
+        column.inertia.matrix(q[:N]),
+        column.damping.matrix(q[:N]),
+        column.stiffness_matrix(),
+        column.constraint_gradient(q),
+        w,
+        eq.p if p is None else float(p),
+        basis,
+    )
+
+
+def eigenvalues(params: Parameters, p: float | None = None) -> np.ndarray:
+    """The 2N eigenvalues at the case's equilibrium (or, with beta0 = 0, at reaction p)."""
+    return linear_model(params, p=p).eigenvalues()
+
+
+# --- critical loads ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class CriticalLoads:
+    """Critical compressive reactions p^QS (None where none exists below the search limit), with
+    the load parameter that produces them (F for dead loading, Delta for spring loading)."""
+
+    flutter: float | None
+    divergence: float | None
+    flutter_control: float | None = None
+    divergence_control: float | None = None
+    buckling: float | None = None  # beta0 != 0: the fold of the branch of equilibria (rho_m = 0)
+    buckling_control: float | None = None
+
+
+def growth_rates(lam):
+    """(largest Re of the complex eigenvalues, largest Re of the real ones)."""
+    scale = max(1.0, float(np.max(np.abs(lam))))
+    is_real = np.abs(lam.imag) <= 1e-7 * np.maximum(np.abs(lam), 1.0)
+    cplx = lam.real[~is_real].max() if np.any(~is_real) else -scale
+    real = lam.real[is_real].max() if np.any(is_real) else -scale
+    return cplx, real
+
+
+class _Spectrum:
+    """Eigenvalues as a function of one load parameter s (p on the straight column, or F / Delta
+    along the equilibrium branch for beta0 != 0), with caching."""
+
+    def __init__(self, params: Parameters):
+        self.params = params
+        self.straight = params.beta0 == 0.0
+        self._lin = linear_model(params) if self.straight else None
+        self._branch: list[tuple[float, np.ndarray]] = []
+        self.damped = bool(np.any(Column(params).damping.matrix(np.zeros(params.N)) != 0.0))
+        self.cache: dict[float, np.ndarray] = {}
+
+    def reaction(self, s: float) -> float:
+        if self.straight:
+            return s
+        return self.equilibrium(s).p
+
+    def equilibrium(self, s: float) -> Equilibrium:
+        params = with_load(self.params, s)
+        if self._branch:
+            nearest = min(self._branch, key=lambda item: abs(item[0] - s))
+            try:
+                eq = equilibrium(params, guess=nearest[1])
+            except EquilibriumError:
+                eq = equilibrium(params)
+        else:
+            eq = equilibrium(params)
+        self._branch.append((s, eq.q[: self.params.N]))
+        return eq
+
+    def __call__(self, s: float) -> np.ndarray:
+        if s not in self.cache:
+            if self.straight:
+                lin = LinearModel(
+                    self._lin.M,
+                    self._lin.C,
+                    self._lin.K,
+                    self._lin.G,
+                    self._lin.w,
+                    s,
+                    self._lin.basis,
+                )
+            else:
+                params = with_load(self.params, s)
+                lin = linear_model(params, self.equilibrium(s))
+            self.cache[s] = lin.eigenvalues()
+        return self.cache[s]
+
+
+def _first_crossing(spectrum: _Spectrum, which: int, grid: np.ndarray, tol: float) -> float | None:
+    """The smallest s on ``grid`` where growth[which] exceeds tol, refined by root finding."""
+    prev = grid[0]
+    for s in grid[1:]:
+        try:
+            g = growth_rates(spectrum(s))[which]
+        except EquilibriumError:
+            return None
+        if g > tol:
+            # with damping the growth rate passes smoothly through 0 (a Hopf crossing, or a real
+            # eigenvalue leaving a merged pair): find its root; without damping it jumps from 0 to
+            # > 0 (the eigenvalues collide on the axis): find where it exceeds the noise level
+            offset = 0.0 if spectrum.damped and growth_rates(spectrum(prev))[which] < 0 else tol
+            f = lambda x, offset=offset: growth_rates(spectrum(x))[which] - offset  # noqa: E731
+            return brentq(f, prev, s, xtol=1e-13 * max(1.0, abs(s)), rtol=1e-13, maxiter=200)
+        prev = s
+    return None
+
+
+@single_blas_thread
+def critical_loads(
+    params: Parameters,
+    load_max: float | None = None,
+    scan: int | None = None,
+    extend: int = 6,
+    divergence: bool = True,
+) -> CriticalLoads:
+    """Flutter (a complex pair crossing to Re > 0) and divergence (a real eigenvalue > 0)
+    thresholds.
+
+    The load grows from 0 (straight column: the reaction p; beta0 != 0: F or Delta along the branch
+    of equilibria). Up to ``load_max`` (default: the first instability bracketed by doubling or
+    halving from the scale min(k_i / l_i) / N, then extended interval by interval) the
+    load is scanned on ``scan`` steps per interval (default 24 for N <= 10, else 2: the doubling
+    bracket alone, for speed), and each first crossing is refined by Brent's method to ~1e-13
+    relative. After the first instability the search goes on over ``extend`` doublings.
+    A growth rate counts as positive above 1e-10 of the median eigenvalue modulus.
+    ``divergence=False`` looks for flutter only."""
+    if scan is None:
+        scan = 24 if params.N <= 10 else 2
+    spectrum = _Spectrum(params)
+    # the load scale: an Euler-like min(k_i / l_i) / N (N = 2 headline: 1; its flutter load ~ 76)
+    scale = min(k / l for k, l in zip(params.k, params.l, strict=False)) / params.N
+    if params.loading == "spring" and not spectrum.straight:
+        scale /= params.K  # the control parameter is Delta
+    lam0 = spectrum(0.0)
+    # the noise level of a growth rate: relative to the typical (median) eigenvalue size, not the
+    # spectral radius, which overdamped internal modes make huge for long chains
+    tol = 1e-10 * max(1.0, float(np.median(np.abs(lam0))))
+    wanted = (0, 1) if divergence else (0,)
+    found: list[float | None] = [None, None]
+
+    def unstable(s):
+        try:
+            return max(growth_rates(spectrum(s))) > tol
+        except EquilibriumError:
+            return True
+
+    if load_max is not None:
+        intervals = [(0.0, float(load_max))]
+    else:  # bracket the first instability by doubling or halving from the scale
+        hi = scale
+        if unstable(hi):
+            while hi > scale * 2.0**-30 and unstable(hi / 2):
+                hi /= 2
+        else:
+            while hi < scale * 2.0**30 and not unstable(hi):
+                hi *= 2
+        first = [(hi / 2, hi)] if scan <= 2 else [(0.0, hi)]
+        intervals = first + [(hi * 2**j, hi * 2 ** (j + 1)) for j in range(extend)]
+    for lo, hi in intervals:
+        grid = np.linspace(lo, hi, scan + 1)
+        for which in wanted:
+            if found[which] is None:
+                found[which] = _first_crossing(spectrum, which, grid, tol)
+        if all(found[which] is not None for which in wanted):
+            break
+    flutter, divergence = found
+    to_p = spectrum.reaction
+    fold = None if spectrum.straight else _fold(spectrum, scale)
+    return CriticalLoads(
+        None if flutter is None else float(to_p(flutter)),
+        None if divergence is None else float(to_p(divergence)),
+        None if flutter is None else _control_value(params, flutter, spectrum.straight),
+        None if divergence is None else _control_value(params, divergence, spectrum.straight),
+        None if fold is None else float(to_p(fold)),
+        fold,
+    )
+
+
+def _fold(spectrum: _Spectrum, scale: float, doublings: int = 12) -> float | None:
+    """Buckling for beta0 != 0: the load where the branch of equilibria followed from the
+    unloaded column turns back (a fold, where rho_m = det S^T (K + pG) S vanishes), by bisection
+    between the last load reached and the first one not reached. None if the branch goes on."""
+    lo, hi = 0.0, scale
+    while True:
+        try:
+            spectrum.equilibrium(hi)
+        except EquilibriumError:
+            break
+        lo, hi = hi, 2 * hi
+        if hi > scale * 2**doublings:
+            return None
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        try:
+            spectrum.equilibrium(mid)
+            lo = mid
+        except EquilibriumError:
+            hi = mid
+        if hi - lo <= 1e-10 * hi:
+            break
+    return float(lo)
+
+
+def _control_value(params: Parameters, s: float, straight: bool) -> float:
+    """F (dead) or Delta (spring) producing the critical state s."""
+    if not straight:
+        return float(s)
+    if params.loading == "dead":
+        return float(s)
+    return float(s / params.K)  # p = K (Delta - X^QS) with X^QS = 0
+
+
+def flutter_load(params: Parameters, **options) -> float | None:
+    """The critical compressive reaction for flutter (see ``critical_loads``)."""
+    return critical_loads(params, divergence=False, **options).flutter
+
+
+def det_identity_residual(params: Parameters, p: float, q=None) -> float:
+    """|det(KK + p GG) - prod k| / prod k on the N x N blocks (Eq. (37)), at q (default: 0)."""
+    column = Column(params)
+    q = np.zeros(params.N + 1) if q is None else np.asarray(q, float)
+    N = params.N
+    block = column.hinge_stiffness + p * column.constraint_gradient(q)[:N, :N]
+    target = math.prod(params.k)
+    return abs(np.linalg.det(block) - target) / target
+
+
+__all__ = [
+    "LinearModel",
+    "linear_model",
+    "eigenvalues",
+    "hurwitz_determinants",
+    "CriticalLoads",
+    "critical_loads",
+    "flutter_load",
+    "growth_rates",
+    "det_identity_residual",
+]

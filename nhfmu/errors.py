@@ -46,6 +46,15 @@ class NonFiniteStateError(SimulationError, ArithmeticError):
     the step is rejected; at a start or a communication point the simulation cannot continue)."""
 
 
+class BuildError(NhfmuError, RuntimeError):
+    """An FMU could not be built (e.g. its C binary does not compile)."""
+
+
+class FmuEnvironmentError(NhfmuError, ImportError):
+    """The Python running an FMU lacks what the FMU imports; the message (one line) names every
+    missing module, the Python the FMU needs and the fix."""
+
+
 class FmuError(NhfmuError, RuntimeError):
     """An FMU call returned a status other than fmi2OK; the message carries the FMU's own log."""
 
@@ -62,5 +71,7 @@ __all__ = [
     "LinearizationError",
     "SimulationError",
     "NonFiniteStateError",
+    "BuildError",
+    "FmuEnvironmentError",
     "FmuError",
 ]

@@ -12,9 +12,11 @@ does it for any ``FmuModel``:
 * the modelDescription completed where bare pythonfmu 0.7 leaves gaps: unit definitions and a unit
   on every physical variable (from the parameter description), min/max, InitialUnknowns,
   generation tool;
-* with gcc available, a small C layer (``resources/fmu_shim.c``) as the FMU's binary in front of
-  pythonfmu's: it loads libpython globally in a non-Python host (no LD_PRELOAD needed) and turns
-  logged errors into fmi2Error instead of pythonfmu's fmi2Fatal.
+* with gcc available, nhfmu's own binary (``resources/fmu_shim.c``) in place of pythonfmu's: the
+  FMI functions in C over the Python slave. It loads libpython in a non-Python host (no LD_PRELOAD
+  needed), starts the interpreter without ever finalizing it (no crash at exit), imports the slave
+  once per process (no leak per instance), can be unloaded, and turns logged errors into fmi2Error
+  instead of pythonfmu's fmi2Fatal.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from pathlib import Path
 from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
+from ..errors import BuildError
 from ..physics.parameters import SPECS
 from .variables import FmuVariable, driven_fmu_variables, fmu_variables
 
@@ -124,6 +127,14 @@ def _site_packages() -> list[str]:
     return paths
 
 
+def _requirements() -> dict[str, str]:
+    """{module: version} of RUNTIME_MODULES in this interpreter (named by the FMU when one is
+    missing)."""
+    import importlib
+
+    return {name: importlib.import_module(name).__version__ for name in RUNTIME_MODULES}
+
+
 def fmi_headers() -> Path:
     """fmpy's copy of the FMI 2.0 headers."""
     import fmpy
@@ -132,8 +143,8 @@ def fmi_headers() -> Path:
 
 
 def compile_shim(out: Path, libpython: str | None) -> bool:
-    """Compile the C layer; False when gcc or the headers are missing (then the bare pythonfmu
-    binary is used)."""
+    """Compile nhfmu's FMU binary; False when gcc, the FMI headers or a shared libpython are missing
+    (then pythonfmu's binary is used)."""
     gcc = shutil.which("gcc") or shutil.which("cc")
     headers = fmi_headers()
     if gcc is None or not (headers / "fmi2Functions.h").exists() or libpython is None:
@@ -152,13 +163,17 @@ def compile_shim(out: Path, libpython: str | None) -> bool:
         f"-I{headers}",
         f'-DNHFMU_LIBPYTHON="{libpython}"',
         f'-DNHFMU_PYTHONHOME="{home}"',
+        f'-DNHFMU_PYTHON_VERSION="{sys.version_info[0]}.{sys.version_info[1]}"',
         str(SHIM_SOURCE),
         "-o",
         str(out),
         "-ldl",
+        "-pthread",
     ]
     res = subprocess.run(cmd, capture_output=True, text=True)
-    return res.returncode == 0 and out.exists()
+    if res.returncode != 0 or not out.exists():  # a compiler that fails on it: a bug to report
+        raise BuildError(f"compiling {SHIM_SOURCE.name} failed:\n{res.stderr[-3000:]}")
+    return True
 
 
 def package_sources(package_dir: Path = PACKAGE_DIR) -> list[Path]:
@@ -341,9 +356,12 @@ def build_model_fmu(model: FmuModel, N: int = 2, out: str | Path = "fmus") -> Pa
         _stage_package(stage / "nhfmu")
         config = {
             "N": N,
+            "model_identifier": identifier,
             "python": list(sys.version_info[:2]),
+            "python_executable": sys.executable,
             "site_packages": _site_packages(),
             "modules": list(RUNTIME_MODULES),
+            "requirements": _requirements(),
             "libpython": libpython,
             "status_layer": bool(have_shim),
         }
@@ -356,8 +374,7 @@ def build_model_fmu(model: FmuModel, N: int = 2, out: str | Path = "fmus") -> Pa
             canGetAndSetFMUstate=True,
             canSerializeFMUstate=True,
         )
-        # rewrite the archive: completed modelDescription, the C layer in front of pythonfmu's
-        # binary
+        # rewrite the archive: completed modelDescription, nhfmu's binary for pythonfmu's
         with zipfile.ZipFile(raw) as src, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as dst:
             for item in src.infolist():
                 if item.filename.startswith("binaries/") and not item.filename.startswith(
@@ -371,8 +388,7 @@ def build_model_fmu(model: FmuModel, N: int = 2, out: str | Path = "fmus") -> Pa
                         data, model.variables(N), model.output_dependencies
                     )
                 elif have_shim and item.filename == f"binaries/linux64/{identifier}.so":
-                    dst.writestr("binaries/linux64/pythonfmu-export.so", data)
-                    data = shim.read_bytes()
+                    data = shim.read_bytes()  # in place of pythonfmu's binary
                 dst.writestr(item.filename, data)
     return target
 

@@ -281,7 +281,8 @@ def compile_core(fc: FastColumn):
         "_overflow": overflow_error,
     }
     exec(compile(generate_core_source(fc), f"<nhfmu generated core N={fc.N}>", "exec"), namespace)
-    return namespace["core"]
+    # out of its own globals: no reference cycle, so it is freed with its stepper
+    return namespace.pop("core")
 
 
 __all__ = ["FastColumn", "compile_core", "generate_core_source", "overflow_error"]

@@ -17,6 +17,7 @@ import json
 import os
 import pickle
 import sys
+import weakref
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.default_experiment import DefaultExperiment
@@ -120,6 +121,11 @@ class ModelSlave(Fmi2Slave):
         # fmi2Error; without it the only non-OK status of a setter is the fmi2Fatal of a Python
         # exception
         self._raise_on_error = not config.get("status_layer", False)
+        # the variables' getters and setters and the stepper's log reach the slave through a weak
+        # reference: no reference cycle, so fmi2FreeInstance frees the instance at once rather
+        # than at the interpreter's next full garbage collection
+        me = weakref.proxy(self)
+        self.stepper_log = lambda msg: me.log(msg)
         self._info = self.variables(N)
         self._val = [v.start for v in self._info]
         self._vr = {v.name: vr for vr, v in enumerate(self._info)}
@@ -137,8 +143,8 @@ class ModelSlave(Fmi2Slave):
                     causality=_CAUSALITY[v.causality],
                     variability=_VARIABILITY[v.variability],
                     description=v.description,
-                    getter=(lambda vr=vr: self._value(vr)),
-                    setter=(lambda value, vr=vr: self._set(vr, value)),
+                    getter=(lambda vr=vr: me._value(vr)),
+                    setter=(lambda value, vr=vr: me._set(vr, value)),
                 )
             )
         self._outputs = [vr for vr, v in enumerate(self._info) if v.causality == "output"]

@@ -34,13 +34,13 @@ class NonholonomicColumn(ModelSlave):
             X0=self.current("X_start"),
             rtol=self.current("rtol"),
             t0=t0,
-            log=self.log,
+            log=self.stepper_log,
         )
         self.feed_inputs(sim)
         return sim
 
     def restore_stepper(self, state):
-        return _sim.Simulation(state.params, rtol=self.current("rtol"), log=self.log)
+        return _sim.Simulation(state.params, rtol=self.current("rtol"), log=self.stepper_log)
 
     def feed_inputs(self, sim):
         sim.set_inputs(self.current("F_in"), self.current("torque"))

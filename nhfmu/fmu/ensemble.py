@@ -1,9 +1,10 @@
-"""FMU runs over many processes (ensembles of start values), each process extracting the FMU once.
+"""FMU runs in one process or over many, each process extracting the FMU once.
 
-``fmpy.simulate_fmu(path)`` extracts the FMU anew on every call, and a pythonfmu binary loaded
-from a new folder can never be unloaded: a loop of calls grows without bound. Here every run of a
-process goes through the folder ``nhfmu.fmu.host.unzipped`` extracted for it, so the binary is
-loaded once per process.
+``fmpy.simulate_fmu(path)`` extracts the FMU again at every call and loads its binary from the new
+folder (with pythonfmu's own binary, which cannot be unloaded, a loop of such calls grew by 0.28 MB
+a call until it failed at about 10 800 calls). ``simulate`` runs from the folder
+``nhfmu.fmu.host.unzipped`` extracted for the process, with the model description read once, so a
+process runs thousands of simulations at constant memory (tests/fmu/test_hosts.py: 2000 runs).
 """
 
 from __future__ import annotations
@@ -13,14 +14,15 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from .host import unzipped
+from .host import model_description, unzipped
 
 
 def simulate(fmu, start_values: dict | None = None, **options) -> dict[str, np.ndarray]:
-    """``fmpy.simulate_fmu`` of ``fmu`` (a path) from this process's extracted copy; the result as
-    {variable: array} (picklable)."""
+    """``fmpy.simulate_fmu`` of ``fmu`` (a path) from this process's extracted copy and model
+    description; the result as {variable: array} (picklable)."""
     import fmpy
 
+    options.setdefault("model_description", model_description(fmu))
     res = fmpy.simulate_fmu(unzipped(fmu), start_values=dict(start_values or {}), **options)
     return {name: np.array(res[name]) for name in res.dtype.names}
 

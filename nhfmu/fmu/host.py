@@ -6,8 +6,8 @@ returns a status other than fmi2OK raises ``nhfmu.errors.FmuError`` carrying the
 call logged. ``ColumnInstance`` adds what the column's experiments need (start in a given state
 with given inputs, read the state back).
 
-An FMU file is extracted once per process (``unzipped``): every instance of it shares the folder,
-and fmpy loads its binary once.
+An FMU file is extracted and its model description read once per process (``unzipped``,
+``model_description``): every instance of it shares the folder, and fmpy loads its binary once.
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from ..physics.parameters import Parameters
 
 _STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 _EXTRACTED: dict[tuple, str] = {}
+_DESCRIPTIONS: dict[tuple, object] = {}
 _libc = ctypes.CDLL(None)
 _libc.calloc.restype = ctypes.c_void_p
 _libc.calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
@@ -41,20 +42,34 @@ def _remove_extracted() -> None:
 atexit.register(_remove_extracted)
 
 
+def _file_key(fmu_path) -> tuple:
+    path = Path(fmu_path).resolve()
+    stat = path.stat()
+    return str(path), stat.st_mtime_ns, stat.st_size
+
+
 def unzipped(fmu_path) -> str:
     """The folder this process extracted ``fmu_path`` into (extracted on the first call, and
     again only when the file changes; removed at exit)."""
     from fmpy import extract
 
-    path = Path(fmu_path).resolve()
-    stat = path.stat()
-    key = (str(path), stat.st_mtime_ns, stat.st_size)
+    key = _file_key(fmu_path)
     folder = _EXTRACTED.get(key)
     if folder is None:
-        folder = _EXTRACTED[key] = extract(
-            str(path), unzipdir=tempfile.mkdtemp(prefix="nhfmu_fmu_")
-        )
+        folder = _EXTRACTED[key] = extract(key[0], unzipdir=tempfile.mkdtemp(prefix="nhfmu_fmu_"))
     return folder
+
+
+def model_description(fmu_path):
+    """fmpy's model description of ``fmu_path``, read on the first call (again only when the file
+    changes)."""
+    from fmpy import read_model_description
+
+    key = _file_key(fmu_path)
+    md = _DESCRIPTIONS.get(key)
+    if md is None:
+        md = _DESCRIPTIONS[key] = read_model_description(key[0])
+    return md
 
 
 def set_values(fmu, variables: Mapping, values: Mapping[str, float | int]) -> None:
@@ -84,7 +99,6 @@ class FmuInstance:
     ``messages`` as (status, category, text)."""
 
     def __init__(self, fmu_path, name: str = "instance", logging: bool = False):
-        from fmpy import read_model_description
         from fmpy.fmi2 import (
             FMU2Slave,
             fmi2CallbackAllocateMemoryTYPE,
@@ -94,7 +108,7 @@ class FmuInstance:
         )
 
         self.path = str(fmu_path)
-        self.md = read_model_description(self.path)
+        self.md = model_description(self.path)
         self.variables = {v.name: v for v in self.md.modelVariables}
         self.vr = {name: v.valueReference for name, v in self.variables.items()}
         self.messages: list[tuple[int, str, str]] = []
@@ -284,4 +298,4 @@ class ColumnInstance(FmuInstance):
         return self.get(self.state_names)
 
 
-__all__ = ["ColumnInstance", "FmuInstance", "set_values", "unzipped"]
+__all__ = ["ColumnInstance", "FmuInstance", "model_description", "set_values", "unzipped"]

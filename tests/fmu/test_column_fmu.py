@@ -18,7 +18,7 @@ from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 
 from nhfmu.errors import FmuError
-from nhfmu.fmu.build import UNIT_EXPONENTS, fmi_headers, variables_table_markdown
+from nhfmu.fmu.build import UNIT_EXPONENTS, variables_table_markdown
 from nhfmu.fmu.host import FmuInstance
 from nhfmu.fmu.stepper import Simulation
 from nhfmu.fmu.variables import fmu_variables
@@ -606,22 +606,12 @@ def test_fmu_carries_only_the_package_sources(fmu_path, tmp_path):
 
 
 # --- a non-Python host ---------------------------------------------------------------------------
-def test_c_host_without_ld_preload_matches_fmpy(fmu_path, tmp_path):
-    import shutil
+def test_c_host_without_ld_preload_matches_fmpy(fmu_path, c_host, tmp_path):
+    from .conftest import c_host_command
 
-    gcc = shutil.which("gcc") or shutil.which("cc")
-    if gcc is None or not (fmi_headers() / "fmi2Functions.h").exists():
-        pytest.skip("no C compiler or FMI headers")
-    host = tmp_path / "fmu_host"
-    src = Path(__file__).resolve().parent / "c_host" / "fmu_host.c"
-    subprocess.run(
-        [gcc, "-O2", f"-I{fmi_headers()}", str(src), "-o", str(host), "-ldl"], check=True
-    )
     unzip = tmp_path / "fmu"
     with zipfile.ZipFile(fmu_path) as z:
         z.extractall(unzip)
-    md = fmpy.read_model_description(str(fmu_path))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
     names = ["theta[1]", "theta[2]", "omega[1]", "X", "p", "E_kin", "E_diss"]
     settings = {"omega_start[1]": 0.02, "F": 80.0}
     env = {
@@ -629,16 +619,7 @@ def test_c_host_without_ld_preload_matches_fmpy(fmu_path, tmp_path):
         "HOME": str(tmp_path),
     }  # no LD_PRELOAD, no PYTHONPATH/PYTHONHOME
     run = subprocess.run(
-        [
-            str(host),
-            str(unzip),
-            md.coSimulation.modelIdentifier,
-            md.guid,
-            "20",
-            "0.01",
-            ",".join(str(vr[n]) for n in names),
-        ]
-        + [f"{vr[k]}={v!r}" for k, v in settings.items()],
+        c_host_command(c_host, unzip, fmu_path, 20, 0.01, names, settings=settings),
         capture_output=True,
         text=True,
         env=env,

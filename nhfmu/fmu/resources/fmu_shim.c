@@ -147,9 +147,10 @@ static int ensure_python(char* why, size_t size)
         size_t n = strlen(NHFMU_PYTHON_VERSION);
         if (n && (strncmp(version, NHFMU_PYTHON_VERSION, n) != 0 || version[n] != '.')) {
             snprintf(why, size,
-                     "this FMU needs Python %s (built with %s) but the process has Python %.20s loaded "
+                     "this FMU needs Python %s (built with %s) but the process has Python %.*s loaded "
                      "(LD_PRELOAD?): preload %s or no libpython at all (the FMU then loads it itself)",
-                     NHFMU_PYTHON_VERSION, NHFMU_LIBPYTHON, version, NHFMU_LIBPYTHON);
+                     NHFMU_PYTHON_VERSION, NHFMU_LIBPYTHON, (int)strcspn(version, " "), version,
+                     NHFMU_LIBPYTHON);
             ok = 0;
         } else {
             /* else the interpreter guesses its prefix from the host program and may pick another

@@ -81,10 +81,16 @@ def prepare_imports(folder=None):
                     sys.path.append(site)
     missing = missing_modules(needed)
     if missing:
-        from nhfmu.errors import FmuEnvironmentError
-
-        raise FmuEnvironmentError(environment_message(config, missing))
+        raise _environment_error(environment_message(config, missing))
     _checked.add(folder)
+
+
+def _environment_error(message):
+    try:
+        from nhfmu.errors import FmuEnvironmentError
+    except SyntaxError:  # a Python older than nhfmu's oldest (3.10) cannot even read nhfmu
+        return ImportError(message)
+    return FmuEnvironmentError(message)
 
 
 def slave_class(folder):

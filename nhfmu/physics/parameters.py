@@ -5,7 +5,12 @@ The library, the command line, the FMU's modelDescription and the README tables 
 
 Defaults are the paper's headline case with L = 1 m, M = 1 kg and k = k_2 = 1 N m/rad, so
 dimensional and dimensionless numbers coincide: xi = [d~, M~_L, I~_rL, k~_1] = [1/2, 15, 15, 50],
-c~_i = 1.5, skate, beta0 = 0, dead load F = 1.1 x 76.33797 N.
+c~_i = 1.5, skate, beta0 = 0, dead load F = 1.1 x 76.33797 N. For other N the same groups hold
+on uniform bars, with two changes: the dead load is 1.1 x the flutter load of that column
+(``default_load``), and for N >= 3 the damping is external, c~_e = 1.5, instead of in the hinges
+(c~_i = 0): the hinge damping of the headline case makes the zig-zag modes of a chain of short,
+light bars overdamped and stiff (rates of -490 1/s for N = 3, -45 000 1/s for N = 6), which the
+FMU's explicit integrator crosses only in tiny steps (200 s of N = 5 took 5 minutes).
 """
 
 from __future__ import annotations
@@ -20,10 +25,51 @@ import numpy as np
 
 from ..errors import ParameterError
 
-#: Flutter load of the headline case (paper, Sec. 5.2: F_cr ~ 76.338); the default dead load is
-#: 1.1 F_cr.
-HEADLINE_FLUTTER_LOAD = 76.33797
 HEADLINE_K1 = 50.0
+#: The flutter load of the default column of N bars (the headline groups on uniform bars, L = 1 m,
+#: M = 1 kg, k = [k~_1, 1, ..., 1], skate; c~_i = 1.5 for N = 2, c~_e = 1.5 for N >= 3), to 7
+#: digits, from nhfmu.analysis.stability.critical_loads (tests/physics/test_parameters.py checks
+#: every entry). N = 2 is the paper's headline case (Sec. 5.2: F_cr ~ 76.338). None of these
+#: columns diverges first: the divergence load is 1.4 (N = 2) to 4.4 (N = 12) times the flutter
+#: load.
+DEFAULT_FLUTTER_LOADS = {
+    2: 76.33797,
+    3: 3.937921,
+    4: 2.335998,
+    5: 1.630083,
+    6: 1.243399,
+    7: 1.001936,
+    8: 0.8376809,
+    9: 0.7190500,
+    10: 0.6295071,
+    11: 0.5595992,
+    12: 0.5035473,
+}
+#: the default dead load over the column's flutter load: a stable limit cycle just past the Hopf
+#: point (the paper's Fig. 12 for N = 2)
+DEFAULT_LOAD_FACTOR = 1.1
+
+
+def default_flutter_load(N: int) -> float | None:
+    """The flutter load of the default column of N bars: the table above, beyond it the trend
+    of its last two entries (N F_cr linear in 1/N: within 3 % of the true value up to N = 100,
+    tested); None for one bar, which never flutters (nor diverges)."""
+    if N in DEFAULT_FLUTTER_LOADS:
+        return DEFAULT_FLUTTER_LOADS[N]
+    if N < 2:
+        return None
+    n1, n2 = sorted(DEFAULT_FLUTTER_LOADS)[-2:]
+    y1, y2 = n1 * DEFAULT_FLUTTER_LOADS[n1], n2 * DEFAULT_FLUTTER_LOADS[n2]
+    slope = (y2 - y1) / (1 / n2 - 1 / n1)  # N F_cr = y2 + slope (1/N - 1/n2)
+    return (y2 + slope * (1 / N - 1 / n2)) / N
+
+
+def default_load(N: int) -> float:
+    """The default dead load F of N bars: 1.1 x the column's flutter load (8 digits); 0 for one
+    bar, whose end constraint holds the block still at beta0 = 0 (a_X Xdot = 0), so that no load
+    does work on it."""
+    flutter = default_flutter_load(N)
+    return 0.0 if flutter is None else float(f"{DEFAULT_LOAD_FACTOR * flutter:.8g}")
 
 CONSTRAINTS = ("skate", "violin")
 LOADINGS = ("dead", "spring")
@@ -37,7 +83,8 @@ class ParameterSpec:
     kind: str  # "real", "integer" or "choice" (a choice is an FMI Integer coded 1, 2, ...)
     unit: str
     description: str
-    default: Any  # a value, or for a per-bar parameter a function (N, i) -> value, i = 1..N
+    #: a value, a function N -> value, or for a per-bar parameter a function (N, i) -> value
+    default: Any
     per_bar: bool = False
     tunable: bool = False  # may change between co-simulation steps
     minimum: float | None = None
@@ -49,7 +96,7 @@ class ParameterSpec:
     def default_for(self, N: int, i: int | None = None):
         if self.per_bar:
             return self.default(N, i)
-        return self.default
+        return self.default(N) if callable(self.default) else self.default
 
     @property
     def allowed(self) -> str:
@@ -117,6 +164,14 @@ def _default_k(N: int, i: int) -> float:
     return HEADLINE_K1 if i == 1 else 1.0
 
 
+def _default_ci(N: int) -> float:
+    return 1.5 if N <= 2 else 0.0
+
+
+def _default_ce(N: int) -> float:
+    return 0.0 if N <= 2 else 1.5
+
+
 PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec("N", "integer", "1", "number of rigid bars", 2, minimum=1),
     ParameterSpec(
@@ -155,8 +210,9 @@ PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
         "ce",
         "real",
         "N.s/m2",
-        "external (air-drag) damping per unit length of the bars",
-        0.0,
+        "external (air-drag) damping per unit length of the bars (default 0 for N <= 2, 1.5 for "
+        "N >= 3: in place of the hinge damping, which makes a chain of short bars stiff)",
+        _default_ce,
         tunable=True,
         minimum=0.0,
     ),
@@ -164,8 +220,8 @@ PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
         "ci",
         "real",
         "N.m.s/rad",
-        "internal rotational damping of every hinge",
-        1.5,
+        "internal rotational damping of every hinge (default 1.5 for N <= 2, 0 for N >= 3)",
+        _default_ci,
         tunable=True,
         minimum=0.0,
     ),
@@ -218,8 +274,9 @@ PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
         "F",
         "real",
         "N",
-        "dead load on the block (positive compresses the column)",
-        round(1.1 * HEADLINE_FLUTTER_LOAD, 6),
+        "dead load on the block (positive compresses the column; default 1.1 x the flutter load "
+        "of the default column of N bars, 0 for N = 1)",
+        default_load,
         tunable=True,
     ),
     ParameterSpec(
@@ -398,7 +455,9 @@ def default_parameters(N: int = 2, **overrides) -> Parameters:
     N = SPECS["N"].check(N)
     values = {
         spec.name: (
-            tuple(spec.default_for(N, i) for i in range(1, N + 1)) if spec.per_bar else spec.default
+            tuple(spec.default_for(N, i) for i in range(1, N + 1))
+            if spec.per_bar
+            else spec.default_for(N)
         )
         for spec in PARAMETER_SPECS
     }
@@ -500,6 +559,8 @@ __all__ = [
     "ParameterError",
     "ParameterSpec",
     "Parameters",
+    "default_flutter_load",
+    "default_load",
     "default_parameters",
     "dimensionless",
     "from_dimensionless",
@@ -524,7 +585,7 @@ def parameters_table_markdown(N: int = 2) -> str:
         elif spec.kind == "choice":
             default = f"{spec.default} (= {spec.code(spec.default)})"
         else:
-            default = f"{spec.default:g}"
+            default = f"{spec.default_for(N):g}"
         rows.append(
             f"| {name} | {spec.unit} | {default} | {spec.allowed} "
             f"| {'yes' if spec.tunable else 'no'} | {spec.description} |"

@@ -155,7 +155,7 @@ def test_long_uniform_skate_column_tends_to_becks_column():
 
     def load(N, ci):
         return critical_loads(
-            default_parameters(N).replace(k=[float(N)] * N, ML=0.0, IrL=0.0, ci=ci),
+            default_parameters(N).replace(k=[float(N)] * N, ML=0.0, IrL=0.0, ci=ci, ce=0.0),
             divergence=False,
         ).flutter
 

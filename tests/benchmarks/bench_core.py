@@ -28,7 +28,7 @@ def best_of(fn, repeat=3):
 def uniform_column(N, ci):
     """A uniform chain (EI = k_i l_i = 1, no tip device): the skate column tends to Beck's
     column."""
-    return default_parameters(N).replace(k=[float(N)] * N, ML=0.0, IrL=0.0, ci=ci)
+    return default_parameters(N).replace(k=[float(N)] * N, ML=0.0, IrL=0.0, ci=ci, ce=0.0)
 
 
 def main():

@@ -4,6 +4,7 @@ The FMU is built once per session into a temporary folder (about 2 s, tests/conf
 
 from __future__ import annotations
 
+import json
 import math
 import subprocess
 import sys
@@ -125,6 +126,60 @@ def test_default_simulation_reproduces_the_limit_cycle(fmu_path):
     mid = res["theta[1]"][(res["time"] > 100) & (res["time"] <= 150)]
     assert 0.1 < late.max() < 3 and abs(late.max() - mid.max()) < 1e-2
     assert np.all(res["constraint_residual"] < 1e-12)
+
+
+DEFAULT_RUN = """
+import json, sys
+import numpy as np
+from nhfmu.fmu.build import build_fmu
+from nhfmu.fmu.ensemble import simulate
+from nhfmu.fmu.host import model_description
+
+N = int(sys.argv[1])
+fmu = sys.argv[3] if len(sys.argv) > 3 else build_fmu(N, out=sys.argv[2])
+start_F = next(v.start for v in model_description(fmu).modelVariables if v.name == "F")
+res = simulate(fmu)  # no start values: the defaults, over the DefaultExperiment
+theta = np.array([res[f"theta[{i}]"] for i in range(1, N + 1)])
+print(json.dumps(dict(
+    start_F=float(start_F), t_end=float(res["time"][-1]), finite=bool(np.isfinite(theta).all()),
+    max_theta=float(np.abs(theta).max()), X_end=float(res["X"][-1]),
+    early=float(np.abs(theta[:, res["time"] <= 50]).max()),
+    late=float(np.abs(theta[:, res["time"] >= 150]).max()),
+    residual=float(res["constraint_residual"].max()),
+)))
+"""
+
+
+def test_defaults_of_1_to_6_bars_run_the_default_experiment(fmu_path, fmu_column_n3, tmp_path):
+    """simulate_fmu with no start values for N = 1 ... 6 (the N = 2 load on three bars diverged at
+    t = 4.5 s): the 200 s of the DefaultExperiment, finite, bounded, moving; past the flutter load
+    the oscillation grows (N >= 3) or has settled on the paper's limit cycle (N = 2)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from nhfmu.physics.parameters import default_load
+
+    script = tmp_path / "default_run.py"
+    script.write_text(DEFAULT_RUN)
+    built = {2: fmu_path, 3: fmu_column_n3}
+
+    def run(N):
+        args = [sys.executable, str(script), str(N), str(tmp_path)]
+        args += [str(built[N])] if N in built else []
+        out = subprocess.run(args, capture_output=True, text=True, timeout=600)
+        assert out.returncode == 0, out.stderr[-3000:]
+        return N, json.loads(out.stdout.strip().splitlines()[-1])
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        results = dict(pool.map(run, [6, 5, 4, 3, 2, 1]))
+    for N, r in results.items():
+        assert r["start_F"] == default_load(N), N
+        assert r["t_end"] == pytest.approx(200.0) and r["finite"], (N, r)
+        assert 1e-3 < r["max_theta"] < 1.0 and abs(r["X_end"]) < 10.0, (N, r)
+        assert r["residual"] < 1e-12, (N, r)
+    assert results[1]["X_end"] == 0.0 and results[1]["late"] < 0.1 * results[1]["early"]
+    assert results[2]["late"] == pytest.approx(results[2]["early"], rel=0.1)
+    for N in (3, 4, 5, 6):
+        assert results[N]["late"] > 1.3 * results[N]["early"], (N, results[N])
 
 
 @pytest.mark.parametrize("code", [1, 2])

@@ -1,4 +1,4 @@
-"""The Hopf point at the flutter load, and a simulation that proves the first Lyapunov
+"""The Hopf point at the flutter load, and simulations that measure the first Lyapunov
 coefficient."""
 
 import numpy as np
@@ -43,19 +43,35 @@ def test_lyapunov_coefficient_near_papers_value(hopf):
     assert h.lyapunov == pytest.approx(paper, rel=0.02)
 
 
-def test_limit_cycle_amplitude_matches_normal_form(hopf):
-    """Slightly above F_cr (dF = 0.1) a long run started 25 % off the predicted cycle settles on
-    an orbit whose amplitude in every coordinate matches 2 |q_j| sqrt(-Re(lambda)' dF / (l1 w0))."""
-    constraint, h = hopf
-    F = h.F + 0.1
+def _cycle_amplitudes(constraint, h, dF, T=200.0):
+    """Half the peak-to-peak of theta_1, theta_2, omega_1, omega_2 on the limit cycle at
+    F = F_cr + dF (a run started on the predicted cycle, measured over its last 40 s), and the
+    normal form's prediction."""
+    F = h.F + dF
     predicted = h.cycle_amplitude(F)
-    x0 = 2 * np.real(1.25 * predicted[0] / (2 * abs(h.q[0])) * h.q)
+    x0 = 2 * np.real(predicted[0] / (2 * abs(h.q[0])) * h.q)
     params = default_parameters(constraint=constraint, F=F)
     y0 = np.concatenate([x0[:2], [0.0], x0[2:]])
-    T = 700.0
-    run = integrate(params, T, y0=y0, t_eval=np.linspace(T - 60, T, 6001), rtol=1e-10, atol=1e-12)
+    run = integrate(params, T, y0=y0, t_eval=np.linspace(T - 40, T, 4001), rtol=1e-10, atol=1e-12)
     measured = np.concatenate([np.ptp(run.theta, axis=0), np.ptp(run.omega, axis=0)]) / 2
-    np.testing.assert_allclose(measured, predicted, rtol=0.01)
+    return measured, predicted
+
+
+def test_limit_cycles_measure_the_lyapunov_coefficient(hopf):
+    """The normal form gives the cycle's amplitude A_j = 2 |q_j| sqrt(-Re(lambda)' dF / (l1 w0)),
+    so each amplitude measured by simulation implies an l1; its O(dF) error goes away by linear
+    extrapolation from dF = 0.2 and 0.4 to dF = 0. In every coordinate that l1 is hopf_point's
+    to 1e-3 (measured: 3e-4 skate, 2e-4 violin bow), and not the paper's Mathematica value,
+    1.1 % (skate) or 0.46 % (violin bow) away."""
+    constraint, h = hopf
+    implied = []
+    for dF in (0.2, 0.4):
+        measured, predicted = _cycle_amplitudes(constraint, h, dF)
+        implied.append(h.lyapunov * (predicted / measured) ** 2)  # A ~ 1 / sqrt(-l1)
+    l1 = 2 * implied[0] - implied[1]
+    np.testing.assert_allclose(l1, h.lyapunov, rtol=1e-3)
+    paper = {"skate": -2.1838, "violin": -0.900238}[constraint]
+    assert np.all(np.abs(l1 / paper - 1) > 3e-3)
 
 
 def _l1(source, value):

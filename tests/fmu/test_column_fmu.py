@@ -242,6 +242,49 @@ def test_start_values_torque_input_and_energy_ledger(fmu_path):
     assert np.abs(ledger - ledger[0]).max() < 1e-6 * max(1.0, np.abs(res["E_pot"]).max())
 
 
+def test_hinge_torques_hold_the_column_where_statics_says(fmu_column_n3):
+    """Three bars, no load, torques at hinges 2 and 3: the column at rest with
+    k_i (theta_i - theta_(i-1)) = torque[i] (each torque turns bar i against bar i-1, the block for
+    i = 1; from the virtual work sum torque[i] (dtheta_i - dtheta_(i-1))) is an equilibrium, so an
+    FMU started there stays there. Mapping torque[i] to bar i alone (Q = tau) would leave bar 2
+    with an unbalanced torque[3] and set it moving at once."""
+    from nhfmu.fmu.host import FmuInstance
+
+    k = default_parameters(3).k
+    torque = [0.0, 0.02, -0.01]
+    theta = np.cumsum([t / ki for t, ki in zip(torque, k, strict=True)])
+    start = {"F": 0.0, "rtol": 1e-10}
+    start.update({f"theta_start[{i}]": theta[i - 1] for i in (1, 2, 3)})
+    start.update({f"omega_start[{i}]": 0.0 for i in (1, 2, 3)})
+    start.update({f"torque[{i}]": torque[i - 1] for i in (1, 2, 3)})
+    inst = FmuInstance(fmu_column_n3).initialize(start)
+    steps(inst, 0.05, 40)
+    held = inst.get(["theta[1]", "theta[2]", "theta[3]", "omega[1]", "omega[2]", "omega[3]"])
+    W_in = inst.get(["W_in"])[0]
+    inst.close()
+    np.testing.assert_allclose(held[:3], theta, atol=1e-12)
+    np.testing.assert_allclose(held[3:], 0.0, atol=1e-12)
+    assert abs(W_in) < 1e-12
+    # and away from that equilibrium the same torques do move it (the check above can fail)
+    moved = FmuInstance(fmu_column_n3).initialize({**start, "theta_start[3]": theta[1]})
+    steps(moved, 0.05, 40)
+    assert abs(moved.get(["theta[3]"])[0] - theta[1]) > 1e-4
+    moved.close()
+
+
+def test_F_in_adds_to_the_dead_load_in_the_reaction(fmu_path):
+    """The straight column at rest stays at rest under any load (beta0 = 0), with the reaction
+    p = F + F_in (the X-row: -F + p a_X = F_in, a_X = 1): F_in compresses the column like F."""
+    from nhfmu.fmu.host import FmuInstance
+
+    start = {"F": 60.0, "F_in": 7.5, "omega_start[1]": 0.0, "omega_start[2]": 0.0}
+    inst = FmuInstance(fmu_path).initialize(start)
+    steps(inst, 0.01, 3)
+    p, theta1, W_in = inst.get(["p", "theta[1]", "W_in"])
+    inst.close()
+    assert p == pytest.approx(67.5, rel=1e-12) and theta1 == 0.0 and W_in == 0.0
+
+
 # --- low-level fmpy: tunables, state, reset, instances, bad input --------------------------------
 def test_tunable_change_mid_run_restarts_and_matches_reference(fmu_path):
     inst = FmuInstance(fmu_path, logging=True).initialize()

@@ -1,6 +1,7 @@
-"""The driven column of Sec. 7 (nhfmu.driven): its Lagrange rows against the free column's, the
-free motion replayed (same reaction, no actuator torque), X from the constraint whatever the
-column's masses, the input hold, and the driven FMU's modelDescription."""
+"""The driven column of Sec. 7 (nhfmu.physics.driven): its Lagrange rows against the symbolic
+derivation, its reaction at rest, the free motion replayed (same reaction, no actuator torque), X
+from the constraint whatever the column's masses, the input hold, and the driven FMU's
+modelDescription."""
 
 import math
 
@@ -13,32 +14,73 @@ from nhfmu.physics.dynamics import integrate
 from nhfmu.physics.model import Column
 from nhfmu.physics.parameters import default_parameters
 
+from ..physics.symbolic import symbolic_lagrangian
+
 CASES = {
     "skate": default_parameters(),
     "violin-misaligned-damped": default_parameters(
         constraint="violin", beta0=math.pi / 100, F=80.0, ce=0.3, ctL=0.2, crL=0.1, MX=0.5
     ),
     "spring-skate-misaligned-N3": default_parameters(
-        N=3, loading="spring", K=40.0, Delta=0.2, beta0=0.05, ci=0.2
+        N=3, loading="spring", K=40.0, Delta=0.2, beta0=0.05, ci=0.2, ce=0.0
     ),
 }
 
 
 @pytest.mark.parametrize("case", CASES)
-def test_lagrange_rhs_closes_the_free_columns_bordered_system(case):
+def test_driven_column_obeys_the_symbolic_lagrange_equations(case):
+    """For arbitrary imposed rotations, rates and accelerations (not a free motion) and a force
+    F_in on the block, the driven column's Xdot, Xddot, reaction p and actuator torques satisfy
+    the Lagrange equations of the independent symbolic derivation (tests/physics/symbolic.py),
+    whose input forces come from the inputs' power: every row M qddot + rest + p a = Q_in, the
+    constraint and its derivative, the kinetic energy and the input power."""
     params = CASES[case]
-    column = Column(params)
+    fn = symbolic_lagrangian(params)
+    driven = DrivenColumn(params)
     rng = np.random.default_rng(1)
     N = params.N
+    for _ in range(4):
+        theta, X = rng.uniform(-0.6, 0.6, N), float(rng.uniform(-0.2, 0.2))
+        omega, alpha = rng.uniform(-1, 1, N), rng.uniform(-2, 2, N)
+        F_in = float(rng.uniform(-3, 3))
+        st = driven.evaluate(theta, X, omega, alpha, F_in)
+        q = np.append(theta, X)
+        M, rest, a, adot, Q = (
+            np.array(v, dtype=float) for v in fn(q, st.qdot, st.torque, F_in)
+        )
+        a, rest, Q = a.ravel(), rest.ravel(), Q.ravel()
+        scale = max(1.0, np.abs(Q).max(), abs(st.p))
+        assert abs(a @ st.qdot) < 1e-12 and abs(a @ st.qddot + adot) < 1e-11
+        np.testing.assert_allclose(st.qdot[:N], omega)
+        np.testing.assert_allclose(st.qddot[:N], alpha)
+        residual = M @ st.qddot + rest + st.p * a - Q
+        assert np.abs(residual).max() < 1e-10 * scale, residual
+        assert st.E_kin == pytest.approx(0.5 * st.qdot @ M @ st.qdot, rel=1e-12)
+        assert st.power_in == pytest.approx(Q @ st.qdot, rel=1e-10, abs=1e-12)
+
+
+def test_driven_fmu_reaction_at_rest_carries_the_load_and_F_in(fmu_driven):
+    """Held still (theta_in fixed, omega_in = 0) the Lagrange equations are statics. The X-row,
+    -F + p a_X = F_in, gives the reaction (F + F_in) / cos(theta_2) of the skate; the theta rows
+    the actuators: torque[2] = k_2 (theta_2 - theta_1) (a_2 = l_2 sin(theta_2 - theta_2) = 0) and
+    torque[1] = k_1 theta_1 + p l_1 sin(theta_2 - theta_1)."""
+    from nhfmu.fmu.host import FmuInstance
+
+    theta, F, F_in = (0.2, -0.3), 30.0, 4.0
+    inst = FmuInstance(fmu_driven).initialize({"F": F})
+    held = {"theta_in[1]": theta[0], "theta_in[2]": theta[1], "F_in": F_in}
     for _ in range(5):
-        q = np.append(rng.uniform(-0.6, 0.6, N), rng.uniform(-0.2, 0.2))
-        omega = rng.uniform(-1, 1, N)
-        qdot = np.append(omega, column.block_velocity(q, omega))
-        F_in = float(rng.uniform(-2, 2))
-        qddot, p = column.accelerations(q, qdot, column.generalized_input(F_in))
-        R = column.inertia.matrix(q[:N]) @ qddot + p * column.constraint_vector(q)
-        rhs = column.lagrange_rhs(q, qdot, column.generalized_input(F_in))
-        assert np.max(np.abs(rhs - R)) < 1e-11 * max(1.0, np.abs(R).max())
+        inst.set(held)
+        inst.step(0.01)
+    inst.set(held)
+    p, torque1, torque2 = inst.get(["p", "torque[1]", "torque[2]"])
+    inst.close()
+    k, l = default_parameters().k, default_parameters().l
+    assert p == pytest.approx((F + F_in) / math.cos(theta[1]), rel=1e-12)
+    assert torque2 == pytest.approx(k[1] * (theta[1] - theta[0]), rel=1e-9)
+    assert torque1 == pytest.approx(
+        k[0] * theta[0] + p * l[0] * math.sin(theta[1] - theta[0]), rel=1e-9
+    )
 
 
 @pytest.mark.parametrize("case", CASES)

@@ -4,91 +4,12 @@ import math
 
 import numpy as np
 import pytest
-import sympy as sp
 
 from nhfmu.physics.dynamics import initial_state, integrate
 from nhfmu.physics.model import Column, SingularConstraintError
 from nhfmu.physics.parameters import default_parameters, from_dimensionless
 
-
-def symbolic_accelerations(params):
-    """qddot and p from T, V, F_d and a(q) written directly from the positions (Sec. 3),
-    differentiated by sympy: a derivation independent of nhfmu.model's chain form."""
-    N = params.N
-    th = sp.symbols(f"th1:{N + 1}")
-    w = sp.symbols(f"w1:{N + 1}")
-    X, Xd, s = sp.symbols("X Xd s")
-    q, qd = list(th) + [X], list(w) + [Xd]
-    l, m, d, k = (list(map(sp.nsimplify, v)) for v in (params.l, params.m, params.d, params.k))
-    L = sum(l)
-
-    def vel(expr):
-        return sum(sp.diff(expr, qi) * qdi for qi, qdi in zip(q, qd, strict=False))
-
-    T = sp.Rational(1, 2) * params.MX * Xd**2
-    Fd = 0
-    for i in range(N):
-        xi = X + sum(l[j] * sp.cos(th[j]) for j in range(i)) + d[i] * sp.cos(th[i])
-        yi = sum(l[j] * sp.sin(th[j]) for j in range(i)) + d[i] * sp.sin(th[i])
-        T += sp.Rational(1, 2) * m[i] * (vel(xi) ** 2 + vel(yi) ** 2)
-        Xs = X + sum(l[j] * sp.cos(th[j]) for j in range(i)) + s * sp.cos(th[i])
-        Ys = sum(l[j] * sp.sin(th[j]) for j in range(i)) + s * sp.sin(th[i])
-        Fd += (
-            sp.Rational(1, 2)
-            * params.ce
-            * sp.integrate(sp.expand(vel(Xs) ** 2 + vel(Ys) ** 2), (s, 0, l[i]))
-        )
-    xL = X + sum(l[j] * sp.cos(th[j]) for j in range(N))
-    yL = sum(l[j] * sp.sin(th[j]) for j in range(N))
-    T += (
-        sp.Rational(1, 2) * params.ML * (vel(xL) ** 2 + vel(yL) ** 2)
-        + sp.Rational(1, 2) * params.IrL * w[-1] ** 2
-    )
-    Fd += (
-        sp.Rational(1, 2) * params.ctL * (vel(xL) ** 2 + vel(yL) ** 2)
-        + sp.Rational(1, 2) * params.crL * w[-1] ** 2
-    )
-    Fd += (
-        sp.Rational(1, 2)
-        * params.ci
-        * (w[0] ** 2 + sum((w[i] - w[i - 1]) ** 2 for i in range(1, N)))
-    )
-    V = sp.Rational(1, 2) * k[0] * th[0] ** 2 + sum(
-        sp.Rational(1, 2) * k[i] * (th[i] - th[i - 1]) ** 2 for i in range(1, N)
-    )
-    V += (
-        sp.Rational(1, 2) * params.K * (X - params.Delta) ** 2
-        if params.loading == "spring"
-        else -params.F * X
-    )
-    b0 = params.beta0
-    if (
-        params.constraint == "skate"
-    ):  # velocity of the tip along the skate's edge vanishes... across it
-        constraint = vel(xL) * sp.cos(th[-1] + b0) + vel(yL) * sp.sin(th[-1] + b0)
-    else:  # contact point C on the cylinder through (L, 0) at angle beta0 (Eqs. (11), (12), (13))
-        zeta = (yL + (L - xL) * sp.tan(b0)) / (1 + sp.tan(b0) * sp.tan(th[-1]))
-        constraint = (vel(xL) + w[-1] * zeta) * sp.cos(b0) + (
-            vel(yL) + w[-1] * zeta * sp.tan(th[-1])
-        ) * sp.sin(b0)
-    a = [sp.diff(constraint, v) for v in qd]
-    Mm = sp.Matrix([[sp.diff(T, vi, vj) for vj in qd] for vi in qd])
-    rest = sp.Matrix(
-        [
-            sum(sp.diff(sp.diff(T, vi), qj) * qdj for qj, qdj in zip(q, qd, strict=False))
-            - sp.diff(T, qi)
-            + sp.diff(V, qi)
-            + sp.diff(Fd, vi)
-            for qi, vi in zip(q, qd, strict=False)
-        ]
-    )
-    adot_qd = sum(
-        sp.diff(a[i], qj) * qdj * qd[i]
-        for i in range(N + 1)
-        for qj, qdj in zip(q, qd, strict=False)
-    )
-    return sp.lambdify([q, qd], [Mm, rest, sp.Matrix(a), adot_qd], "numpy")
-
+from .symbolic import symbolic_lagrangian
 
 CASES = [
     dict(N=2, constraint="skate", beta0=0.3, loading="dead"),
@@ -120,17 +41,20 @@ def test_equations_of_motion_match_symbolic_lagrangian(case):
         }
     )
     params = params.replace(d=[0.3 * li for li in params.l], k=rng.uniform(1.0, 5.0, N).tolist())
-    fn = symbolic_accelerations(params)
+    fn = symbolic_lagrangian(params)
     column = Column(params)
     for _ in range(3):
         q = rng.uniform(-0.6, 0.6, N + 1)
         qdot = rng.uniform(-1.0, 1.0, N + 1)
-        Mm, rest, a, adot = (np.array(x, dtype=float) for x in fn(q, qdot))
+        torque, F_in = rng.uniform(-2.0, 2.0, N), float(rng.uniform(-5.0, 5.0))
+        Mm, rest, a, adot, Q = (np.array(x, dtype=float) for x in fn(q, qdot, torque, F_in))
         a = a.ravel()
         np.testing.assert_allclose(column.constraint_vector(q), a, rtol=1e-12, atol=1e-12)
+        Q_in = column.generalized_input(F_in, torque)
+        np.testing.assert_allclose(Q_in, Q.ravel(), rtol=1e-12, atol=1e-12)
         A = np.block([[Mm, a[:, None]], [a[None, :], np.zeros((1, 1))]])
-        expected = np.linalg.solve(A, np.append(-rest.ravel(), -adot))
-        qddot, p = column.accelerations(q, qdot)
+        expected = np.linalg.solve(A, np.append(Q.ravel() - rest.ravel(), -adot))
+        qddot, p = column.accelerations(q, qdot, Q_in)
         np.testing.assert_allclose(qddot, expected[:-1], rtol=1e-10, atol=1e-10)
         assert p == pytest.approx(expected[-1], rel=1e-10, abs=1e-10)
         # the energies by their own definition

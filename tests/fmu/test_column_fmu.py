@@ -308,6 +308,44 @@ def test_tunable_change_mid_run_restarts_and_matches_reference(fmu_path):
     assert np.abs(np.array(theta) - second.y[-1, :2]).max() < 1e-6
 
 
+#: each tunable parameter changed mid-run (spring loading for K and Delta)
+MID_RUN_CHANGES = {
+    "F": ({}, 70.0),
+    "ci": ({}, 0.5),
+    "ce": ({}, 2.0),
+    "ctL": ({}, 3.0),
+    "crL": ({}, 3.0),
+    "K": ({"loading": "spring", "K": 80.0, "Delta": 1.0}, 120.0),
+    "Delta": ({"loading": "spring", "K": 80.0, "Delta": 1.0}, 0.8),
+}
+
+
+@pytest.mark.parametrize("name", MID_RUN_CHANGES)
+def test_every_tunable_changed_mid_run_takes_effect(fmu_path, name):
+    """Each tunable parameter set between two steps at t = 5 s: the FMU continues as the reference
+    integration restarted at 5 s with the new value (to 1e-7), and visibly not as without it."""
+    from nhfmu.fmu.host import FmuInstance
+    from nhfmu.physics.parameters import TUNABLE
+
+    assert set(MID_RUN_CHANGES) == set(TUNABLE)
+    base, value = MID_RUN_CHANGES[name]
+    params = default_parameters(2).replace(base)
+    inst = FmuInstance(fmu_path).initialize({**params.coded(), "rtol": 1e-11})
+    steps(inst, 0.05, 100)
+    inst.set({name: value})
+    steps(inst, 0.05, 100)
+    names = ["theta[1]", "theta[2]", "X", "omega[1]", "omega[2]"]
+    got = inst.get(names)
+    inst.close()
+    first = integrate(params, 5.0, rtol=1e-12, atol=1e-14, t_eval=[5.0])
+    changed, unchanged = (
+        integrate(p, 5.0, y0=first.y[-1], rtol=1e-12, atol=1e-14, t_eval=[5.0]).y[-1]
+        for p in (params.replace({name: value}), params)
+    )
+    assert np.abs(got - changed).max() < 1e-7, (got, changed)
+    assert np.abs(changed - unchanged).max() > 1e-4  # the change matters here
+
+
 def test_get_set_state_is_bit_identical_and_serializable(fmu_path):
     inst = FmuInstance(fmu_path, logging=True).initialize()
     names = ("theta[1]", "theta[2]", "omega[1]", "p", "E_diss")

@@ -100,6 +100,69 @@ def test_model_description_is_complete(fmu_path):
     assert "N" not in {sv.get("name") for sv in variables if sv.get("causality") == "parameter"}
 
 
+#: SI definitions (BIPM, The International System of Units, 9th ed., Tables 2 and 4), written here
+#: independently of nhfmu.fmu.build.UNIT_EXPONENTS: base units, and derived ones in base units.
+#: FMI 2.0 keeps rad as a base unit of its own.
+SI_DEFINITIONS = {
+    "kg": {"kg": 1},
+    "m": {"m": 1},
+    "s": {"s": 1},
+    "rad": {"rad": 1},
+    "N": {"kg": 1, "m": 1, "s": -2},  # newton = kg m s^-2
+    "J": {"kg": 1, "m": 2, "s": -2},  # joule = N m
+}
+
+
+def _si_exponents(unit: str) -> dict:
+    """The base-unit exponents of a unit written as FMI names like 'N.m.s/rad' or 'kg.m2'."""
+    import re
+
+    if unit == "1":
+        return {}
+    total: dict[str, int] = {}
+    numerator, *denominators = unit.split("/")
+    for sign, part in [(1, numerator)] + [(-1, d) for d in denominators]:
+        for factor in part.split("."):
+            name, power = re.fullmatch(r"([A-Za-z]+)(\d*)", factor).groups()
+            for base, e in SI_DEFINITIONS[name].items():
+                total[base] = total.get(base, 0) + sign * int(power or 1) * e
+    return {base: e for base, e in total.items() if e}
+
+
+def test_unit_definitions_are_the_si_ones(fmu_path):
+    """Every unit of the modelDescription against the SI definitions (not against the table it was
+    written from), and the units of the physics agree: F X and k theta^2 are energies (J, with rad
+    as FMI's base unit counted in), c_i omega is a torque, c_e v per length a force."""
+    with zipfile.ZipFile(fmu_path) as z:
+        root = ET.fromstring(z.read("modelDescription.xml"))
+    declared = {
+        u.get("name"): {k: int(v) for k, v in u.find("BaseUnit").attrib.items()}
+        for u in root.find("UnitDefinitions")
+    }
+    assert declared and all(declared[name] == _si_exponents(name) for name in declared), {
+        name: (declared[name], _si_exponents(name))
+        for name in declared
+        if declared[name] != _si_exponents(name)
+    }
+    assert set(UNIT_EXPONENTS) >= set(declared)
+    assert all(UNIT_EXPONENTS[name] == _si_exponents(name) for name in UNIT_EXPONENTS)
+    units = {spec.name: spec.unit for spec in PARAMETER_SPECS}
+
+    def times(*names):
+        out: dict[str, int] = {}
+        for name in names:
+            for base, e in _si_exponents(name).items():
+                out[base] = out.get(base, 0) + e
+        return {base: e for base, e in out.items() if e}
+
+    assert times(units["F"], units["Delta"]) == times("J")
+    assert times(units["K"], "m", "m") == times("J")
+    assert times(units["k"], "rad", "rad") == times("J", "rad")
+    assert times(units["ci"], "rad/s") == times("N.m")
+    assert times(units["ce"], "m/s", "m") == times("N")
+    assert times(units["IrL"], "rad/s", "rad/s") == times("J", "rad", "rad")
+
+
 def test_variables_table_is_generated_from_the_description():
     table = variables_table_markdown(2)
     for spec in PARAMETER_SPECS:

@@ -196,16 +196,14 @@ def test_cli_statespace(tmp_path, capsys):
     _assert_same(linearize(default_parameters(ci=0.0, F=70.0)), back)
 
 
-def test_statespace_does_not_pickle():
-    """Why the file formats exist (if python-control ever pickles, the files are still the
-    exchange)."""
+def test_statespace_does_not_pickle_as_the_readme_says():
+    """README.md and nhfmu.linear.files say python-control's StateSpace does not pickle, which is
+    why the files exist (test_file_round_trip checks them): when a python-control pickles it,
+    this fails and the README must change."""
     import pickle
 
-    try:
+    with pytest.raises((AttributeError, TypeError, pickle.PicklingError)):
         pickle.dumps(linearize())
-    except (AttributeError, TypeError, pickle.PicklingError):
-        return
-    pytest.skip("this python-control pickles StateSpace objects")
 
 
 def test_import_is_light():

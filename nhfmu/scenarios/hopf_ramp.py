@@ -91,6 +91,7 @@ def run(
         "exponent": float(slope),
         "fit_range": [float(dF[window].min()), float(dF[window].max())],
         "amplitude_over_prediction_near": [float(ratio.min()), float(ratio.max())],
+        "near_range": [float(dF[near].min()), float(dF[near].max())],
         "ledger_closure": led["closure"],
         "n_cycles_fitted": int(window.sum()),
     }

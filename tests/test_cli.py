@@ -63,3 +63,18 @@ def test_statespace_without_equilibrium_is_a_one_line_error(tmp_path):
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and "fold of the equilibria" in lines[0]
+
+
+def test_readme_examples_print_what_the_cli_prints():
+    """Every '$ nhfmu ...' example in README.md, with the lines it shows, is what the command
+    prints (stdout and stderr)."""
+    import re
+    import shlex
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    examples = re.findall(r"```\n\$ (nhfmu [^\n]*)\n(.*?)```", readme, flags=re.S)
+    assert examples
+    for command, shown in examples:
+        out = run(*shlex.split(command)[1:])
+        assert (out.stdout + out.stderr).strip() == shown.strip(), command

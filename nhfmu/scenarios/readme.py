@@ -3,10 +3,15 @@ checks that README.md holds each block exactly as rendered here)."""
 
 from __future__ import annotations
 
+import math
 import re
 
+from ..analysis import closed_forms as cf
 from ..analysis.stability import critical_loads
-from ..physics.parameters import default_parameters
+from ..physics.parameters import default_parameters, from_dimensionless
+
+#: the headline groups xi^ = [d~, M~_L, I~_rL, k~_1]
+XI = (0.5, 15.0, 15.0, 50.0)
 
 
 def _fmt(x, digits: int = 7) -> str:
@@ -129,4 +134,122 @@ def ledger_sentence(s: dict) -> str:
     )
 
 
-__all__ = ["SCENARIOS", "cosim_rows", "default_loads_table", "ledger_sentence"]
+def _maximizer(f, bounds) -> float:
+    from scipy.optimize import minimize_scalar
+
+    return minimize_scalar(
+        lambda x: -f(x), bounds=bounds, method="bounded", options={"xatol": 1e-10}
+    ).x
+
+
+def _l1_sign_change(source: str, bracket) -> float:
+    """The value of one damping source alone (skate, xi^) where l1 changes sign."""
+    from scipy.optimize import brentq
+
+    from ..analysis.hopf import hopf_point
+
+    def l1(value):
+        c = [0.0, 0.0, 0.0, 0.0]
+        c[("ctL", "crL", "ci", "ce").index(source)] = value
+        return hopf_point(from_dimensionless(XI, c), float(cf.flutter_load(XI, c))).lyapunov
+
+    return brentq(l1, *bracket, xtol=1e-6)
+
+
+def reproduction_table() -> str:
+    """The README's table of the paper's numbers against the library's (headline xi^)."""
+    from ..analysis.equilibria import equilibrium
+    from ..analysis.hopf import hopf_point
+
+    P0, D0 = cf.undamped_loads(XI)
+    damped = critical_loads(default_parameters())
+    half = math.pi / 2
+    limits = [cf.ziegler_limit(*phi, XI) for phi in ((half, half, 0), (half, half, half))]
+    limits += [cf.ziegler_limit(*phi, XI) for phi in ((0, 0, 0), (half, 0, 0))]
+    phi3 = _maximizer(lambda f: cf.ziegler_limit(half, half, f, XI), (0.5, 1.4))
+    phi1 = _maximizer(lambda f: cf.ziegler_limit(f, 0, 0, XI), (0.3, 1.2))
+    skate, violin = (hopf_point(default_parameters(constraint=c)) for c in ("skate", "violin"))
+    lam = skate.eigenvalues
+    pair = lam[lam.real < -1e-6]
+    pair = pair[pair.imag > 0][0]
+    misaligned = default_parameters(constraint="violin", beta0=math.pi / 100, F=80.0)
+    theta = equilibrium(misaligned).q[:2]
+    rows = [
+        ("P0, D0 (undamped)", "76.2073, 95.4109", f"{P0:.6f}, {D0:.6f}"),
+        (
+            "flutter, divergence with c̃_i = 1.5",
+            "76.338, 108.916",
+            f"{damped.flutter:.6f}, {damped.divergence:.6f}",
+        ),
+        (
+            "single damping limits c̃_i, c̃_e, c̃_tL, c̃_rL → 0",
+            "76.1388, 40.9964, 51.9875, 51.3927",
+            ", ".join(f"{v:.6f}" for v in limits),
+        ),
+        ("c̃_e → ∞", "46.4", f"{float(cf.flutter_load(XI, [0, 0, 0, 1e7])):.4f}"),
+        ("φ₃ recovering P0 (c_i–c_e)", "0.995 (text), 0.944919 (SM closed form)", f"{phi3:.6f}"),
+        ("φ₁ recovering P0 (c_tL–c_rL)", "0.771", f"{phi1:.6f}"),
+        (
+            "eigenvalues at F_cr",
+            "±1.01923i, −0.625886 ± 0.653007i",
+            f"±{skate.omega:.6f}i, {_num(pair.real, '.6f')} ± {pair.imag:.6f}i",
+        ),
+        (
+            "crossing speed dRe λ/dF",
+            "0.0744935",
+            f"{skate.crossing_speed:.7f} (two independent ways)",
+        ),
+        (
+            "l₁ skate / violin",
+            "−2.1838 / −0.900238",
+            f"{_num(skate.lyapunov, '.4f')} / {_num(violin.lyapunov, '.4f')} (measured by "
+            "simulation to 3e-4)",
+        ),
+        (
+            "l₁ sign change with c̃_i / c̃_e alone (skate)",
+            "22.07 / 482.14",
+            f"{_l1_sign_change('ci', (15, 30)):.3f} / {_l1_sign_change('ce', (300, 700)):.2f}",
+        ),
+        (
+            "violin β0 = π/100, F = 80: θ^QS",
+            "−0.050282, 0.701512",
+            f"{_num(theta[0], '.6f')}, {_num(theta[1], '.6f')}",
+        ),
+        ("its flutter load", "≈ 78.276", f"{critical_loads(misaligned).flutter_control:.3f}"),
+    ]
+    lines = ["| quantity | paper | nhfmu |", "|---|---|---|"]
+    lines += [f"| {q} | {paper} | {ours} |" for q, paper, ours in rows]
+    return "\n".join(lines) + "\n"
+
+
+def beck_limits(Ns=(20, 40)) -> tuple[float, float]:
+    """Richardson extrapolation (error ~ 1/N) of the flutter load of a long uniform skate column
+    (k_i l_i = EI = 1, no tip device, beta0 = 0) from N = 20 and 40: undamped, and for a
+    vanishing hinge damping (c_i = 1e-3)."""
+
+    def load(N, ci):
+        params = default_parameters(N).replace(k=[float(N)] * N, ML=0.0, IrL=0.0, ci=ci, ce=0.0)
+        return critical_loads(params, divergence=False).flutter
+
+    n1, n2 = Ns
+    return tuple(2 * load(n2, ci) - load(n1, ci) for ci in (0.0, 1e-3))
+
+
+def beck_sentence() -> str:
+    undamped, vanishing = beck_limits()
+    return (
+        "A long uniform skate column (k_i l_i = 1, no tip device) tends to Beck's column: "
+        f"Richardson extrapolation from N = 20, 40 gives {undamped:.3f} undamped (Beck: 20.05) "
+        f"and {vanishing:.3f} for vanishing hinge damping (the known 10.94)."
+    )
+
+
+__all__ = [
+    "SCENARIOS",
+    "beck_limits",
+    "beck_sentence",
+    "cosim_rows",
+    "default_loads_table",
+    "ledger_sentence",
+    "reproduction_table",
+]

@@ -150,8 +150,9 @@ def test_misaligned_violin_bow_equilibrium_and_flutter():
 def test_long_uniform_skate_column_tends_to_becks_column():
     """An independent check of the general-N stability path: a uniform chain (k_i l_i = EI = 1,
     no tip device, beta0 = 0) under the skate behaves like Beck's column under a follower force.
-    Richardson extrapolation from N = 20, 40 gives Beck's 20.05 EI/L^2 undamped and the known
-    Ziegler-paradox value 10.94 EI/L^2 for vanishing internal (Kelvin-Voigt-like) damping."""
+    Richardson extrapolation from N = 20, 40 gives 20.035 EI/L^2 undamped (Beck's continuum value
+    20.05, 0.07 % away) and 10.927 EI/L^2 for vanishing internal (Kelvin-Voigt-like) damping (the
+    known Ziegler-paradox value 10.94): the README prints these."""
 
     def load(N, ci):
         return critical_loads(
@@ -159,8 +160,11 @@ def test_long_uniform_skate_column_tends_to_becks_column():
             divergence=False,
         ).flutter
 
-    assert 2 * load(40, 0.0) - load(20, 0.0) == pytest.approx(20.05, rel=3e-3)
-    assert 2 * load(40, 1e-3) - load(20, 1e-3) == pytest.approx(10.94, rel=3e-3)
+    undamped, vanishing = (2 * load(40, ci) - load(20, ci) for ci in (0.0, 1e-3))
+    assert undamped == pytest.approx(20.035, abs=5e-4)
+    assert undamped == pytest.approx(20.05, rel=1e-3)
+    assert vanishing == pytest.approx(10.927, abs=5e-4)
+    assert vanishing == pytest.approx(10.94, rel=2e-3)
 
 
 def test_buckling_of_misaligned_constraints():

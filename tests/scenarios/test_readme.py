@@ -11,6 +11,14 @@ def test_default_loads_table():
     assert readme.default_loads_table() in README
 
 
+def test_reproduction_table():
+    assert readme.reproduction_table() in README
+
+
+def test_beck_limits():
+    assert readme.beck_sentence() in README
+
+
 def test_cosimulation_table_and_ledger(full_runs):
     """The co-simulation table's rows and the ledger's claim, rendered from the full runs."""
     assert readme.cosim_rows(full_runs) in README

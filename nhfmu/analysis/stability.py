@@ -90,12 +90,16 @@ def hurwitz_determinants(rho) -> np.ndarray:
 
 
 def linear_model(
-    params: Parameters, eq: Equilibrium | None = None, p: float | None = None
+    params: Parameters,
+    eq: Equilibrium | None = None,
+    p: float | None = None,
+    beta0: float | None = None,
 ) -> LinearModel:
     """M, C, K, G, w at the equilibrium (default: ``equilibrium(params)``); ``p`` overrides p^QS
-    (on the straight column with beta0 = 0 every p is an equilibrium)."""
+    (on the straight column with beta0 = 0 every p is an equilibrium); ``beta0`` overrides the
+    parameters' misalignment, with +-pi/2 admitted (``Column``), at a given ``eq``."""
     eq = eq or equilibrium(params)
-    column = Column(params)
+    column = Column(params, beta0)
     q, N = eq.q, params.N
     w = column.constraint_vector(q)
     if not np.any(w[:N]):

@@ -23,15 +23,20 @@ All functions accept complex arguments (used for exact Cauchy-integral derivativ
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..errors import ParameterError, SingularConstraintError
-from .parameters import Parameters
+from .parameters import SPECS, Parameters
 
 _GAUSS = (0.5 - 0.5 / np.sqrt(3.0), 0.5 + 0.5 / np.sqrt(3.0))
 
+
+#: beta0 as a static evaluation takes it (``Column(params, beta0=...)``, the equilibria): the closed
+#: interval. A parameter set keeps the open one, because at beta0 = +-pi/2 the straight start of a
+#: skate, and every configuration of a violin bow, leaves Xdot undetermined (a_X = 0).
+STATIC_BETA0 = replace(SPECS["beta0"], min_open=False, max_open=False)
 
 #: a_X smaller than this fraction of max |a_i| counts as zero: the constraint cannot be solved for
 #: Xdot
@@ -107,10 +112,15 @@ class ChainQuadratic:
 
 class Column:
     """The column of a parameter set: constant chain data, and the state-dependent terms of its
-    EOM."""
+    EOM.
 
-    def __init__(self, params: Parameters):
+    ``beta0`` replaces ``params.beta0`` in the constraint (checked against ``STATIC_BETA0``, which
+    admits +-pi/2): for static evaluations such as the equilibria of the paper's Fig. 7. The
+    simulations and the FMUs build their column from the parameters alone."""
+
+    def __init__(self, params: Parameters, beta0: float | None = None):
         self.params = params
+        self.beta0 = params.beta0 if beta0 is None else STATIC_BETA0.check(beta0)
         N = self.N = params.N
         l, m, d = (np.asarray(v, dtype=float) for v in (params.l, params.m, params.d))
         self.l, self.L = l, float(l.sum())
@@ -139,7 +149,7 @@ class Column:
         self.hinge_stiffness = hinge_matrix(params.k)
         self.spring = params.loading == "spring"
         self.violin = params.constraint == "violin"
-        self.sin_b, self.cos_b = np.sin(params.beta0), np.cos(params.beta0)
+        self.sin_b, self.cos_b = np.sin(self.beta0), np.cos(self.beta0)
         self._check_mass()
 
     def _check_mass(self):
@@ -197,13 +207,13 @@ class Column:
         N, l, theta = self.N, self.l, q[: self.N]
         a = np.empty(N + 1, dtype=np.result_type(q, float))
         if self.violin:
-            b0 = self.params.beta0
+            b0 = self.beta0
             inner = l[:-1] * np.sin(b0 - theta[:-1])
             a[: N - 1] = inner
             a[N - 1] = (self.L - q[N]) * self.sin_b - inner.sum()
             a[N] = self.cos_b
         else:
-            phi = theta[-1] + self.params.beta0
+            phi = theta[-1] + self.beta0
             a[:N] = l * np.sin(phi - theta)
             a[N] = np.cos(phi)
         return a
@@ -214,12 +224,12 @@ class Column:
         G = np.zeros((N + 1, N + 1), dtype=np.result_type(q, float))
         idx = np.arange(N - 1)
         if self.violin:
-            c = l[:-1] * np.cos(self.params.beta0 - theta[:-1])
+            c = l[:-1] * np.cos(self.beta0 - theta[:-1])
             G[idx, idx] = -c
             G[N - 1, idx] = c
             G[N - 1, N] = -self.sin_b
         else:
-            phi = theta[-1] + self.params.beta0
+            phi = theta[-1] + self.beta0
             c = l[:-1] * np.cos(phi - theta[:-1])
             G[idx, idx] = -c
             G[idx, N - 1] = c
@@ -229,7 +239,7 @@ class Column:
     def block_velocity(self, q, omega):
         """Xdot from the constraint, given the bar rates omega."""
         a = self.constraint_vector(q)
-        check_constraint(a, q[self.N - 1], self.params.beta0)
+        check_constraint(a, q[self.N - 1], self.beta0)
         return -(a[: self.N] @ omega) / a[self.N]
 
     # --- dynamics --------------------------------------------------------------------------

@@ -1,16 +1,20 @@
 """Parameter sweeps: pure analysis functions mapped over grids of cases, in parallel.
 
 Every analysis function of the library takes a ``Parameters`` (picklable) and returns plain data,
-so a sweep is a map. ``map_cases`` runs one serially, over a process pool, or over dask (a
-``dask.distributed.Client`` if given, else dask's process scheduler). FMU runs over many
-processes are ``nhfmu.fmu.ensemble``.
+so a sweep is a map. ``map_cases`` runs one on a dask.distributed cluster (by default a
+``LocalCluster`` on this machine's cores, or an existing cluster: its scheduler address
+``tcp://HOST:PORT`` or a ``distributed.Client``), serially, over a process pool, or with dask's
+local process scheduler. FMU runs over many processes are ``nhfmu.fmu.ensemble``.
 """
 
 from __future__ import annotations
 
 import itertools
-from collections.abc import Callable, Iterable, Sequence
+import logging
+import os
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -19,7 +23,41 @@ from ..errors import ParameterError
 from ..physics.parameters import Parameters
 from .stability import critical_loads
 
-SCHEDULERS = ("serial", "processes", "dask")
+SCHEDULERS = ("distributed", "serial", "processes", "dask")
+
+
+def is_address(scheduler) -> bool:
+    """Whether ``scheduler`` names a running dask scheduler (``tcp://HOST:PORT`` and the like)."""
+    return isinstance(scheduler, str) and "://" in scheduler
+
+
+@contextmanager
+def dask_client(cluster=None, n_workers: int | None = None) -> Iterator[Any]:
+    """A ``distributed.Client``: ``cluster`` is a Client (used as it is), a scheduler address
+    (connected to, and disconnected at the end), or None: a ``LocalCluster`` of ``n_workers``
+    single-threaded worker processes (default: one per core), shut down at the end."""
+    from distributed import Client, LocalCluster
+
+    if cluster is not None and not isinstance(cluster, str):
+        yield cluster
+        return
+    if cluster is not None:
+        if not is_address(cluster):
+            raise ParameterError("scheduler", cluster, "a dask scheduler address tcp://HOST:PORT")
+        with Client(cluster) as client:
+            yield client
+        return
+    with (
+        LocalCluster(
+            n_workers=n_workers or os.cpu_count() or 1,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.WARNING,
+        ) as local,
+        Client(local) as client,
+    ):
+        yield client
 
 
 def parameter_grid(base: Parameters, **axes: Sequence[Any]) -> list[Parameters]:
@@ -35,14 +73,19 @@ def parameter_grid(base: Parameters, **axes: Sequence[Any]) -> list[Parameters]:
 def map_cases(
     function: Callable[[Parameters], Any],
     cases: Iterable[Parameters],
-    scheduler: str = "processes",
+    scheduler: str = "distributed",
     max_workers: int | None = None,
     client=None,
 ) -> list[Any]:
-    """[function(case) for case in cases], in order, on the chosen scheduler."""
+    """[function(case) for case in cases], in order, on the chosen scheduler: "distributed" (a
+    LocalCluster of ``max_workers`` processes, default one per core), a scheduler address
+    ``tcp://HOST:PORT``, "serial", "processes" (a process pool) or "dask" (dask's local process
+    scheduler). ``client``, a ``distributed.Client`` or an address, overrides ``scheduler``."""
     cases = list(cases)
-    if client is not None:
-        return client.gather(client.map(function, cases))
+    if client is not None or scheduler == "distributed" or is_address(scheduler):
+        cluster = client if client is not None else (scheduler if is_address(scheduler) else None)
+        with dask_client(cluster, max_workers) as dask:
+            return dask.gather(dask.map(function, cases, pure=False))
     if scheduler == "serial":
         return [function(case) for case in cases]
     if scheduler == "processes":
@@ -60,7 +103,9 @@ def map_cases(
                 num_workers=max_workers,
             )
         )
-    raise ParameterError("scheduler", scheduler, f"one of {', '.join(SCHEDULERS)}")
+    raise ParameterError(
+        "scheduler", scheduler, f"one of {', '.join(SCHEDULERS)} or an address tcp://HOST:PORT"
+    )
 
 
 def loads_of(params: Parameters) -> tuple[float, float]:
@@ -91,4 +136,12 @@ def stability_map(
     }
 
 
-__all__ = ["SCHEDULERS", "loads_of", "map_cases", "parameter_grid", "stability_map"]
+__all__ = [
+    "SCHEDULERS",
+    "dask_client",
+    "is_address",
+    "loads_of",
+    "map_cases",
+    "parameter_grid",
+    "stability_map",
+]

@@ -3,16 +3,20 @@
 ``fmpy.simulate_fmu(path)`` extracts the FMU anew on every call, and a pythonfmu binary loaded
 from a new folder can never be unloaded: a loop of calls grows without bound. Here every run of a
 process goes through the folder ``nhfmu.fmu.host.unzipped`` extracted for it, so the binary is
-loaded once per process.
+loaded once per process: once per worker of a dask.distributed cluster (a LocalCluster on this
+machine's cores by default, or an existing one), or of a process pool.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
 
 import numpy as np
 
+from ..analysis.sweep import dask_client, is_address
+from ..errors import ParameterError
 from .host import unzipped
 
 
@@ -31,10 +35,26 @@ def _simulate(job):
 
 
 def simulate_fmu_cases(
-    fmu, start_values: Sequence[dict], max_workers: int | None = None, **options
+    fmu,
+    start_values: Sequence[dict],
+    max_workers: int | None = None,
+    scheduler: str = "distributed",
+    client=None,
+    **options,
 ) -> list[dict[str, np.ndarray]]:
-    """``simulate(fmu, s, **options)`` for each s, over a process pool, in order."""
-    jobs = [(str(fmu), dict(s), options) for s in start_values]
+    """``simulate(fmu, s, **options)`` for each s, in order: on a dask.distributed cluster
+    ("distributed": a LocalCluster of ``max_workers`` processes, default one per core; a scheduler
+    address ``tcp://HOST:PORT``; or ``client``, a Client or an address), or over a process pool
+    ("processes"). The FMU file must be readable by the workers at the same path."""
+    jobs = [(str(Path(fmu).resolve()), dict(s), options) for s in start_values]
+    if client is not None or scheduler == "distributed" or is_address(scheduler):
+        cluster = client if client is not None else (scheduler if is_address(scheduler) else None)
+        with dask_client(cluster, max_workers) as dask:
+            return dask.gather(dask.map(_simulate, jobs, pure=False))
+    if scheduler != "processes":
+        raise ParameterError(
+            "scheduler", scheduler, "distributed, processes or an address tcp://HOST:PORT"
+        )
     with ProcessPoolExecutor(max_workers=max_workers) as pool:
         return list(pool.map(_simulate, jobs))
 

@@ -1,9 +1,11 @@
-"""Sweeps: the same results serially, over processes and over dask."""
+"""Sweeps: the same results serially, over processes, over dask and on a dask.distributed
+cluster."""
 
 import numpy as np
 import pytest
 
 from nhfmu.analysis import closed_forms
+from nhfmu.analysis.summary import analyze
 from nhfmu.analysis.sweep import loads_of, map_cases, parameter_grid, stability_map
 from nhfmu.physics.parameters import ParameterError, from_dimensionless
 
@@ -40,3 +42,23 @@ def test_parameter_grid_order_and_bad_scheduler():
     ]
     with pytest.raises(ParameterError, match="scheduler"):
         map_cases(loads_of, grid, scheduler="gpu")
+
+
+def test_map_on_a_local_cluster_of_two_workers_equals_the_serial_map():
+    """The same results, bit for bit, from a LocalCluster of two workers, whether handed over as a
+    Client or by its scheduler's address, and from the default (a LocalCluster started here)."""
+    from distributed import Client, LocalCluster
+
+    cases = parameter_grid(from_dimensionless(XI, [0, 0, 1.5, 0]), ci=[0.5, 1.5], F=[70.0, 80.0])
+    serial = map_cases(analyze, cases, scheduler="serial")
+    with (
+        LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster,
+        Client(cluster) as client,
+    ):
+        assert len(client.scheduler_info()["workers"]) == 2
+        assert map_cases(analyze, cases, client=client) == serial
+        assert map_cases(analyze, cases, scheduler=cluster.scheduler_address) == serial
+    assert map_cases(analyze, cases[:2], max_workers=2) == serial[:2]
+    assert serial[0]["flutter_load"] == pytest.approx(
+        float(closed_forms.flutter_load(XI, [0, 0, 0.5, 0]))
+    )

@@ -1,4 +1,4 @@
-"""FMU runs over many processes (nhfmu.fmu.ensemble)."""
+"""FMU runs over many processes and on a dask.distributed cluster (nhfmu.fmu.ensemble)."""
 
 import numpy as np
 
@@ -10,9 +10,32 @@ def test_fmu_runs_over_processes_equal_serial_runs(fmu_path):
 
     cases = [{"F": 70.0}, {"F": 80.0, "constraint": 2}]
     options = dict(stop_time=5.0, output_interval=0.05, output=["theta[1]", "X"])
-    parallel = simulate_fmu_cases(fmu_path, cases, max_workers=2, **options)
+    parallel = simulate_fmu_cases(fmu_path, cases, max_workers=2, scheduler="processes", **options)
     for case, result in zip(cases, parallel, strict=False):
         serial = fmpy.simulate_fmu(str(fmu_path), start_values=case, **options)
         np.testing.assert_array_equal(result["theta[1]"], serial["theta[1]"])
         np.testing.assert_array_equal(result["X"], serial["X"])
     assert not np.array_equal(parallel[0]["theta[1]"], parallel[1]["theta[1]"])
+
+
+def test_fmu_runs_on_a_local_cluster_extract_the_fmu_once_per_worker(
+    fmu_path, tmp_path, monkeypatch
+):
+    """Four runs on a LocalCluster of two workers: the serial results bit for bit, and at most one
+    extracted copy of the FMU per worker (the workers' temporary folder is ``tmp_path``)."""
+    from distributed import Client, LocalCluster
+
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    cases = [{"F": 70.0}, {"F": 75.0}, {"F": 80.0, "constraint": 2}, {"F": 85.0}]
+    options = dict(stop_time=5.0, output_interval=0.05, output=["theta[1]", "X"])
+    serial = simulate_fmu_cases(fmu_path, cases, max_workers=1, scheduler="processes", **options)
+    with (
+        LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster,
+        Client(cluster) as client,
+    ):
+        runs = simulate_fmu_cases(fmu_path, cases, client=client, **options)
+        extracted = list(tmp_path.glob("nhfmu_fmu_*"))
+    assert 1 <= len(extracted) <= 2 < len(cases)
+    for run, reference in zip(runs, serial, strict=True):
+        np.testing.assert_array_equal(run["theta[1]"], reference["theta[1]"])
+        np.testing.assert_array_equal(run["X"], reference["X"])

@@ -1,13 +1,19 @@
-"""The ``nhfmu`` command: analyze a case, build the FMU, export the state space, run the demo."""
+"""The ``nhfmu`` command: analyze a case, build the FMU, export the state space, run the demo,
+reproduce the paper's figures, find every equilibrium at a block position, animate a motion."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import re
 import sys
 
 from .errors import NhfmuError, ParameterError
 from .physics.parameters import Parameters, default_parameters
+
+#: a multiple of pi as an angle is written: pi, -pi/2, 3pi/4, 0.5*pi/100
+_PI = re.compile(r"^([+-]?(?:\d+\.?\d*|\.\d+)?)\s*\*?\s*pi\s*(?:/\s*(\d+\.?\d*))?$")
 
 
 def _parse_value(text: str):
@@ -16,18 +22,28 @@ def _parse_value(text: str):
             return kind(text)
         except ValueError:
             pass
+    match = _PI.match(text.lower())
+    if match:
+        factor = {"": 1.0, "+": 1.0, "-": -1.0}.get(match.group(1))
+        factor = float(match.group(1)) if factor is None else factor
+        return factor * math.pi / float(match.group(2) or 1.0)
     return text
 
 
-def parameters_from_args(bars: int, settings: list[str]) -> Parameters:
-    """Defaults for ``bars`` bars with ``NAME=VALUE`` overrides (ParameterError on a bad one)."""
+def parse_settings(settings: list[str]) -> dict:
+    """{name: value} of ``NAME=VALUE`` items (ParameterError on an item without '=')."""
     overrides = {}
     for item in settings or []:
         if "=" not in item:
             raise ParameterError(item, None, "NAME=VALUE, e.g. --set ci=0 or --set 'm[1]=2'")
         name, value = item.split("=", 1)
         overrides[name.strip()] = _parse_value(value.strip())
-    return default_parameters(bars).replace(overrides)
+    return overrides
+
+
+def parameters_from_args(bars: int, settings: list[str]) -> Parameters:
+    """Defaults for ``bars`` bars with ``NAME=VALUE`` overrides (ParameterError on a bad one)."""
+    return default_parameters(bars).replace(parse_settings(settings))
 
 
 def _add_case_arguments(parser: argparse.ArgumentParser):
@@ -71,6 +87,59 @@ def _cmd_demo(args) -> int:
     return run_demo(out=args.out)
 
 
+def _cmd_figures(args) -> int:
+    from .figures.command import figures_command
+
+    return figures_command(args)
+
+
+def _cmd_equilibria(args) -> int:
+    from .figures.command import equilibria_command
+
+    return equilibria_command(args, parse_settings(args.set))
+
+
+def _cmd_animate(args) -> int:
+    from .figures.command import animate_command
+
+    return animate_command(args, parameters_from_args(args.bars, args.set))
+
+
+def _add_paper_commands(sub) -> None:
+    figures = sub.add_parser(
+        "figures", help="the paper's result figures: PNG + CSV each, a gallery, the numbers"
+    )
+    figures.add_argument("--out", default="figures", metavar="DIR", help="default: figures")
+    figures.add_argument(
+        "--only", nargs="+", metavar="NAME", help="figure numbers or names, e.g. --only 7 13"
+    )
+    figures.add_argument("--quick", action="store_true", help="coarser grids, shorter runs")
+    figures.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="a running dask scheduler tcp://HOST:PORT (default: a LocalCluster on this "
+        "machine's cores; 'serial': in this process)",
+    )
+    figures.add_argument(
+        "--fmu-dir", default=None, metavar="DIR", help="where the FMUs are (built if missing)"
+    )
+    figures.set_defaults(func=_cmd_figures)
+    eq = sub.add_parser(
+        "equilibria", help="every equilibrium with the block at X, with its stability"
+    )
+    _add_case_arguments(eq)
+    eq.add_argument("--X", type=float, default=0.0, metavar="VALUE", help="block position [m]")
+    eq.add_argument("--json", action="store_true", help="print a JSON list")
+    eq.set_defaults(func=_cmd_equilibria)
+    anim = sub.add_parser("animate", help="a GIF of the column's motion")
+    _add_case_arguments(anim)
+    anim.add_argument("--out", default="column.gif", metavar="FILE")
+    anim.add_argument("--duration", type=float, default=120.0, help="simulated seconds")
+    anim.add_argument("--step", type=float, default=0.5, help="simulated seconds per frame")
+    anim.add_argument("--fps", type=int, default=20, help="frames per second of the GIF")
+    anim.set_defaults(func=_cmd_animate)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="nhfmu", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -91,6 +160,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     demo.add_argument("--out", default="cosim/output", metavar="DIR")
     demo.set_defaults(func=_cmd_demo)
+    _add_paper_commands(sub)
     return parser
 
 

@@ -89,7 +89,7 @@ class Number:
         if ok is None:
             text = ""
         elif ok:
-            text = "to the digits printed"
+            text = "agrees" if isinstance(self.value, int) else "to the digits printed"
         else:
             ref = self.reference
             text = f"{100 * (float(self.value) - ref) / abs(ref):+.2f} %" if ref else "differs"
@@ -98,7 +98,8 @@ class Number:
 
 @dataclass
 class Rendered:
-    """What a figure wrote: its pictures, its data files, its numbers and its caption."""
+    """What a figure wrote: its pictures, its data files, its numbers and its caption (and the
+    results of its tasks, for a caller that wants the data itself)."""
 
     number: int
     title: str
@@ -106,6 +107,7 @@ class Rendered:
     pngs: list[Path]
     csvs: list[Path]
     numbers: list[Number]
+    results: dict = field(default_factory=dict)  # its tasks' results, by key
 
 
 @dataclass(frozen=True)
@@ -147,13 +149,14 @@ def _pyplot():
 
 
 def figure(nrows=1, ncols=1, **kw):
-    """(fig, axes) of a grid of subplots (off-screen)."""
-    return _pyplot().subplots(nrows, ncols, **kw)
+    """(fig, axes) of a grid of subplots (off-screen, constrained layout)."""
+    return _pyplot().subplots(nrows, ncols, **{"layout": "constrained", **kw})
 
 
 def blank(**kw):
-    """An empty figure (off-screen), to lay out with gridspecs or subfigures."""
-    return _pyplot().figure(**kw)
+    """An empty figure (off-screen, constrained layout), to lay out with gridspecs or
+    subfigures."""
+    return _pyplot().figure(**{"layout": "constrained", **kw})
 
 
 def close(fig) -> None:

@@ -98,6 +98,11 @@ def render(results: dict, settings: base.Settings, out: Path) -> base.Rendered:
                     f"{e.theta[0]:.4f}, {e.theta[-1]:.4f}; {e.p:.5f}",
                 )
             )
+    fig.suptitle(
+        "Fig. 7 — non-unique equilibria of a column of N = 7 bars with a skate, spring loading, "
+        "the block held at X = 0 (blue: stable, red: unstable)",
+        fontsize=11,
+    )
     stem = out / "fig07_nonunique_equilibria_N7"
     png = base.save(fig, stem.with_suffix(".png"))
     header = ["case", "KLDelta_over_k", "beta0", "index"]

@@ -69,7 +69,7 @@ def render(results: dict, settings: base.Settings, out: Path) -> base.Rendered:
     params, t = m["params"], m["t"]
     T, t_end = m["period"], m["section_times"][-1]
     fig = base.blank(figsize=(15, 5.4))
-    grid = fig.add_gridspec(2, 6, height_ratios=[1.0, 1.2], hspace=0.35)
+    grid = fig.add_gridspec(2, 6, height_ratios=[1.0, 1.2])
     last = (t >= t_end - T) & (t <= t_end)
     span = max(np.abs(m["yL"][last]).max(), 0.3) + 0.1
     for k, letter in enumerate(SNAPSHOTS):

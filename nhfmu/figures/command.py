@@ -1,0 +1,61 @@
+"""The command-line glue of ``nhfmu figures``, ``nhfmu equilibria`` and ``nhfmu animate``."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+from ..analysis.sweep import is_address
+from ..errors import ParameterError
+
+
+def figures_command(args) -> int:
+    from .gallery import numbers_text, run_figures
+
+    scheduler = args.scheduler
+    if scheduler is not None and scheduler != "serial" and not is_address(scheduler):
+        raise ParameterError(
+            "--scheduler", scheduler, "a scheduler address tcp://HOST:PORT, or serial"
+        )
+    start = time.perf_counter()
+    rendered = run_figures(args.out, args.only, args.quick, scheduler, args.fmu_dir)
+    for figure in rendered:
+        print(numbers_text(figure), end="\n\n")
+    print(f"gallery: {Path(args.out) / 'gallery.md'} ({time.perf_counter() - start:.0f} s)")
+    return 0
+
+
+def equilibria_command(args, overrides: dict) -> int:
+    """``overrides`` are the --set values; beta0 among them goes to the static problem, which
+    admits +-pi/2."""
+    from ..analysis.equilibria import equilibria
+    from ..physics.parameters import default_parameters
+
+    beta0 = overrides.pop("beta0", None)
+    params = default_parameters(args.bars).replace(overrides)
+    found = equilibria(params, X=args.X, beta0=beta0)
+    if args.json:
+        print(json.dumps([e.as_dict() for e in found], indent=2))
+        return 0
+    b0 = params.beta0 if beta0 is None else float(beta0)
+    load = f"F = {params.F:g}" if params.loading == "dead" else f"Delta = {params.Delta:g}"
+    print(
+        f"{len(found)} equilibria at X = {args.X:g} ({params.constraint}, {params.loading} "
+        f"loading, {load}, beta0 = {b0:.6g}), every hinge turned by less than half a turn:"
+    )
+    for k, e in enumerate(found, 1):
+        state = {True: "stable", False: "unstable", None: "stability undefined (a_X = 0)"}
+        growth = (
+            "" if e.eigenvalues is None else f", max Re(lambda) = {e.eigenvalues.real.max():.4g}"
+        )
+        theta = ", ".join(f"{v:.6f}" for v in e.theta)
+        print(f"  #{k}: theta = [{theta}], reaction p = {e.p:.6g}: {state[e.stable]}{growth}")
+    return 0
+
+
+def animate_command(args, params) -> int:
+    from .evolution import animate
+
+    print(animate(params, args.out, duration=args.duration, frame_step=args.step, fps=args.fps))
+    return 0

@@ -63,3 +63,44 @@ def test_statespace_without_equilibrium_is_a_one_line_error(tmp_path):
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and "fold of the equilibria" in lines[0]
+
+
+FIG7_LOWER = ["--bars", "7", "--set", "k[1]=1", "--set", "loading=spring", "--set", "Delta=0.015"]
+
+
+def test_equilibria_json_of_fig7_with_beta0_half_pi():
+    out = run("equilibria", "--json", *FIG7_LOWER, "--set", "beta0=pi/2", "--X", "0")
+    assert out.returncode == 0, out.stderr
+    found = json.loads(out.stdout)
+    assert len(found) == 16 and all(set(e) == {"theta", "X", "reaction", "stable"} for e in found)
+    assert found[0]["reaction"] == pytest.approx(2.8744, abs=1e-4) and found[0]["X"] == 0.0
+    assert found[0]["theta"][0] == pytest.approx(-found[1]["theta"][0])  # a mirror pair
+    assert all(e["stable"] is False for e in found)
+
+
+@pytest.mark.parametrize(
+    "command, name",
+    [
+        (["analyze", "--set", "beta0=pi/2"], "beta0"),  # the dynamics keep the open interval
+        (["equilibria", "--set", "constraint=violin", "--set", "beta0=pi/2"], "beta0"),
+        (["equilibria", "--set", "beta0=1.6"], "beta0"),
+        (["figures", "--only", "99"], "--only"),
+        (["figures", "--scheduler", "localhost"], "--scheduler"),
+        (["animate", "--duration", "-1"], "duration"),
+    ],
+)
+def test_paper_commands_refuse_bad_input_in_one_line(command, name):
+    out = run(*command)
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and name in lines[0]
+
+
+def test_animate_writes_a_gif(tmp_path):
+    from PIL import Image
+
+    gif = tmp_path / "motion.gif"
+    out = run("animate", "--duration", "4", "--step", "0.5", "--out", str(gif))
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == str(gif)
+    assert Image.open(gif).n_frames == 9

@@ -24,6 +24,7 @@ ALLOWED = {
     "linear": {"errors", "physics", "analysis", "linear"},
     "fmu": {"errors", "physics", "analysis", "linear", "fmu"},
     "scenarios": {"errors", "physics", "analysis", "linear", "fmu", "scenarios"},
+    "figures": {"errors", "physics", "analysis", "linear", "fmu", "scenarios", "figures"},
 }
 #: the modules an FMU carries and runs (nhfmu.fmu.build.RUNTIME_PARTS): physics and each other only
 FMU_RUNTIME = {"variables", "stepper", "codegen", "slave", "driven_stepper"}
@@ -65,7 +66,8 @@ def _runtime_module(module: str) -> bool:
 
 def test_layers_import_in_one_direction():
     """physics <- analysis <- linear; physics <- fmu (its runtime part imports nothing else);
-    fmpy and pythonfmu only in nhfmu.fmu and nhfmu.scenarios."""
+    the figures on top of everything; fmpy and pythonfmu only in nhfmu.fmu and
+    nhfmu.scenarios."""
     problems = []
     for path in sorted(PACKAGE.rglob("*.py")):
         rel = path.relative_to(PACKAGE)

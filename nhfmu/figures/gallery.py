@@ -118,7 +118,7 @@ def write_gallery(path: Path, rendered: Sequence[Rendered], quick: bool, seconds
         "",
         f"Made by `nhfmu figures{' --quick' if quick else ''}` ({kind}, {seconds:.0f} s). "
         "Each figure: its picture, its caption, its numbers beside the paper's (where the paper "
-        "prints them) and the CSV of its data.",
+        "prints them) and the CSV files of its data.",
         "",
         "## The paper's numbers",
         "",
@@ -128,6 +128,9 @@ def write_gallery(path: Path, rendered: Sequence[Rendered], quick: bool, seconds
         parts += ["", f"## Fig. {figure.number} — {figure.title}", ""]
         parts += [f"![Fig. {figure.number}]({png.name})" for png in figure.pngs]
         parts += ["", f"*{figure.caption}*", "", numbers_markdown(figure), ""]
-        parts.append("Data: " + ", ".join(f"[{c.name}]({c.name})" for c in figure.csvs))
+        parts.append(
+            "Data (written next to this page by the run): "
+            + ", ".join(f"`{c.name}`" for c in figure.csvs)
+        )
     path.write_text("\n".join(parts) + "\n")
     return path

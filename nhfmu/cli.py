@@ -72,6 +72,7 @@ def _cmd_demo(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``nhfmu`` command and its subcommands."""
     parser = argparse.ArgumentParser(prog="nhfmu", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     analyze = sub.add_parser("analyze", help="stability summary of a case")
@@ -95,6 +96,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    """Run the ``nhfmu`` command with ``argv`` (default: sys.argv); returns the exit status, 2 with
+    one line on stderr for a refusal (any NhfmuError) or a file error."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
@@ -102,6 +105,9 @@ def main(argv=None) -> int:
     except (NhfmuError, OSError) as exc:
         print(f"nhfmu: error: {exc}", file=sys.stderr)
         return 2
+
+
+__all__ = ["build_parser", "main", "parameters_from_args"]
 
 
 if __name__ == "__main__":

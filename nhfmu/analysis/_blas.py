@@ -12,9 +12,14 @@ from threadpoolctl import threadpool_limits
 
 
 def single_blas_thread(func):
+    """Decorate ``func`` to run with one BLAS thread (threadpoolctl); returns the wrapper."""
+
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
         with threadpool_limits(limits=1, user_api="blas"):
             return func(*args, **kwargs)
 
     return wrapper
+
+
+__all__ = ["single_blas_thread"]

@@ -139,3 +139,13 @@ def divergence_load(xi, c) -> float:
             if np.any((np.abs(lam.imag) <= 1e-9 * np.abs(lam)) & (lam.real > 0)):
                 return float(p)
     return float("nan")
+
+
+__all__ = [
+    "rho_coefficients",
+    "undamped_loads",
+    "flutter_load",
+    "direction",
+    "ziegler_limit",
+    "divergence_load",
+]

@@ -41,6 +41,8 @@ class HopfPoint:
 
     @property
     def kind(self) -> str:
+        """'supercritical' (l1 < 0: a stable cycle is born), 'subcritical' (l1 > 0) or
+        'degenerate'."""
         if self.lyapunov < 0:
             return "supercritical"
         return "subcritical" if self.lyapunov > 0 else "degenerate"
@@ -53,6 +55,8 @@ class HopfPoint:
 
 
 def jacobian(column: Column, x0) -> np.ndarray:
+    """J = df/dx of ``column.reduced_field`` at x0 (length 2N), by the complex step (exact to
+    rounding); returns the 2N x 2N matrix."""
     n = len(x0)
     h = 1e-30
     J = np.empty((n, n))
@@ -147,3 +151,14 @@ def hopf_point(params: Parameters, F_cr: float | None = None) -> HopfPoint | Non
     crossing = (growth[1] - growth[0]) / (2 * dF)
     order = np.lexsort((-lam.imag, -lam.real))
     return HopfPoint(float(F_cr), x0, w0, lam[order], float(crossing), l1, q, p)
+
+
+__all__ = [
+    "HopfPoint",
+    "hopf_point",
+    "first_lyapunov",
+    "jacobian",
+    "directional_derivatives",
+    "bilinear",
+    "trilinear",
+]

@@ -124,3 +124,6 @@ def summary_text(result: dict[str, Any]) -> str:
             f"l1 = {hopf['lyapunov']:.6g} ({hopf['type']})"
         )
     return "\n".join(lines)
+
+
+__all__ = ["analyze", "summary_text"]

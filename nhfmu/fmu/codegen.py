@@ -89,6 +89,8 @@ def _coef(c: float, expr: str) -> str:
 
 
 def generate_core_source(fc: FastColumn) -> str:
+    """The Python source of ``core(z, Q, want_p)`` for the constants ``fc`` (see
+    ``compile_core``)."""
     N = fc.N
     r = range(N)
     L = []
@@ -265,6 +267,7 @@ def _singular(aX, thN):
 
 
 def overflow_error() -> NonFiniteStateError:
+    """The error the generated core raises for a non-finite (overflowed) state."""
     return NonFiniteStateError("non-finite state (overflow)")
 
 

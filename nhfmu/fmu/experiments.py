@@ -148,6 +148,7 @@ class LoopRun:
 
     @property
     def norm(self) -> np.ndarray:
+        """|x| at each communication point."""
         return np.linalg.norm(self.x, axis=1)
 
 

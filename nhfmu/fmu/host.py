@@ -168,6 +168,7 @@ class FmuInstance:
         return np.array(self._call("fmi2GetReal", lambda: self.fmu.getReal(vrs)), dtype=float)
 
     def get_integer(self, names: Iterable[str]) -> list[int]:
+        """The Integer variables ``names`` (a list)."""
         vrs = [self.vr[n] for n in names]
         return list(self._call("fmi2GetInteger", lambda: self.fmu.getInteger(vrs)))
 
@@ -195,6 +196,7 @@ class FmuInstance:
         return self
 
     def reset(self) -> None:
+        """fmi2Reset: back to the instantiated state, start values restored."""
         self._call("fmi2Reset", self.fmu.reset)
         self.initialized = False
         self.time = 0.0
@@ -214,10 +216,12 @@ class FmuInstance:
         return self._call("fmi2GetFMUstate", self.fmu.getFMUstate), self.time
 
     def set_state(self, snapshot) -> None:
+        """Restore a snapshot of ``get_state`` (the FMU's state and the time)."""
         self._call("fmi2SetFMUstate", lambda: self.fmu.setFMUstate(snapshot[0]))
         self.time = snapshot[1]
 
     def free_state(self, snapshot) -> None:
+        """Free the FMU state of a snapshot of ``get_state``."""
         self._call("fmi2FreeFMUstate", lambda: self.fmu.freeFMUstate(snapshot[0]))
 
     def close(self) -> None:
@@ -277,6 +281,7 @@ class ColumnInstance(FmuInstance):
         return self.initialize(values)
 
     def set_inputs(self, u) -> None:
+        """Set u = [torque[1..N], F_in] for the next step."""
         self.set(dict(zip(self.input_names, (float(v) for v in u), strict=False)))
 
     def state(self) -> np.ndarray:

@@ -116,6 +116,8 @@ def load_crossings(
 
 @dataclass(frozen=True)
 class Mode:
+    """One pole of a state space with its natural frequency |lambda| and damping ratio."""
+
     pole: complex
     natural_frequency: float  # |lambda|
     damping_ratio: float  # -Re(lambda) / |lambda|
@@ -145,10 +147,12 @@ class PairTest:
 
     @property
     def controllable(self) -> bool:
+        """Whether the input reaches every non-trivial mode."""
         return self.ctrb_rank >= self.n and not self.uncontrollable_poles
 
     @property
     def observable(self) -> bool:
+        """Whether the output sees every non-trivial mode."""
         return self.obsv_rank >= self.n and not self.unobservable_poles
 
 
@@ -230,6 +234,7 @@ class LQRDesign:
 
     @property
     def gains(self) -> dict[str, float]:
+        """The gain on each state, {state name: K entry}."""
         return dict(zip(self.states, self.K.ravel().tolist(), strict=False))
 
     def closed_loop(self):

@@ -59,6 +59,7 @@ def signal_names(N: int, keep_X: bool) -> tuple[list[str], list[str], list[str]]
 
 
 def default_name(params: Parameters) -> str:
+    """The StateSpace's name for ``params``: NonholonomicColumn_N{N}_linear."""
     return f"NonholonomicColumn_N{params.N}_linear"
 
 
@@ -87,11 +88,13 @@ class Linearization:
 
     @property
     def state_offsets(self) -> np.ndarray:
+        """The states' values at the equilibrium (theta0, X0 where X is a state, omega = 0)."""
         N = self.params.N
         q = self.equilibrium.q
         return np.concatenate([q[:N], q[N:] if self.keep_X else [], np.zeros(N)])
 
     def statespace(self, name: str | None = None):
+        """The matrices as a named ``control.StateSpace`` (``name``: default ``default_name``)."""
         import control
 
         return control.ss(

@@ -56,9 +56,13 @@ class DrivenColumn:
         self.N = params.N
 
     def block_velocity(self, theta, X, omega) -> float:
+        """Xdot from the constraint at rotations ``theta``, block position X, rates ``omega``."""
         return float(self.column.block_velocity(np.append(theta, X), np.asarray(omega, float)))
 
     def evaluate(self, theta, X, omega, alpha, F_in: float = 0.0) -> DrivenState:
+        """Everything at one instant of the prescribed motion (``theta``, ``omega``, accelerations
+        ``alpha``, each of length N) with the block at X and the force ``F_in`` on it: a
+        DrivenState."""
         col, N = self.column, self.N
         q = np.empty(N + 1)
         q[:N], q[N] = theta, X
@@ -96,6 +100,7 @@ class DrivenColumn:
         )
 
     def tip(self, theta, X):
+        """(x_L, y_L) at the rotations ``theta`` and block position X."""
         return self.column.tip(np.append(np.asarray(theta, float), float(X)))
 
 

@@ -43,14 +43,17 @@ class Trajectory:
 
     @property
     def theta(self):
+        """Bar rotations, one row per sample (len(t) x N)."""
         return self.y[:, : self.params.N]
 
     @property
     def X(self):
+        """Block position at each sample."""
         return self.y[:, self.params.N]
 
     @property
     def omega(self):
+        """Bar rotation rates, one row per sample (len(t) x N)."""
         return self.y[:, self.params.N + 1 :]
 
 
@@ -93,3 +96,6 @@ def integrate(
         raise RuntimeError(f"integration failed at t = {sol.t[-1]:.6g}: {sol.message}")
     z = sol.y.T
     return Trajectory(params, sol.t, z[:, : 2 * N + 1], z[:, 2 * N + 1], z[:, 2 * N + 2])
+
+
+__all__ = ["DEFAULT_OMEGA0", "Trajectory", "initial_state", "integrate"]

@@ -96,6 +96,8 @@ class ChainQuadratic:
     rotational: np.ndarray  # N x N constant addition to the theta-theta block
 
     def matrix(self, theta) -> np.ndarray:
+        """The (N+1) x (N+1) matrix Q(theta) of the form at the bar angles ``theta`` (length N;
+        real or complex)."""
         N = len(theta)
         diff = theta[:, None] - theta[None, :]
         Q = np.empty((N + 1, N + 1), dtype=np.result_type(theta, float))
@@ -161,12 +163,14 @@ class Column:
 
     # --- energies ------------------------------------------------------------------------
     def potential_energy(self, q):
+        """V(q) at q = [theta, X]: the hinge springs plus the load's Xi(X)."""
         theta, X = q[: self.N], q[self.N]
         elastic = 0.5 * theta @ self.hinge_stiffness @ theta
         p = self.params
         return elastic + (0.5 * p.K * (X - p.Delta) ** 2 if self.spring else -p.F * X)
 
     def potential_gradient(self, q):
+        """dV/dq at q = [theta, X] (length N + 1)."""
         theta, X = q[: self.N], q[self.N]
         p = self.params
         load = p.K * (X - p.Delta) if self.spring else -p.F + 0.0 * X  # 0 X keeps a complex dtype
@@ -181,6 +185,7 @@ class Column:
         return K
 
     def kinetic_energy(self, q, qdot):
+        """T = 1/2 qdot^T M(q) qdot at q = [theta, X], qdot = [omega, Xdot]."""
         return 0.5 * qdot @ self.inertia.matrix(q[: self.N]) @ qdot
 
     def dissipation_power(self, q, qdot):
@@ -189,6 +194,7 @@ class Column:
 
     # --- kinematics ----------------------------------------------------------------------
     def tip(self, q):
+        """(x_L, y_L), the position of the constrained end at q = [theta, X]."""
         theta = q[: self.N]
         return q[self.N] + self.l @ np.cos(theta), self.l @ np.sin(theta)
 
@@ -303,3 +309,15 @@ class Column:
             "dissipation": self.dissipation_power(q, qdot),
             "constraint_residual": abs(self.constraint_vector(q) @ qdot),
         }
+
+
+__all__ = [
+    "SINGULAR_CONSTRAINT_RTOL",
+    "ChainQuadratic",
+    "Column",
+    "chain_form",
+    "check_constraint",
+    "constraint_is_singular",
+    "hinge_matrix",
+    "x_is_cyclic",
+]

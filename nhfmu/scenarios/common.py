@@ -230,6 +230,7 @@ def ledger(res: dict, extra_work=None) -> dict:
 
 # --- files ---------------------------------------------------------------------------------------
 def out_dir(out) -> Path:
+    """The output folder ``out`` (default DEFAULT_OUT), created if needed."""
     path = Path(out) if out is not None else DEFAULT_OUT
     path.mkdir(parents=True, exist_ok=True)
     return path
@@ -252,6 +253,7 @@ def write_outputs(path: Path, res: dict, outputs, lead=("time",), every: int = 1
 
 
 def figure(nrows=1, ncols=1, **kw):
+    """A matplotlib figure and axes (``plt.subplots``) on the non-interactive Agg backend."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -330,6 +332,7 @@ def ledger_figure(path: Path, panels, figsize, ncols: int | None = None) -> Path
 
 
 def report(title: str, items: dict) -> None:
+    """Print a titled block of ``items`` ({label: value}), floats to 6 significant digits."""
     print(f"\n== {title}")
     for key, value in items.items():
         if isinstance(value, float):
@@ -339,6 +342,7 @@ def report(title: str, items: dict) -> None:
 
 
 def report_figures(summary: dict) -> None:
+    """Print where a scenario's figures went (``summary['figures']``)."""
     for f in summary["figures"]:
         print(f"  figure: {f}")
 
@@ -367,3 +371,37 @@ def script(
         print_summary(run(args.out, args.short, **extra))
 
     return main
+
+
+__all__ = [
+    "COLORS",
+    "DEFAULT_OUT",
+    "FMU_DIR",
+    "KICK",
+    "headline_params",
+    "flutter_control",
+    "ensure_fmu",
+    "fmu_start_values",
+    "instance",
+    "progress_bar",
+    "simulate",
+    "upward_crossings",
+    "section_points",
+    "return_map",
+    "mean_velocities",
+    "velocity_figures",
+    "cycle_amplitudes",
+    "ledger",
+    "out_dir",
+    "write_csv",
+    "write_outputs",
+    "figure",
+    "decorate",
+    "twin_legend",
+    "save",
+    "plot_ledger",
+    "ledger_figure",
+    "report",
+    "report_figures",
+    "script",
+]

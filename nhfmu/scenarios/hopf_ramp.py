@@ -57,6 +57,9 @@ def ramp_run(fmu, params, F_cr, rate, F_start, F_end, step=0.02, tread=0.5, prog
 def run(
     out=None, short: bool = False, fmu_dir=None, progress: bool = True, plots: bool = True
 ) -> dict:
+    """Run the scenario through its FMU(s) (built into ``fmu_dir``, default fmus/, when missing or
+    stale); write CSV (and with ``plots`` PNG) files to ``out`` (default cosim/output);
+    ``short``: the tests' shorter run. Returns the figures of merit (see print_summary)."""
     from ..analysis.hopf import hopf_point
 
     out = common.out_dir(out)
@@ -152,6 +155,7 @@ def run(
 
 
 def print_summary(s: dict) -> None:
+    """Print the figures of merit of ``run``'s result."""
     common.report(
         "Hopf onset by a slow ramp of F",
         {
@@ -171,3 +175,6 @@ def print_summary(s: dict) -> None:
 
 
 main = common.script(run, print_summary, __doc__, short_help="faster ramp (as the tests)")
+
+
+__all__ = ["main", "print_summary", "ramp_run", "run"]

@@ -36,6 +36,7 @@ LABEL = {"skate": "'skate'", "violin": "'violin bow'"}
 
 
 def headline(constraint: str):
+    """(parameters at F = 1.1 F_cr, F_cr) of the headline case with the ``constraint``."""
     base = common.headline_params(constraint=constraint)
     F_cr = common.flutter_control(base)
     return base.replace(F=1.1 * F_cr), F_cr
@@ -81,6 +82,7 @@ def run_case(constraint: str, stop_time: float, fmu_dir=None, progress: bool = T
 
 
 def plot(cases: dict, out) -> list:
+    """The figures of ``cases`` ({constraint: run_case result}) in ``out``; returns their paths."""
     fig, axes = common.figure(len(cases), 4, figsize=(17, 3.75 * len(cases)), squeeze=False)
     for row, (constraint, c) in enumerate(cases.items()):
         res, t, rm = c["res"], c["res"]["time"], c["return_map"]
@@ -161,6 +163,10 @@ def run(
     constraints=CONSTRAINTS,
     plots: bool = True,
 ) -> dict:
+    """Run the scenario through its FMU(s) (built into ``fmu_dir``, default fmus/, when missing or
+    stale); write CSV (and with ``plots`` PNG) files to ``out`` (default cosim/output);
+    ``short``: the tests' shorter run. Returns the figures of merit (see print_summary).
+    ``constraints``: which of 'skate', 'violin' to run."""
     out = common.out_dir(out)
     stop = 200.0 if short else 300.0
     cases = {c: run_case(c, stop, fmu_dir, progress) for c in constraints}
@@ -192,6 +198,7 @@ def run(
 
 
 def print_summary(summary: dict) -> None:
+    """Print the figures of merit of ``run``'s result."""
     for constraint in CONSTRAINTS:
         if constraint not in summary:
             continue
@@ -222,3 +229,6 @@ def print_summary(summary: dict) -> None:
 
 
 main = common.script(run, print_summary, __doc__)
+
+
+__all__ = ["headline", "main", "plot", "print_summary", "run", "run_case", "tip_speed_ratio"]

@@ -54,12 +54,14 @@ OTHER = {
 
 
 def cases():
+    """(the free column, {name: driven column parameters}) of the scenario."""
     base = common.headline_params()
     free = base.replace(F=1.1 * common.flutter_control(base))
     return free, {"A (same column)": free, "B (other column)": free.replace(OTHER)}
 
 
 def couple(stop: float, step: float, fmu_dir=None, progress: bool = True) -> dict:
+    """The master loop over ``stop`` seconds at communication step ``step``: {column: outputs}."""
     free_params, driven_params = cases()
     free_fmu = common.ensure_fmu("column", 2, fmu_dir)
     driven_fmu = common.ensure_fmu("driven", 2, fmu_dir)
@@ -106,6 +108,9 @@ def couple(stop: float, step: float, fmu_dir=None, progress: bool = True) -> dic
 def run(
     out=None, short: bool = False, fmu_dir=None, progress: bool = True, plots: bool = True
 ) -> dict:
+    """Run the scenario through its FMU(s) (built into ``fmu_dir``, default fmus/, when missing or
+    stale); write CSV (and with ``plots`` PNG) files to ``out`` (default cosim/output);
+    ``short``: the tests' shorter run. Returns the figures of merit (see print_summary)."""
     out = common.out_dir(out)
     stop = 100.0 if short else 300.0
     step = 0.02
@@ -240,6 +245,7 @@ def run(
 
 
 def print_summary(s: dict) -> None:
+    """Print the figures of merit of ``run``'s result."""
     common.report(
         f"locomotion: free column -> 2 driven FMUs ({s['stop']:g} s, step {s['step']} s)",
         {
@@ -271,3 +277,6 @@ def print_summary(s: dict) -> None:
 
 
 main = common.script(run, print_summary, __doc__)
+
+
+__all__ = ["cases", "couple", "main", "print_summary", "run"]

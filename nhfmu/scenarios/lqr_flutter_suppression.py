@@ -123,6 +123,8 @@ def plot_pole_paths(paths: dict, path, critical: dict | None = None):
 
 
 def pole_path_figure(out: Path, load_max: float = 130.0, n: int = 261):
+    """Draw the pole paths (undamped and c_i = 1.5) into ``out``; returns (path, the crossings
+    against the library's critical loads)."""
     paths, critical, numbers = {}, {}, {}
     for label, ci in (("undamped ($c_i$ = 0)", 0.0), ("$c_i$ = 1.5", 1.5)):
         params = from_dimensionless(XI_HAT, (0.0, 0.0, ci, 0.0), N=2)
@@ -142,6 +144,8 @@ def pole_path_figure(out: Path, load_max: float = 130.0, n: int = 261):
 
 
 def time_history_figure(out: Path, closed, opened, design, h):
+    """Draw the closed- and open-loop runs (time histories, phase portraits, the decay) into
+    ``out``."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -189,6 +193,7 @@ def time_history_figure(out: Path, closed, opened, design, h):
 
 
 def main(argv=None) -> int:
+    """The script: design, co-simulate, report, draw (``argv``: the command line); returns 0."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default="cosim/output")
     ap.add_argument(
@@ -331,3 +336,13 @@ def main(argv=None) -> int:
         f"(lqr_summary.json{'' if args.no_figures else ', pole_paths.png, lqr_*.png'})"
     )
     return 0
+
+
+__all__ = [
+    "limit_cycle",
+    "main",
+    "plot_pole_paths",
+    "poincare",
+    "pole_path_figure",
+    "time_history_figure",
+]

@@ -46,6 +46,7 @@ F = 80.0
 
 
 def cases():
+    """(the misaligned case beta0 = pi/100, the perfect one), violin bow at F = 80 N."""
     base = common.headline_params(constraint="violin", F=F)
     return base.replace(beta0=BETA0), base
 
@@ -73,6 +74,7 @@ def reflection_distance(cycle: np.ndarray, centre: np.ndarray) -> float:
 
 
 def measure(res, t_settle: float) -> dict:
+    """The cycle's figures (return map, centre, amplitudes) of a run ``res`` after ``t_settle``."""
     t = res["time"]
     states = np.column_stack([res[n] for n in OUTPUTS[:4]])
     times, pts = common.section_points(t, states, res["omega[1]"])
@@ -105,6 +107,10 @@ def run(
     progress: bool = True,
     plots: bool = True,
 ) -> dict:
+    """Run the scenario through its FMU(s) (built into ``fmu_dir``, default fmus/, when missing or
+    stale); write CSV (and with ``plots`` PNG) files to ``out`` (default cosim/output);
+    ``short``: the tests' shorter run. Returns the figures of merit (see print_summary).
+    ``long``: 1500 s, until the cycle dies."""
     from ..analysis.equilibria import equilibrium
 
     out = common.out_dir(out)
@@ -249,6 +255,7 @@ def run(
 
 
 def print_summary(s: dict) -> None:
+    """Print the figures of merit of ``run``'s result."""
     common.report(
         f"misaligned violin bow, beta0 = pi/100, F = {F:g} N (Fig. 14)",
         {
@@ -290,3 +297,14 @@ def print_summary(s: dict) -> None:
 main = common.script(
     run, print_summary, __doc__, long_help="1500 s: the cycle dies as X approaches X*"
 )
+
+
+__all__ = [
+    "cases",
+    "frozen_growth",
+    "main",
+    "measure",
+    "print_summary",
+    "reflection_distance",
+    "run",
+]

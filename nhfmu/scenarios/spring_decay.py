@@ -27,6 +27,7 @@ OUTPUTS = (
 
 
 def case():
+    """The parameters of the scenario (N = 3, spring loading, the paper's Fig. 11 case)."""
     from ..physics.parameters import from_dimensionless
 
     return from_dimensionless(
@@ -37,6 +38,9 @@ def case():
 def run(
     out=None, short: bool = False, fmu_dir=None, progress: bool = True, plots: bool = True
 ) -> dict:
+    """Run the scenario through its FMU(s) (built into ``fmu_dir``, default fmus/, when missing or
+    stale); write CSV (and with ``plots`` PNG) files to ``out`` (default cosim/output);
+    ``short``: the tests' shorter run. Returns the figures of merit (see print_summary)."""
     from ..analysis.stability import critical_loads
 
     out = common.out_dir(out)
@@ -116,6 +120,7 @@ def run(
 
 
 def print_summary(s: dict) -> None:
+    """Print the figures of merit of ``run``'s result."""
     common.report(
         "spring loading, N = 3 (Fig. 11)",
         {
@@ -133,3 +138,6 @@ def print_summary(s: dict) -> None:
 
 
 main = common.script(run, print_summary, __doc__)
+
+
+__all__ = ["case", "main", "print_summary", "run"]

@@ -177,7 +177,7 @@ def main(argv=None) -> int:
         return 2
 
 
-__all__ = ["build_parser", "main", "parameters_from_args"]
+__all__ = ["build_parser", "main", "parameters_from_args", "parse_settings"]
 
 
 if __name__ == "__main__":

@@ -89,10 +89,11 @@ def test_equilibria_json_of_fig7_with_beta0_half_pi():
         (["animate", "--duration", "-1"], "duration"),
     ],
 )
-def test_paper_commands_refuse_bad_input_in_one_line(command, name):
-    out = run(*command)
-    assert out.returncode == 2
-    lines = out.stderr.strip().splitlines()
+def test_paper_commands_refuse_bad_input_in_one_line(command, name, capsys):
+    from nhfmu.cli import main
+
+    assert main(command) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and name in lines[0]
 
 

@@ -126,10 +126,12 @@ class StaticEquilibrium(Equilibrium):
 
     @property
     def theta(self) -> np.ndarray:
+        """The bar rotations."""
         return self.q[:-1]
 
     @property
     def X(self) -> float:
+        """The block position."""
         return float(self.q[-1])
 
     def as_dict(self) -> dict:

@@ -43,6 +43,7 @@ def single_damping(source: str, value: float) -> list[float]:
 
 
 def single_damping_case(xi, constraint: str, source: str, value: float) -> Parameters:
+    """The double pendulum with the groups xi and ``source`` = ``value`` alone."""
     return from_dimensionless(xi, single_damping(source, value), N=2, constraint=constraint)
 
 

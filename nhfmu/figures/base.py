@@ -32,6 +32,7 @@ class Task:
     cost: float = 1.0
 
     def run(self):
+        """The computation, here."""
         return self.function(*self.args, **self.kwargs)
 
 
@@ -56,6 +57,7 @@ class Number:
 
     @property
     def shown(self) -> str:
+        """Ours as the tables print it."""
         if isinstance(self.value, str):
             return self.value
         if isinstance(self.value, int):
@@ -160,10 +162,27 @@ def blank(**kw):
 
 
 def close(fig) -> None:
+    """Release a figure without writing it."""
     _pyplot().close(fig)
 
 
 def save(fig, path: Path, dpi: int = 100) -> Path:
+    """Write a figure (tight bounding box) and release it."""
     fig.savefig(path, dpi=dpi, bbox_inches="tight")
     close(fig)
     return path
+
+
+__all__ = [
+    "Figure",
+    "Number",
+    "Rendered",
+    "Settings",
+    "Task",
+    "blank",
+    "close",
+    "decimals_of",
+    "figure",
+    "save",
+    "write_table",
+]

@@ -11,6 +11,7 @@ from ..errors import ParameterError
 
 
 def figures_command(args) -> int:
+    """``nhfmu figures``: make them, print their numbers."""
     from .gallery import numbers_text, run_figures
 
     scheduler = args.scheduler
@@ -55,7 +56,11 @@ def equilibria_command(args, overrides: dict) -> int:
 
 
 def animate_command(args, params) -> int:
+    """``nhfmu animate``: write the GIF, print its path."""
     from .evolution import animate
 
     print(animate(params, args.out, duration=args.duration, frame_step=args.step, fps=args.fps))
     return 0
+
+
+__all__ = ["animate_command", "equilibria_command", "figures_command"]

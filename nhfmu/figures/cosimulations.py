@@ -41,10 +41,12 @@ def spring_loading(short: bool, fmu_dir: str) -> dict:
 
 
 def tasks_11(settings: base.Settings) -> list[base.Task]:
+    """Fig. 11: the scenario's run (short when quick)."""
     return [base.Task("fig11:run", spring_loading, (settings.quick, settings.fmu_dir), cost=3)]
 
 
 def render_11(results: dict, settings: base.Settings, out: Path) -> base.Rendered:
+    """Fig. 11: rotations, block and spring force, the tip's path."""
     s = results["fig11:run"]
     res, params = s["res"], s["params"]
     t, N = res["time"], params.N
@@ -127,10 +129,12 @@ def render_11(results: dict, settings: base.Settings, out: Path) -> base.Rendere
 
 # --- Fig. 12 ------------------------------------------------------------------------------------
 def limit_cycle(constraint: str, stop: float, fmu_dir: str) -> dict:
+    """The FMU run of the headline case under F = 1.1 F_cr and its cycle (``run_case``)."""
     return limit_cycles.run_case(constraint, stop, fmu_dir, progress=False)
 
 
 def hopf_numbers(constraint: str) -> dict:
+    """The Hopf point of the headline case: F_cr, omega_0, the eigenvalues, crossing speed, l1."""
     h = hopf_point(limit_cycles.headline(constraint)[0])
     return {
         "F": h.F,
@@ -142,6 +146,7 @@ def hopf_numbers(constraint: str) -> dict:
 
 
 def tasks_12(settings: base.Settings) -> list[base.Task]:
+    """Fig. 12: a run and the Hopf numbers per constraint."""
     stop = 200.0 if settings.quick else 300.0
     out = []
     for constraint in limit_cycles.CONSTRAINTS:
@@ -158,6 +163,7 @@ def tasks_12(settings: base.Settings) -> list[base.Task]:
 
 
 def render_12(results: dict, settings: base.Settings, out: Path) -> base.Rendered:
+    """Fig. 12: block position and phase portraits, skate above the violin bow."""
     fig, axes = base.figure(2, 3, figsize=(16, 7.6))
     rows, numbers = [], []
     for row, constraint in enumerate(limit_cycles.CONSTRAINTS):
@@ -262,6 +268,7 @@ def render_12(results: dict, settings: base.Settings, out: Path) -> base.Rendere
 
 # --- Fig. 14 ------------------------------------------------------------------------------------
 def misaligned(short: bool, fmu_dir: str) -> dict:
+    """The scenario's runs of the imperfect and the perfect violin bow, and its numbers."""
     with tempfile.TemporaryDirectory() as scratch:
         summary = misaligned_violin.run(
             scratch, short=short, fmu_dir=fmu_dir, progress=False, plots=False
@@ -270,10 +277,12 @@ def misaligned(short: bool, fmu_dir: str) -> dict:
 
 
 def tasks_14(settings: base.Settings) -> list[base.Task]:
+    """Fig. 14: the scenario's runs (short when quick)."""
     return [base.Task("fig14:run", misaligned, (settings.quick, settings.fmu_dir), cost=4)]
 
 
 def render_14(results: dict, settings: base.Settings, out: Path) -> base.Rendered:
+    """Fig. 14: the equilibrium drawn, the phase portraits of both systems."""
     s = results["fig14:run"]
     params, runs = s["params"], s["runs"]
     fig, axes = base.figure(1, 3, figsize=(17, 4.8))
@@ -367,3 +376,14 @@ def render_14(results: dict, settings: base.Settings, out: Path) -> base.Rendere
 SPRING = base.Figure(11, "spring", "spring loading: decaying flutter", tasks_11, render_11, (3,))
 LIMIT_CYCLES = base.Figure(12, "limit-cycles", "limit cycles", tasks_12, render_12, (2,))
 MISALIGNED = base.Figure(14, "misaligned", "misaligned violin bow", tasks_14, render_14, (2,))
+
+
+__all__ = [
+    "LIMIT_CYCLES",
+    "MISALIGNED",
+    "SPRING",
+    "hopf_numbers",
+    "limit_cycle",
+    "misaligned",
+    "spring_loading",
+]

@@ -100,7 +100,4 @@ def draw_column(
     return pts
 
 
-def guide(ax, x0: float, x1: float):
-    """The block's guide, the x axis."""
-    ax.axhline(0.0, color="0.6", lw=0.6, zorder=1)
-    ax.set_xlim(x0, x1)
+__all__ = ["draw_column", "hinge_points", "skate_blade", "violin_contact"]

@@ -51,6 +51,7 @@ def loci(c, points: int) -> dict:
 
 def _tasks(number: int, c):
     def tasks(settings: base.Settings) -> list[base.Task]:
+        """One task: the paths and the critical loads."""
         points = 131 if settings.quick else 521
         return [base.Task(f"fig{number}:loci", loci, (c, points), cost=0.5)]
 
@@ -59,6 +60,7 @@ def _tasks(number: int, c):
 
 def _render(number: int, damped: bool):
     def render(results: dict, settings: base.Settings, out: Path) -> base.Rendered:
+        """Real and imaginary parts against the load, the critical loads marked."""
         r = results[f"fig{number}:loci"]
         p, lam = r["p"], r["eigenvalues"]
         flutter, divergence = r["closed_form"]
@@ -134,3 +136,6 @@ DAMPED = base.Figure(
     _tasks(9, [0.0, 0.0, 1.5, 0.0]),
     _render(9, True),
 )
+
+
+__all__ = ["DAMPED", "UNDAMPED", "loci"]

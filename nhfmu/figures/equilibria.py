@@ -34,18 +34,21 @@ def case(load: float) -> Parameters:
 
 
 def solve(load: float, beta0: float) -> dict:
+    """Every equilibrium of one case."""
     params = case(load)
     found = equilibria(params, 0.0, beta0)
     return {"params": params, "beta0": beta0, "equilibria": found}
 
 
 def tasks(settings: base.Settings) -> list[base.Task]:
+    """One task per case."""
     return [
         base.Task(f"fig7:{name}", solve, (load, beta0), cost=0.3) for name, load, beta0, _ in CASES
     ]
 
 
 def render(results: dict, settings: base.Settings, out: Path) -> base.Rendered:
+    """Every equilibrium drawn, case by case, sorted by elastic energy."""
     columns = 6
     solved = [(results[f"fig7:{name}"], label) for name, _, _, label in CASES]
     heights = [math.ceil(len(r["equilibria"]) / columns) for r, _ in solved]
@@ -122,3 +125,6 @@ def render(results: dict, settings: base.Settings, out: Path) -> base.Rendered:
 
 
 FIGURE = base.Figure(7, "equilibria", "non-unique equilibria of a 7-bar column", tasks, render)
+
+
+__all__ = ["CASES", "FIGURE", "case", "solve"]

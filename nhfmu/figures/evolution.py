@@ -59,12 +59,14 @@ def motion(params: Parameters, t_end: float, dt: float = 0.02) -> dict:
 
 
 def tasks(settings: base.Settings) -> list[base.Task]:
+    """One run of the case of Fig. 12 (150 s when quick, else 300 s)."""
     t_end = 150.0 if settings.quick else 300.0
     case = limit_cycles.headline("skate")[0]  # the case of Fig. 12: F = 1.1 F_cr
     return [base.Task("fig3:motion", motion, (case, t_end), cost=t_end / 100)]
 
 
 def render(results: dict, settings: base.Settings, out: Path) -> base.Rendered:
+    """Six snapshots along the last period, the tip's path over the run."""
     m = results["fig3:motion"]
     params, t = m["params"], m["t"]
     T, t_end = m["period"], m["section_times"][-1]
@@ -192,3 +194,6 @@ def animate(
     FuncAnimation(fig, frame, frames=frames, blit=False).save(path, writer=PillowWriter(fps=fps))
     base.close(fig)
     return path
+
+
+__all__ = ["FIGURE", "animate", "motion"]

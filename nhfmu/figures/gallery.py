@@ -78,6 +78,7 @@ def _cell(text) -> str:
 
 
 def numbers_markdown(figure: Rendered) -> str:
+    """The numbers of one figure as a markdown table."""
     rows = ["| quantity | paper | nhfmu | agreement |", "|---|---|---|---|"]
     for n in figure.numbers:
         rows.append(
@@ -112,6 +113,7 @@ def numbers_text(figure: Rendered) -> str:
 
 
 def write_gallery(path: Path, rendered: Sequence[Rendered], quick: bool, seconds: float) -> Path:
+    """The gallery page: the paper's numbers, then each figure with its caption and numbers."""
     kind = "quick run (coarser grids, shorter runs)" if quick else "full run"
     parts = [
         "# The paper's figures, reproduced by nhfmu",
@@ -134,3 +136,13 @@ def write_gallery(path: Path, rendered: Sequence[Rendered], quick: bool, seconds
         )
     path.write_text("\n".join(parts) + "\n")
     return path
+
+
+__all__ = [
+    "execute",
+    "numbers_markdown",
+    "numbers_text",
+    "paper_table_markdown",
+    "run_figures",
+    "write_gallery",
+]

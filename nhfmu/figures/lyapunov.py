@@ -35,10 +35,12 @@ RUNS = ((15.0, 0.05), (15.0, 0.5), (30.0, 0.05), (30.0, 0.45), (30.0, 0.5))
 
 
 def grid(quick: bool) -> np.ndarray:
-    return np.logspace(-2, 3, 16 if quick else 41)
+    """The damping magnitudes of every scan (8 per decade, about 2 when quick)."""
+    return np.logspace(-2, 3, 10 if quick else 41)
 
 
 def tasks(settings: base.Settings) -> list[base.Task]:
+    """One scan per xi, constraint and source, and the five runs."""
     values = grid(settings.quick)
     out = [
         base.Task(
@@ -51,7 +53,7 @@ def tasks(settings: base.Settings) -> list[base.Task]:
         for constraint, _ in CONSTRAINTS
         for source in SOURCES
     ]
-    t_end = 60.0 if settings.quick else 120.0
+    t_end = 40.0 if settings.quick else 120.0
     out += [
         base.Task(
             f"fig13:run:{ci:g}:{amplitude:g}",
@@ -73,6 +75,7 @@ def _symlog(ax):
 
 
 def render(results: dict, settings: base.Settings, out: Path) -> base.Rendered:
+    """The four panels of l1, then the runs' picture."""
     fig, axes = base.figure(2, 2, figsize=(14, 8.5))
     rows, numbers = [], []
     for col, (name, _, label) in enumerate(SETS):
@@ -241,3 +244,6 @@ def _render_runs(runs, out: Path):
 
 
 FIGURE = base.Figure(13, "lyapunov", "first Lyapunov coefficient", tasks, render)
+
+
+__all__ = ["FIGURE", "RUNS", "grid"]

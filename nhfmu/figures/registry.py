@@ -39,3 +39,6 @@ def select(names: Iterable[str] | None = None) -> list[Figure]:
             raise ParameterError("--only", name, f"a figure number or name: {allowed}")
         chosen.add(fig.number)
     return [fig for fig in FIGURES if fig.number in chosen]
+
+
+__all__ = ["FIGURES", "select"]

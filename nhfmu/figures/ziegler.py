@@ -47,14 +47,17 @@ def phi_bar_supplementary() -> tuple[float, float]:
 
 
 def limit_ci_ce(phi3):
+    """P_d*(pi/2, pi/2, phi_3): c_i = cos phi_3, c_e = sin phi_3, vanishing."""
     return closed_forms.ziegler_limit(HALF_PI, HALF_PI, phi3, XI_HAT)
 
 
 def limit_ct_cr(phi1):
+    """P_d*(phi_1, 0, 0): c_tL = cos phi_1, c_rL = sin phi_1, vanishing."""
     return closed_forms.ziegler_limit(phi1, 0.0, 0.0, XI_HAT)
 
 
 def maps(r_points: int, phi_points: int) -> dict:
+    """The two maps of P_d, the limits P_d*(phi), phi-bar both ways, the single-source limits."""
     r = np.linspace(1e-3, R_MAX, r_points)
     phi = np.linspace(0.0, HALF_PI, phi_points)
     R, PHI = np.meshgrid(r, phi, indexing="ij")
@@ -100,11 +103,13 @@ def maps(r_points: int, phi_points: int) -> dict:
 
 
 def tasks(settings: base.Settings) -> list[base.Task]:
+    """One task: the closed forms on the grids."""
     shape = (61, 46) if settings.quick else (201, 181)
     return [base.Task("fig10:maps", maps, shape, cost=0.3)]
 
 
 def render(results: dict, settings: base.Settings, out: Path) -> base.Rendered:
+    """The two maps and the limits against phi."""
     m = results["fig10:maps"]
     r, phi, P0 = m["r"], m["phi"], m["P0"]
     (bar3, top3), (bar1, top1) = m["phi_bar"]
@@ -211,3 +216,6 @@ def render(results: dict, settings: base.Settings, out: Path) -> base.Rendered:
 
 
 FIGURE = base.Figure(10, "ziegler", "Ziegler paradox maps", tasks, render)
+
+
+__all__ = ["FIGURE", "maps", "phi_bar_supplementary"]

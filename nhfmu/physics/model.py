@@ -323,6 +323,7 @@ class Column:
 
 __all__ = [
     "SINGULAR_CONSTRAINT_RTOL",
+    "STATIC_BETA0",
     "ChainQuadratic",
     "Column",
     "chain_form",

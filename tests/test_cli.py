@@ -105,3 +105,28 @@ def test_animate_writes_a_gif(tmp_path):
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == str(gif)
     assert Image.open(gif).n_frames == 9
+
+
+def test_figures_command_writes_and_prints(tmp_path, capsys):
+    from nhfmu.cli import main
+
+    assert (
+        main(
+            [
+                "figures",
+                "--only",
+                "ziegler",
+                "8",
+                "--quick",
+                "--scheduler",
+                "serial",
+                "--out",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
+    text = capsys.readouterr().out
+    assert "Fig. 8" in text and "Fig. 10" in text and "0.770566   (paper: 0.771)" in text
+    assert (tmp_path / "fig10_ziegler_paradox_flutter_load_maps.png").stat().st_size > 20_000
+    assert "fig08_eigenvalues_vs_load_undamped.png" in (tmp_path / "gallery.md").read_text()

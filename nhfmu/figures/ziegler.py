@@ -136,7 +136,7 @@ def render(results: dict, settings: base.Settings, out: Path) -> base.Rendered:
         ax.set_xlabel(r"damping magnitude $r$")
         ax.set_ylabel(name)
     for edge in (0.0, HALF_PI):
-        axes[1].axhline(edge, color="tab:red", lw=3)
+        axes[1].axhline(edge, color="tab:red", lw=4, clip_on=False)
     axes[0].set_title(r"$\mathcal{P}_d(r, \phi_3)$; white: the level $\mathcal{P}_0$", fontsize=10)
     axes[1].set_title(
         r"$\mathcal{P}_d(r, \phi_1)$; red: viscosity-independent ($\phi_1 = 0, \pi/2$)",

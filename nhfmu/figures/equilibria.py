@@ -62,7 +62,7 @@ def render(results: dict, settings: base.Settings, out: Path) -> base.Rendered:
         stable = sum(bool(e.stable) for e in found)
         part.suptitle(
             f"{label}: {len(found)} equilibria with every hinge turned by less than half a turn "
-            f"({stable} stable), sorted by elastic energy; the paper draws the first two",
+            f"({stable} stable), sorted by elastic energy (thick: the two of least energy)",
             fontsize=10,
         )
         axes = part.subplots(height, columns, squeeze=False)
@@ -89,7 +89,7 @@ def render(results: dict, settings: base.Settings, out: Path) -> base.Rendered:
             base.Number(
                 f"{name} case: equilibria found (hinges < half a turn)",
                 len(found),
-                note="the paper draws two",
+                note="the paper shows a pair of them",
             ),
             base.Number(f"{name} case: stable ones", stable),
         ]
@@ -119,7 +119,7 @@ def render(results: dict, settings: base.Settings, out: Path) -> base.Rendered:
         "(-theta, -p)). Every equilibrium with all hinges turned by less than half a turn, found "
         "by shooting from the tip (nhfmu equilibria), drawn blue when stable and red when "
         "unstable (library defaults for the masses and damping), the two of least elastic energy "
-        "thick: the pair the paper draws."
+        "thick (the paper shows a pair for each case, without saying which)."
     )
     return base.Rendered(7, "non-unique equilibria, N = 7", caption, [png], [csv], numbers)
 

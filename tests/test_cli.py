@@ -78,3 +78,70 @@ def test_readme_examples_print_what_the_cli_prints():
     for command, shown in examples:
         out = run(*shlex.split(command)[1:])
         assert (out.stdout + out.stderr).strip() == shown.strip(), command
+
+
+FIG7_LOWER = ["--bars", "7", "--set", "k[1]=1", "--set", "loading=spring", "--set", "Delta=0.015"]
+
+
+def test_equilibria_json_of_fig7_with_beta0_half_pi():
+    out = run("equilibria", "--json", *FIG7_LOWER, "--set", "beta0=pi/2", "--X", "0")
+    assert out.returncode == 0, out.stderr
+    found = json.loads(out.stdout)
+    assert len(found) == 16 and all(set(e) == {"theta", "X", "reaction", "stable"} for e in found)
+    assert found[0]["reaction"] == pytest.approx(2.8744, abs=1e-4) and found[0]["X"] == 0.0
+    assert found[0]["theta"][0] == pytest.approx(-found[1]["theta"][0])  # a mirror pair
+    assert all(e["stable"] is False for e in found)
+
+
+@pytest.mark.parametrize(
+    "command, name",
+    [
+        (["analyze", "--set", "beta0=pi/2"], "beta0"),  # the dynamics keep the open interval
+        (["equilibria", "--set", "constraint=violin", "--set", "beta0=pi/2"], "beta0"),
+        (["equilibria", "--set", "beta0=1.6"], "beta0"),
+        (["figures", "--only", "99"], "--only"),
+        (["figures", "--scheduler", "localhost"], "--scheduler"),
+        (["animate", "--duration", "-1"], "duration"),
+    ],
+)
+def test_paper_commands_refuse_bad_input_in_one_line(command, name, capsys):
+    from nhfmu.cli import main
+
+    assert main(command) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and name in lines[0]
+
+
+def test_animate_writes_a_gif(tmp_path):
+    from PIL import Image
+
+    gif = tmp_path / "motion.gif"
+    out = run("animate", "--duration", "4", "--step", "0.5", "--out", str(gif))
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == str(gif)
+    assert Image.open(gif).n_frames == 9
+
+
+def test_figures_command_writes_and_prints(tmp_path, capsys):
+    from nhfmu.cli import main
+
+    assert (
+        main(
+            [
+                "figures",
+                "--only",
+                "ziegler",
+                "8",
+                "--quick",
+                "--scheduler",
+                "serial",
+                "--out",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
+    text = capsys.readouterr().out
+    assert "Fig. 8" in text and "Fig. 10" in text and "0.770566   (paper: 0.771)" in text
+    assert (tmp_path / "fig10_ziegler_paradox_flutter_load_maps.png").stat().st_size > 20_000
+    assert "fig08_eigenvalues_vs_load_undamped.png" in (tmp_path / "gallery.md").read_text()

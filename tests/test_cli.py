@@ -81,6 +81,7 @@ def test_readme_examples_print_what_the_cli_prints():
 
 
 FIG7_LOWER = ["--bars", "7", "--set", "k[1]=1", "--set", "loading=spring", "--set", "Delta=0.015"]
+FIG7_LOWER += ["--set", "ci=1.5", "--set", "ce=0"]  # Fig. 7's damping (nhfmu/figures/equilibria.py)
 
 
 def test_equilibria_json_of_fig7_with_beta0_half_pi():

@@ -4,8 +4,9 @@ beta0 = pi/2 (lower part).
 
 All equilibria whose hinges turn by less than half a turn are found by ``analysis.equilibria``
 (shooting from the tip, see there) and drawn, with their reaction and stability. The paper fixes
-only the geometry and the load; the stability is that of the library's N = 7 defaults with equal
-stiffnesses: m_i = 1/7 kg at mid-bar, M_L = 15 kg, I_rL = 15 kg m^2, c_i = 1.5, K = 100 N/m.
+only the geometry and the load; the stability is that of equal stiffnesses, the library's N = 7
+masses (m_i = 1/7 kg at mid-bar, M_L = 15 kg, I_rL = 15 kg m^2), the headline hinge damping
+c_i = 1.5 and K = 100 N/m.
 """
 
 from __future__ import annotations
@@ -29,7 +30,8 @@ CASES = (
 
 def case(load: float) -> Parameters:
     """N = 7 uniform bars (L = 1 m), k_i = 1 N m/rad, skate, spring: Delta = load k / (K L)."""
-    params = default_parameters(7).replace(k=[1.0] * 7, loading="spring")
+    # the headline hinge damping, as stated above (the defaults of N >= 3 damp the bars instead)
+    params = default_parameters(7).replace(k=[1.0] * 7, loading="spring", ci=1.5, ce=0.0)
     return params.replace(Delta=load * params.reference_stiffness / (params.K * params.length))
 
 
@@ -118,8 +120,8 @@ def render(results: dict, settings: base.Settings, out: Path) -> base.Rendered:
         "and 1.5, beta0 = pi/2 (bottom; its equilibria come in mirror pairs (theta, p) -> "
         "(-theta, -p)). Every equilibrium with all hinges turned by less than half a turn, found "
         "by shooting from the tip (nhfmu equilibria), drawn blue when stable and red when "
-        "unstable (library defaults for the masses and damping), the two of least elastic energy "
-        "thick (the paper shows a pair for each case, without saying which)."
+        "unstable (library defaults for the masses, hinge damping c_i = 1.5), the two of least "
+        "elastic energy thick (the paper shows a pair for each case, without saying which)."
     )
     return base.Rendered(7, "non-unique equilibria, N = 7", caption, [png], [csv], numbers)
 

@@ -4,7 +4,7 @@ one process, and Pythons that lack what the FMU needs.
 Measured before nhfmu's own FMU binary (pythonfmu's C++ binary behind a thin C layer), on the
 2-core build machine: the preloaded C host crashed at exit 15 times in 20 (full environment) and
 could not instantiate in an empty one (20 in 20); 1000 instances after 1000 grew the C host by
-11 MB and an fmpy host by 65 MB, adding a sys.path entry and a slave class each; fmpy.simulate_fmu
+10 MB and an fmpy host by 11 MB, adding a sys.path entry and a slave class each; fmpy.simulate_fmu
 of the .fmu file added 6 memory mappings per call (a fresh, unloadable binary each time).
 """
 
@@ -86,9 +86,9 @@ def test_c_host_exits_cleanly_with_and_without_preload_dlclose_environment(fmu_p
 # --- 2. many instances in one process -------------------------------------------------------------
 def test_c_host_instances_do_not_grow_memory(fmu_path, c_host):
     """2000 sequential instances (instantiate, initialize, a step, terminate, free) in one C host:
-    the last 1000 grow RSS by less than 1 MB (after the first 1000, which warm up the allocators
-    by about 1.3 MB; instances 2000 to 3000 grow 0.1 MB). pythonfmu's binary: about 11 kB per
-    instance."""
+    the last 1000 grow RSS by less than 1 MB (measured 0.3 MB; the first 1000 warm up the
+    allocators by about 1.4 MB, instances 2000 to 3000 grow 0.06 MB). pythonfmu's binary: about
+    10 kB per instance."""
     options = ["-q", "-n", "2000", "-m", "1000"]
     command = c_host_command(c_host, unzipped(fmu_path), fmu_path, 0.01, 0.01, OUTPUTS, options)
     code, out, err = _run(command, {"PATH": "/usr/bin:/bin"}, timeout=300)
@@ -129,7 +129,7 @@ def test_fmpy_host_instances_do_not_grow_memory_or_sys_path(fmu_path, tmp_path):
     """2000 sequential instances through fmpy (nhfmu.fmu.host.FmuInstance) in one process: the last
     1000 grow RSS by less than 1 MB, sys.path is what it was before the first, and the slave
     class exists once. pythonfmu's binary re-ran the slave script (a new class) and inserted the
-    resources folder into sys.path at every instantiate, and leaked about 65 kB each."""
+    resources folder into sys.path at every instantiate, and leaked about 11 kB each."""
     script = tmp_path / "instances.py"
     script.write_text(FMPY_INSTANCES)
     run = subprocess.run(
@@ -191,8 +191,8 @@ def _runs(fmu_path, tmp_path, how, n):
 
 def test_2000_simulations_in_one_process(fmu_path, tmp_path):
     """2000 FMU simulations through nhfmu.fmu.ensemble.simulate (the FMU extracted and its model
-    description read once per process): RSS grows by less than 10 MB (measured 1.8 MB; the goal
-    was 50 MB; pythonfmu's binary: about 20 MB) and no memory mapping is added."""
+    description read once per process): RSS grows by less than 10 MB (measured 1.8 to 2.5 MB; the
+    goal was 50 MB; pythonfmu's binary: 21 MB) and no memory mapping is added."""
     result = _runs(fmu_path, tmp_path, "project", 2000)
     assert result["runs"] == 2000 and result["distinct"] == 10, result
     assert result["growth_kB"] < 10 * 1024 and result["new_mappings"] <= 2, result

@@ -4,6 +4,7 @@ The FMU is built once per session into a temporary folder (about 2 s, tests/conf
 
 from __future__ import annotations
 
+import json
 import math
 import subprocess
 import sys
@@ -18,7 +19,7 @@ from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 
 from nhfmu.errors import FmuError
-from nhfmu.fmu.build import UNIT_EXPONENTS, fmi_headers, variables_table_markdown
+from nhfmu.fmu.build import UNIT_EXPONENTS, variables_table_markdown
 from nhfmu.fmu.host import FmuInstance
 from nhfmu.fmu.stepper import Simulation
 from nhfmu.fmu.variables import fmu_variables
@@ -99,6 +100,69 @@ def test_model_description_is_complete(fmu_path):
     assert "N" not in {sv.get("name") for sv in variables if sv.get("causality") == "parameter"}
 
 
+#: SI definitions (BIPM, The International System of Units, 9th ed., Tables 2 and 4), written here
+#: independently of nhfmu.fmu.build.UNIT_EXPONENTS: base units, and derived ones in base units.
+#: FMI 2.0 keeps rad as a base unit of its own.
+SI_DEFINITIONS = {
+    "kg": {"kg": 1},
+    "m": {"m": 1},
+    "s": {"s": 1},
+    "rad": {"rad": 1},
+    "N": {"kg": 1, "m": 1, "s": -2},  # newton = kg m s^-2
+    "J": {"kg": 1, "m": 2, "s": -2},  # joule = N m
+}
+
+
+def _si_exponents(unit: str) -> dict:
+    """The base-unit exponents of a unit written as FMI names like 'N.m.s/rad' or 'kg.m2'."""
+    import re
+
+    if unit == "1":
+        return {}
+    total: dict[str, int] = {}
+    numerator, *denominators = unit.split("/")
+    for sign, part in [(1, numerator)] + [(-1, d) for d in denominators]:
+        for factor in part.split("."):
+            name, power = re.fullmatch(r"([A-Za-z]+)(\d*)", factor).groups()
+            for base, e in SI_DEFINITIONS[name].items():
+                total[base] = total.get(base, 0) + sign * int(power or 1) * e
+    return {base: e for base, e in total.items() if e}
+
+
+def test_unit_definitions_are_the_si_ones(fmu_path):
+    """Every unit of the modelDescription against the SI definitions (not against the table it was
+    written from), and the units of the physics agree: F X and k theta^2 are energies (J, with rad
+    as FMI's base unit counted in), c_i omega is a torque, c_e v per length a force."""
+    with zipfile.ZipFile(fmu_path) as z:
+        root = ET.fromstring(z.read("modelDescription.xml"))
+    declared = {
+        u.get("name"): {k: int(v) for k, v in u.find("BaseUnit").attrib.items()}
+        for u in root.find("UnitDefinitions")
+    }
+    assert declared and all(declared[name] == _si_exponents(name) for name in declared), {
+        name: (declared[name], _si_exponents(name))
+        for name in declared
+        if declared[name] != _si_exponents(name)
+    }
+    assert set(UNIT_EXPONENTS) >= set(declared)
+    assert all(UNIT_EXPONENTS[name] == _si_exponents(name) for name in UNIT_EXPONENTS)
+    units = {spec.name: spec.unit for spec in PARAMETER_SPECS}
+
+    def times(*names):
+        out: dict[str, int] = {}
+        for name in names:
+            for base, e in _si_exponents(name).items():
+                out[base] = out.get(base, 0) + e
+        return {base: e for base, e in out.items() if e}
+
+    assert times(units["F"], units["Delta"]) == times("J")
+    assert times(units["K"], "m", "m") == times("J")
+    assert times(units["k"], "rad", "rad") == times("J", "rad")
+    assert times(units["ci"], "rad/s") == times("N.m")
+    assert times(units["ce"], "m/s", "m") == times("N")
+    assert times(units["IrL"], "rad/s", "rad/s") == times("J", "rad", "rad")
+
+
 def test_variables_table_is_generated_from_the_description():
     table = variables_table_markdown(2)
     for spec in PARAMETER_SPECS:
@@ -125,6 +189,60 @@ def test_default_simulation_reproduces_the_limit_cycle(fmu_path):
     mid = res["theta[1]"][(res["time"] > 100) & (res["time"] <= 150)]
     assert 0.1 < late.max() < 3 and abs(late.max() - mid.max()) < 1e-2
     assert np.all(res["constraint_residual"] < 1e-12)
+
+
+DEFAULT_RUN = """
+import json, sys
+import numpy as np
+from nhfmu.fmu.build import build_fmu
+from nhfmu.fmu.ensemble import simulate
+from nhfmu.fmu.host import model_description
+
+N = int(sys.argv[1])
+fmu = sys.argv[3] if len(sys.argv) > 3 else build_fmu(N, out=sys.argv[2])
+start_F = next(v.start for v in model_description(fmu).modelVariables if v.name == "F")
+res = simulate(fmu)  # no start values: the defaults, over the DefaultExperiment
+theta = np.array([res[f"theta[{i}]"] for i in range(1, N + 1)])
+print(json.dumps(dict(
+    start_F=float(start_F), t_end=float(res["time"][-1]), finite=bool(np.isfinite(theta).all()),
+    max_theta=float(np.abs(theta).max()), X_end=float(res["X"][-1]),
+    early=float(np.abs(theta[:, res["time"] <= 50]).max()),
+    late=float(np.abs(theta[:, res["time"] >= 150]).max()),
+    residual=float(res["constraint_residual"].max()),
+)))
+"""
+
+
+def test_defaults_of_1_to_6_bars_run_the_default_experiment(fmu_path, fmu_column_n3, tmp_path):
+    """simulate_fmu with no start values for N = 1 ... 6 (the N = 2 load on three bars diverged at
+    t = 4.5 s): the 200 s of the DefaultExperiment, finite, bounded, moving; past the flutter load
+    the oscillation grows (N >= 3) or has settled on the paper's limit cycle (N = 2)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from nhfmu.physics.parameters import default_load
+
+    script = tmp_path / "default_run.py"
+    script.write_text(DEFAULT_RUN)
+    built = {2: fmu_path, 3: fmu_column_n3}
+
+    def run(N):
+        args = [sys.executable, str(script), str(N), str(tmp_path)]
+        args += [str(built[N])] if N in built else []
+        out = subprocess.run(args, capture_output=True, text=True, timeout=600)
+        assert out.returncode == 0, out.stderr[-3000:]
+        return N, json.loads(out.stdout.strip().splitlines()[-1])
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        results = dict(pool.map(run, [6, 5, 4, 3, 2, 1]))
+    for N, r in results.items():
+        assert r["start_F"] == default_load(N), N
+        assert r["t_end"] == pytest.approx(200.0) and r["finite"], (N, r)
+        assert 1e-3 < r["max_theta"] < 1.0 and abs(r["X_end"]) < 10.0, (N, r)
+        assert r["residual"] < 1e-12, (N, r)
+    assert results[1]["X_end"] == 0.0 and results[1]["late"] < 0.1 * results[1]["early"]
+    assert results[2]["late"] == pytest.approx(results[2]["early"], rel=0.1)
+    for N in (3, 4, 5, 6):
+        assert results[N]["late"] > 1.3 * results[N]["early"], (N, results[N])
 
 
 @pytest.mark.parametrize("code", [1, 2])
@@ -187,6 +305,49 @@ def test_start_values_torque_input_and_energy_ledger(fmu_path):
     assert np.abs(ledger - ledger[0]).max() < 1e-6 * max(1.0, np.abs(res["E_pot"]).max())
 
 
+def test_hinge_torques_hold_the_column_where_statics_says(fmu_column_n3):
+    """Three bars, no load, torques at hinges 2 and 3: the column at rest with
+    k_i (theta_i - theta_(i-1)) = torque[i] (each torque turns bar i against bar i-1, the block for
+    i = 1; from the virtual work sum torque[i] (dtheta_i - dtheta_(i-1))) is an equilibrium, so an
+    FMU started there stays there. Mapping torque[i] to bar i alone (Q = tau) would leave bar 2
+    with an unbalanced torque[3] and set it moving at once."""
+    from nhfmu.fmu.host import FmuInstance
+
+    k = default_parameters(3).k
+    torque = [0.0, 0.02, -0.01]
+    theta = np.cumsum([t / ki for t, ki in zip(torque, k, strict=True)])
+    start = {"F": 0.0, "rtol": 1e-10}
+    start.update({f"theta_start[{i}]": theta[i - 1] for i in (1, 2, 3)})
+    start.update({f"omega_start[{i}]": 0.0 for i in (1, 2, 3)})
+    start.update({f"torque[{i}]": torque[i - 1] for i in (1, 2, 3)})
+    inst = FmuInstance(fmu_column_n3).initialize(start)
+    steps(inst, 0.05, 40)
+    held = inst.get(["theta[1]", "theta[2]", "theta[3]", "omega[1]", "omega[2]", "omega[3]"])
+    W_in = inst.get(["W_in"])[0]
+    inst.close()
+    np.testing.assert_allclose(held[:3], theta, atol=1e-12)
+    np.testing.assert_allclose(held[3:], 0.0, atol=1e-12)
+    assert abs(W_in) < 1e-12
+    # and away from that equilibrium the same torques do move it (the check above can fail)
+    moved = FmuInstance(fmu_column_n3).initialize({**start, "theta_start[3]": theta[1]})
+    steps(moved, 0.05, 40)
+    assert abs(moved.get(["theta[3]"])[0] - theta[1]) > 1e-4
+    moved.close()
+
+
+def test_F_in_adds_to_the_dead_load_in_the_reaction(fmu_path):
+    """The straight column at rest stays at rest under any load (beta0 = 0), with the reaction
+    p = F + F_in (the X-row: -F + p a_X = F_in, a_X = 1): F_in compresses the column like F."""
+    from nhfmu.fmu.host import FmuInstance
+
+    start = {"F": 60.0, "F_in": 7.5, "omega_start[1]": 0.0, "omega_start[2]": 0.0}
+    inst = FmuInstance(fmu_path).initialize(start)
+    steps(inst, 0.01, 3)
+    p, theta1, W_in = inst.get(["p", "theta[1]", "W_in"])
+    inst.close()
+    assert p == pytest.approx(67.5, rel=1e-12) and theta1 == 0.0 and W_in == 0.0
+
+
 # --- low-level fmpy: tunables, state, reset, instances, bad input --------------------------------
 def test_tunable_change_mid_run_restarts_and_matches_reference(fmu_path):
     inst = FmuInstance(fmu_path, logging=True).initialize()
@@ -208,6 +369,44 @@ def test_tunable_change_mid_run_restarts_and_matches_reference(fmu_path):
         t_eval=[10.0],
     )
     assert np.abs(np.array(theta) - second.y[-1, :2]).max() < 1e-6
+
+
+#: each tunable parameter changed mid-run (spring loading for K and Delta)
+MID_RUN_CHANGES = {
+    "F": ({}, 70.0),
+    "ci": ({}, 0.5),
+    "ce": ({}, 2.0),
+    "ctL": ({}, 3.0),
+    "crL": ({}, 3.0),
+    "K": ({"loading": "spring", "K": 80.0, "Delta": 1.0}, 120.0),
+    "Delta": ({"loading": "spring", "K": 80.0, "Delta": 1.0}, 0.8),
+}
+
+
+@pytest.mark.parametrize("name", MID_RUN_CHANGES)
+def test_every_tunable_changed_mid_run_takes_effect(fmu_path, name):
+    """Each tunable parameter set between two steps at t = 5 s: the FMU continues as the reference
+    integration restarted at 5 s with the new value (to 1e-7), and visibly not as without it."""
+    from nhfmu.fmu.host import FmuInstance
+    from nhfmu.physics.parameters import TUNABLE
+
+    assert set(MID_RUN_CHANGES) == set(TUNABLE)
+    base, value = MID_RUN_CHANGES[name]
+    params = default_parameters(2).replace(base)
+    inst = FmuInstance(fmu_path).initialize({**params.coded(), "rtol": 1e-11})
+    steps(inst, 0.05, 100)
+    inst.set({name: value})
+    steps(inst, 0.05, 100)
+    names = ["theta[1]", "theta[2]", "X", "omega[1]", "omega[2]"]
+    got = inst.get(names)
+    inst.close()
+    first = integrate(params, 5.0, rtol=1e-12, atol=1e-14, t_eval=[5.0])
+    changed, unchanged = (
+        integrate(p, 5.0, y0=first.y[-1], rtol=1e-12, atol=1e-14, t_eval=[5.0]).y[-1]
+        for p in (params.replace({name: value}), params)
+    )
+    assert np.abs(got - changed).max() < 1e-7, (got, changed)
+    assert np.abs(changed - unchanged).max() > 1e-4  # the change matters here
 
 
 def test_get_set_state_is_bit_identical_and_serializable(fmu_path):
@@ -606,22 +805,12 @@ def test_fmu_carries_only_the_package_sources(fmu_path, tmp_path):
 
 
 # --- a non-Python host ---------------------------------------------------------------------------
-def test_c_host_without_ld_preload_matches_fmpy(fmu_path, tmp_path):
-    import shutil
+def test_c_host_without_ld_preload_matches_fmpy(fmu_path, c_host, tmp_path):
+    from .conftest import c_host_command
 
-    gcc = shutil.which("gcc") or shutil.which("cc")
-    if gcc is None or not (fmi_headers() / "fmi2Functions.h").exists():
-        pytest.skip("no C compiler or FMI headers")
-    host = tmp_path / "fmu_host"
-    src = Path(__file__).resolve().parent / "c_host" / "fmu_host.c"
-    subprocess.run(
-        [gcc, "-O2", f"-I{fmi_headers()}", str(src), "-o", str(host), "-ldl"], check=True
-    )
     unzip = tmp_path / "fmu"
     with zipfile.ZipFile(fmu_path) as z:
         z.extractall(unzip)
-    md = fmpy.read_model_description(str(fmu_path))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
     names = ["theta[1]", "theta[2]", "omega[1]", "X", "p", "E_kin", "E_diss"]
     settings = {"omega_start[1]": 0.02, "F": 80.0}
     env = {
@@ -629,16 +818,7 @@ def test_c_host_without_ld_preload_matches_fmpy(fmu_path, tmp_path):
         "HOME": str(tmp_path),
     }  # no LD_PRELOAD, no PYTHONPATH/PYTHONHOME
     run = subprocess.run(
-        [
-            str(host),
-            str(unzip),
-            md.coSimulation.modelIdentifier,
-            md.guid,
-            "20",
-            "0.01",
-            ",".join(str(vr[n]) for n in names),
-        ]
-        + [f"{vr[k]}={v!r}" for k, v in settings.items()],
+        c_host_command(c_host, unzip, fmu_path, 20, 0.01, names, settings=settings),
         capture_output=True,
         text=True,
         env=env,

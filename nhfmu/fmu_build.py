@@ -57,6 +57,8 @@ UNIT_EXPONENTS: dict[str, dict[str, int]] = {
     "N.s/m": {"kg": 1, "s": -1},
     "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
     "J": {"kg": 1, "m": 2, "s": -2},
+    "rad/s2": {"rad": 1, "s": -2},  # the native FMU's state derivatives
+    "W": {"kg": 1, "m": 2, "s": -3},
 }
 
 

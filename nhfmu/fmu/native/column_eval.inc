@@ -1,0 +1,404 @@
+/* The state-dependent physics of the column, written once over the scalar type S and compiled twice
+ * (column_eval_real.c: doubles; column_eval_dual.c: dual numbers). The including file defines S and
+ * its s_* operations (scalar_real.h, scalar_dual.h), SUFFIX (real or dual) and WORKSPACE.
+ *
+ * The equations are those of nhfmu.model.Column in the null-space form of the generated
+ * right-hand side of nhfmu.simulation: with k = a_theta / a_X and b = -(qdot^T G qdot) / a_X the
+ * constraint gives Xdot = -k . omega and Xddot = b - k . omega dot, so projecting
+ * M qddot + p a = R on the constraint's null space leaves an N x N symmetric positive definite
+ * system for omega dot; the reaction p follows from the X row. Checks mirror the generated code's
+ * exceptions: an infinite angle, a non-finite a_X or Xdot and a vanishing pivot are overflow
+ * (EVAL_NONFINITE), a vanishing a_X is the singular constraint (EVAL_FAILED). */
+
+#define CONCAT_(a, b) a##_##b
+#define CONCAT(a, b) CONCAT_(a, b)
+#define FN(name) CONCAT(name, SUFFIX)
+
+typedef struct {
+    S sn[NH_N], cs[NH_N]; /* sin and cos of theta */
+} FN(Trig);
+
+static EvalStatus FN(overflow)(Text* why)
+{
+    text_printf(why, "non-finite state (overflow)");
+    return EVAL_NONFINITE;
+}
+
+/* sin and cos of every angle (Python's math.sin refuses an infinite one: overflow) */
+static EvalStatus FN(trigonometry)(const S* theta, FN(Trig)* tr, Text* why)
+{
+    for (int j = 0; j < NH_N; j++) {
+        if (isinf(s_val(theta[j]))) return why ? FN(overflow)(why) : EVAL_NONFINITE;
+        s_sincos(theta[j], &tr->sn[j], &tr->cs[j]);
+    }
+    return EVAL_OK;
+}
+
+/* cos(theta_j - theta_k), sin(theta_j - theta_k) */
+static inline S FN(cos_diff)(const FN(Trig)* tr, int j, int k)
+{
+    return s_add(s_mul(tr->cs[j], tr->cs[k]), s_mul(tr->sn[j], tr->sn[k]));
+}
+
+static inline S FN(sin_diff)(const FN(Trig)* tr, int j, int k)
+{
+    return s_sub(s_mul(tr->sn[j], tr->cs[k]), s_mul(tr->cs[j], tr->sn[k]));
+}
+
+/* phi = theta_N + beta0 of the skate: sin phi, cos phi */
+static void FN(skate_angle)(const ColumnConstants* cc, const FN(Trig)* tr, S* sphi, S* cphi)
+{
+    *sphi = s_add(s_scale(cc->cos_b, tr->sn[NH_N - 1]), s_scale(cc->sin_b, tr->cs[NH_N - 1]));
+    *cphi = s_sub(s_scale(cc->cos_b, tr->cs[NH_N - 1]), s_scale(cc->sin_b, tr->sn[NH_N - 1]));
+}
+
+/* skate: a_j = l_j sin(phi - theta_j), a_X = cos phi; violin bow: a_j = l_j sin(beta0 - theta_j)
+ * for j < N, a_N = (L - X) sin beta0 - sum_{j<N} a_j, a_X = cos beta0 */
+static void FN(constraint)(const ColumnConstants* cc, const FN(Trig)* tr, S X, S* a)
+{
+    if (cc->violin) {
+        S inner = s_const(0.0);
+        for (int j = 0; j < NH_N - 1; j++) {
+            a[j] = s_scale(cc->l[j], s_sub(s_scale(cc->sin_b, tr->cs[j]), s_scale(cc->cos_b, tr->sn[j])));
+            inner = s_add(inner, a[j]);
+        }
+        a[NH_N - 1] = s_sub(s_scale(cc->sin_b, s_sub(s_const(cc->L), X)), inner);
+        a[NH_N] = s_const(cc->cos_b);
+    } else {
+        S sphi, cphi;
+        FN(skate_angle)(cc, tr, &sphi, &cphi);
+        for (int j = 0; j < NH_N; j++)
+            a[j] = s_scale(cc->l[j], s_sub(s_mul(sphi, tr->cs[j]), s_mul(cphi, tr->sn[j])));
+        a[NH_N] = cphi;
+    }
+}
+
+/* d/dt a(q) . qdot = qdot^T G qdot */
+static S FN(constraint_rate_of)(const ColumnConstants* cc, const FN(Trig)* tr, const S* qdot)
+{
+    const S* w = qdot;
+    S Xd = qdot[NH_N], rate = s_const(0.0);
+    if (cc->violin) {
+        /* da_j/dt = -l_j cos(beta0 - theta_j) omega_j; da_N/dt = -Xdot sin beta0 - sum_{j<N} da_j/dt */
+        S inner = s_const(0.0);
+        for (int j = 0; j < NH_N - 1; j++) {
+            S cbt = s_add(s_scale(cc->cos_b, tr->cs[j]), s_scale(cc->sin_b, tr->sn[j]));
+            S da = s_neg(s_scale(cc->l[j], s_mul(cbt, w[j])));
+            rate = s_add(rate, s_mul(da, w[j]));
+            inner = s_add(inner, da);
+        }
+        S da_N = s_sub(s_neg(s_scale(cc->sin_b, Xd)), inner);
+        return s_add(rate, s_mul(da_N, w[NH_N - 1]));
+    }
+    /* da_j/dt = l_j cos(phi - theta_j) (omega_N - omega_j); da_X/dt = -sin phi omega_N */
+    S sphi, cphi;
+    FN(skate_angle)(cc, tr, &sphi, &cphi);
+    for (int j = 0; j < NH_N; j++) {
+        S cpt = s_add(s_mul(cphi, tr->cs[j]), s_mul(sphi, tr->sn[j]));
+        rate = s_add(rate, s_mul(s_scale(cc->l[j], s_mul(cpt, s_sub(w[NH_N - 1], w[j]))), w[j]));
+    }
+    return s_sub(rate, s_mul(s_mul(sphi, w[NH_N - 1]), Xd));
+}
+
+/* C(theta) qdot of the Rayleigh function */
+static void FN(damping_of)(const ColumnConstants* cc, const FN(Trig)* tr, const S* qdot, S* Cq)
+{
+    const S* w = qdot;
+    S Xd = qdot[NH_N], CqX = s_scale(cc->damping_X, Xd);
+    for (int j = 0; j < NH_N; j++) {
+        S sum = s_const(0.0);
+        for (int k = 0; k < NH_N; k++) {
+            S coefficient = j == k ? s_const(cc->mu_c[j][j] + cc->rot_c[j][j])
+                                   : s_add(s_scale(cc->mu_c[j][k], FN(cos_diff)(tr, j, k)), s_const(cc->rot_c[j][k]));
+            sum = s_add(sum, s_mul(coefficient, w[k]));
+        }
+        S coupling = s_scale(-cc->s_c[j], tr->sn[j]); /* C_theta X */
+        Cq[j] = s_add(sum, s_mul(coupling, Xd));
+        CqX = s_add(CqX, s_mul(coupling, w[j]));
+    }
+    Cq[NH_N] = CqX;
+}
+
+/* R = Q - h - C qdot - grad V, with h_j = sum_k mu_jk sin(theta_j - theta_k) omega_k^2 and
+ * h_X = -sum_k s_k cos(theta_k) omega_k^2 */
+static void FN(lagrange_rhs_of)(const ColumnConstants* cc, const FN(Trig)* tr, const S* q, const S* qdot,
+                                const S* Cq, const S* Q, S* R)
+{
+    S w2[NH_N];
+    for (int j = 0; j < NH_N; j++) w2[j] = s_mul(qdot[j], qdot[j]);
+    for (int i = 0; i < NH_N; i++) {
+        S h = s_const(0.0);
+        for (int j = 0; j < NH_N; j++)
+            if (j != i) h = s_add(h, s_mul(s_scale(cc->mu[i][j], FN(sin_diff)(tr, i, j)), w2[j]));
+        /* dV/dtheta_i = k_i (theta_i - theta_{i-1}) - k_{i+1} (theta_{i+1} - theta_i), theta_0 = 0 */
+        S spring = s_scale(cc->k[i], i > 0 ? s_sub(q[i], q[i - 1]) : q[0]);
+        if (i + 1 < NH_N) spring = s_sub(spring, s_scale(cc->k[i + 1], s_sub(q[i + 1], q[i])));
+        R[i] = s_sub(s_sub(s_neg(h), Cq[i]), spring);
+    }
+    S hX = s_const(0.0);
+    for (int j = 0; j < NH_N; j++) hX = s_add(hX, s_mul(s_scale(cc->s[j], tr->cs[j]), w2[j]));
+    S load = cc->spring ? s_scale(cc->K, s_sub(q[NH_N], s_const(cc->Delta))) : s_const(-cc->F);
+    R[NH_N] = s_sub(s_sub(hX, Cq[NH_N]), load);
+    if (Q != NULL)
+        for (int i = 0; i <= NH_N; i++) R[i] = s_add(R[i], Q[i]);
+}
+
+static EvalStatus FN(singular)(S aX, S theta_N, Text* why)
+{
+    if (why) {
+        text_printf(why, "the constraint cannot be solved for Xdot: a_X = ");
+        text_g(why, s_val(aX), 3);
+        text_printf(why, " (theta_N + beta0 at +-pi/2; theta_N = ");
+        text_g(why, s_val(theta_N), 6);
+        text_printf(why, ")");
+    }
+    return EVAL_FAILED;
+}
+
+/* Xdot = -(a_theta . omega) / a_X, refused where a_X vanishes (the skate across the guide) */
+static EvalStatus FN(block_velocity_of)(const S* a, const S* q, const S* omega, S* Xd, Text* why)
+{
+    S aX = a[NH_N];
+    if (!isfinite(s_val(aX))) return why ? FN(overflow)(why) : EVAL_NONFINITE;
+    double largest = fabs(s_val(aX));
+    for (int j = 0; j < NH_N; j++) largest = fmax(largest, fabs(s_val(a[j])));
+    if (!(fabs(s_val(aX)) >= 1e-9 * largest)) return FN(singular)(aX, q[NH_N - 1], why);
+    if (s_val(aX) == 0.0) return why ? FN(overflow)(why) : EVAL_NONFINITE;
+    S dot = s_const(0.0);
+    for (int j = 0; j < NH_N; j++) dot = s_add(dot, s_mul(a[j], omega[j]));
+    *Xd = s_div(s_neg(dot), aX);
+    if (!isfinite(s_val(*Xd))) return why ? FN(overflow)(why) : EVAL_NONFINITE;
+    return EVAL_OK;
+}
+
+/* x = A^-1 r for the symmetric positive definite reduced matrix (lower triangle used and
+ * overwritten): closed forms for N = 1, 2 and Cholesky beyond, as nhfmu.simulation._solve_spd;
+ * a vanishing or negative pivot is the overflow of a non-finite state */
+static EvalStatus FN(solve_spd)(S A[NH_N][NH_N], const S* r, S* x)
+{
+#if NH_N == 1
+    if (s_val(A[0][0]) == 0.0) return EVAL_NONFINITE;
+    x[0] = s_div(r[0], A[0][0]);
+#elif NH_N == 2
+    S det = s_sub(s_mul(A[0][0], A[1][1]), s_mul(A[1][0], A[1][0]));
+    if (s_val(det) == 0.0) return EVAL_NONFINITE;
+    x[0] = s_div(s_sub(s_mul(A[1][1], r[0]), s_mul(A[1][0], r[1])), det);
+    x[1] = s_div(s_sub(s_mul(A[0][0], r[1]), s_mul(A[1][0], r[0])), det);
+#else
+    for (int i = 0; i < NH_N; i++)
+        for (int j = 0; j <= i; j++) {
+            S v = A[i][j];
+            for (int k = 0; k < j; k++) v = s_sub(v, s_mul(A[i][k], A[j][k]));
+            if (i == j) {
+                if (!(s_val(v) > 0.0) && !isnan(s_val(v))) return EVAL_NONFINITE;
+                A[i][i] = s_sqrt(v);
+            } else {
+                A[i][j] = s_div(v, A[j][j]);
+            }
+        }
+    S y[NH_N];
+    for (int i = 0; i < NH_N; i++) {
+        S v = r[i];
+        for (int k = 0; k < i; k++) v = s_sub(v, s_mul(A[i][k], y[k]));
+        y[i] = s_div(v, A[i][i]);
+    }
+    for (int i = NH_N - 1; i >= 0; i--) {
+        S v = y[i];
+        for (int k = i + 1; k < NH_N; k++) v = s_sub(v, s_mul(A[k][i], x[k]));
+        x[i] = s_div(v, A[i][i]);
+    }
+#endif
+    return EVAL_OK;
+}
+
+/* omega dot, Xddot and p from the null-space form (see the top of this file) */
+static EvalStatus FN(accelerations_of)(const ColumnConstants* cc, const FN(Trig)* tr, const S* a, S adq,
+                                       const S* R, S* qddot, S* p, WORKSPACE* ws)
+{
+    S aX = a[NH_N], kk[NH_N], m[NH_N], r[NH_N];
+    S b = s_div(s_neg(adq), aX);
+    for (int j = 0; j < NH_N; j++) {
+        kk[j] = s_div(a[j], aX);
+        m[j] = s_scale(-cc->s[j], tr->sn[j]); /* M_theta X */
+    }
+    for (int j = 0; j < NH_N; j++) {
+        for (int k = 0; k <= j; k++) {
+            S base = j == k ? s_const(cc->mu[j][j] + (j == NH_N - 1 ? cc->IrL : 0.0))
+                            : s_scale(cc->mu[j][k], FN(cos_diff)(tr, j, k));
+            S entry = s_sub(s_sub(base, s_mul(m[j], kk[k])), s_mul(kk[j], m[k]));
+            ws->reduced[j][k] = s_add(entry, s_mul(s_scale(cc->mass_X, kk[j]), kk[k]));
+        }
+        S rj = s_sub(s_sub(R[j], s_mul(m[j], b)), s_mul(kk[j], R[NH_N]));
+        r[j] = s_add(rj, s_mul(s_scale(cc->mass_X, kk[j]), b));
+    }
+    if (FN(solve_spd)(ws->reduced, r, qddot) != EVAL_OK) return EVAL_NONFINITE;
+    S Xdd = b, pm = R[NH_N];
+    for (int j = 0; j < NH_N; j++) {
+        Xdd = s_sub(Xdd, s_mul(kk[j], qddot[j]));
+        pm = s_sub(pm, s_mul(m[j], qddot[j]));
+    }
+    qddot[NH_N] = Xdd;
+    *p = s_div(s_sub(pm, s_scale(cc->mass_X, Xdd)), aX);
+    return EVAL_OK;
+}
+
+/* x^2 where Python's x ** 2 raises OverflowError: a finite x whose square overflows */
+static EvalStatus FN(square)(S x, S* out)
+{
+    *out = s_mul(x, x);
+    return (isfinite(s_val(x)) && isinf(s_val(*out))) ? EVAL_NONFINITE : EVAL_OK;
+}
+
+/* the outputs after theta, omega, X, Xdot and p: the tip, the energies, the residual */
+static EvalStatus FN(outputs_of)(const ColumnConstants* cc, const FN(Trig)* tr, const S* z, const S* a,
+                                 const S* qdot, S* out)
+{
+    const S* w = qdot;
+    S X = z[NH_N], Xd = qdot[NH_N];
+    S xL = X, yL = s_const(0.0);
+    for (int j = 0; j < NH_N; j++) {
+        xL = s_add(xL, s_scale(cc->l[j], tr->cs[j]));
+        yL = s_add(yL, s_scale(cc->l[j], tr->sn[j]));
+    }
+    /* E_kin = 1/2 qdot^T M qdot */
+    S kinetic = s_const(0.0), coupling = s_const(0.0);
+    for (int j = 0; j < NH_N; j++) {
+        for (int k = j; k < NH_N; k++) {
+            S cd = j == k ? s_const(1.0) : FN(cos_diff)(tr, j, k);
+            S term = s_mul(s_mul(s_scale(cc->mu[j][k] * (j == k ? 1.0 : 2.0), cd), w[j]), w[k]);
+            kinetic = s_add(kinetic, term);
+        }
+        coupling = s_add(coupling, s_mul(s_scale(-cc->s[j], tr->sn[j]), w[j]));
+    }
+    kinetic = s_add(kinetic, s_mul(s_scale(cc->IrL, w[NH_N - 1]), w[NH_N - 1]));
+    kinetic = s_add(kinetic, s_mul(s_scale(2.0, Xd), coupling));
+    kinetic = s_add(kinetic, s_mul(s_scale(cc->mass_X, Xd), Xd));
+    kinetic = s_scale(0.5, kinetic);
+    /* E_pot = 1/2 sum_i k_i (theta_i - theta_{i-1})^2 + the load's */
+    S potential = s_const(0.0), sq;
+    for (int i = 0; i < NH_N; i++) {
+        if (FN(square)(i > 0 ? s_sub(z[i], z[i - 1]) : z[0], &sq) != EVAL_OK) return EVAL_NONFINITE;
+        potential = s_add(potential, s_scale(0.5 * cc->k[i], sq));
+    }
+    if (cc->spring) {
+        if (FN(square)(s_sub(X, s_const(cc->Delta)), &sq) != EVAL_OK) return EVAL_NONFINITE;
+        potential = s_add(potential, s_scale(0.5 * cc->K, sq));
+    } else {
+        potential = s_add(potential, s_scale(-cc->F, X));
+    }
+    S residual = s_const(0.0);
+    for (int j = 0; j < NH_N; j++) residual = s_add(residual, s_mul(a[j], w[j]));
+    residual = s_add(residual, s_mul(a[NH_N], Xd));
+    out[OUT_xL] = xL;
+    out[OUT_yL] = yL;
+    out[OUT_E_kin] = kinetic;
+    out[OUT_E_pot] = potential;
+    out[OUT_E_diss] = z[2 * NH_N + 1];
+    out[OUT_W_in] = z[2 * NH_N + 2];
+    out[OUT_constraint_residual] = s_residual(residual);
+    return EVAL_OK;
+}
+
+/* --- the functions of column_physics.h ------------------------------------------------------- */
+void FN(column_constraint_vector)(const ColumnConstants* cc, const S* q, S* a)
+{
+    FN(Trig) tr;
+    FN(trigonometry)(q, &tr, NULL);
+    FN(constraint)(cc, &tr, q[NH_N], a);
+}
+
+S FN(column_constraint_rate)(const ColumnConstants* cc, const S* q, const S* qdot)
+{
+    FN(Trig) tr;
+    FN(trigonometry)(q, &tr, NULL);
+    return FN(constraint_rate_of)(cc, &tr, qdot);
+}
+
+void FN(column_damping_force)(const ColumnConstants* cc, const S* theta, const S* qdot, S* Cq)
+{
+    FN(Trig) tr;
+    FN(trigonometry)(theta, &tr, NULL);
+    FN(damping_of)(cc, &tr, qdot, Cq);
+}
+
+void FN(column_lagrange_rhs)(const ColumnConstants* cc, const S* q, const S* qdot, const S* Q, S* R)
+{
+    FN(Trig) tr;
+    S Cq[NH_NQ];
+    FN(trigonometry)(q, &tr, NULL);
+    FN(damping_of)(cc, &tr, qdot, Cq);
+    FN(lagrange_rhs_of)(cc, &tr, q, qdot, Cq, Q, R);
+}
+
+EvalStatus FN(column_block_velocity)(const ColumnConstants* cc, const S* q, const S* omega, S* Xd, Text* why)
+{
+    FN(Trig) tr;
+    S a[NH_NQ];
+    EvalStatus status = FN(trigonometry)(q, &tr, why);
+    if (status != EVAL_OK) return status;
+    FN(constraint)(cc, &tr, q[NH_N], a);
+    return FN(block_velocity_of)(a, q, omega, Xd, why);
+}
+
+EvalStatus FN(column_accelerations)(const ColumnConstants* cc, const S* q, const S* qdot, const S* Q, S* qddot,
+                                    S* p, WORKSPACE* ws, Text* why)
+{
+    FN(Trig) tr;
+    S a[NH_NQ], Cq[NH_NQ], R[NH_NQ];
+    EvalStatus status = FN(trigonometry)(q, &tr, why);
+    if (status != EVAL_OK) return status;
+    FN(constraint)(cc, &tr, q[NH_N], a);
+    FN(damping_of)(cc, &tr, qdot, Cq);
+    FN(lagrange_rhs_of)(cc, &tr, q, qdot, Cq, Q, R);
+    if (FN(accelerations_of)(cc, &tr, a, FN(constraint_rate_of)(cc, &tr, qdot), R, qddot, p, ws) != EVAL_OK)
+        return why ? FN(overflow)(why) : EVAL_NONFINITE;
+    return EVAL_OK;
+}
+
+EvalStatus FN(column_evaluate)(const ColumnConstants* cc, const S* z, const S* Q, S* dz, S* out, WORKSPACE* ws,
+                               Text* why)
+{
+    FN(Trig) tr;
+    S a[NH_NQ], qdot[NH_NQ], Cq[NH_NQ], R[NH_NQ], qddot[NH_NQ], p;
+    const S* q = z;
+    const S* omega = z + NH_NQ;
+    EvalStatus status = FN(trigonometry)(q, &tr, why);
+    if (status != EVAL_OK) return status;
+    FN(constraint)(cc, &tr, q[NH_N], a);
+    status = FN(block_velocity_of)(a, q, omega, &qdot[NH_N], why);
+    if (status != EVAL_OK) return status;
+    for (int j = 0; j < NH_N; j++) qdot[j] = omega[j];
+    FN(damping_of)(cc, &tr, qdot, Cq);
+    FN(lagrange_rhs_of)(cc, &tr, q, qdot, Cq, Q, R);
+    if (FN(accelerations_of)(cc, &tr, a, FN(constraint_rate_of)(cc, &tr, qdot), R, qddot, &p, ws) != EVAL_OK)
+        return why ? FN(overflow)(why) : EVAL_NONFINITE;
+    if (dz != NULL) {
+        S dissipation = s_const(0.0), power = s_const(0.0);
+        for (int j = 0; j <= NH_N; j++) {
+            dissipation = s_add(dissipation, s_mul(Cq[j], qdot[j]));
+            if (Q != NULL) power = s_add(power, s_mul(Q[j], qdot[j]));
+        }
+        for (int j = 0; j < NH_N; j++) {
+            dz[j] = omega[j];
+            dz[NH_NQ + j] = qddot[j];
+        }
+        dz[NH_N] = qdot[NH_N];
+        dz[2 * NH_N + 1] = dissipation;
+        dz[2 * NH_N + 2] = power;
+    }
+    if (out != NULL) {
+        for (int j = 0; j < NH_N; j++) {
+            out[OUT_theta + j] = q[j];
+            out[OUT_omega + j] = omega[j];
+        }
+        out[OUT_X] = q[NH_N];
+        out[OUT_Xdot] = qdot[NH_N];
+        out[OUT_p] = p;
+        if (FN(outputs_of)(cc, &tr, z, a, qdot, out) != EVAL_OK) return why ? FN(overflow)(why) : EVAL_NONFINITE;
+    }
+    return EVAL_OK;
+}
+
+#undef FN
+#undef CONCAT
+#undef CONCAT_

@@ -1,0 +1,218 @@
+/* The model file of the native NonholonomicColumn FMU: the column's core (column_core.h) behind
+ * the generic FMI plumbing (fmi2_model.h). Co-Simulation steps an NhSimulation; Model Exchange
+ * evaluates its column at the host's states z = [theta, X, omega, E_diss, W_in] (the same
+ * simulation is created at initialization so that both interfaces refuse the same values with the
+ * same messages). Value references and output positions come from the generated model_config.h. */
+#include <stdlib.h>
+#include <string.h>
+
+#include "column_core.h"
+#include "fmi2_model.h"
+
+struct ModelRuntime {
+    bool model_exchange;
+    NhSimulation* sim;
+    NhColumn* column; /* the simulation's */
+    double x[NH_NZ];  /* Model Exchange: the continuous states and */
+    double time;      /* the time */
+};
+
+const unsigned model_state_vrs[NUMBER_OF_STATES] = NH_STATE_VRS;
+const unsigned model_derivative_vrs[NUMBER_OF_STATES] = NH_DERIVATIVE_VRS;
+
+static ModelRuntime* runtime_of(NhSimulation* sim, bool model_exchange)
+{
+    ModelRuntime* rt = (ModelRuntime*)calloc(1, sizeof(ModelRuntime));
+    if (rt == NULL) {
+        nh_simulation_free(sim);
+        return NULL;
+    }
+    rt->model_exchange = model_exchange;
+    rt->sim = sim;
+    rt->column = nh_simulation_column(sim);
+    nh_simulation_state_vector(sim, rt->x);
+    rt->time = nh_simulation_time(sim);
+    return rt;
+}
+
+ModelRuntime* model_start(const double* values, double t0, bool model_exchange, ModelLog log, Text* why)
+{
+    char message[NH_MESSAGE_SIZE];
+    NhSimulation* sim = nh_simulation_create(values, values + VR_theta_start, values + VR_omega_start,
+                                             values[VR_X_start], values[VR_rtol], t0, log.log, log.instance, message,
+                                             sizeof message);
+    if (sim == NULL) {
+        text_printf(why, "%s", message);
+        return NULL;
+    }
+    ModelRuntime* rt = runtime_of(sim, model_exchange);
+    if (rt == NULL) {
+        text_printf(why, "out of memory");
+        return NULL;
+    }
+    if (model_set_inputs(rt, values, why) != NH_OK) {
+        model_free(rt);
+        return NULL;
+    }
+    return rt;
+}
+
+void model_free(ModelRuntime* rt)
+{
+    if (rt == NULL) return;
+    nh_simulation_free(rt->sim);
+    free(rt);
+}
+
+bool model_calculate(ModelRuntime* rt, double* values, Text* why)
+{
+    double* out = values + NH_FIRST_OUTPUT;
+    double* dz = values + NH_FIRST_DERIVATIVE;
+    bool ok = rt->model_exchange ? nh_column_evaluate(rt->column, rt->x, dz, out) == EVAL_OK
+                                 : nh_simulation_outputs(rt->sim, out, dz) == NH_OK;
+    if (!ok)
+        text_printf(why, "%s", rt->model_exchange ? nh_column_message(rt->column) : nh_simulation_message(rt->sim));
+    return ok;
+}
+
+int model_set_inputs(ModelRuntime* rt, const double* values, Text* why)
+{
+    if (rt->model_exchange) return nh_column_set_inputs(rt->column, values[VR_F_in], values + VR_torque);
+    int result = nh_simulation_set_inputs(rt->sim, values[VR_F_in], values + VR_torque);
+    if (result != NH_OK) text_printf(why, "%s", nh_simulation_message(rt->sim));
+    return result;
+}
+
+int model_set_tunables(ModelRuntime* rt, const double* values, Text* why)
+{
+    int result = rt->model_exchange ? nh_column_set_parameters(rt->column, values)
+                                    : nh_simulation_set_parameters(rt->sim, values);
+    if (result != NH_OK)
+        text_printf(why, "%s", rt->model_exchange ? nh_column_message(rt->column) : nh_simulation_message(rt->sim));
+    return result;
+}
+
+double model_parameter(const ModelRuntime* rt, unsigned vr)
+{
+    return nh_column_parameters(rt->column)[vr];
+}
+
+bool model_advance(ModelRuntime* rt, double t_end, Text* why)
+{
+    if (nh_simulation_advance(rt->sim, t_end) == NH_OK) return true;
+    text_printf(why, "%s", nh_simulation_message(rt->sim));
+    return false;
+}
+
+double model_time(const ModelRuntime* rt)
+{
+    return rt->model_exchange ? rt->time : nh_simulation_time(rt->sim);
+}
+
+void model_get_states(const ModelRuntime* rt, double* x)
+{
+    memcpy(x, rt->x, sizeof rt->x);
+}
+
+void model_set_states(ModelRuntime* rt, const double* x)
+{
+    memcpy(rt->x, x, sizeof rt->x);
+}
+
+void model_set_time(ModelRuntime* rt, double t)
+{
+    rt->time = t;
+}
+
+EvalStatus model_derivatives(ModelRuntime* rt, double* dx, Text* why)
+{
+    EvalStatus status = nh_column_evaluate(rt->column, rt->x, dx, NULL);
+    if (status != EVAL_OK) text_printf(why, "%s", nh_column_message(rt->column));
+    return status;
+}
+
+/* the position of vr in a list of value references, or -1 */
+static int position(const unsigned* list, int n, unsigned vr)
+{
+    for (int i = 0; i < n; i++)
+        if (list[i] == vr) return i;
+    return -1;
+}
+
+bool model_directional_derivative(ModelRuntime* rt, const unsigned* unknowns, size_t n_unknowns,
+                                  const unsigned* knowns, size_t n_knowns, const double* seed, double* result,
+                                  Text* why)
+{
+    double z[NH_NZ], z_seed[NH_NZ] = {0.0}, torque_seed[NH_N] = {0.0}, F_in_seed = 0.0;
+    double ddz[NH_NZ], dout[NH_OUTPUTS];
+    for (size_t i = 0; i < n_knowns; i++) {
+        unsigned vr = knowns[i];
+        int state = position(model_state_vrs, NUMBER_OF_STATES, vr);
+        if (state >= 0) z_seed[state] += seed[i];
+        else if (vr == VR_F_in) F_in_seed += seed[i];
+        else if (vr >= VR_torque && vr < VR_torque + NH_N) torque_seed[vr - VR_torque] += seed[i];
+        else {
+            text_printf(why, "fmi2GetDirectionalDerivative: the known %s is neither a continuous state nor an input",
+                        vr < NUMBER_OF_VARIABLES ? model_variables[vr].name : "(no such variable)");
+            return false;
+        }
+    }
+    for (size_t i = 0; i < n_unknowns; i++) {
+        unsigned vr = unknowns[i];
+        bool output = vr >= NH_FIRST_OUTPUT && vr < NH_FIRST_OUTPUT + NH_OUTPUTS;
+        if (!output && position(model_derivative_vrs, NUMBER_OF_STATES, vr) < 0) {
+            text_printf(why, "fmi2GetDirectionalDerivative: the unknown %s is neither a state derivative nor an output",
+                        vr < NUMBER_OF_VARIABLES ? model_variables[vr].name : "(no such variable)");
+            return false;
+        }
+    }
+    if (rt->model_exchange) memcpy(z, rt->x, sizeof z);
+    else nh_simulation_state_vector(rt->sim, z);
+    if (nh_column_directional_derivative(rt->column, z, z_seed, F_in_seed, torque_seed, ddz, dout) != NH_OK) {
+        text_printf(why, "%s", nh_column_message(rt->column));
+        return false;
+    }
+    for (size_t i = 0; i < n_unknowns; i++) {
+        unsigned vr = unknowns[i];
+        int derivative = position(model_derivative_vrs, NUMBER_OF_STATES, vr);
+        result[i] = derivative >= 0 ? ddz[derivative] : dout[vr - NH_FIRST_OUTPUT];
+    }
+    return true;
+}
+
+/* Model Exchange adds the host's states and time to the simulation's bytes */
+size_t model_state_size(bool model_exchange)
+{
+    return nh_simulation_state_size() + (model_exchange ? sizeof(double) * (NH_NZ + 1) : 0);
+}
+
+void model_save(const ModelRuntime* rt, unsigned char* bytes)
+{
+    size_t size = nh_simulation_state_size();
+    nh_simulation_get_state(rt->sim, bytes);
+    if (rt->model_exchange) {
+        memcpy(bytes + size, rt->x, sizeof rt->x);
+        memcpy(bytes + size + sizeof rt->x, &rt->time, sizeof rt->time);
+    }
+}
+
+ModelRuntime* model_restore(const unsigned char* bytes, bool model_exchange, ModelLog log, Text* why)
+{
+    char message[NH_MESSAGE_SIZE];
+    size_t size = nh_simulation_state_size();
+    NhSimulation* sim = nh_simulation_from_state(bytes, size, log.log, log.instance, message, sizeof message);
+    if (sim == NULL) {
+        text_printf(why, "%s", message);
+        return NULL;
+    }
+    ModelRuntime* rt = runtime_of(sim, model_exchange);
+    if (rt == NULL) {
+        text_printf(why, "out of memory");
+        return NULL;
+    }
+    if (model_exchange) {
+        memcpy(rt->x, bytes + size, sizeof rt->x);
+        memcpy(&rt->time, bytes + size + sizeof rt->x, sizeof rt->time);
+    }
+    return rt;
+}

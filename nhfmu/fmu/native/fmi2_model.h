@@ -1,0 +1,69 @@
+/* The interface between the generic FMI 2.0 plumbing (fmi2_plumbing.c) and a model file (here
+ * column_fmu.c), in the manner of the Reference FMUs' model.h: the plumbing owns the instance, its
+ * modes, the variable values (one double per value reference, described by the generated table
+ * model_variables[]), their checks, the messages and the FMU states; the model file owns what it
+ * computes (its runtime) and implements the functions below. Another model (another FMU) reuses
+ * the plumbing with its own model file and generated model_config.h / model_variables.c.
+ *
+ * model_config.h defines MODEL_IDENTIFIER_STRING, MODEL_GUID, NUMBER_OF_VARIABLES,
+ * NUMBER_OF_STATES (continuous states of Model Exchange) and MODEL_TUNABLE_NAMES. */
+#ifndef NH_FMI2_MODEL_H
+#define NH_FMI2_MODEL_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "model_config.h"
+#include "nh_common.h"
+#include "pyformat.h"
+#include "variables.h"
+
+typedef struct ModelRuntime ModelRuntime;
+
+/* where a model's informational messages go (status OK, category logAll) */
+typedef struct {
+    void (*log)(void* instance, const char* message);
+    void* instance;
+} ModelLog;
+
+/* The runtime of the current values (all NUMBER_OF_VARIABLES, by value reference) from time t0:
+ * at fmi2ExitInitializationMode, and for the outputs before it. NULL with the refusal in `why`. */
+NH_INTERNAL ModelRuntime* model_start(const double* values, double t0, bool model_exchange, ModelLog log, Text* why);
+NH_INTERNAL void model_free(ModelRuntime* rt);
+/* the values the model calculates (outputs and calculated locals) at the current point */
+NH_INTERNAL bool model_calculate(ModelRuntime* rt, double* values, Text* why);
+/* the input values in `values` take effect (Co-Simulation: from the next step; Model Exchange: now) */
+NH_INTERNAL int model_set_inputs(ModelRuntime* rt, const double* values, Text* why);
+/* the tunable parameter values in `values` take effect: NH_OK, NH_REFUSED (an invalid
+ * combination: nothing changed) or NH_FAILED (the model cannot continue) */
+NH_INTERNAL int model_set_tunables(ModelRuntime* rt, const double* values, Text* why);
+/* the value in effect of a parameter (to restore a refused pending change) */
+NH_INTERNAL double model_parameter(const ModelRuntime* rt, unsigned vr);
+
+/* Co-Simulation: advance the communication time to t_end */
+NH_INTERNAL bool model_advance(ModelRuntime* rt, double t_end, Text* why);
+NH_INTERNAL double model_time(const ModelRuntime* rt);
+
+/* Model Exchange: the NUMBER_OF_STATES continuous states, the time, the state derivatives
+ * (EVAL_NONFINITE: the state is too large; EVAL_FAILED: no derivative there) */
+NH_INTERNAL void model_get_states(const ModelRuntime* rt, double* x);
+NH_INTERNAL void model_set_states(ModelRuntime* rt, const double* x);
+NH_INTERNAL void model_set_time(ModelRuntime* rt, double t);
+NH_INTERNAL EvalStatus model_derivatives(ModelRuntime* rt, double* dx, Text* why);
+/* value references of the continuous states and of their derivatives, in state order */
+NH_INTERNAL extern const unsigned model_state_vrs[];
+NH_INTERNAL extern const unsigned model_derivative_vrs[];
+
+/* d(unknowns)/d(knowns) . seed at the current point: unknowns are state derivatives or outputs,
+ * knowns are states or inputs (value references); false with a message for other variables */
+NH_INTERNAL bool model_directional_derivative(ModelRuntime* rt, const unsigned* unknowns, size_t n_unknowns,
+                                              const unsigned* knowns, size_t n_knowns, const double* seed,
+                                              double* result, Text* why);
+
+/* the runtime's whole future as bytes */
+NH_INTERNAL size_t model_state_size(bool model_exchange);
+NH_INTERNAL void model_save(const ModelRuntime* rt, unsigned char* bytes);
+/* a runtime from saved bytes (of model_save, checked by the plumbing for size) */
+NH_INTERNAL ModelRuntime* model_restore(const unsigned char* bytes, bool model_exchange, ModelLog log, Text* why);
+
+#endif

@@ -132,6 +132,11 @@ const char* nh_column_message(const NhColumn* column)
     return column->message;
 }
 
+const ColumnConstants* nh_column_constants(const NhColumn* column)
+{
+    return &column->constants;
+}
+
 /* --- the simulation -------------------------------------------------------------------------- */
 static EvalStatus simulation_rhs(void* context, const double* z, double* dz, Text* why)
 {

@@ -44,6 +44,8 @@ NH_API int nh_column_directional_derivative(NhColumn* column, const double* z, c
                                             double F_in_seed, const double* torque_seed, double* ddz,
                                             double* dout);
 NH_API const char* nh_column_message(const NhColumn* column);
+/* the constants the physics functions of column_physics.h take */
+NH_API const ColumnConstants* nh_column_constants(const NhColumn* column);
 
 /* --- the simulation ------------------------------------------------------------------------- */
 NH_API NhSimulation* nh_simulation_create(const double* parameters, const double* theta0, const double* omega0,

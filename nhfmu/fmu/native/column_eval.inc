@@ -2,13 +2,12 @@
  * (column_eval_real.c: doubles; column_eval_dual.c: dual numbers). The including file defines S and
  * its s_* operations (scalar_real.h, scalar_dual.h), SUFFIX (real or dual) and WORKSPACE.
  *
- * The equations are those of nhfmu.model.Column in the null-space form of the generated
- * right-hand side of nhfmu.simulation: with k = a_theta / a_X and b = -(qdot^T G qdot) / a_X the
- * constraint gives Xdot = -k . omega and Xddot = b - k . omega dot, so projecting
- * M qddot + p a = R on the constraint's null space leaves an N x N symmetric positive definite
- * system for omega dot; the reaction p follows from the X row. Checks mirror the generated code's
- * exceptions: an infinite angle, a non-finite a_X or Xdot and a vanishing pivot are overflow
- * (EVAL_NONFINITE), a vanishing a_X is the singular constraint (EVAL_FAILED). */
+ * The equations are those of nhfmu.model.Column: Xdot follows from the constraint,
+ * Xdot = -(a_theta . omega) / a_X, so a(q) . qdot = 0 holds to rounding; the accelerations and the
+ * reaction p solve the bordered system of Column.accelerations. Checks mirror the exceptions of
+ * the pythonfmu FMU's generated right-hand side: an infinite angle, a non-finite a_X or Xdot and a
+ * vanishing pivot are overflow (EVAL_NONFINITE), a vanishing a_X is the singular constraint
+ * (EVAL_FAILED). */
 
 #define CONCAT_(a, b) a##_##b
 #define CONCAT(a, b) CONCAT_(a, b)
@@ -27,11 +26,13 @@ static EvalStatus FN(overflow)(Text* why)
 /* sin and cos of every angle (Python's math.sin refuses an infinite one: overflow) */
 static EvalStatus FN(trigonometry)(const S* theta, FN(Trig)* tr, Text* why)
 {
+    bool infinite = false;
     for (int j = 0; j < NH_N; j++) {
-        if (isinf(s_val(theta[j]))) return why ? FN(overflow)(why) : EVAL_NONFINITE;
+        infinite = infinite || isinf(s_val(theta[j]));
         s_sincos(theta[j], &tr->sn[j], &tr->cs[j]);
     }
-    return EVAL_OK;
+    if (!infinite) return EVAL_OK;
+    return why ? FN(overflow)(why) : EVAL_NONFINITE;
 }
 
 /* cos(theta_j - theta_k), sin(theta_j - theta_k) */
@@ -171,74 +172,61 @@ static EvalStatus FN(block_velocity_of)(const S* a, const S* q, const S* omega, 
     return EVAL_OK;
 }
 
-/* x = A^-1 r for the symmetric positive definite reduced matrix (lower triangle used and
- * overwritten): closed forms for N = 1, 2 and Cholesky beyond, as nhfmu.simulation._solve_spd;
- * a vanishing or negative pivot is the overflow of a non-finite state */
-static EvalStatus FN(solve_spd)(S A[NH_N][NH_N], const S* r, S* x)
+/* M(theta) of the kinetic energy, row-major with row length `stride` (>= N + 1) */
+static void FN(mass_of)(const ColumnConstants* cc, const FN(Trig)* tr, S* M, int stride)
 {
-#if NH_N == 1
-    if (s_val(A[0][0]) == 0.0) return EVAL_NONFINITE;
-    x[0] = s_div(r[0], A[0][0]);
-#elif NH_N == 2
-    S det = s_sub(s_mul(A[0][0], A[1][1]), s_mul(A[1][0], A[1][0]));
-    if (s_val(det) == 0.0) return EVAL_NONFINITE;
-    x[0] = s_div(s_sub(s_mul(A[1][1], r[0]), s_mul(A[1][0], r[1])), det);
-    x[1] = s_div(s_sub(s_mul(A[0][0], r[1]), s_mul(A[1][0], r[0])), det);
-#else
-    for (int i = 0; i < NH_N; i++)
-        for (int j = 0; j <= i; j++) {
-            S v = A[i][j];
-            for (int k = 0; k < j; k++) v = s_sub(v, s_mul(A[i][k], A[j][k]));
-            if (i == j) {
-                if (!(s_val(v) > 0.0) && !isnan(s_val(v))) return EVAL_NONFINITE;
-                A[i][i] = s_sqrt(v);
-            } else {
-                A[i][j] = s_div(v, A[j][j]);
-            }
-        }
-    S y[NH_N];
-    for (int i = 0; i < NH_N; i++) {
-        S v = r[i];
-        for (int k = 0; k < i; k++) v = s_sub(v, s_mul(A[i][k], y[k]));
-        y[i] = s_div(v, A[i][i]);
+    for (int j = 0; j < NH_N; j++) {
+        for (int k = 0; k < j; k++) M[j * stride + k] = M[k * stride + j] = s_scale(cc->mu[j][k], FN(cos_diff)(tr, j, k));
+        M[j * stride + j] = s_const(cc->mu[j][j] + (j == NH_N - 1 ? cc->IrL : 0.0));
+        M[j * stride + NH_N] = M[NH_N * stride + j] = s_scale(-cc->s[j], tr->sn[j]);
     }
-    for (int i = NH_N - 1; i >= 0; i--) {
-        S v = y[i];
-        for (int k = i + 1; k < NH_N; k++) v = s_sub(v, s_mul(A[k][i], x[k]));
-        x[i] = s_div(v, A[i][i]);
-    }
-#endif
-    return EVAL_OK;
+    M[NH_N * stride + NH_N] = s_const(cc->mass_X);
 }
 
-/* omega dot, Xddot and p from the null-space form (see the top of this file) */
+/* qddot and p from the bordered system [M a; a^T 0] [qddot; p] = [R; -qdot^T G qdot] of
+ * Column.accelerations, by Gaussian elimination with partial pivoting (as LAPACK's dgesv); a
+ * vanishing pivot is the overflow of a non-finite state */
 static EvalStatus FN(accelerations_of)(const ColumnConstants* cc, const FN(Trig)* tr, const S* a, S adq,
                                        const S* R, S* qddot, S* p, WORKSPACE* ws)
 {
-    S aX = a[NH_N], kk[NH_N], m[NH_N], r[NH_N];
-    S b = s_div(s_neg(adq), aX);
-    for (int j = 0; j < NH_N; j++) {
-        kk[j] = s_div(a[j], aX);
-        m[j] = s_scale(-cc->s[j], tr->sn[j]); /* M_theta X */
+    enum { n = NH_N + 2 };
+    S(*A)[NH_N + 2] = ws->bordered;
+    S x[NH_N + 2];
+    FN(mass_of)(cc, tr, &A[0][0], n);
+    for (int j = 0; j <= NH_N; j++) {
+        A[j][NH_N + 1] = A[NH_N + 1][j] = a[j];
+        x[j] = R[j];
     }
-    for (int j = 0; j < NH_N; j++) {
-        for (int k = 0; k <= j; k++) {
-            S base = j == k ? s_const(cc->mu[j][j] + (j == NH_N - 1 ? cc->IrL : 0.0))
-                            : s_scale(cc->mu[j][k], FN(cos_diff)(tr, j, k));
-            S entry = s_sub(s_sub(base, s_mul(m[j], kk[k])), s_mul(kk[j], m[k]));
-            ws->reduced[j][k] = s_add(entry, s_mul(s_scale(cc->mass_X, kk[j]), kk[k]));
+    A[NH_N + 1][NH_N + 1] = s_const(0.0);
+    x[NH_N + 1] = s_neg(adq);
+    for (int k = 0; k < n; k++) {
+        int pivot = k;
+        for (int i = k + 1; i < n; i++)
+            if (fabs(s_val(A[i][k])) > fabs(s_val(A[pivot][k]))) pivot = i;
+        if (s_val(A[pivot][k]) == 0.0) return EVAL_NONFINITE;
+        if (pivot != k) {
+            for (int j = 0; j < n; j++) {
+                S swap = A[k][j];
+                A[k][j] = A[pivot][j];
+                A[pivot][j] = swap;
+            }
+            S swap = x[k];
+            x[k] = x[pivot];
+            x[pivot] = swap;
         }
-        S rj = s_sub(s_sub(R[j], s_mul(m[j], b)), s_mul(kk[j], R[NH_N]));
-        r[j] = s_add(rj, s_mul(s_scale(cc->mass_X, kk[j]), b));
+        for (int i = k + 1; i < n; i++) {
+            S factor = s_div(A[i][k], A[k][k]);
+            for (int j = k + 1; j < n; j++) A[i][j] = s_sub(A[i][j], s_mul(factor, A[k][j]));
+            x[i] = s_sub(x[i], s_mul(factor, x[k]));
+        }
     }
-    if (FN(solve_spd)(ws->reduced, r, qddot) != EVAL_OK) return EVAL_NONFINITE;
-    S Xdd = b, pm = R[NH_N];
-    for (int j = 0; j < NH_N; j++) {
-        Xdd = s_sub(Xdd, s_mul(kk[j], qddot[j]));
-        pm = s_sub(pm, s_mul(m[j], qddot[j]));
+    for (int i = n - 1; i >= 0; i--) {
+        S v = x[i];
+        for (int j = i + 1; j < n; j++) v = s_sub(v, s_mul(A[i][j], x[j]));
+        x[i] = s_div(v, A[i][i]);
     }
-    qddot[NH_N] = Xdd;
-    *p = s_div(s_sub(pm, s_scale(cc->mass_X, Xdd)), aX);
+    for (int j = 0; j <= NH_N; j++) qddot[j] = x[j];
+    *p = x[NH_N + 1];
     return EVAL_OK;
 }
 
@@ -300,6 +288,13 @@ static EvalStatus FN(outputs_of)(const ColumnConstants* cc, const FN(Trig)* tr, 
 }
 
 /* --- the functions of column_physics.h ------------------------------------------------------- */
+void FN(column_mass_matrix)(const ColumnConstants* cc, const S* theta, S* M)
+{
+    FN(Trig) tr;
+    FN(trigonometry)(theta, &tr, NULL);
+    FN(mass_of)(cc, &tr, M, NH_N + 1);
+}
+
 void FN(column_constraint_vector)(const ColumnConstants* cc, const S* q, S* a)
 {
     FN(Trig) tr;

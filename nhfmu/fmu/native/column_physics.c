@@ -50,7 +50,7 @@ static bool mass_is_regular(const ColumnConstants* cc, Text* why)
         text_printf(why, "out of memory");
         return false;
     }
-    column_mass_matrix(cc, theta, M);
+    column_mass_matrix_real(cc, theta, M);
     double largest = 0.0;
     for (size_t i = 0; i < n; i++) largest = fmax(largest, fabs(M[i * n + i]));
     bool regular = true;
@@ -139,17 +139,6 @@ bool column_prepare(const double* p, ColumnConstants* cc, Text* why)
     cc->sin_b = sin(p[VR_beta0]);
     cc->cos_b = cos(p[VR_beta0]);
     return mass_is_regular(cc, why);
-}
-
-void column_mass_matrix(const ColumnConstants* cc, const double* theta, double* M)
-{
-    const size_t n = NH_NQ;
-    for (size_t j = 0; j < NH_N; j++) {
-        for (size_t k = 0; k < NH_N; k++) M[j * n + k] = cc->mu[j][k] * cos(theta[j] - theta[k]);
-        M[j * n + NH_N] = M[NH_N * n + j] = -cc->s[j] * sin(theta[j]);
-    }
-    M[(NH_N - 1) * n + NH_N - 1] += cc->IrL;
-    M[NH_N * n + NH_N] = cc->mass_X;
 }
 
 void column_generalized_input(double F_in, const double* torque, double* Q)

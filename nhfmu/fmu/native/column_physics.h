@@ -5,8 +5,7 @@
  * z = [theta, X, omega, E_diss, W_in] (nhfmu.simulation). The constants of a parameter set
  * (column_prepare) are the chain-form inertia and damping of Column; the state-dependent part
  * (column_eval.inc) is written once over a scalar type and compiled twice: for doubles (_real)
- * and for dual numbers (_dual, exact directional derivatives). Xdot and Xddot are eliminated
- * through the constraint (null-space form: an N x N symmetric positive definite solve). */
+ * and for dual numbers (_dual, exact directional derivatives). */
 #ifndef NH_COLUMN_PHYSICS_H
 #define NH_COLUMN_PHYSICS_H
 
@@ -32,22 +31,22 @@ typedef struct {
     double F, K, Delta, sin_b, cos_b;
 } ColumnConstants;
 
-/* scratch for the reduced N x N system (kept off the stack: N may be large) */
-typedef struct { double reduced[NH_N][NH_N]; } RealWorkspace;
-typedef struct { Dual reduced[NH_N][NH_N]; } DualWorkspace;
+/* scratch for the bordered (N+2) x (N+2) system (kept off the stack: N may be large) */
+typedef struct { double bordered[NH_N + 2][NH_N + 2]; } RealWorkspace;
+typedef struct { Dual bordered[NH_N + 2][NH_N + 2]; } DualWorkspace;
 
 /* The constants of the physical parameters p[0 .. NH_PARAMETERS-1] (value-reference order) after
  * the checks of nhfmu.parameters.Parameters and Column: every value in its range, 0 <= d[i] <= l[i],
  * K > 0 for spring loading, a mass matrix with some inertia for every rotation. False with the
  * message of the ParameterError otherwise. */
 NH_API bool column_prepare(const double* p, ColumnConstants* cc, Text* why);
-/* M(theta) ((N+1) x (N+1), row-major) */
-NH_API void column_mass_matrix(const ColumnConstants* cc, const double* theta, double* M);
 /* Q_in of a force F_in on the block and torques at the hinges (torque[i] turns bar i against bar
  * i-1, the block for i = 1) */
 NH_API void column_generalized_input(double F_in, const double* torque, double* Q);
 
 #define NH_DECLARE_EVALUATION(S, SUFFIX, WORKSPACE)                                                     \
+    /* M(theta) ((N+1) x (N+1), row-major) */                                                           \
+    NH_API void column_mass_matrix_##SUFFIX(const ColumnConstants* cc, const S* theta, S* M);          \
     /* a(q) of a(q) . qdot = 0 */                                                                       \
     NH_API void column_constraint_vector_##SUFFIX(const ColumnConstants* cc, const S* q, S* a);        \
     /* qdot^T G(q) qdot, G = da/dq: the time derivative of a(q) along the motion, dotted with qdot */   \

@@ -1,0 +1,506 @@
+"""The native NonholonomicColumn FMU (issue 10): its C physics against nhfmu.model.Column function by
+function, its exact Jacobian, and the FMU itself against the pythonfmu FMU (accuracy, interfaces,
+states, bad input, portability).
+
+The C physics and core are compiled once per session into ctypes libraries (N = 1..8), the native
+FMUs for N = 2 and 3 once per session; the pythonfmu FMUs come from tests/conftest.py."""
+from __future__ import annotations
+
+import ctypes
+import math
+import os
+import shutil
+import subprocess
+import zipfile
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+import numpy as np
+import pytest
+
+import fmpy
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (FMU2Model, FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+from nhfmu.fmu.native_build import (build_core_library, build_native_fmu, dependencies, native_variables,
+                                    state_names)
+from nhfmu.fmu_build import fmi_headers
+from nhfmu.model import Column, SingularConstraintError
+from nhfmu.parameters import ParameterError, default_parameters
+from nhfmu.simulation import OUTPUTS, FastColumn, Simulation, compile_core, fmu_variables
+from nhfmu.stability import equilibrium
+from nhfmu.statespace import linearization
+
+BARS = range(1, 9)
+REPO = Path(__file__).resolve().parents[1]
+
+
+# --- the core library through ctypes ----------------------------------------------------------------
+class Dual(ctypes.Structure):
+    _fields_ = [("v", ctypes.c_double), ("d", ctypes.c_double)]
+
+
+class Text(ctypes.Structure):
+    _fields_ = [("buffer", ctypes.c_char_p), ("size", ctypes.c_size_t), ("length", ctypes.c_size_t)]
+
+
+DUAL = np.dtype([("v", float), ("d", float)])
+
+
+def _ptr(array):
+    return None if array is None else array.ctypes.data_as(ctypes.c_void_p)
+
+
+class Core:
+    """The physics and the core of one N (libnhfmu_core_N{N}.so)."""
+
+    def __init__(self, path: Path, N: int):
+        self.N = N
+        lib = self.lib = ctypes.CDLL(str(path))
+        vp, d, sz = ctypes.c_void_p, ctypes.c_double, ctypes.c_size_t
+        signatures = {
+            "nh_column_create": (vp, [vp, ctypes.c_char_p, sz]), "nh_column_free": (None, [vp]),
+            "nh_column_constants": (vp, [vp]), "nh_column_message": (ctypes.c_char_p, [vp]),
+            "nh_column_set_inputs": (ctypes.c_int, [vp, d, vp]),
+            "nh_column_directional_derivative": (ctypes.c_int, [vp, vp, vp, d, vp, vp, vp]),
+            "column_mass_matrix_real": (None, [vp, vp, vp]), "column_generalized_input": (None, [d, vp, vp]),
+            "column_constraint_vector_real": (None, [vp, vp, vp]),
+            "column_constraint_rate_real": (d, [vp, vp, vp]),
+            "column_damping_force_real": (None, [vp, vp, vp, vp]),
+            "column_lagrange_rhs_real": (None, [vp, vp, vp, vp, vp]),
+            "column_block_velocity_real": (ctypes.c_int, [vp, vp, vp, vp, vp]),
+            "column_accelerations_real": (ctypes.c_int, [vp, vp, vp, vp, vp, vp, vp, vp]),
+            "column_evaluate_real": (ctypes.c_int, [vp, vp, vp, vp, vp, vp, vp]),
+            "column_evaluate_dual": (ctypes.c_int, [vp, vp, vp, vp, vp, vp, vp]),
+            "nh_simulation_create": (vp, [vp, vp, vp, d, d, d, vp, vp, ctypes.c_char_p, sz]),
+            "nh_simulation_free": (None, [vp]), "nh_simulation_advance": (ctypes.c_int, [vp, d]),
+            "nh_simulation_set_inputs": (ctypes.c_int, [vp, d, vp]),
+            "nh_simulation_set_parameters": (ctypes.c_int, [vp, vp]),
+            "nh_simulation_state_vector": (None, [vp, vp]), "nh_simulation_counters": (None, [vp, vp]),
+            "nh_simulation_message": (ctypes.c_char_p, [vp]),
+        }
+        for name, (restype, argtypes) in signatures.items():
+            fn = getattr(lib, name)
+            fn.restype, fn.argtypes = restype, argtypes
+        self.workspace = np.zeros(2 * (N + 2) ** 2)  # room for the dual workspace too
+
+    def column(self, params):
+        """(handle, constants) of a parameter set, or raises ParameterError with the C message."""
+        values = np.array(self._values(params), dtype=float)
+        message = ctypes.create_string_buffer(16384)
+        handle = self.lib.nh_column_create(_ptr(values), message, len(message))
+        if not handle:
+            raise ParameterError("(C)", None, message.value.decode())
+        return handle, self.lib.nh_column_constants(handle)
+
+    @staticmethod
+    def _values(params):
+        flat = params.flat()
+        flat.pop("N")
+        codes = {"skate": 1, "violin": 2, "dead": 1, "spring": 2}
+        return [codes[v] if isinstance(v, str) else v for v in flat.values()]
+
+
+def _text():
+    buffer = ctypes.create_string_buffer(16384)
+    return Text(ctypes.cast(buffer, ctypes.c_char_p), len(buffer), 0), buffer
+
+
+@pytest.fixture(scope="session")
+def cores(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("native_core")
+    with ThreadPoolExecutor(2) as pool:
+        paths = list(pool.map(lambda N: build_core_library(N, folder), BARS))
+    return {N: Core(path, N) for N, path in zip(BARS, paths)}
+
+
+def random_case(N: int, constraint: str, loading: str, beta0: float, seed) -> "Parameters":  # noqa: F821
+    """Non-uniform bars, every damping source on, a block mass, the given constraint and loading."""
+    rng = np.random.default_rng(seed)
+    l = rng.uniform(0.2, 1.0, N)
+    return default_parameters(N).replace(dict(
+        l=l.tolist(), m=rng.uniform(0.1, 1.0, N).tolist(), d=(l * rng.uniform(0.1, 0.9, N)).tolist(),
+        k=rng.uniform(0.5, 50.0, N).tolist(), MX=0.3, ML=float(rng.uniform(0.5, 5.0)),
+        IrL=float(rng.uniform(0.1, 3.0)), ce=0.7, ci=1.1, ctL=0.4, crL=0.2, constraint=constraint,
+        loading=loading, beta0=beta0, F=float(rng.uniform(-20, 60)), K=30.0, Delta=0.1))
+
+
+def _close(got, ref, rel=1e-12):
+    """|got - ref| <= rel max|ref| (an exact zero where the reference vanishes, as the skate's Xdot
+    for N = 1 and beta0 = 0: a_1 = l_1 sin(beta0) = 0)"""
+    got, ref = np.asarray(got), np.asarray(ref)
+    assert np.abs(got - ref).max() <= rel * np.abs(ref).max(), (got, ref)
+
+
+CASES = [(N, c, ld, b) for N in BARS for c in ("skate", "violin") for ld in ("dead", "spring") for b in (0.0, 0.3)]
+
+
+@pytest.mark.parametrize("N, constraint, loading, beta0", CASES)
+def test_c_physics_matches_column(cores, N, constraint, loading, beta0):
+    """Every function of column_physics.h against nhfmu.model.Column on random states with random
+    inputs, to 1e-12 relative: M, C qdot, a(q), qdot^T G qdot, R, Xdot, qddot and p, the state
+    derivative with the dissipated and input powers, the outputs (tip, energies, residual)."""
+    core = cores[N]
+    lib = core.lib
+    params = random_case(N, constraint, loading, beta0, [N, len(constraint), len(loading), int(10 * beta0)])
+    column = Column(params)
+    handle, cc = core.column(params)
+    rng = np.random.default_rng(N)
+    try:
+        for _ in range(3):
+            q = rng.normal(size=N + 1) * 0.6
+            omega = rng.normal(size=N) * 0.8
+            F_in, torque = float(rng.normal()), rng.normal(size=N)
+            Q = column.generalized_input(F_in, torque)
+            Xd = column.block_velocity(q, omega)
+            qdot = np.append(omega, Xd)
+
+            out = np.empty(N + 1)
+            lib.column_generalized_input(F_in, _ptr(torque), _ptr(out))
+            assert np.array_equal(out, Q)
+            M = np.empty((N + 1, N + 1))
+            lib.column_mass_matrix_real(cc, _ptr(q), _ptr(M))
+            _close(M, column.inertia.matrix(q[:N]))
+            lib.column_constraint_vector_real(cc, _ptr(q), _ptr(out))
+            _close(out, column.constraint_vector(q))
+            _close(lib.column_constraint_rate_real(cc, _ptr(q), _ptr(qdot)), qdot @ column.constraint_gradient(q) @ qdot)
+            lib.column_damping_force_real(cc, _ptr(q), _ptr(qdot), _ptr(out))
+            _close(out, column.damping.matrix(q[:N]) @ qdot)
+            lib.column_lagrange_rhs_real(cc, _ptr(q), _ptr(qdot), _ptr(Q), _ptr(out))
+            _close(out, column.lagrange_rhs(q, qdot, Q))
+            xd = np.zeros(1)
+            assert lib.column_block_velocity_real(cc, _ptr(q), _ptr(omega), _ptr(xd), None) == 0
+            _close(xd, [Xd])
+            p = np.zeros(1)
+            assert lib.column_accelerations_real(cc, _ptr(q), _ptr(qdot), _ptr(Q), _ptr(out), _ptr(p),
+                                                 _ptr(core.workspace), None) == 0
+            qddot_ref, p_ref = column.accelerations(q, qdot, Q)
+            _close(out, qddot_ref)
+            _close(p, [p_ref])
+
+            z = np.concatenate([q, omega, [1.25, -0.5]])
+            dz, outputs = np.empty(2 * N + 3), np.empty(2 * N + 10)
+            assert lib.column_evaluate_real(cc, _ptr(z), _ptr(Q), _ptr(dz), _ptr(outputs),
+                                            _ptr(core.workspace), None) == 0
+            _close(dz[: 2 * N + 1], column.state_derivative(z[: 2 * N + 1], Q))
+            dissipation = column.dissipation_power(q, qdot)
+            assert dissipation > 0.0
+            _close(dz[2 * N + 1], dissipation)
+            _close(dz[2 * N + 2], Q @ qdot)
+            obs = column.observe(z[: 2 * N + 1], Q)
+            expected = {"theta": q[:N], "omega": omega, "X": q[N], "Xdot": Xd, "p": obs["p"], "xL": obs["xL"],
+                        "yL": obs["yL"], "E_kin": obs["E_kin"], "E_pot": obs["E_pot"], "E_diss": 1.25,
+                        "W_in": -0.5}
+            position = 0
+            for base, _, _, per_bar in OUTPUTS:
+                width = N if per_bar else 1
+                if base == "constraint_residual":
+                    assert abs(outputs[position]) < 1e-14
+                else:
+                    _close(outputs[position: position + width], np.atleast_1d(expected[base]))
+                position += width
+            # no inputs: exactly no input power
+            assert lib.column_evaluate_real(cc, _ptr(z), None, _ptr(dz), None, _ptr(core.workspace), None) == 0
+            assert dz[2 * N + 2] == 0.0
+            _close(dz[: 2 * N + 1], column.state_derivative(z[: 2 * N + 1]))
+    finally:
+        lib.nh_column_free(handle)
+
+
+def _python_field(column, z, u):
+    """[dz/dt, outputs] of the Python model at state z and inputs u = [F_in, torque]: complex-safe,
+    for the complex-step derivative."""
+    N = column.N
+    from nhfmu.statespace import input_matrix
+
+    Q = input_matrix(column) @ np.concatenate([u[1:], u[:1]])
+    y = z[: 2 * N + 1]
+    dy = column.state_derivative(y, Q)
+    qdot = dy[: N + 1]
+    obs = column.observe(y, Q)
+    field = np.concatenate([dy, [column.dissipation_power(y[: N + 1], qdot), Q @ qdot]])
+    outputs = np.concatenate([y[:N], y[N + 1:], [y[N], qdot[N], obs["p"], obs["xL"], obs["yL"], obs["E_kin"],
+                                                  obs["E_pot"], z[2 * N + 1], z[2 * N + 2], 0.0]])
+    return np.concatenate([field, outputs])
+
+
+@pytest.mark.parametrize("N, constraint, loading, beta0", [c for c in CASES if c[3] != 0.0 or c[0] in (1, 2)])
+def test_dual_jacobian_matches_complex_step(cores, N, constraint, loading, beta0):
+    """The dual-number derivatives of the state derivative and of the outputs, along every state
+    and input, against the complex-step derivative of the Python model (both exact to rounding)."""
+    core = cores[N]
+    params = random_case(N, constraint, loading, beta0, [7, N, len(constraint), len(loading)])
+    column = Column(params)
+    handle, cc = core.column(params)
+    rng = np.random.default_rng([N, 99])
+    nz, nout = 2 * N + 3, 2 * N + 10
+    try:
+        for _ in range(2):
+            z = np.concatenate([rng.normal(size=N + 1) * 0.6, rng.normal(size=N) * 0.8, [0.3, 0.2]])
+            u = rng.normal(size=N + 1)
+            core.lib.nh_column_set_inputs(handle, u[0], _ptr(u[1:].copy()))
+            worst = 0.0
+            for j in range(nz + N + 1):
+                seed = np.zeros(nz + N + 1)
+                seed[j] = 1.0
+                h = 1e-30
+                ref = _python_field(column, z + 1j * h * seed[:nz], u + 1j * h * seed[nz:]).imag / h
+                got_dz, got_out = np.empty(nz), np.empty(nout)
+                torque_seed = seed[nz + 1:].copy()
+                assert core.lib.nh_column_directional_derivative(
+                    handle, _ptr(z), _ptr(seed[:nz].copy()), seed[nz], _ptr(torque_seed), _ptr(got_dz),
+                    _ptr(got_out)) == 0
+                got = np.concatenate([got_dz, got_out])
+                scale = max(np.abs(ref).max(), 1.0)
+                worst = max(worst, np.abs(got - ref).max() / scale)
+            assert worst < 1e-11, worst
+    finally:
+        core.lib.nh_column_free(handle)
+
+
+# --- the FMUs -----------------------------------------------------------------------------------------
+@pytest.fixture(scope="session")
+def native_fmus(tmp_path_factory):
+    """The native FMUs for N = 2 and 3, built once."""
+    folder = tmp_path_factory.mktemp("native_fmus")
+    with ThreadPoolExecutor(2) as pool:
+        paths = list(pool.map(lambda N: build_native_fmu(N, folder), (2, 3)))
+    return dict(zip((2, 3), paths))
+
+
+@pytest.fixture(scope="session")
+def native(native_fmus):
+    return native_fmus[2]
+
+
+_libc = ctypes.CDLL(None)
+_libc.calloc.restype = ctypes.c_void_p
+
+
+class Instance:
+    """One FMU instance through fmpy's low-level classes (Co-Simulation or Model Exchange), with its
+    log messages and the statuses of the calls made through ``call`` collected."""
+
+    def __init__(self, fmu_path, name="instance", unzip=None, interface="CoSimulation"):
+        self.md = read_model_description(str(fmu_path))
+        self.unzip = unzip or extract(str(fmu_path))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.messages: list[tuple[int, str, str]] = []
+
+        def log(env, instance, status, category, message):
+            self.messages.append((status, (category or b"").decode(), message.decode()))
+
+        self._log = fmi2CallbackLoggerTYPE(log)
+        cb = fmi2CallbackFunctions()
+        cb.logger = self._log
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
+        self._cb = cb
+        self.me = interface == "ModelExchange"
+        kind = FMU2Model if self.me else FMU2Slave
+        info = self.md.modelExchange if self.me else self.md.coSimulation
+        self.fmu = kind(guid=self.md.guid, unzipDirectory=self.unzip, modelIdentifier=info.modelIdentifier,
+                        instanceName=name)
+        self.fmu.instantiate(callbacks=cb, loggingOn=True)
+        self.time = 0.0
+        self.statuses: list[int] = []
+
+    def initialize(self, start=None, integers=None):
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.enterInitializationMode()
+        for name, value in (start or {}).items():
+            self.fmu.setReal([self.vr[name]], [value])
+        for name, value in (integers or {}).items():
+            self.fmu.setInteger([self.vr[name]], [value])
+        self.fmu.exitInitializationMode()
+        if self.me:
+            self.fmu.enterContinuousTimeMode()
+        self.time = 0.0
+        return self
+
+    def get(self, *names):
+        return self.fmu.getReal([self.vr[n] for n in names])
+
+    def set(self, **values):
+        names = list(values)
+        self.fmu.setReal([self.vr[n] for n in names], [values[n] for n in names])
+
+    def step(self, h, n=1, record=None):
+        rows = []
+        for _ in range(n):
+            self.fmu.doStep(self.time, h)
+            self.time += h
+            if record:
+                rows.append(self.get(*record))
+        return rows
+
+    def call(self, function, *args):
+        """Call an fmi2 function of the FMU, recording its status instead of raising."""
+        try:
+            getattr(self.fmu, function)(*args)
+            self.statuses.append(0)
+        except FMICallException as exc:
+            self.statuses.append(exc.status)
+
+    def problems(self):
+        """The messages of status Warning and worse, as (status, text)."""
+        return [(s, m) for s, _, m in self.messages if s > 0]
+
+    def text(self):
+        return "\n".join(m for _, _, m in self.messages)
+
+    def close(self):
+        try:
+            self.fmu.terminate()
+        except Exception:
+            pass
+        self.fmu.freeInstance()
+
+
+def _root(fmu):
+    with zipfile.ZipFile(fmu) as z:
+        return ET.fromstring(z.read("modelDescription.xml"))
+
+
+# --- the modelDescription -----------------------------------------------------------------------------
+@pytest.mark.parametrize("N", [2, 3])
+def test_validate_fmu_reports_no_problems(native_fmus, N):
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(native_fmus[N])) == []
+
+
+def test_same_interface_as_the_pythonfmu_fmu(native_fmus, fmu_path, fmu_column_n3):
+    """Every variable of the pythonfmu FMU, attribute by attribute (value reference, type, causality,
+    variability, initial, unit, min, max, start, description); the native FMU adds only the state
+    derivatives der(x) of the Model Exchange states, each pointing at its state."""
+    for N, python_fmu in ((2, fmu_path), (3, fmu_column_n3)):
+        ours, theirs = _root(native_fmus[N]), _root(python_fmu)
+        assert ours.get("description") == theirs.get("description")
+        assert ours.find("DefaultExperiment").attrib == theirs.find("DefaultExperiment").attrib
+        assert ([c.attrib for c in ours.find("LogCategories")] == [c.attrib for c in theirs.find("LogCategories")])
+        mine = ours.find("ModelVariables").findall("ScalarVariable")
+        reference = theirs.find("ModelVariables").findall("ScalarVariable")
+        starts = {v.name: v.start for v in fmu_variables(N)}
+        for a, b in zip(mine, reference):
+            assert a.attrib == b.attrib, b.get("name")
+            (ta,), (tb,) = list(a), list(b)
+            assert ta.tag == tb.tag, b.get("name")
+            for key in ("unit", "min", "max"):
+                assert ta.get(key) == tb.get(key), (b.get("name"), key)
+            if tb.get("start") is None:
+                assert ta.get("start") is None
+            elif tb.tag == "Real":  # pythonfmu writes 16 digits (d[1] = 1/6: ...667); here the exact float
+                assert float(ta.get("start")) == starts[b.get("name")]
+                assert f"{float(ta.get('start')):.16g}" == tb.get("start"), b.get("name")
+            else:
+                assert ta.get("start") == tb.get("start"), b.get("name")
+        extra = mine[len(reference):]
+        states = state_names(N)
+        assert [sv.get("name") for sv in extra] == [f"der({s})" for s in states]
+        names = [sv.get("name") for sv in mine]
+        for sv, state in zip(extra, states):
+            assert (sv.get("causality"), sv.get("variability")) == ("local", "continuous")
+            assert names[int(sv.find("Real").get("derivative")) - 1] == state
+        assert [sv.find("Real").get("unit") for sv in extra] == (
+            ["rad/s"] * N + ["m/s"] + ["rad/s2"] * N + ["W", "W"])
+        for tag in ("ModelExchange", "CoSimulation"):
+            interface = ours.find(tag)
+            assert interface.get("modelIdentifier") == f"NonholonomicColumnNative_N{N}"
+            for flag in ("canGetAndSetFMUstate", "canSerializeFMUstate", "providesDirectionalDerivative"):
+                assert interface.get(flag) == "true", (tag, flag)
+        assert ours.find("CoSimulation").get("canHandleVariableCommunicationStepSize") == "true"
+        assert ours.get("numberOfEventIndicators") == "0"
+
+
+def test_model_structure(native):
+    """Derivatives in state order, every output and derivative an initial unknown, and the declared
+    dependencies (states and inputs) of nhfmu.fmu.native_build.dependencies."""
+    root = _root(native)
+    names = [sv.get("name") for sv in root.find("ModelVariables").findall("ScalarVariable")]
+    structure = root.find("ModelStructure")
+    declared = {}
+    for group in ("Outputs", "Derivatives"):
+        for u in structure.find(group):
+            declared[names[int(u.get("index")) - 1]] = [names[int(i) - 1] for i in u.get("dependencies").split()]
+    assert [n for n in declared if n.startswith("der(")] == [f"der({s})" for s in state_names(2)]
+    assert declared == dependencies(2)
+    initial = [names[int(u.get("index")) - 1] for u in structure.find("InitialUnknowns")]
+    outputs = [v.name for v in fmu_variables(2) if v.causality == "output"]
+    assert initial == outputs + [f"der({s})" for s in state_names(2)]
+    files = [f.get("name") for f in root.find("CoSimulation").find("SourceFiles")]
+    assert files == [f.get("name") for f in root.find("ModelExchange").find("SourceFiles")]
+    with zipfile.ZipFile(native) as z:
+        shipped = {n[len("sources/"):] for n in z.namelist() if n.startswith("sources/")}
+    assert set(files) == {n for n in shipped if n.endswith(".c")}
+
+
+# --- accuracy against the pythonfmu FMU ----------------------------------------------------------------
+STATE_OUTPUTS = ("theta[1]", "theta[2]", "X", "omega[1]", "omega[2]")
+CODES = {"skate": 1, "violin": 2, "dead": 1, "spring": 2}
+
+
+@pytest.mark.parametrize("constraint", [1, 2])
+def test_co_simulation_agrees_with_the_pythonfmu_fmu(native, fmu_path, constraint):
+    """The headline case to 100 s at communication steps 0.001, 0.01 and 0.1 s: the same DOP853
+    (coefficients, step control, dense output) gives the pythonfmu FMU's theta, X, omega far below
+    the issue's 1e-7, at every communication point."""
+    for dt in (0.001, 0.01, 0.1):
+        runs = [fmpy.simulate_fmu(str(fmu), stop_time=100.0, output_interval=dt, step_size=dt,
+                                  start_values={"constraint": constraint}) for fmu in (native, fmu_path)]
+        assert runs[0]["time"][-1] == pytest.approx(100.0) and len(runs[0]) == len(runs[1])
+        for name in STATE_OUTPUTS + ("p", "E_kin", "E_diss"):
+            assert np.abs(runs[0][name] - runs[1][name]).max() < 1e-9 * max(1.0, np.abs(runs[1][name]).max()), name
+        assert abs(runs[0]["theta[1]"][-1]) > 0.1  # on the limit cycle, not at rest
+
+
+@pytest.mark.parametrize("constraint", [1, 2])
+def test_model_exchange_through_cvode_agrees(native, fmu_path, constraint):
+    """Model Exchange through fmpy's CVode at rtol 1e-12 against the pythonfmu FMU with rtol 1e-12:
+    theta(100 s) and the other states to 1e-7."""
+    me = fmpy.simulate_fmu(str(native), fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-12,
+                           stop_time=100.0, output_interval=0.1, start_values={"constraint": constraint})
+    cs = fmpy.simulate_fmu(str(fmu_path), stop_time=100.0, output_interval=0.1,
+                           start_values={"constraint": constraint, "rtol": 1e-12})
+    for name in STATE_OUTPUTS:
+        assert abs(me[name][-1] - cs[name][-1]) < 1e-7, name
+    assert np.abs(me["theta[1]"] - cs["theta[1]"]).max() < 1e-7
+    assert np.all(me["constraint_residual"] < 1e-12)
+
+
+def _start_values(params, **extra):
+    flat = params.flat()
+    flat.pop("N")
+    values = {k: CODES.get(v, v) if isinstance(v, str) else v for k, v in flat.items()}
+    return dict(values, **extra)
+
+
+@pytest.mark.parametrize("constraint", ["skate", "violin"])
+@pytest.mark.parametrize("loading", ["dead", "spring"])
+def test_three_random_bars(native_fmus, fmu_column_n3, constraint, loading):
+    """N = 3, non-uniform random bars, beta0 = 0.2, every damping, a block mass, constant inputs:
+    co-simulation against the pythonfmu FMU, Model Exchange (CVode) against it at rtol 1e-12, and
+    the energy ledger E_kin + E_pot + E_diss - W_in, constant to 1e-8 of the energies."""
+    params = random_case(3, constraint, loading, 0.2, [3, len(constraint), len(loading)]).replace(
+        {"F": 5.0, "Delta": 0.05})
+    start = _start_values(params, **{"torque[1]": 0.3, "F_in": -0.5, "omega_start[2]": 0.2})
+    names = ("theta[1]", "theta[2]", "theta[3]", "X", "omega[1]", "omega[3]")
+    cs = [fmpy.simulate_fmu(str(fmu), stop_time=100.0, output_interval=0.01, start_values=start)
+          for fmu in (native_fmus[3], fmu_column_n3)]
+    for name in names:
+        assert abs(cs[0][name][-1] - cs[1][name][-1]) < 1e-7, name
+    assert np.abs(cs[0]["theta[1]"]).max() > 1e-2 and cs[0]["W_in"][-1] != 0.0
+    tight = dict(start, rtol=1e-12)
+    reference = fmpy.simulate_fmu(str(fmu_column_n3), stop_time=100.0, output_interval=0.1, start_values=tight)
+    me = fmpy.simulate_fmu(str(native_fmus[3]), fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-12,
+                           stop_time=100.0, output_interval=0.1, start_values=start)
+    for name in names + ("E_diss", "W_in"):
+        assert abs(me[name][-1] - reference[name][-1]) < 1e-7, name
+    for run in (fmpy.simulate_fmu(str(native_fmus[3]), stop_time=100.0, output_interval=0.01, start_values=tight),
+                me):
+        ledger = run["E_kin"] + run["E_pot"] + run["E_diss"] - run["W_in"]
+        scale = max(np.abs(run[k]).max() for k in ("E_kin", "E_pot", "E_diss", "W_in"))
+        assert np.abs(ledger - ledger[0]).max() < 1e-8 * scale

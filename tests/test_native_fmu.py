@@ -85,7 +85,7 @@ class Core:
         for name, (restype, argtypes) in signatures.items():
             fn = getattr(lib, name)
             fn.restype, fn.argtypes = restype, argtypes
-        self.workspace = np.zeros(2 * (N + 2) ** 2)  # room for the dual workspace too
+        self.workspace = np.zeros(4 * (N + 2) ** 2)  # room for the dual workspace too
 
     def column(self, params):
         """(handle, constants) of a parameter set, or raises ParameterError with the C message."""
@@ -504,3 +504,351 @@ def test_three_random_bars(native_fmus, fmu_column_n3, constraint, loading):
         ledger = run["E_kin"] + run["E_pot"] + run["E_diss"] - run["W_in"]
         scale = max(np.abs(run[k]).max() for k in ("E_kin", "E_pot", "E_diss", "W_in"))
         assert np.abs(ledger - ledger[0]).max() < 1e-8 * scale
+
+
+# --- directional derivatives through the FMU ---------------------------------------------------------
+def _jacobian(inst, unknowns, knowns):
+    """d unknowns / d knowns from fmi2GetDirectionalDerivative, one seeded known at a time."""
+    rows = [inst.vr[u] for u in unknowns]
+    return np.array([inst.fmu.getDirectionalDerivative(rows, [inst.vr[k]], [1.0]) for k in knowns]).T
+
+
+EQUILIBRIUM_CASES = {
+    "headline": default_parameters(2),
+    "violin-misaligned-spring": default_parameters(2, constraint="violin", loading="spring", beta0=0.1, Delta=0.5,
+                                                   ce=0.3, ctL=0.2, crL=0.1),
+}
+
+
+@pytest.mark.parametrize("case", EQUILIBRIUM_CASES)
+@pytest.mark.parametrize("interface", ["ModelExchange", "CoSimulation"])
+def test_directional_derivatives_equal_the_linearization(native, case, interface):
+    """At the equilibrium the exact Jacobian of the state derivatives and outputs is the linearized
+    state space of nhfmu.statespace (A, B, C, D; states theta, omega and, where X is not cyclic,
+    X) to 1e-8."""
+    params = EQUILIBRIUM_CASES[case]
+    lin = linearization(params)
+    q0 = lin.equilibrium.q
+    start = _start_values(params, X_start=float(q0[2]), **{"theta_start[1]": float(q0[0]),
+                                                            "theta_start[2]": float(q0[1]),
+                                                            "omega_start[1]": 0.0, "omega_start[2]": 0.0})
+    integers = {k: start.pop(k) for k in ("constraint", "loading")}
+    inst = Instance(native, interface=interface).initialize(start=start, integers=integers)
+    derivatives = [f"der({s})" for s in lin.states]
+    blocks = {"A": _jacobian(inst, derivatives, lin.states), "B": _jacobian(inst, derivatives, lin.inputs),
+              "C": _jacobian(inst, lin.outputs, lin.states), "D": _jacobian(inst, lin.outputs, lin.inputs)}
+    inst.close()
+    assert lin.keep_X == (case != "headline")
+    for name, got in blocks.items():
+        expected = getattr(lin, name)
+        assert np.abs(got - expected).max() < 1e-8 * max(1.0, np.abs(expected).max()), name
+    A = blocks["A"]
+    assert np.abs(A[-2:, :2]).max() > 1.0 and np.abs(blocks["D"][-1]).max() > 0.1  # stiffness, p's feedthrough
+    if lin.keep_X:  # the spring and (L - X) sin beta0 couple X into the accelerations
+        assert np.abs(A[-2:, 2]).max() > 1.0
+
+
+def _me_instance(native, params, z, u, name="me"):
+    start = _start_values(params, X_start=float(z[2]), **{
+        "theta_start[1]": float(z[0]), "theta_start[2]": float(z[1]), "omega_start[1]": float(z[3]),
+        "omega_start[2]": float(z[4]), "F_in": float(u[0]), "torque[1]": float(u[1]), "torque[2]": float(u[2])})
+    integers = {k: start.pop(k) for k in ("constraint", "loading")}
+    return Instance(native, name, interface="ModelExchange").initialize(start=start, integers=integers)
+
+
+def test_declared_dependencies_are_the_jacobian_pattern(native):
+    """Over every constraint, loading and beta0 at random states with inputs, the nonzero entries of
+    the Jacobian (directional derivatives) are declared dependencies, and together they are all of
+    them: the declared dependencies are exact as a pattern over the parameter space (the residual
+    |a . qdot| is declared on the states it is computed from)."""
+    declared = dependencies(2)
+    unknowns = list(declared)
+    knowns = state_names(2) + ["F_in", "torque[1]", "torque[2]"]
+    seen = {u: set() for u in unknowns}
+    rng = np.random.default_rng(5)
+    for constraint in ("skate", "violin"):
+        for loading in ("dead", "spring"):
+            for beta0 in (0.0, 0.3):
+                params = random_case(2, constraint, loading, beta0, [2, beta0 > 0])
+                inst = _me_instance(native, params, rng.normal(size=5) * 0.5, rng.normal(size=3))
+                J = _jacobian(inst, unknowns, knowns)
+                inst.close()
+                for i, u in enumerate(unknowns):
+                    seen[u] |= {k for j, k in enumerate(knowns) if J[i, j] != 0.0}
+    for u in unknowns:
+        assert seen[u] <= set(declared[u]), u
+        if u != "constraint_residual":  # rounding noise of a . qdot, identically 0: its derivative is 0
+            assert seen[u] == set(declared[u]), u
+
+
+def test_directional_derivatives_match_differences_of_the_fmu(native):
+    """Each column of the FMU's Jacobian against central differences of fmi2GetDerivatives and
+    getReal (through fmi2SetContinuousStates and the inputs): the value references map to the right
+    states, derivatives, outputs and inputs."""
+    params = random_case(2, "violin", "spring", 0.3, [11])
+    z0, u0 = np.array([0.3, -0.2, 0.1, 0.4, -0.6, 0.0, 0.0]), np.array([0.5, -0.3, 0.2])
+    inst = _me_instance(native, params, z0, u0)
+    outputs = [v.name for v in fmu_variables(2) if v.causality == "output"]
+    derivatives = [f"der({s})" for s in state_names(2)]
+    inputs = ["F_in", "torque[1]", "torque[2]"]
+    J = _jacobian(inst, derivatives + outputs, state_names(2) + inputs)
+
+    def values(z, u):
+        inst.fmu.setContinuousStates((ctypes.c_double * 7)(*z), 7)
+        inst.set(**dict(zip(inputs, u)))
+        dx = (ctypes.c_double * 7)()
+        inst.fmu.getDerivatives(dx, 7)
+        return np.concatenate([list(dx), inst.get(*outputs)])
+
+    h = 1e-6
+    for j in range(10):
+        e = np.zeros(10)
+        e[j] = h
+        column = (values(z0 + e[:7], u0 + e[7:]) - values(z0 - e[:7], u0 - e[7:])) / (2 * h)
+        assert np.abs(J[:, j] - column).max() < 1e-6 * max(1.0, np.abs(column).max()), j
+    inst.close()
+
+
+# --- FMU states, reset, instances --------------------------------------------------------------------
+NAMES = ("theta[1]", "theta[2]", "omega[1]", "X", "p", "E_diss")
+
+
+def test_get_set_and_serialized_state_continue_bit_identically(native):
+    inst = Instance(native).initialize()
+    inst.step(0.01, 300)
+    state = inst.fmu.getFMUstate()
+    t_saved = inst.time
+    inst.set(F=80.0, **{"torque[1]": 0.1})  # pending and input changes after the save are undone by it
+    first = inst.step(0.013, 200, record=NAMES)  # a variable communication step
+    inst.fmu.setFMUstate(state)
+    inst.time = t_saved
+    inst.set(F=80.0, **{"torque[1]": 0.1})
+    assert inst.step(0.013, 200, record=NAMES) == first
+    blob = inst.fmu.serializeFMUstate(state)
+    inst.fmu.freeFMUstate(state)
+    other = Instance(native, "other", unzip=inst.unzip).initialize(start={"rtol": 1e-10})
+    other.step(0.01, 5)
+    restored = other.fmu.deSerializeFMUstate(blob)
+    other.fmu.setFMUstate(restored)  # the state carries its tolerances and parameters
+    other.time = t_saved
+    other.set(F=80.0, **{"torque[1]": 0.1})
+    assert other.step(0.013, 200, record=NAMES) == first
+    assert other.get("F") == [80.0]
+    other.fmu.freeFMUstate(restored)
+    with pytest.raises(FMICallException, match="status 3"):  # not a state of this FMU
+        other.fmu.deSerializeFMUstate(bytes(len(blob)))
+    assert "not a serialized state of this FMU" in other.text()
+    inst.close()
+    other.close()
+
+
+def test_model_exchange_state_round_trip(native):
+    inst = Instance(native, interface="ModelExchange").initialize(start={"omega_start[1]": 0.2})
+    x = (ctypes.c_double * 7)(0.1, -0.2, 0.05, 0.3, 0.1, 1.0, 2.0)
+    inst.fmu.setTime(1.5)
+    inst.fmu.setContinuousStates(x, 7)
+    state = inst.fmu.getFMUstate()
+    before = inst.get("p", "E_kin", "der(omega[1])")
+    inst.fmu.setContinuousStates((ctypes.c_double * 7)(*([0.0] * 7)), 7)
+    assert inst.get("p", "E_kin", "der(omega[1])") != before
+    inst.fmu.setFMUstate(state)
+    assert inst.get("p", "E_kin", "der(omega[1])") == before
+    got = (ctypes.c_double * 7)()
+    inst.fmu.getContinuousStates(got, 7)
+    assert list(got) == list(x)
+    inst.fmu.freeFMUstate(state)
+    inst.close()
+
+
+def test_reset_returns_to_the_start_values(native):
+    inst = Instance(native).initialize(start={"omega_start[1]": 0.03})
+    start = inst.get("omega[1]", "theta[1]", "E_kin")
+    inst.step(0.05, 40)
+    assert inst.get("omega[1]")[0] != start[0]
+    inst.fmu.reset()
+    inst.initialize()
+    assert inst.get("omega[1]")[0] == 0.01  # the default again
+    inst.fmu.reset()
+    inst.initialize(start={"omega_start[1]": 0.03})
+    assert inst.get("omega[1]", "theta[1]", "E_kin") == start
+    inst.close()
+
+
+def test_instances_are_independent(native):
+    """Two co-simulation instances stepped alternately and a Model Exchange instance of the same
+    binary in between: each ends where it ends alone."""
+    a = Instance(native, "a").initialize()
+    b = Instance(native, "b", unzip=a.unzip).initialize(start={"F": 60.0, "omega_start[1]": 0.02})
+    m = Instance(native, "m", unzip=a.unzip, interface="ModelExchange").initialize(start={"F": 10.0})
+    dx = (ctypes.c_double * 7)()
+    for _ in range(300):
+        a.step(0.01)
+        b.step(0.02)
+        m.fmu.getDerivatives(dx, 7)
+    ra, rb = a.get("theta[1]", "X"), b.get("theta[1]", "X")
+    solo = Instance(native, "solo", unzip=a.unzip).initialize()
+    solo.step(0.01, 300)
+    assert solo.get("theta[1]", "X") == ra and ra != rb
+    for inst in (a, b, m, solo):
+        inst.close()
+
+
+# --- behaviour side by side with the pythonfmu FMU ------------------------------------------------------
+def _side_by_side(native, python_fmu, scenario):
+    """(statuses, problem messages) of a scenario in each FMU"""
+    results = []
+    for fmu in (native, python_fmu):
+        inst = Instance(fmu)
+        scenario(inst)
+        results.append((inst.statuses, inst.problems(), inst))
+    return results
+
+
+def _bad_values(inst):
+    inst.fmu.setupExperiment(startTime=0.0)
+    inst.fmu.enterInitializationMode()
+    for name, value in [("m[1]", -1.0), ("k[2]", 0.0), ("beta0", 2.0), ("l[1]", math.nan), ("ci", -0.5),
+                        ("rtol", 0.0), ("rtol", 0.011), ("beta0", -math.pi / 2), ("F", math.inf),
+                        ("d[1]", -1e-300), ("K", -1e16), ("MX", -123456.789), ("theta_start[1]", math.inf),
+                        ("F_in", math.nan), ("torque[2]", -math.inf), ("theta[1]", 1.0)]:
+        inst.call("setReal", [inst.vr[name]], [value])
+    for name, value in [("constraint", 3), ("loading", 0), ("N", 3)]:
+        inst.call("setInteger", [inst.vr[name]], [value])
+    inst.call("exitInitializationMode")
+    inst.call("setReal", [inst.vr["m[1]"]], [2.0])  # fixed after initialization
+    inst.call("setReal", [inst.vr["ce"]], [-1.0])  # tunable, but invalid
+    inst.call("doStep", 0.0, -0.01)
+    inst.call("doStep", 0.5, 0.01)
+    inst.call("doStep", 0.0, 0.01)
+
+
+def _refused_initialization(start):
+    def scenario(inst):
+        inst.fmu.setupExperiment(startTime=0.0)
+        inst.fmu.enterInitializationMode()
+        for name, value in start.items():
+            inst.call("setReal" if isinstance(value, float) else "setInteger", [inst.vr[name]], [value])
+        inst.call("getReal", [inst.vr["theta[1]"], inst.vr["p"]])
+        inst.call("exitInitializationMode")
+        inst.call("doStep", 0.0, 0.01)
+        inst.call("doStep", 0.0, 0.01)
+    return scenario
+
+
+def _mid_run(inst):
+    inst.initialize(integers={"loading": 2})
+    inst.step(0.01, 10)
+    inst.call("setReal", [inst.vr["K"]], [0.0])  # valid alone, not with spring loading
+    inst.call("doStep", inst.time, 0.01)
+    inst.call("setReal", [inst.vr["K"]], [1e300])
+    inst.call("doStep", inst.time, 0.01)
+    inst.call("doStep", inst.time, 0.01)
+
+
+SCENARIOS = {
+    "bad values": _bad_values,
+    "d > l": _refused_initialization({"d[1]": 0.6}),
+    "K = 0 with spring": _refused_initialization({"loading": 2, "K": 0.0}),
+    "no inertia": _refused_initialization({"m[1]": 0.0, "m[2]": 0.0, "ML": 0.0, "IrL": 0.0}),
+    "skate across the guide": _refused_initialization({"theta_start[2]": math.pi / 2}),
+    "overflowing start": _refused_initialization({"omega_start[1]": 1e300}),
+    "failing step": _mid_run,
+}
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_bad_input_is_refused_as_the_pythonfmu_fmu_refuses_it(native, fmu_path, scenario):
+    """The same statuses (fmi2Error for an invalid value, a fixed parameter after initialization,
+    an inconsistent set at initialization; fmi2Discard for a refused or failing step, then
+    fmi2Error) and the very same messages, naming the variable, its value as Python prints it, and
+    its range."""
+    (ours, our_text, mine), (theirs, their_text, reference) = _side_by_side(native, fmu_path, SCENARIOS[scenario])
+    assert ours == theirs
+    assert our_text == their_text
+    assert any(status >= 3 for status in ours) and all(status <= 3 for status in ours)  # never fmi2Fatal
+    joined = "\n".join(m for _, m in our_text)
+    if scenario == "bad values":
+        for words in ("parameter m[1] = -1.0 is invalid: allowed a finite number >= 0",
+                      "parameter beta0 = -1.5707963267948966 is invalid", "parameter K = -1e+16 is invalid",
+                      "parameter MX = -123456.789 is invalid", "input F_in = nan refused",
+                      "parameter constraint = 3 is invalid: allowed one of 'skate' (= 1), 'violin' (= 2)",
+                      "parameter m[1] is fixed", "communication step size -0.01", "differs from the FMU's time"):
+            assert words in joined
+        assert mine.get("m[1]", "ce") == [0.5, 0.0]  # the refused values did not stick
+    if scenario == "failing step":
+        assert "previous values stay in effect: parameter K = 0.0 is invalid: allowed K > 0 for spring loading" in joined
+        assert "do_step failed (fmi2Discard, terminated)" in joined and mine.fmu.getBooleanStatus(3)
+        assert mine.fmu.getRealStatus(2) == pytest.approx(0.1)  # fmi2LastSuccessfulTime
+        after = mine.get(*NAMES)
+        assert all(math.isfinite(v) for v in after)
+    for inst in (mine, reference):
+        inst.close()
+
+
+def test_failing_step_stops_fmpy_with_finite_results(native):
+    """F = 1e300 overflows the state: fmi2Discard, the FMU reports terminated, fmpy stops there and
+    every output it recorded is finite; the state stays at the last communication point."""
+    res = fmpy.simulate_fmu(str(native), stop_time=5.0, output_interval=0.01, logger=lambda *a: None,
+                            start_values={"F": 1e300})
+    assert len(res) <= 2 and all(np.all(np.isfinite(res[n])) for n in res.dtype.names)
+    inst = Instance(native).initialize()
+    inst.step(0.01, 10)
+    before = inst.get(*NAMES)
+    inst.set(F=1e300)
+    inst.call("doStep", inst.time, 0.01)
+    after = inst.get(*NAMES)
+    assert inst.statuses == [2] and all(math.isfinite(v) for v in after)
+    assert [after[i] for i in (0, 1, 2, 3, 5)] == [before[i] for i in (0, 1, 2, 3, 5)]  # the state stays
+    inst.close()
+
+
+def test_model_exchange_refuses_what_it_cannot_evaluate(native):
+    """No derivative where the skate stands across the guide (fmi2Error), a discard for a state too
+    large (the solver may retry shorter), never a NaN derivative or output."""
+    inst = Instance(native, interface="ModelExchange").initialize()
+    dx = (ctypes.c_double * 7)()
+    inst.fmu.setContinuousStates((ctypes.c_double * 7)(0.0, math.pi / 2, 0.0, 0.1, 0.1, 0.0, 0.0), 7)
+    inst.call("getDerivatives", dx, 7)
+    inst.fmu.setContinuousStates((ctypes.c_double * 7)(0.0, 0.0, 0.0, 1e300, 0.01, 0.0, 0.0), 7)
+    inst.call("getDerivatives", dx, 7)
+    assert inst.statuses == [3, 2]
+    assert "cannot be solved for Xdot" in inst.text() and "non-finite" in inst.text()
+    assert all(math.isfinite(v) for v in inst.get("theta[1]", "p"))  # the last evaluated values
+    inst.close()
+
+
+def test_tunable_and_input_changes_as_in_the_pythonfmu_fmu(native, fmu_path):
+    """Tunables wait for the next step, inputs act from it: the integrator restarts at the
+    communication time with the same log line, and both FMUs end at the same state."""
+    runs = []
+    for fmu in (native, fmu_path):
+        inst = Instance(fmu).initialize()
+        inst.step(0.01, 1000)
+        inst.set(F=70.0, ci=1.0, **{"torque[1]": 0.2, "F_in": 0.3})
+        frozen = inst.get("p", "E_pot")  # no output moves before the step
+        inst.step(0.01, 500)
+        inst.set(**{"torque[1]": 0.0})
+        inst.step(0.01, 500)
+        restarts = [m for _, _, m in inst.messages if m.startswith("integrator restarted")]
+        runs.append((inst.get(*NAMES, "W_in"), restarts, frozen))
+        inst.close()
+    (ours, our_restarts, our_frozen), (theirs, their_restarts, their_frozen) = runs
+    assert np.abs(np.array(ours) - theirs).max() < 1e-9
+    assert our_restarts == their_restarts and len(our_restarts) == 3
+    assert "restarted at t = 10 s (tunable parameters changed: ci = 1.5 -> 1, F = 83.9718 -> 70)" in our_restarts[0]
+    assert np.abs(np.array(our_frozen) - their_frozen).max() < 1e-12
+
+
+def test_outputs_before_initialization(native, fmu_path):
+    """In initialization mode the outputs follow the start values (as the pythonfmu FMU's
+    provisional stepper gives them)."""
+    values = []
+    for fmu in (native, fmu_path):
+        inst = Instance(fmu)
+        inst.fmu.setupExperiment(startTime=0.0)
+        inst.fmu.enterInitializationMode()
+        inst.set(**{"omega_start[1]": 0.3, "theta_start[2]": 0.2, "F_in": 0.5})
+        values.append(inst.get("theta[2]", "omega[1]", "Xdot", "p", "E_kin", "E_pot", "yL"))
+        inst.close()
+    assert values[0][:2] == [0.2, 0.3]
+    assert np.abs(np.array(values[0]) - values[1]).max() < 1e-12 * np.abs(values[1]).max()

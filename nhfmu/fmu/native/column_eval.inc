@@ -3,8 +3,10 @@
  * its s_* operations (scalar_real.h, scalar_dual.h), SUFFIX (real or dual) and WORKSPACE.
  *
  * The equations are those of nhfmu.model.Column: Xdot follows from the constraint,
- * Xdot = -(a_theta . omega) / a_X, so a(q) . qdot = 0 holds to rounding; the accelerations and the
- * reaction p solve the bordered system of Column.accelerations. Checks mirror the exceptions of
+ * Xdot = -(a_theta . omega) / a_X, so a(q) . qdot = 0 holds to rounding; omega dot comes from the
+ * null-space form of the pythonfmu FMU's right-hand side (the same arithmetic, hence the same
+ * integrator steps), the reaction p of the outputs from the bordered system of
+ * Column.accelerations. Checks mirror the exceptions of
  * the pythonfmu FMU's generated right-hand side: an infinite angle, a non-finite a_X or Xdot and a
  * vanishing pivot are overflow (EVAL_NONFINITE), a vanishing a_X is the singular constraint
  * (EVAL_FAILED). */
@@ -183,9 +185,78 @@ static void FN(mass_of)(const ColumnConstants* cc, const FN(Trig)* tr, S* M, int
     M[NH_N * stride + NH_N] = s_const(cc->mass_X);
 }
 
+/* x = A^-1 r for the symmetric positive definite reduced matrix (lower triangle used and
+ * overwritten): closed forms for N = 1, 2 and Cholesky beyond, as nhfmu.simulation._solve_spd;
+ * a vanishing or negative pivot is the overflow of a non-finite state */
+static EvalStatus FN(solve_spd)(S A[NH_N][NH_N], const S* r, S* x)
+{
+#if NH_N == 1
+    if (s_val(A[0][0]) == 0.0) return EVAL_NONFINITE;
+    x[0] = s_div(r[0], A[0][0]);
+#elif NH_N == 2
+    S det = s_sub(s_mul(A[0][0], A[1][1]), s_mul(A[1][0], A[1][0]));
+    if (s_val(det) == 0.0) return EVAL_NONFINITE;
+    x[0] = s_div(s_sub(s_mul(A[1][1], r[0]), s_mul(A[1][0], r[1])), det);
+    x[1] = s_div(s_sub(s_mul(A[0][0], r[1]), s_mul(A[1][0], r[0])), det);
+#else
+    for (int i = 0; i < NH_N; i++)
+        for (int j = 0; j <= i; j++) {
+            S v = A[i][j];
+            for (int k = 0; k < j; k++) v = s_sub(v, s_mul(A[i][k], A[j][k]));
+            if (i == j) {
+                if (!(s_val(v) > 0.0) && !isnan(s_val(v))) return EVAL_NONFINITE;
+                A[i][i] = s_sqrt(v);
+            } else {
+                A[i][j] = s_div(v, A[j][j]);
+            }
+        }
+    S y[NH_N];
+    for (int i = 0; i < NH_N; i++) {
+        S v = r[i];
+        for (int k = 0; k < i; k++) v = s_sub(v, s_mul(A[i][k], y[k]));
+        y[i] = s_div(v, A[i][i]);
+    }
+    for (int i = NH_N - 1; i >= 0; i--) {
+        S v = y[i];
+        for (int k = i + 1; k < NH_N; k++) v = s_sub(v, s_mul(A[k][i], x[k]));
+        x[i] = s_div(v, A[i][i]);
+    }
+#endif
+    return EVAL_OK;
+}
+
+/* omega dot in the null-space form of the pythonfmu FMU's generated right-hand side: with
+ * k = a_theta / a_X and b = -(qdot^T G qdot) / a_X the constraint gives Xddot = b - k . omega dot,
+ * and projecting M qddot + p a = R on the constraint's null space leaves the N x N symmetric
+ * positive definite system (T^T M T) omega dot = T^T (R - M [0; b]), T = [I; -k^T]. The load on
+ * the block enters omega dot only through k: a huge F does not swamp it. */
+static EvalStatus FN(omega_dot_of)(const ColumnConstants* cc, const FN(Trig)* tr, const S* a, S adq,
+                                   const S* R, S* omega_dot, WORKSPACE* ws)
+{
+    S aX = a[NH_N], kk[NH_N], m[NH_N], r[NH_N];
+    S b = s_div(s_neg(adq), aX);
+    for (int j = 0; j < NH_N; j++) {
+        kk[j] = s_div(a[j], aX);
+        m[j] = s_scale(-cc->s[j], tr->sn[j]); /* M_theta X */
+    }
+    for (int j = 0; j < NH_N; j++) {
+        for (int k = 0; k <= j; k++) {
+            S base = j == k ? s_const(cc->mu[j][j] + (j == NH_N - 1 ? cc->IrL : 0.0))
+                            : s_scale(cc->mu[j][k], FN(cos_diff)(tr, j, k));
+            S entry = s_sub(s_sub(base, s_mul(m[j], kk[k])), s_mul(kk[j], m[k]));
+            ws->reduced[j][k] = s_add(entry, s_mul(s_scale(cc->mass_X, kk[j]), kk[k]));
+        }
+        S rj = s_sub(s_sub(R[j], s_mul(m[j], b)), s_mul(kk[j], R[NH_N]));
+        r[j] = s_add(rj, s_mul(s_scale(cc->mass_X, kk[j]), b));
+    }
+    return FN(solve_spd)(ws->reduced, r, omega_dot);
+}
+
 /* qddot and p from the bordered system [M a; a^T 0] [qddot; p] = [R; -qdot^T G qdot] of
- * Column.accelerations, by Gaussian elimination with partial pivoting (as LAPACK's dgesv); a
- * vanishing pivot is the overflow of a non-finite state */
+ * Column.accelerations, by Gaussian elimination with partial pivoting (as LAPACK's dgesv): the
+ * reaction p as accurately as Column gives it (from the null-space omega dot, p = (R_X - M_X theta
+ * . omega dot - M_XX Xddot) / a_X loses digits where a_X is small); a vanishing pivot is the
+ * overflow of a non-finite state */
 static EvalStatus FN(accelerations_of)(const ColumnConstants* cc, const FN(Trig)* tr, const S* a, S adq,
                                        const S* R, S* qddot, S* p, WORKSPACE* ws)
 {
@@ -354,7 +425,7 @@ EvalStatus FN(column_evaluate)(const ColumnConstants* cc, const S* z, const S* Q
                                Text* why)
 {
     FN(Trig) tr;
-    S a[NH_NQ], qdot[NH_NQ], Cq[NH_NQ], R[NH_NQ], qddot[NH_NQ], p;
+    S a[NH_NQ], qdot[NH_NQ], Cq[NH_NQ], R[NH_NQ], omega_dot[NH_N], p;
     const S* q = z;
     const S* omega = z + NH_NQ;
     EvalStatus status = FN(trigonometry)(q, &tr, why);
@@ -365,8 +436,8 @@ EvalStatus FN(column_evaluate)(const ColumnConstants* cc, const S* z, const S* Q
     for (int j = 0; j < NH_N; j++) qdot[j] = omega[j];
     FN(damping_of)(cc, &tr, qdot, Cq);
     FN(lagrange_rhs_of)(cc, &tr, q, qdot, Cq, Q, R);
-    if (FN(accelerations_of)(cc, &tr, a, FN(constraint_rate_of)(cc, &tr, qdot), R, qddot, &p, ws) != EVAL_OK)
-        return why ? FN(overflow)(why) : EVAL_NONFINITE;
+    S adq = FN(constraint_rate_of)(cc, &tr, qdot);
+    if (FN(omega_dot_of)(cc, &tr, a, adq, R, omega_dot, ws) != EVAL_OK) return why ? FN(overflow)(why) : EVAL_NONFINITE;
     if (dz != NULL) {
         S dissipation = s_const(0.0), power = s_const(0.0);
         for (int j = 0; j <= NH_N; j++) {
@@ -375,7 +446,7 @@ EvalStatus FN(column_evaluate)(const ColumnConstants* cc, const S* z, const S* Q
         }
         for (int j = 0; j < NH_N; j++) {
             dz[j] = omega[j];
-            dz[NH_NQ + j] = qddot[j];
+            dz[NH_NQ + j] = omega_dot[j];
         }
         dz[NH_N] = qdot[NH_N];
         dz[2 * NH_N + 1] = dissipation;
@@ -386,6 +457,9 @@ EvalStatus FN(column_evaluate)(const ColumnConstants* cc, const S* z, const S* Q
             out[OUT_theta + j] = q[j];
             out[OUT_omega + j] = omega[j];
         }
+        S bordered_qddot[NH_NQ];
+        if (FN(accelerations_of)(cc, &tr, a, adq, R, bordered_qddot, &p, ws) != EVAL_OK)
+            return why ? FN(overflow)(why) : EVAL_NONFINITE;
         out[OUT_X] = q[NH_N];
         out[OUT_Xdot] = qdot[NH_N];
         out[OUT_p] = p;

@@ -3,6 +3,7 @@
  * evaluates its column at the host's states z = [theta, X, omega, E_diss, W_in] (the same
  * simulation is created at initialization so that both interfaces refuse the same values with the
  * same messages). Value references and output positions come from the generated model_config.h. */
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -64,15 +65,38 @@ void model_free(ModelRuntime* rt)
     free(rt);
 }
 
+static bool all_finite(const double* v, size_t n)
+{
+    for (size_t i = 0; i < n; i++)
+        if (!isfinite(v[i])) return false;
+    return true;
+}
+
+/* a state too large for finite results: refused, never a NaN or infinite value to the host */
+static void too_large(const double* z, Text* why)
+{
+    text_printf(why, "non-finite values at the state ");
+    text_list(why, z, NH_NZ);
+}
+
 bool model_calculate(ModelRuntime* rt, double* values, Text* why)
 {
-    double* out = values + NH_FIRST_OUTPUT;
-    double* dz = values + NH_FIRST_DERIVATIVE;
+    double out[NH_OUTPUTS], dz[NH_NZ], z[NH_NZ];
     bool ok = rt->model_exchange ? nh_column_evaluate(rt->column, rt->x, dz, out) == EVAL_OK
                                  : nh_simulation_outputs(rt->sim, out, dz) == NH_OK;
-    if (!ok)
+    if (!ok) {
         text_printf(why, "%s", rt->model_exchange ? nh_column_message(rt->column) : nh_simulation_message(rt->sim));
-    return ok;
+        return false;
+    }
+    if (!all_finite(out, NH_OUTPUTS) || !all_finite(dz, NH_NZ)) {
+        if (rt->model_exchange) memcpy(z, rt->x, sizeof z);
+        else nh_simulation_state_vector(rt->sim, z);
+        too_large(z, why);
+        return false;
+    }
+    memcpy(values + NH_FIRST_OUTPUT, out, sizeof out);
+    memcpy(values + NH_FIRST_DERIVATIVE, dz, sizeof dz);
+    return true;
 }
 
 int model_set_inputs(ModelRuntime* rt, const double* values, Text* why)
@@ -127,8 +151,13 @@ void model_set_time(ModelRuntime* rt, double t)
 EvalStatus model_derivatives(ModelRuntime* rt, double* dx, Text* why)
 {
     EvalStatus status = nh_column_evaluate(rt->column, rt->x, dx, NULL);
-    if (status != EVAL_OK) text_printf(why, "%s", nh_column_message(rt->column));
-    return status;
+    if (status != EVAL_OK) {
+        text_printf(why, "%s", nh_column_message(rt->column));
+        return status;
+    }
+    if (all_finite(dx, NH_NZ)) return EVAL_OK;
+    too_large(rt->x, why);
+    return EVAL_NONFINITE;
 }
 
 /* the position of vr in a list of value references, or -1 */
@@ -177,7 +206,9 @@ bool model_directional_derivative(ModelRuntime* rt, const unsigned* unknowns, si
         int derivative = position(model_derivative_vrs, NUMBER_OF_STATES, vr);
         result[i] = derivative >= 0 ? ddz[derivative] : dout[vr - NH_FIRST_OUTPUT];
     }
-    return true;
+    if (all_finite(result, n_unknowns)) return true;
+    too_large(z, why);
+    return false;
 }
 
 /* Model Exchange adds the host's states and time to the simulation's bytes */

@@ -31,9 +31,10 @@ typedef struct {
     double F, K, Delta, sin_b, cos_b;
 } ColumnConstants;
 
-/* scratch for the bordered (N+2) x (N+2) system (kept off the stack: N may be large) */
-typedef struct { double bordered[NH_N + 2][NH_N + 2]; } RealWorkspace;
-typedef struct { Dual bordered[NH_N + 2][NH_N + 2]; } DualWorkspace;
+/* scratch for the reduced N x N and the bordered (N+2) x (N+2) systems (kept off the stack: N may
+ * be large) */
+typedef struct { double reduced[NH_N][NH_N], bordered[NH_N + 2][NH_N + 2]; } RealWorkspace;
+typedef struct { Dual reduced[NH_N][NH_N], bordered[NH_N + 2][NH_N + 2]; } DualWorkspace;
 
 /* The constants of the physical parameters p[0 .. NH_PARAMETERS-1] (value-reference order) after
  * the checks of nhfmu.parameters.Parameters and Column: every value in its range, 0 <= d[i] <= l[i],
@@ -60,7 +61,7 @@ NH_API void column_generalized_input(double F_in, const double* torque, double* 
     /* Xdot from the constraint given the bar rates omega */                                           \
     NH_API EvalStatus column_block_velocity_##SUFFIX(const ColumnConstants* cc, const S* q,             \
                                                     const S* omega, S* Xdot, Text* why);                \
-    /* qddot and the reaction p for a qdot satisfying the constraint */                                 \
+    /* qddot and the reaction p (the bordered system of Column.accelerations) */                                 \
     NH_API EvalStatus column_accelerations_##SUFFIX(const ColumnConstants* cc, const S* q, const S* qdot, \
                                                    const S* Q, S* qddot, S* p, WORKSPACE* ws, Text* why); \
     /* dz/dt = [omega, Xdot, omega dot, dissipated power, input power] (dz may be NULL) and the     \

@@ -45,6 +45,11 @@ def _cmd_analyze(args) -> int:
 
 
 def _cmd_build(args) -> int:
+    if args.native:
+        from .fmu.native_build import build_native_fmu
+
+        print(build_native_fmu(N=args.bars, out=args.out))
+        return 0
     from .fmu_build import build_fmu
 
     print(build_fmu(N=args.bars, out=args.out))
@@ -71,9 +76,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_case_arguments(analyze)
     analyze.add_argument("--json", action="store_true", help="print one JSON object")
     analyze.set_defaults(func=_cmd_analyze)
-    build = sub.add_parser("build", help="build fmus/NonholonomicColumn_N{N}.fmu")
+    build = sub.add_parser("build", help="build fmus/NonholonomicColumn_N{N}.fmu (--native: the C FMU "
+                                          "NonholonomicColumnNative_N{N}.fmu)")
     build.add_argument("--bars", type=int, default=2, metavar="N")
     build.add_argument("--out", default="fmus", metavar="DIR")
+    build.add_argument("--native", action="store_true",
+                       help="build the native FMU (C, co-simulation and model exchange, no Python at run time)")
     build.set_defaults(func=_cmd_build)
     ss = sub.add_parser("statespace", help="export the linearized state space (.npz, .mat, .json)")
     _add_case_arguments(ss)

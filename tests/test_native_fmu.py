@@ -852,3 +852,107 @@ def test_outputs_before_initialization(native, fmu_path):
         inst.close()
     assert values[0][:2] == [0.2, 0.3]
     assert np.abs(np.array(values[0]) - values[1]).max() < 1e-12 * np.abs(values[1]).max()
+
+
+# --- portability ------------------------------------------------------------------------------------------
+def _unzip(fmu, folder):
+    with zipfile.ZipFile(fmu) as z:
+        z.extractall(folder)
+    return folder
+
+
+def _exported(library):
+    out = subprocess.run(["nm", "-D", "--defined-only", str(library)], capture_output=True, text=True, check=True)
+    return sorted(line.split()[-1] for line in out.stdout.splitlines() if line.strip())
+
+
+def _fmi2_functions():
+    """The names of the FMI 2.0 API (fmi2FunctionTypes.h's typedefs)."""
+    import re
+
+    text = (fmi_headers() / "fmi2FunctionTypes.h").read_text()
+    return sorted(set(re.findall(r"typedef\s+[\w\s*]+?\b(fmi2\w+)TYPE\s*\(", text)))
+
+
+@pytest.mark.skipif(shutil.which("ldd") is None or shutil.which("nm") is None, reason="no ldd / nm")
+def test_binary_needs_only_libc_and_libm_and_exports_only_fmi2(native, tmp_path):
+    library = _unzip(native, tmp_path) / "binaries" / "linux64" / "NonholonomicColumnNative_N2.so"
+    ldd = subprocess.run(["ldd", str(library)], capture_output=True, text=True, check=True).stdout
+    needed = {line.split()[0] for line in ldd.splitlines() if line.strip()}
+    assert needed - {"linux-vdso.so.1"} <= {"libm.so.6", "libc.so.6", "/lib64/ld-linux-x86-64.so.2"}
+    assert {"libm.so.6", "libc.so.6"} <= needed
+    assert _exported(library) == _fmi2_functions() and len(_fmi2_functions()) == 44
+
+
+def _compile_host(source, target):
+    gcc = shutil.which("gcc") or shutil.which("cc")
+    subprocess.run([gcc, "-O1", "-g", f"-I{fmi_headers()}", str(source), "-o",
+                    str(target), "-ldl", "-lm"], check=True)
+    return target
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None and shutil.which("cc") is None, reason="no C compiler")
+def test_runs_from_any_folder_with_an_empty_environment(native, tmp_path):
+    """The C host of the suite loads the unzipped FMU from another folder with `env -i`: no
+    Python, no variables; it prints what fmpy gets."""
+    host = _compile_host(REPO / "tests" / "c_host" / "fmu_host.c", tmp_path / "fmu_host")
+    unzip = _unzip(native, tmp_path / "somewhere" / "fmu")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    md = read_model_description(str(native))
+    names = ["theta[1]", "theta[2]", "omega[1]", "X", "p", "E_kin", "E_diss"]
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    settings = {"omega_start[1]": 0.02, "F": 80.0}
+    run = subprocess.run(["env", "-i", str(host), str(unzip), md.coSimulation.modelIdentifier, md.guid, "20", "0.01",
+                          ",".join(str(vr[n]) for n in names)] + [f"{vr[k]}={v!r}" for k, v in settings.items()],
+                         capture_output=True, text=True, cwd=elsewhere, timeout=60)
+    assert run.returncode == 0, run.stderr[-2000:]
+    rows = np.array([[float(x) for x in line.split(",")] for line in run.stdout.split()])
+    res = fmpy.simulate_fmu(str(native), stop_time=20.0, output_interval=0.01, start_values=settings, output=names)
+    assert rows.shape == (len(res), len(names) + 1)
+    for j, name in enumerate(names, start=1):
+        assert np.abs(rows[:, j] - res[name]).max() < 1e-12 * max(1.0, np.abs(res[name]).max()), name
+
+
+@pytest.mark.skipif(shutil.which("cmake") is None, reason="no cmake for fmpy's source build")
+def test_builds_from_its_sources_through_fmpy(native, tmp_path):
+    """Delete binaries/, compile sources/ with fmpy (its CMake project reads the modelDescription's
+    SourceFiles), simulate: the same results, and the rebuilt binary exports the fmi2 API only."""
+    from fmpy.build import build_platform_binary
+
+    unzip = _unzip(native, tmp_path / "fmu")
+    shutil.rmtree(unzip / "binaries")
+    (tmp_path / "build").mkdir()
+    build_platform_binary(unzip, build_dir=tmp_path / "build")
+    library = unzip / "binaries" / "linux64" / "NonholonomicColumnNative_N2.so"
+    assert library.exists() and _exported(library) == _fmi2_functions()
+    rebuilt = fmpy.simulate_fmu(str(unzip), stop_time=20.0, output_interval=0.01)
+    shipped = fmpy.simulate_fmu(str(native), stop_time=20.0, output_interval=0.01)
+    for name in STATE_OUTPUTS + ("p",):
+        assert np.abs(rebuilt[name] - shipped[name]).max() < 1e-10, name
+    me = fmpy.simulate_fmu(str(unzip), fmi_type="ModelExchange", stop_time=5.0, output_interval=0.1)
+    assert np.all(np.isfinite(me["theta[1]"]))
+
+
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="no valgrind")
+def test_valgrind_finds_no_memory_error_and_no_leak(native, tmp_path):
+    """tests/c_host/native_exercise.c takes every path (co-simulation, model exchange, refusals,
+    FMU states, directional derivatives, a failing step, reset) under valgrind's memcheck."""
+    exercise = _compile_host(REPO / "tests" / "c_host" / "native_exercise.c", tmp_path / "native_exercise")
+    unzip = _unzip(native, tmp_path / "fmu")
+    md = read_model_description(str(native))
+    run = subprocess.run(["valgrind", "--error-exitcode=9", "--leak-check=full", "--errors-for-leak-kinds=all",
+                          str(exercise), str(unzip), md.coSimulation.modelIdentifier, md.guid],
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-3000:]
+    assert "ERROR SUMMARY: 0 errors" in run.stderr and "All heap blocks were freed" in run.stderr
+
+
+def test_command_line_builds_the_native_fmu(tmp_path, capsys):
+    from nhfmu.cli import main
+
+    assert main(["build", "--native", "--bars", "1", "--out", str(tmp_path)]) == 0
+    path = Path(capsys.readouterr().out.strip())
+    assert path == tmp_path / "NonholonomicColumnNative_N1.fmu" and path.exists()
+    res = fmpy.simulate_fmu(str(path), stop_time=1.0)
+    assert np.all(np.isfinite(res["theta[1]"]))

@@ -199,10 +199,12 @@ static EvalStatus FN(solve_spd)(S A[NH_N][NH_N], const S* r, S* x)
     x[0] = s_div(s_sub(s_mul(A[1][1], r[0]), s_mul(A[1][0], r[1])), det);
     x[1] = s_div(s_sub(s_mul(A[0][0], r[1]), s_mul(A[1][0], r[0])), det);
 #else
+    /* each sum is formed first and then subtracted, as _solve_spd's sum(...) does */
     for (int i = 0; i < NH_N; i++)
         for (int j = 0; j <= i; j++) {
-            S v = A[i][j];
-            for (int k = 0; k < j; k++) v = s_sub(v, s_mul(A[i][k], A[j][k]));
+            S sum = s_const(0.0);
+            for (int k = 0; k < j; k++) sum = s_add(sum, s_mul(A[i][k], A[j][k]));
+            S v = s_sub(A[i][j], sum);
             if (i == j) {
                 if (!(s_val(v) > 0.0) && !isnan(s_val(v))) return EVAL_NONFINITE;
                 A[i][i] = s_sqrt(v);
@@ -212,14 +214,14 @@ static EvalStatus FN(solve_spd)(S A[NH_N][NH_N], const S* r, S* x)
         }
     S y[NH_N];
     for (int i = 0; i < NH_N; i++) {
-        S v = r[i];
-        for (int k = 0; k < i; k++) v = s_sub(v, s_mul(A[i][k], y[k]));
-        y[i] = s_div(v, A[i][i]);
+        S sum = s_const(0.0);
+        for (int k = 0; k < i; k++) sum = s_add(sum, s_mul(A[i][k], y[k]));
+        y[i] = s_div(s_sub(r[i], sum), A[i][i]);
     }
     for (int i = NH_N - 1; i >= 0; i--) {
-        S v = y[i];
-        for (int k = i + 1; k < NH_N; k++) v = s_sub(v, s_mul(A[k][i], x[k]));
-        x[i] = s_div(v, A[i][i]);
+        S sum = s_const(0.0);
+        for (int k = i + 1; k < NH_N; k++) sum = s_add(sum, s_mul(A[k][i], x[k]));
+        x[i] = s_div(s_sub(y[i], sum), A[i][i]);
     }
 #endif
     return EVAL_OK;

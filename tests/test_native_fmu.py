@@ -1,14 +1,15 @@
-"""The native NonholonomicColumn FMU (issue 10): its C physics against nhfmu.model.Column function by
-function, its exact Jacobian, and the FMU itself against the pythonfmu FMU (accuracy, interfaces,
-states, bad input, portability).
+"""The native NonholonomicColumn FMU (issue 10): its C physics against nhfmu.model.Column function
+by function, its exact Jacobian, and the FMU itself against the pythonfmu FMU (accuracy,
+interfaces, states, bad input, portability).
 
 The C physics and core are compiled once per session into ctypes libraries (N = 1..8), the native
 FMUs for N = 2 and 3 once per session; the pythonfmu FMUs come from tests/conftest.py."""
+
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import math
-import os
 import shutil
 import subprocess
 import zipfile
@@ -16,29 +17,37 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
+import fmpy
 import numpy as np
 import pytest
-
-import fmpy
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (FMU2Model, FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy.fmi2 import (
+    FMU2Model,
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
 
-from nhfmu.fmu.native_build import (build_core_library, build_native_fmu, dependencies, native_variables,
-                                    state_names)
+from nhfmu.fmu.native_build import (
+    build_core_library,
+    build_native_fmu,
+    dependencies,
+    state_names,
+)
 from nhfmu.fmu_build import fmi_headers
-from nhfmu.model import Column, SingularConstraintError
-from nhfmu.parameters import ParameterError, default_parameters
-from nhfmu.simulation import OUTPUTS, FastColumn, Simulation, compile_core, fmu_variables
-from nhfmu.stability import equilibrium
+from nhfmu.model import Column
+from nhfmu.parameters import ParameterError, Parameters, default_parameters
+from nhfmu.simulation import OUTPUTS, fmu_variables
 from nhfmu.statespace import linearization
 
 BARS = range(1, 9)
 REPO = Path(__file__).resolve().parents[1]
 
 
-# --- the core library through ctypes ----------------------------------------------------------------
+# --- the core library through ctypes --------------------------------------------------------------
 class Dual(ctypes.Structure):
     _fields_ = [("v", ctypes.c_double), ("d", ctypes.c_double)]
 
@@ -62,11 +71,14 @@ class Core:
         lib = self.lib = ctypes.CDLL(str(path))
         vp, d, sz = ctypes.c_void_p, ctypes.c_double, ctypes.c_size_t
         signatures = {
-            "nh_column_create": (vp, [vp, ctypes.c_char_p, sz]), "nh_column_free": (None, [vp]),
-            "nh_column_constants": (vp, [vp]), "nh_column_message": (ctypes.c_char_p, [vp]),
+            "nh_column_create": (vp, [vp, ctypes.c_char_p, sz]),
+            "nh_column_free": (None, [vp]),
+            "nh_column_constants": (vp, [vp]),
+            "nh_column_message": (ctypes.c_char_p, [vp]),
             "nh_column_set_inputs": (ctypes.c_int, [vp, d, vp]),
             "nh_column_directional_derivative": (ctypes.c_int, [vp, vp, vp, d, vp, vp, vp]),
-            "column_mass_matrix_real": (None, [vp, vp, vp]), "column_generalized_input": (None, [d, vp, vp]),
+            "column_mass_matrix_real": (None, [vp, vp, vp]),
+            "column_generalized_input": (None, [d, vp, vp]),
             "column_constraint_vector_real": (None, [vp, vp, vp]),
             "column_constraint_rate_real": (d, [vp, vp, vp]),
             "column_damping_force_real": (None, [vp, vp, vp, vp]),
@@ -76,10 +88,12 @@ class Core:
             "column_evaluate_real": (ctypes.c_int, [vp, vp, vp, vp, vp, vp, vp]),
             "column_evaluate_dual": (ctypes.c_int, [vp, vp, vp, vp, vp, vp, vp]),
             "nh_simulation_create": (vp, [vp, vp, vp, d, d, d, vp, vp, ctypes.c_char_p, sz]),
-            "nh_simulation_free": (None, [vp]), "nh_simulation_advance": (ctypes.c_int, [vp, d]),
+            "nh_simulation_free": (None, [vp]),
+            "nh_simulation_advance": (ctypes.c_int, [vp, d]),
             "nh_simulation_set_inputs": (ctypes.c_int, [vp, d, vp]),
             "nh_simulation_set_parameters": (ctypes.c_int, [vp, vp]),
-            "nh_simulation_state_vector": (None, [vp, vp]), "nh_simulation_counters": (None, [vp, vp]),
+            "nh_simulation_state_vector": (None, [vp, vp]),
+            "nh_simulation_counters": (None, [vp, vp]),
             "nh_simulation_message": (ctypes.c_char_p, [vp]),
         }
         for name, (restype, argtypes) in signatures.items():
@@ -117,15 +131,31 @@ def cores(tmp_path_factory):
     return {N: Core(path, N) for N, path in zip(BARS, paths)}
 
 
-def random_case(N: int, constraint: str, loading: str, beta0: float, seed) -> "Parameters":  # noqa: F821
+def random_case(N: int, constraint: str, loading: str, beta0: float, seed) -> Parameters:
     """Non-uniform bars, every damping source on, a block mass, the given constraint and loading."""
     rng = np.random.default_rng(seed)
     l = rng.uniform(0.2, 1.0, N)
-    return default_parameters(N).replace(dict(
-        l=l.tolist(), m=rng.uniform(0.1, 1.0, N).tolist(), d=(l * rng.uniform(0.1, 0.9, N)).tolist(),
-        k=rng.uniform(0.5, 50.0, N).tolist(), MX=0.3, ML=float(rng.uniform(0.5, 5.0)),
-        IrL=float(rng.uniform(0.1, 3.0)), ce=0.7, ci=1.1, ctL=0.4, crL=0.2, constraint=constraint,
-        loading=loading, beta0=beta0, F=float(rng.uniform(-20, 60)), K=30.0, Delta=0.1))
+    return default_parameters(N).replace(
+        {
+            "l": l.tolist(),
+            "m": rng.uniform(0.1, 1.0, N).tolist(),
+            "d": (l * rng.uniform(0.1, 0.9, N)).tolist(),
+            "k": rng.uniform(0.5, 50.0, N).tolist(),
+            "MX": 0.3,
+            "ML": float(rng.uniform(0.5, 5.0)),
+            "IrL": float(rng.uniform(0.1, 3.0)),
+            "ce": 0.7,
+            "ci": 1.1,
+            "ctL": 0.4,
+            "crL": 0.2,
+            "constraint": constraint,
+            "loading": loading,
+            "beta0": beta0,
+            "F": float(rng.uniform(-20, 60)),
+            "K": 30.0,
+            "Delta": 0.1,
+        }
+    )
 
 
 def _close(got, ref, rel=1e-12):
@@ -135,7 +165,13 @@ def _close(got, ref, rel=1e-12):
     assert np.abs(got - ref).max() <= rel * np.abs(ref).max(), (got, ref)
 
 
-CASES = [(N, c, ld, b) for N in BARS for c in ("skate", "violin") for ld in ("dead", "spring") for b in (0.0, 0.3)]
+CASES = [
+    (N, c, ld, b)
+    for N in BARS
+    for c in ("skate", "violin")
+    for ld in ("dead", "spring")
+    for b in (0.0, 0.3)
+]
 
 
 @pytest.mark.parametrize("N, constraint, loading, beta0", CASES)
@@ -145,7 +181,9 @@ def test_c_physics_matches_column(cores, N, constraint, loading, beta0):
     derivative with the dissipated and input powers, the outputs (tip, energies, residual)."""
     core = cores[N]
     lib = core.lib
-    params = random_case(N, constraint, loading, beta0, [N, len(constraint), len(loading), int(10 * beta0)])
+    params = random_case(
+        N, constraint, loading, beta0, [N, len(constraint), len(loading), int(10 * beta0)]
+    )
     column = Column(params)
     handle, cc = core.column(params)
     rng = np.random.default_rng(N)
@@ -166,7 +204,10 @@ def test_c_physics_matches_column(cores, N, constraint, loading, beta0):
             _close(M, column.inertia.matrix(q[:N]))
             lib.column_constraint_vector_real(cc, _ptr(q), _ptr(out))
             _close(out, column.constraint_vector(q))
-            _close(lib.column_constraint_rate_real(cc, _ptr(q), _ptr(qdot)), qdot @ column.constraint_gradient(q) @ qdot)
+            _close(
+                lib.column_constraint_rate_real(cc, _ptr(q), _ptr(qdot)),
+                qdot @ column.constraint_gradient(q) @ qdot,
+            )
             lib.column_damping_force_real(cc, _ptr(q), _ptr(qdot), _ptr(out))
             _close(out, column.damping.matrix(q[:N]) @ qdot)
             lib.column_lagrange_rhs_real(cc, _ptr(q), _ptr(qdot), _ptr(Q), _ptr(out))
@@ -175,35 +216,58 @@ def test_c_physics_matches_column(cores, N, constraint, loading, beta0):
             assert lib.column_block_velocity_real(cc, _ptr(q), _ptr(omega), _ptr(xd), None) == 0
             _close(xd, [Xd])
             p = np.zeros(1)
-            assert lib.column_accelerations_real(cc, _ptr(q), _ptr(qdot), _ptr(Q), _ptr(out), _ptr(p),
-                                                 _ptr(core.workspace), None) == 0
+            assert (
+                lib.column_accelerations_real(
+                    cc, _ptr(q), _ptr(qdot), _ptr(Q), _ptr(out), _ptr(p), _ptr(core.workspace), None
+                )
+                == 0
+            )
             qddot_ref, p_ref = column.accelerations(q, qdot, Q)
             _close(out, qddot_ref)
             _close(p, [p_ref])
 
             z = np.concatenate([q, omega, [1.25, -0.5]])
             dz, outputs = np.empty(2 * N + 3), np.empty(2 * N + 10)
-            assert lib.column_evaluate_real(cc, _ptr(z), _ptr(Q), _ptr(dz), _ptr(outputs),
-                                            _ptr(core.workspace), None) == 0
+            assert (
+                lib.column_evaluate_real(
+                    cc, _ptr(z), _ptr(Q), _ptr(dz), _ptr(outputs), _ptr(core.workspace), None
+                )
+                == 0
+            )
             _close(dz[: 2 * N + 1], column.state_derivative(z[: 2 * N + 1], Q))
             dissipation = column.dissipation_power(q, qdot)
             assert dissipation > 0.0
             _close(dz[2 * N + 1], dissipation)
             _close(dz[2 * N + 2], Q @ qdot)
             obs = column.observe(z[: 2 * N + 1], Q)
-            expected = {"theta": q[:N], "omega": omega, "X": q[N], "Xdot": Xd, "p": obs["p"], "xL": obs["xL"],
-                        "yL": obs["yL"], "E_kin": obs["E_kin"], "E_pot": obs["E_pot"], "E_diss": 1.25,
-                        "W_in": -0.5}
+            expected = {
+                "theta": q[:N],
+                "omega": omega,
+                "X": q[N],
+                "Xdot": Xd,
+                "p": obs["p"],
+                "xL": obs["xL"],
+                "yL": obs["yL"],
+                "E_kin": obs["E_kin"],
+                "E_pot": obs["E_pot"],
+                "E_diss": 1.25,
+                "W_in": -0.5,
+            }
             position = 0
             for base, _, _, per_bar in OUTPUTS:
                 width = N if per_bar else 1
                 if base == "constraint_residual":
                     assert abs(outputs[position]) < 1e-14
                 else:
-                    _close(outputs[position: position + width], np.atleast_1d(expected[base]))
+                    _close(outputs[position : position + width], np.atleast_1d(expected[base]))
                 position += width
             # no inputs: exactly no input power
-            assert lib.column_evaluate_real(cc, _ptr(z), None, _ptr(dz), None, _ptr(core.workspace), None) == 0
+            assert (
+                lib.column_evaluate_real(
+                    cc, _ptr(z), None, _ptr(dz), None, _ptr(core.workspace), None
+                )
+                == 0
+            )
             assert dz[2 * N + 2] == 0.0
             _close(dz[: 2 * N + 1], column.state_derivative(z[: 2 * N + 1]))
     finally:
@@ -222,19 +286,37 @@ def _python_field(column, z, u):
     qdot = dy[: N + 1]
     obs = column.observe(y, Q)
     field = np.concatenate([dy, [column.dissipation_power(y[: N + 1], qdot), Q @ qdot]])
-    outputs = np.concatenate([y[:N], y[N + 1:], [y[N], qdot[N], obs["p"], obs["xL"], obs["yL"], obs["E_kin"],
-                                                  obs["E_pot"], z[2 * N + 1], z[2 * N + 2], 0.0]])
+    outputs = np.concatenate(
+        [
+            y[:N],
+            y[N + 1 :],
+            [
+                y[N],
+                qdot[N],
+                obs["p"],
+                obs["xL"],
+                obs["yL"],
+                obs["E_kin"],
+                obs["E_pot"],
+                z[2 * N + 1],
+                z[2 * N + 2],
+                0.0,
+            ],
+        ]
+    )
     return np.concatenate([field, outputs])
 
 
-@pytest.mark.parametrize("N, constraint, loading, beta0", [c for c in CASES if c[3] != 0.0 or c[0] in (1, 2)])
+@pytest.mark.parametrize(
+    "N, constraint, loading, beta0", [c for c in CASES if c[3] != 0.0 or c[0] in (1, 2)]
+)
 def test_dual_jacobian_matches_complex_step(cores, N, constraint, loading, beta0):
     """The dual-number derivatives of the state derivative and of the outputs, along every state
     and input, against the complex-step derivative of the Python model (both exact to rounding)."""
     core = cores[N]
     params = random_case(N, constraint, loading, beta0, [7, N, len(constraint), len(loading)])
     column = Column(params)
-    handle, cc = core.column(params)
+    handle, _ = core.column(params)
     rng = np.random.default_rng([N, 99])
     nz, nout = 2 * N + 3, 2 * N + 10
     try:
@@ -249,10 +331,19 @@ def test_dual_jacobian_matches_complex_step(cores, N, constraint, loading, beta0
                 h = 1e-30
                 ref = _python_field(column, z + 1j * h * seed[:nz], u + 1j * h * seed[nz:]).imag / h
                 got_dz, got_out = np.empty(nz), np.empty(nout)
-                torque_seed = seed[nz + 1:].copy()
-                assert core.lib.nh_column_directional_derivative(
-                    handle, _ptr(z), _ptr(seed[:nz].copy()), seed[nz], _ptr(torque_seed), _ptr(got_dz),
-                    _ptr(got_out)) == 0
+                torque_seed = seed[nz + 1 :].copy()
+                assert (
+                    core.lib.nh_column_directional_derivative(
+                        handle,
+                        _ptr(z),
+                        _ptr(seed[:nz].copy()),
+                        seed[nz],
+                        _ptr(torque_seed),
+                        _ptr(got_dz),
+                        _ptr(got_out),
+                    )
+                    == 0
+                )
                 got = np.concatenate([got_dz, got_out])
                 scale = max(np.abs(ref).max(), 1.0)
                 worst = max(worst, np.abs(got - ref).max() / scale)
@@ -261,7 +352,7 @@ def test_dual_jacobian_matches_complex_step(cores, N, constraint, loading, beta0
         core.lib.nh_column_free(handle)
 
 
-# --- the FMUs -----------------------------------------------------------------------------------------
+# --- the FMUs -------------------------------------------------------------------------------------
 @pytest.fixture(scope="session")
 def native_fmus(tmp_path_factory):
     """The native FMUs for N = 2 and 3, built once."""
@@ -302,8 +393,12 @@ class Instance:
         self.me = interface == "ModelExchange"
         kind = FMU2Model if self.me else FMU2Slave
         info = self.md.modelExchange if self.me else self.md.coSimulation
-        self.fmu = kind(guid=self.md.guid, unzipDirectory=self.unzip, modelIdentifier=info.modelIdentifier,
-                        instanceName=name)
+        self.fmu = kind(
+            guid=self.md.guid,
+            unzipDirectory=self.unzip,
+            modelIdentifier=info.modelIdentifier,
+            instanceName=name,
+        )
         self.fmu.instantiate(callbacks=cb, loggingOn=True)
         self.time = 0.0
         self.statuses: list[int] = []
@@ -353,10 +448,8 @@ class Instance:
         return "\n".join(m for _, _, m in self.messages)
 
     def close(self):
-        try:
+        with contextlib.suppress(FMICallException):  # an instance that never initialized
             self.fmu.terminate()
-        except Exception:
-            pass
         self.fmu.freeInstance()
 
 
@@ -365,7 +458,7 @@ def _root(fmu):
         return ET.fromstring(z.read("modelDescription.xml"))
 
 
-# --- the modelDescription -----------------------------------------------------------------------------
+# --- the modelDescription -------------------------------------------------------------------------
 @pytest.mark.parametrize("N", [2, 3])
 def test_validate_fmu_reports_no_problems(native_fmus, N):
     from fmpy.validation import validate_fmu
@@ -374,14 +467,16 @@ def test_validate_fmu_reports_no_problems(native_fmus, N):
 
 
 def test_same_interface_as_the_pythonfmu_fmu(native_fmus, fmu_path, fmu_column_n3):
-    """Every variable of the pythonfmu FMU, attribute by attribute (value reference, type, causality,
-    variability, initial, unit, min, max, start, description); the native FMU adds only the state
-    derivatives der(x) of the Model Exchange states, each pointing at its state."""
+    """Every variable of the pythonfmu FMU, attribute by attribute (value reference, type,
+    causality, variability, initial, unit, min, max, start, description); the native FMU adds only
+    the state derivatives der(x) of the Model Exchange states, each pointing at its state."""
     for N, python_fmu in ((2, fmu_path), (3, fmu_column_n3)):
         ours, theirs = _root(native_fmus[N]), _root(python_fmu)
         assert ours.get("description") == theirs.get("description")
         assert ours.find("DefaultExperiment").attrib == theirs.find("DefaultExperiment").attrib
-        assert ([c.attrib for c in ours.find("LogCategories")] == [c.attrib for c in theirs.find("LogCategories")])
+        assert [c.attrib for c in ours.find("LogCategories")] == [
+            c.attrib for c in theirs.find("LogCategories")
+        ]
         mine = ours.find("ModelVariables").findall("ScalarVariable")
         reference = theirs.find("ModelVariables").findall("ScalarVariable")
         starts = {v.name: v.start for v in fmu_variables(N)}
@@ -393,12 +488,14 @@ def test_same_interface_as_the_pythonfmu_fmu(native_fmus, fmu_path, fmu_column_n
                 assert ta.get(key) == tb.get(key), (b.get("name"), key)
             if tb.get("start") is None:
                 assert ta.get("start") is None
-            elif tb.tag == "Real":  # pythonfmu writes 16 digits (d[1] = 1/6: ...667); here the exact float
+            elif (
+                tb.tag == "Real"
+            ):  # pythonfmu writes 16 digits (d[1] = 1/6: ...667); here the exact float
                 assert float(ta.get("start")) == starts[b.get("name")]
                 assert f"{float(ta.get('start')):.16g}" == tb.get("start"), b.get("name")
             else:
                 assert ta.get("start") == tb.get("start"), b.get("name")
-        extra = mine[len(reference):]
+        extra = mine[len(reference) :]
         states = state_names(N)
         assert [sv.get("name") for sv in extra] == [f"der({s})" for s in states]
         names = [sv.get("name") for sv in mine]
@@ -406,11 +503,16 @@ def test_same_interface_as_the_pythonfmu_fmu(native_fmus, fmu_path, fmu_column_n
             assert (sv.get("causality"), sv.get("variability")) == ("local", "continuous")
             assert names[int(sv.find("Real").get("derivative")) - 1] == state
         assert [sv.find("Real").get("unit") for sv in extra] == (
-            ["rad/s"] * N + ["m/s"] + ["rad/s2"] * N + ["W", "W"])
+            ["rad/s"] * N + ["m/s"] + ["rad/s2"] * N + ["W", "W"]
+        )
         for tag in ("ModelExchange", "CoSimulation"):
             interface = ours.find(tag)
             assert interface.get("modelIdentifier") == f"NonholonomicColumnNative_N{N}"
-            for flag in ("canGetAndSetFMUstate", "canSerializeFMUstate", "providesDirectionalDerivative"):
+            for flag in (
+                "canGetAndSetFMUstate",
+                "canSerializeFMUstate",
+                "providesDirectionalDerivative",
+            ):
                 assert interface.get(flag) == "true", (tag, flag)
         assert ours.find("CoSimulation").get("canHandleVariableCommunicationStepSize") == "true"
         assert ours.get("numberOfEventIndicators") == "0"
@@ -425,7 +527,9 @@ def test_model_structure(native):
     declared = {}
     for group in ("Outputs", "Derivatives"):
         for u in structure.find(group):
-            declared[names[int(u.get("index")) - 1]] = [names[int(i) - 1] for i in u.get("dependencies").split()]
+            declared[names[int(u.get("index")) - 1]] = [
+                names[int(i) - 1] for i in u.get("dependencies").split()
+            ]
     assert [n for n in declared if n.startswith("der(")] == [f"der({s})" for s in state_names(2)]
     assert declared == dependencies(2)
     initial = [names[int(u.get("index")) - 1] for u in structure.find("InitialUnknowns")]
@@ -434,11 +538,11 @@ def test_model_structure(native):
     files = [f.get("name") for f in root.find("CoSimulation").find("SourceFiles")]
     assert files == [f.get("name") for f in root.find("ModelExchange").find("SourceFiles")]
     with zipfile.ZipFile(native) as z:
-        shipped = {n[len("sources/"):] for n in z.namelist() if n.startswith("sources/")}
+        shipped = {n[len("sources/") :] for n in z.namelist() if n.startswith("sources/")}
     assert set(files) == {n for n in shipped if n.endswith(".c")}
 
 
-# --- accuracy against the pythonfmu FMU ----------------------------------------------------------------
+# --- accuracy against the pythonfmu FMU -----------------------------------------------------------
 STATE_OUTPUTS = ("theta[1]", "theta[2]", "X", "omega[1]", "omega[2]")
 CODES = {"skate": 1, "violin": 2, "dead": 1, "spring": 2}
 
@@ -449,11 +553,21 @@ def test_co_simulation_agrees_with_the_pythonfmu_fmu(native, fmu_path, constrain
     (coefficients, step control, dense output) gives the pythonfmu FMU's theta, X, omega far below
     the issue's 1e-7, at every communication point."""
     for dt in (0.001, 0.01, 0.1):
-        runs = [fmpy.simulate_fmu(str(fmu), stop_time=100.0, output_interval=dt, step_size=dt,
-                                  start_values={"constraint": constraint}) for fmu in (native, fmu_path)]
+        runs = [
+            fmpy.simulate_fmu(
+                str(fmu),
+                stop_time=100.0,
+                output_interval=dt,
+                step_size=dt,
+                start_values={"constraint": constraint},
+            )
+            for fmu in (native, fmu_path)
+        ]
         assert runs[0]["time"][-1] == pytest.approx(100.0) and len(runs[0]) == len(runs[1])
         for name in STATE_OUTPUTS + ("p", "E_kin", "E_diss"):
-            assert np.abs(runs[0][name] - runs[1][name]).max() < 1e-9 * max(1.0, np.abs(runs[1][name]).max()), name
+            assert np.abs(runs[0][name] - runs[1][name]).max() < 1e-9 * max(
+                1.0, np.abs(runs[1][name]).max()
+            ), name
         assert abs(runs[0]["theta[1]"][-1]) > 0.1  # on the limit cycle, not at rest
 
 
@@ -461,10 +575,21 @@ def test_co_simulation_agrees_with_the_pythonfmu_fmu(native, fmu_path, constrain
 def test_model_exchange_through_cvode_agrees(native, fmu_path, constraint):
     """Model Exchange through fmpy's CVode at rtol 1e-12 against the pythonfmu FMU with rtol 1e-12:
     theta(100 s) and the other states to 1e-7."""
-    me = fmpy.simulate_fmu(str(native), fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-12,
-                           stop_time=100.0, output_interval=0.1, start_values={"constraint": constraint})
-    cs = fmpy.simulate_fmu(str(fmu_path), stop_time=100.0, output_interval=0.1,
-                           start_values={"constraint": constraint, "rtol": 1e-12})
+    me = fmpy.simulate_fmu(
+        str(native),
+        fmi_type="ModelExchange",
+        solver="CVode",
+        relative_tolerance=1e-12,
+        stop_time=100.0,
+        output_interval=0.1,
+        start_values={"constraint": constraint},
+    )
+    cs = fmpy.simulate_fmu(
+        str(fmu_path),
+        stop_time=100.0,
+        output_interval=0.1,
+        start_values={"constraint": constraint, "rtol": 1e-12},
+    )
     for name in STATE_OUTPUTS:
         assert abs(me[name][-1] - cs[name][-1]) < 1e-7, name
     assert np.abs(me["theta[1]"] - cs["theta[1]"]).max() < 1e-7
@@ -485,38 +610,57 @@ def test_three_random_bars(native_fmus, fmu_column_n3, constraint, loading):
     co-simulation against the pythonfmu FMU, Model Exchange (CVode) against it at rtol 1e-12, and
     the energy ledger E_kin + E_pot + E_diss - W_in, constant to 1e-8 of the energies."""
     params = random_case(3, constraint, loading, 0.2, [3, len(constraint), len(loading)]).replace(
-        {"F": 5.0, "Delta": 0.05})
+        {"F": 5.0, "Delta": 0.05}
+    )
     start = _start_values(params, **{"torque[1]": 0.3, "F_in": -0.5, "omega_start[2]": 0.2})
     names = ("theta[1]", "theta[2]", "theta[3]", "X", "omega[1]", "omega[3]")
-    cs = [fmpy.simulate_fmu(str(fmu), stop_time=100.0, output_interval=0.01, start_values=start)
-          for fmu in (native_fmus[3], fmu_column_n3)]
+    cs = [
+        fmpy.simulate_fmu(str(fmu), stop_time=100.0, output_interval=0.01, start_values=start)
+        for fmu in (native_fmus[3], fmu_column_n3)
+    ]
     for name in names:
         assert abs(cs[0][name][-1] - cs[1][name][-1]) < 1e-7, name
     assert np.abs(cs[0]["theta[1]"]).max() > 1e-2 and cs[0]["W_in"][-1] != 0.0
     tight = dict(start, rtol=1e-12)
-    reference = fmpy.simulate_fmu(str(fmu_column_n3), stop_time=100.0, output_interval=0.1, start_values=tight)
-    me = fmpy.simulate_fmu(str(native_fmus[3]), fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-12,
-                           stop_time=100.0, output_interval=0.1, start_values=start)
+    reference = fmpy.simulate_fmu(
+        str(fmu_column_n3), stop_time=100.0, output_interval=0.1, start_values=tight
+    )
+    me = fmpy.simulate_fmu(
+        str(native_fmus[3]),
+        fmi_type="ModelExchange",
+        solver="CVode",
+        relative_tolerance=1e-12,
+        stop_time=100.0,
+        output_interval=0.1,
+        start_values=start,
+    )
     for name in names + ("E_diss", "W_in"):
         assert abs(me[name][-1] - reference[name][-1]) < 1e-7, name
-    for run in (fmpy.simulate_fmu(str(native_fmus[3]), stop_time=100.0, output_interval=0.01, start_values=tight),
-                me):
+    for run in (
+        fmpy.simulate_fmu(
+            str(native_fmus[3]), stop_time=100.0, output_interval=0.01, start_values=tight
+        ),
+        me,
+    ):
         ledger = run["E_kin"] + run["E_pot"] + run["E_diss"] - run["W_in"]
         scale = max(np.abs(run[k]).max() for k in ("E_kin", "E_pot", "E_diss", "W_in"))
         assert np.abs(ledger - ledger[0]).max() < 1e-8 * scale
 
 
-# --- directional derivatives through the FMU ---------------------------------------------------------
+# --- directional derivatives through the FMU ------------------------------------------------------
 def _jacobian(inst, unknowns, knowns):
     """d unknowns / d knowns from fmi2GetDirectionalDerivative, one seeded known at a time."""
     rows = [inst.vr[u] for u in unknowns]
-    return np.array([inst.fmu.getDirectionalDerivative(rows, [inst.vr[k]], [1.0]) for k in knowns]).T
+    return np.array(
+        [inst.fmu.getDirectionalDerivative(rows, [inst.vr[k]], [1.0]) for k in knowns]
+    ).T
 
 
 EQUILIBRIUM_CASES = {
     "headline": default_parameters(2),
-    "violin-misaligned-spring": default_parameters(2, constraint="violin", loading="spring", beta0=0.1, Delta=0.5,
-                                                   ce=0.3, ctL=0.2, crL=0.1),
+    "violin-misaligned-spring": default_parameters(
+        2, constraint="violin", loading="spring", beta0=0.1, Delta=0.5, ce=0.3, ctL=0.2, crL=0.1
+    ),
 }
 
 
@@ -529,31 +673,56 @@ def test_directional_derivatives_equal_the_linearization(native, case, interface
     params = EQUILIBRIUM_CASES[case]
     lin = linearization(params)
     q0 = lin.equilibrium.q
-    start = _start_values(params, X_start=float(q0[2]), **{"theta_start[1]": float(q0[0]),
-                                                            "theta_start[2]": float(q0[1]),
-                                                            "omega_start[1]": 0.0, "omega_start[2]": 0.0})
+    start = _start_values(
+        params,
+        X_start=float(q0[2]),
+        **{
+            "theta_start[1]": float(q0[0]),
+            "theta_start[2]": float(q0[1]),
+            "omega_start[1]": 0.0,
+            "omega_start[2]": 0.0,
+        },
+    )
     integers = {k: start.pop(k) for k in ("constraint", "loading")}
     inst = Instance(native, interface=interface).initialize(start=start, integers=integers)
     derivatives = [f"der({s})" for s in lin.states]
-    blocks = {"A": _jacobian(inst, derivatives, lin.states), "B": _jacobian(inst, derivatives, lin.inputs),
-              "C": _jacobian(inst, lin.outputs, lin.states), "D": _jacobian(inst, lin.outputs, lin.inputs)}
+    blocks = {
+        "A": _jacobian(inst, derivatives, lin.states),
+        "B": _jacobian(inst, derivatives, lin.inputs),
+        "C": _jacobian(inst, lin.outputs, lin.states),
+        "D": _jacobian(inst, lin.outputs, lin.inputs),
+    }
     inst.close()
     assert lin.keep_X == (case != "headline")
     for name, got in blocks.items():
         expected = getattr(lin, name)
         assert np.abs(got - expected).max() < 1e-8 * max(1.0, np.abs(expected).max()), name
     A = blocks["A"]
-    assert np.abs(A[-2:, :2]).max() > 1.0 and np.abs(blocks["D"][-1]).max() > 0.1  # stiffness, p's feedthrough
+    assert (
+        np.abs(A[-2:, :2]).max() > 1.0 and np.abs(blocks["D"][-1]).max() > 0.1
+    )  # stiffness, p's feedthrough
     if lin.keep_X:  # the spring and (L - X) sin beta0 couple X into the accelerations
         assert np.abs(A[-2:, 2]).max() > 1.0
 
 
 def _me_instance(native, params, z, u, name="me"):
-    start = _start_values(params, X_start=float(z[2]), **{
-        "theta_start[1]": float(z[0]), "theta_start[2]": float(z[1]), "omega_start[1]": float(z[3]),
-        "omega_start[2]": float(z[4]), "F_in": float(u[0]), "torque[1]": float(u[1]), "torque[2]": float(u[2])})
+    start = _start_values(
+        params,
+        X_start=float(z[2]),
+        **{
+            "theta_start[1]": float(z[0]),
+            "theta_start[2]": float(z[1]),
+            "omega_start[1]": float(z[3]),
+            "omega_start[2]": float(z[4]),
+            "F_in": float(u[0]),
+            "torque[1]": float(u[1]),
+            "torque[2]": float(u[2]),
+        },
+    )
     integers = {k: start.pop(k) for k in ("constraint", "loading")}
-    return Instance(native, name, interface="ModelExchange").initialize(start=start, integers=integers)
+    return Instance(native, name, interface="ModelExchange").initialize(
+        start=start, integers=integers
+    )
 
 
 def test_declared_dependencies_are_the_jacobian_pattern(native):
@@ -577,7 +746,9 @@ def test_declared_dependencies_are_the_jacobian_pattern(native):
                     seen[u] |= {k for j, k in enumerate(knowns) if J[i, j] != 0.0}
     for u in unknowns:
         assert seen[u] <= set(declared[u]), u
-        if u != "constraint_residual":  # rounding noise of a . qdot, identically 0: its derivative is 0
+        if (
+            u != "constraint_residual"
+        ):  # rounding noise of a . qdot, identically 0: its derivative is 0
             assert seen[u] == set(declared[u]), u
 
 
@@ -609,7 +780,7 @@ def test_directional_derivatives_match_differences_of_the_fmu(native):
     inst.close()
 
 
-# --- FMU states, reset, instances --------------------------------------------------------------------
+# --- FMU states, reset, instances -----------------------------------------------------------------
 NAMES = ("theta[1]", "theta[2]", "omega[1]", "X", "p", "E_diss")
 
 
@@ -618,7 +789,9 @@ def test_get_set_and_serialized_state_continue_bit_identically(native):
     inst.step(0.01, 300)
     state = inst.fmu.getFMUstate()
     t_saved = inst.time
-    inst.set(F=80.0, **{"torque[1]": 0.1})  # pending and input changes after the save are undone by it
+    inst.set(
+        F=80.0, **{"torque[1]": 0.1}
+    )  # pending and input changes after the save are undone by it
     first = inst.step(0.013, 200, record=NAMES)  # a variable communication step
     inst.fmu.setFMUstate(state)
     inst.time = t_saved
@@ -679,7 +852,9 @@ def test_instances_are_independent(native):
     binary in between: each ends where it ends alone."""
     a = Instance(native, "a").initialize()
     b = Instance(native, "b", unzip=a.unzip).initialize(start={"F": 60.0, "omega_start[1]": 0.02})
-    m = Instance(native, "m", unzip=a.unzip, interface="ModelExchange").initialize(start={"F": 10.0})
+    m = Instance(native, "m", unzip=a.unzip, interface="ModelExchange").initialize(
+        start={"F": 10.0}
+    )
     dx = (ctypes.c_double * 7)()
     for _ in range(300):
         a.step(0.01)
@@ -693,7 +868,7 @@ def test_instances_are_independent(native):
         inst.close()
 
 
-# --- behaviour side by side with the pythonfmu FMU ------------------------------------------------------
+# --- behaviour side by side with the pythonfmu FMU ------------------------------------------------
 def _side_by_side(native, python_fmu, scenario):
     """(statuses, problem messages) of a scenario in each FMU"""
     results = []
@@ -707,10 +882,24 @@ def _side_by_side(native, python_fmu, scenario):
 def _bad_values(inst):
     inst.fmu.setupExperiment(startTime=0.0)
     inst.fmu.enterInitializationMode()
-    for name, value in [("m[1]", -1.0), ("k[2]", 0.0), ("beta0", 2.0), ("l[1]", math.nan), ("ci", -0.5),
-                        ("rtol", 0.0), ("rtol", 0.011), ("beta0", -math.pi / 2), ("F", math.inf),
-                        ("d[1]", -1e-300), ("K", -1e16), ("MX", -123456.789), ("theta_start[1]", math.inf),
-                        ("F_in", math.nan), ("torque[2]", -math.inf), ("theta[1]", 1.0)]:
+    for name, value in [
+        ("m[1]", -1.0),
+        ("k[2]", 0.0),
+        ("beta0", 2.0),
+        ("l[1]", math.nan),
+        ("ci", -0.5),
+        ("rtol", 0.0),
+        ("rtol", 0.011),
+        ("beta0", -math.pi / 2),
+        ("F", math.inf),
+        ("d[1]", -1e-300),
+        ("K", -1e16),
+        ("MX", -123456.789),
+        ("theta_start[1]", math.inf),
+        ("F_in", math.nan),
+        ("torque[2]", -math.inf),
+        ("theta[1]", 1.0),
+    ]:
         inst.call("setReal", [inst.vr[name]], [value])
     for name, value in [("constraint", 3), ("loading", 0), ("N", 3)]:
         inst.call("setInteger", [inst.vr[name]], [value])
@@ -727,11 +916,14 @@ def _refused_initialization(start):
         inst.fmu.setupExperiment(startTime=0.0)
         inst.fmu.enterInitializationMode()
         for name, value in start.items():
-            inst.call("setReal" if isinstance(value, float) else "setInteger", [inst.vr[name]], [value])
+            inst.call(
+                "setReal" if isinstance(value, float) else "setInteger", [inst.vr[name]], [value]
+            )
         inst.call("getReal", [inst.vr["theta[1]"], inst.vr["p"]])
         inst.call("exitInitializationMode")
         inst.call("doStep", 0.0, 0.01)
         inst.call("doStep", 0.0, 0.01)
+
     return scenario
 
 
@@ -762,21 +954,34 @@ def test_bad_input_is_refused_as_the_pythonfmu_fmu_refuses_it(native, fmu_path, 
     an inconsistent set at initialization; fmi2Discard for a refused or failing step, then
     fmi2Error) and the very same messages, naming the variable, its value as Python prints it, and
     its range."""
-    (ours, our_text, mine), (theirs, their_text, reference) = _side_by_side(native, fmu_path, SCENARIOS[scenario])
+    (ours, our_text, mine), (theirs, their_text, reference) = _side_by_side(
+        native, fmu_path, SCENARIOS[scenario]
+    )
     assert ours == theirs
     assert our_text == their_text
-    assert any(status >= 3 for status in ours) and all(status <= 3 for status in ours)  # never fmi2Fatal
+    assert any(status >= 3 for status in ours) and all(
+        status <= 3 for status in ours
+    )  # never fmi2Fatal
     joined = "\n".join(m for _, m in our_text)
     if scenario == "bad values":
-        for words in ("parameter m[1] = -1.0 is invalid: allowed a finite number >= 0",
-                      "parameter beta0 = -1.5707963267948966 is invalid", "parameter K = -1e+16 is invalid",
-                      "parameter MX = -123456.789 is invalid", "input F_in = nan refused",
-                      "parameter constraint = 3 is invalid: allowed one of 'skate' (= 1), 'violin' (= 2)",
-                      "parameter m[1] is fixed", "communication step size -0.01", "differs from the FMU's time"):
+        for words in (
+            "parameter m[1] = -1.0 is invalid: allowed a finite number >= 0",
+            "parameter beta0 = -1.5707963267948966 is invalid",
+            "parameter K = -1e+16 is invalid",
+            "parameter MX = -123456.789 is invalid",
+            "input F_in = nan refused",
+            "parameter constraint = 3 is invalid: allowed one of 'skate' (= 1), 'violin' (= 2)",
+            "parameter m[1] is fixed",
+            "communication step size -0.01",
+            "differs from the FMU's time",
+        ):
             assert words in joined
         assert mine.get("m[1]", "ce") == [0.5, 0.0]  # the refused values did not stick
     if scenario == "failing step":
-        assert "previous values stay in effect: parameter K = 0.0 is invalid: allowed K > 0 for spring loading" in joined
+        assert (
+            "previous values stay in effect: "
+            "parameter K = 0.0 is invalid: allowed K > 0 for spring loading" in joined
+        )
         assert "do_step failed (fmi2Discard, terminated)" in joined and mine.fmu.getBooleanStatus(3)
         assert mine.fmu.getRealStatus(2) == pytest.approx(0.1)  # fmi2LastSuccessfulTime
         after = mine.get(*NAMES)
@@ -788,8 +993,13 @@ def test_bad_input_is_refused_as_the_pythonfmu_fmu_refuses_it(native, fmu_path, 
 def test_failing_step_stops_fmpy_with_finite_results(native):
     """F = 1e300 overflows the state: fmi2Discard, the FMU reports terminated, fmpy stops there and
     every output it recorded is finite; the state stays at the last communication point."""
-    res = fmpy.simulate_fmu(str(native), stop_time=5.0, output_interval=0.01, logger=lambda *a: None,
-                            start_values={"F": 1e300})
+    res = fmpy.simulate_fmu(
+        str(native),
+        stop_time=5.0,
+        output_interval=0.01,
+        logger=lambda *a: None,
+        start_values={"F": 1e300},
+    )
     assert len(res) <= 2 and all(np.all(np.isfinite(res[n])) for n in res.dtype.names)
     inst = Instance(native).initialize()
     inst.step(0.01, 10)
@@ -798,7 +1008,9 @@ def test_failing_step_stops_fmpy_with_finite_results(native):
     inst.call("doStep", inst.time, 0.01)
     after = inst.get(*NAMES)
     assert inst.statuses == [2] and all(math.isfinite(v) for v in after)
-    assert [after[i] for i in (0, 1, 2, 3, 5)] == [before[i] for i in (0, 1, 2, 3, 5)]  # the state stays
+    assert [after[i] for i in (0, 1, 2, 3, 5)] == [
+        before[i] for i in (0, 1, 2, 3, 5)
+    ]  # the state stays
     inst.close()
 
 
@@ -807,7 +1019,9 @@ def test_model_exchange_refuses_what_it_cannot_evaluate(native):
     large (the solver may retry shorter), never a NaN derivative or output."""
     inst = Instance(native, interface="ModelExchange").initialize()
     dx = (ctypes.c_double * 7)()
-    inst.fmu.setContinuousStates((ctypes.c_double * 7)(0.0, math.pi / 2, 0.0, 0.1, 0.1, 0.0, 0.0), 7)
+    inst.fmu.setContinuousStates(
+        (ctypes.c_double * 7)(0.0, math.pi / 2, 0.0, 0.1, 0.1, 0.0, 0.0), 7
+    )
     inst.call("getDerivatives", dx, 7)
     inst.fmu.setContinuousStates((ctypes.c_double * 7)(0.0, 0.0, 0.0, 1e300, 0.01, 0.0, 0.0), 7)
     inst.call("getDerivatives", dx, 7)
@@ -835,7 +1049,10 @@ def test_tunable_and_input_changes_as_in_the_pythonfmu_fmu(native, fmu_path):
     (ours, our_restarts, our_frozen), (theirs, their_restarts, their_frozen) = runs
     assert np.abs(np.array(ours) - theirs).max() < 1e-9
     assert our_restarts == their_restarts and len(our_restarts) == 3
-    assert "restarted at t = 10 s (tunable parameters changed: ci = 1.5 -> 1, F = 83.9718 -> 70)" in our_restarts[0]
+    assert (
+        "restarted at t = 10 s (tunable parameters changed: ci = 1.5 -> 1, F = 83.9718 -> 70)"
+        in our_restarts[0]
+    )
     assert np.abs(np.array(our_frozen) - their_frozen).max() < 1e-12
 
 
@@ -854,7 +1071,7 @@ def test_outputs_before_initialization(native, fmu_path):
     assert np.abs(np.array(values[0]) - values[1]).max() < 1e-12 * np.abs(values[1]).max()
 
 
-# --- portability ------------------------------------------------------------------------------------------
+# --- portability ----------------------------------------------------------------------------------
 def _unzip(fmu, folder):
     with zipfile.ZipFile(fmu) as z:
         z.extractall(folder)
@@ -862,7 +1079,9 @@ def _unzip(fmu, folder):
 
 
 def _exported(library):
-    out = subprocess.run(["nm", "-D", "--defined-only", str(library)], capture_output=True, text=True, check=True)
+    out = subprocess.run(
+        ["nm", "-D", "--defined-only", str(library)], capture_output=True, text=True, check=True
+    )
     return sorted(line.split()[-1] for line in out.stdout.splitlines() if line.strip())
 
 
@@ -886,12 +1105,16 @@ def test_binary_needs_only_libc_and_libm_and_exports_only_fmi2(native, tmp_path)
 
 def _compile_host(source, target):
     gcc = shutil.which("gcc") or shutil.which("cc")
-    subprocess.run([gcc, "-O1", "-g", f"-I{fmi_headers()}", str(source), "-o",
-                    str(target), "-ldl", "-lm"], check=True)
+    subprocess.run(
+        [gcc, "-O1", "-g", f"-I{fmi_headers()}", str(source), "-o", str(target), "-ldl", "-lm"],
+        check=True,
+    )
     return target
 
 
-@pytest.mark.skipif(shutil.which("gcc") is None and shutil.which("cc") is None, reason="no C compiler")
+@pytest.mark.skipif(
+    shutil.which("gcc") is None and shutil.which("cc") is None, reason="no C compiler"
+)
 def test_runs_from_any_folder_with_an_empty_environment(native, tmp_path):
     """The C host of the suite loads the unzipped FMU from another folder with `env -i`: no
     Python, no variables; it prints what fmpy gets."""
@@ -903,15 +1126,35 @@ def test_runs_from_any_folder_with_an_empty_environment(native, tmp_path):
     names = ["theta[1]", "theta[2]", "omega[1]", "X", "p", "E_kin", "E_diss"]
     vr = {v.name: v.valueReference for v in md.modelVariables}
     settings = {"omega_start[1]": 0.02, "F": 80.0}
-    run = subprocess.run(["env", "-i", str(host), str(unzip), md.coSimulation.modelIdentifier, md.guid, "20", "0.01",
-                          ",".join(str(vr[n]) for n in names)] + [f"{vr[k]}={v!r}" for k, v in settings.items()],
-                         capture_output=True, text=True, cwd=elsewhere, timeout=60)
+    run = subprocess.run(
+        [
+            "env",
+            "-i",
+            str(host),
+            str(unzip),
+            md.coSimulation.modelIdentifier,
+            md.guid,
+            "20",
+            "0.01",
+            ",".join(str(vr[n]) for n in names),
+        ]
+        + [f"{vr[k]}={v!r}" for k, v in settings.items()],
+        capture_output=True,
+        text=True,
+        cwd=elsewhere,
+        timeout=60,
+        check=False,
+    )
     assert run.returncode == 0, run.stderr[-2000:]
     rows = np.array([[float(x) for x in line.split(",")] for line in run.stdout.split()])
-    res = fmpy.simulate_fmu(str(native), stop_time=20.0, output_interval=0.01, start_values=settings, output=names)
+    res = fmpy.simulate_fmu(
+        str(native), stop_time=20.0, output_interval=0.01, start_values=settings, output=names
+    )
     assert rows.shape == (len(res), len(names) + 1)
     for j, name in enumerate(names, start=1):
-        assert np.abs(rows[:, j] - res[name]).max() < 1e-12 * max(1.0, np.abs(res[name]).max()), name
+        assert np.abs(rows[:, j] - res[name]).max() < 1e-12 * max(1.0, np.abs(res[name]).max()), (
+            name
+        )
 
 
 @pytest.mark.skipif(shutil.which("cmake") is None, reason="no cmake for fmpy's source build")
@@ -938,12 +1181,27 @@ def test_builds_from_its_sources_through_fmpy(native, tmp_path):
 def test_valgrind_finds_no_memory_error_and_no_leak(native, tmp_path):
     """tests/c_host/native_exercise.c takes every path (co-simulation, model exchange, refusals,
     FMU states, directional derivatives, a failing step, reset) under valgrind's memcheck."""
-    exercise = _compile_host(REPO / "tests" / "c_host" / "native_exercise.c", tmp_path / "native_exercise")
+    exercise = _compile_host(
+        REPO / "tests" / "c_host" / "native_exercise.c", tmp_path / "native_exercise"
+    )
     unzip = _unzip(native, tmp_path / "fmu")
     md = read_model_description(str(native))
-    run = subprocess.run(["valgrind", "--error-exitcode=9", "--leak-check=full", "--errors-for-leak-kinds=all",
-                          str(exercise), str(unzip), md.coSimulation.modelIdentifier, md.guid],
-                         capture_output=True, text=True, timeout=300)
+    run = subprocess.run(
+        [
+            "valgrind",
+            "--error-exitcode=9",
+            "--leak-check=full",
+            "--errors-for-leak-kinds=all",
+            str(exercise),
+            str(unzip),
+            md.coSimulation.modelIdentifier,
+            md.guid,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
     assert run.returncode == 0, run.stderr[-3000:]
     assert "ERROR SUMMARY: 0 errors" in run.stderr and "All heap blocks were freed" in run.stderr
 

@@ -18,8 +18,9 @@ struct ModelRuntime {
     double time;      /* the time */
 };
 
-const unsigned model_state_vrs[NUMBER_OF_STATES] = NH_STATE_VRS;
-const unsigned model_derivative_vrs[NUMBER_OF_STATES] = NH_DERIVATIVE_VRS;
+/* value references of the continuous states and of their derivatives, in state order */
+static const unsigned model_state_vrs[NUMBER_OF_STATES] = NH_STATE_VRS;
+static const unsigned model_derivative_vrs[NUMBER_OF_STATES] = NH_DERIVATIVE_VRS;
 
 static ModelRuntime* runtime_of(NhSimulation* sim, bool model_exchange)
 {
@@ -79,23 +80,54 @@ static void too_large(const double* z, Text* why)
     text_list(why, z, NH_NZ);
 }
 
-bool model_calculate(ModelRuntime* rt, double* values, Text* why)
+/* the position of vr in a list of value references, or -1 */
+static int position(const unsigned* list, int n, unsigned vr)
+{
+    for (int i = 0; i < n; i++)
+        if (list[i] == vr) return i;
+    return -1;
+}
+
+/* the state at the current point: the host's (Model Exchange) or the dense output's */
+static void current_state(const ModelRuntime* rt, double* z)
+{
+    if (rt->model_exchange) memcpy(z, rt->x, sizeof rt->x);
+    else nh_simulation_state_vector(rt->sim, z);
+}
+
+/* Outputs that are states come from the state alone; any other value takes one evaluation of the
+ * model, which brings every output and derivative to the current point. */
+bool model_calculate(ModelRuntime* rt, double* values, const unsigned* requested, size_t n_requested, bool* fresh,
+                     Text* why)
 {
     double out[NH_OUTPUTS], dz[NH_NZ], z[NH_NZ];
-    bool ok = rt->model_exchange ? nh_column_evaluate(rt->column, rt->x, dz, out) == EVAL_OK
-                                 : nh_simulation_outputs(rt->sim, out, dz) == NH_OK;
-    if (!ok) {
-        text_printf(why, "%s", rt->model_exchange ? nh_column_message(rt->column) : nh_simulation_message(rt->sim));
+    bool states_only = true;
+    for (size_t i = 0; i < n_requested && states_only; i++)
+        states_only = position(model_state_vrs, NUMBER_OF_STATES, requested[i]) >= 0;
+    current_state(rt, z);
+    if (states_only) {
+        if (!all_finite(z, NH_NZ)) {
+            too_large(z, why);
+            return false;
+        }
+        for (int k = 0; k < NUMBER_OF_STATES; k++) {
+            values[model_state_vrs[k]] = z[k];
+            fresh[model_state_vrs[k]] = true;
+        }
+        return true;
+    }
+    if (nh_column_evaluate(rt->column, z, dz, out) != EVAL_OK) {
+        text_printf(why, "%s", nh_column_message(rt->column));
         return false;
     }
     if (!all_finite(out, NH_OUTPUTS) || !all_finite(dz, NH_NZ)) {
-        if (rt->model_exchange) memcpy(z, rt->x, sizeof z);
-        else nh_simulation_state_vector(rt->sim, z);
         too_large(z, why);
         return false;
     }
     memcpy(values + NH_FIRST_OUTPUT, out, sizeof out);
     memcpy(values + NH_FIRST_DERIVATIVE, dz, sizeof dz);
+    for (int i = 0; i < NH_OUTPUTS; i++) fresh[NH_FIRST_OUTPUT + i] = true;
+    for (int i = 0; i < NH_NZ; i++) fresh[NH_FIRST_DERIVATIVE + i] = true;
     return true;
 }
 
@@ -160,14 +192,6 @@ EvalStatus model_derivatives(ModelRuntime* rt, double* dx, Text* why)
     return EVAL_NONFINITE;
 }
 
-/* the position of vr in a list of value references, or -1 */
-static int position(const unsigned* list, int n, unsigned vr)
-{
-    for (int i = 0; i < n; i++)
-        if (list[i] == vr) return i;
-    return -1;
-}
-
 bool model_directional_derivative(ModelRuntime* rt, const unsigned* unknowns, size_t n_unknowns,
                                   const unsigned* knowns, size_t n_knowns, const double* seed, double* result,
                                   Text* why)
@@ -195,8 +219,7 @@ bool model_directional_derivative(ModelRuntime* rt, const unsigned* unknowns, si
             return false;
         }
     }
-    if (rt->model_exchange) memcpy(z, rt->x, sizeof z);
-    else nh_simulation_state_vector(rt->sim, z);
+    current_state(rt, z);
     if (nh_column_directional_derivative(rt->column, z, z_seed, F_in_seed, torque_seed, ddz, dout) != NH_OK) {
         text_printf(why, "%s", nh_column_message(rt->column));
         return false;

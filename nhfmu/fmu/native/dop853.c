@@ -232,17 +232,16 @@ void dop853_dense(const Dop853* st, double t, double* out)
         memcpy(out, st->z, n * sizeof(double));
         return;
     }
-    /* z_old + x (F0 + (1-x) (F1 + x (F2 + (1-x) (F3 + ...)))) as weights of the rows F_i */
-    double x = (t - st->t_old) / (st->t - st->t_old), weights[DOP853_INTERPOLATOR_POWER], c = 1.0;
+    /* z_old + x (F0 + (1-x) (F1 + x (F2 + (1-x) (F3 + ...)))) as weights of the rows F_i, summed
+     * row by row (contiguous) before z_old is added, as Simulation._dense sums them */
+    double x = (t - st->t_old) / (st->t - st->t_old), c = 1.0;
+    for (size_t i = 0; i < n; i++) out[i] = 0.0;
     for (size_t r = 0; r < DOP853_INTERPOLATOR_POWER; r++) {
         c *= (r % 2 == 0) ? x : 1.0 - x;
-        weights[r] = c;
+        const double* row = st->F + r * n;
+        for (size_t i = 0; i < n; i++) out[i] += c * row[i];
     }
-    for (size_t i = 0; i < n; i++) {
-        double sum = 0.0;
-        for (size_t r = 0; r < DOP853_INTERPOLATOR_POWER; r++) sum += weights[r] * st->F[r * n + i];
-        out[i] = st->z_old[i] + sum;
-    }
+    for (size_t i = 0; i < n; i++) out[i] += st->z_old[i];
 }
 
 /* the saved scalars, then z, f, z_old, F */

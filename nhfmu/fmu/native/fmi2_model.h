@@ -30,8 +30,11 @@ typedef struct {
  * at fmi2ExitInitializationMode, and for the outputs before it. NULL with the refusal in `why`. */
 NH_INTERNAL ModelRuntime* model_start(const double* values, double t0, bool model_exchange, ModelLog log, Text* why);
 NH_INTERNAL void model_free(ModelRuntime* rt);
-/* the values the model calculates (outputs and calculated locals) at the current point */
-NH_INTERNAL bool model_calculate(ModelRuntime* rt, double* values, Text* why);
+/* bring the calculated values (outputs, calculated locals) the host asks for (`requested`, value
+ * references) to the current point, and mark every value it brought there in `fresh` (it may
+ * bring more: a host reading states only need not pay for the whole model) */
+NH_INTERNAL bool model_calculate(ModelRuntime* rt, double* values, const unsigned* requested, size_t n_requested,
+                                 bool* fresh, Text* why);
 /* the input values in `values` take effect (Co-Simulation: from the next step; Model Exchange: now) */
 NH_INTERNAL int model_set_inputs(ModelRuntime* rt, const double* values, Text* why);
 /* the tunable parameter values in `values` take effect: NH_OK, NH_REFUSED (an invalid
@@ -50,9 +53,6 @@ NH_INTERNAL void model_get_states(const ModelRuntime* rt, double* x);
 NH_INTERNAL void model_set_states(ModelRuntime* rt, const double* x);
 NH_INTERNAL void model_set_time(ModelRuntime* rt, double t);
 NH_INTERNAL EvalStatus model_derivatives(ModelRuntime* rt, double* dx, Text* why);
-/* value references of the continuous states and of their derivatives, in state order */
-NH_INTERNAL extern const unsigned model_state_vrs[];
-NH_INTERNAL extern const unsigned model_derivative_vrs[];
 
 /* d(unknowns)/d(knowns) . seed at the current point: unknowns are state derivatives or outputs,
  * knowns are states or inputs (value references); false with a message for other variables */

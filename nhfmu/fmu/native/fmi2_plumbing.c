@@ -36,8 +36,9 @@ typedef struct {
     double t0;
     double values[NUMBER_OF_VARIABLES];
     bool pending[NUMBER_OF_VARIABLES]; /* tunable changes waiting for the next fmi2DoStep */
+    int n_pending;
     bool inputs_dirty;                 /* input values not yet given to the runtime */
-    bool stale;                        /* the calculated values are not those of the current point */
+    bool fresh[NUMBER_OF_VARIABLES];   /* calculated values that are those of the current point */
     bool terminated;                   /* a failed step: fmi2Terminated */
     double last_successful_time;
     char failed[NH_MESSAGE_SIZE]; /* why the initialization was refused */
@@ -100,6 +101,12 @@ static Text start_message(Instance* c)
     return text;
 }
 
+/* the current point moved (or its values changed): every calculated value is to be calculated */
+static void make_stale(Instance* c)
+{
+    memset(c->fresh, 0, sizeof c->fresh);
+}
+
 static fmi2Status worse(fmi2Status a, fmi2Status b)
 {
     return a > b ? a : b;
@@ -112,9 +119,11 @@ static void set_start_values(Instance* c)
         c->values[vr] = model_variables[vr].start;
         c->pending[vr] = false;
     }
+    c->n_pending = 0;
     c->mode = MODE_INSTANTIATED;
     c->t0 = c->last_successful_time = 0.0;
-    c->inputs_dirty = c->stale = true;
+    c->inputs_dirty = true;
+    make_stale(c);
     c->terminated = false;
     c->failed[0] = '\0';
 }
@@ -197,7 +206,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component component, fmi2Boolean toleranceDef
     (void)stopTime;
     if (c->mode != MODE_INSTANTIATED) return wrong_mode(c, "fmi2SetupExperiment");
     c->t0 = c->last_successful_time = startTime;
-    c->stale = true;
+    make_stale(c);
     return fmi2OK;
 }
 
@@ -223,7 +232,8 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component component)
         return refuse(c, fmi2Error, c->message);
     }
     c->failed[0] = '\0';
-    c->inputs_dirty = c->stale = true;
+    c->inputs_dirty = true;
+    make_stale(c);
     Text text = start_message(c);
     text_printf(&text, "initialized %s:", MODEL_IDENTIFIER_STRING);
     const char* separator = " ";
@@ -271,9 +281,9 @@ static fmi2Status check_reference(Instance* c, fmi2ValueReference vr, VariableTy
     return fmi2OK;
 }
 
-/* bring the calculated values to the current point: from the runtime, or before initialization
- * (and after a refused one) from a provisional runtime of the current values */
-static fmi2Status refresh(Instance* c)
+/* bring the requested calculated values to the current point: from the runtime, or before
+ * initialization (and after a refused one) from a provisional runtime of the current values */
+static fmi2Status refresh(Instance* c, const unsigned* requested, size_t n_requested)
 {
     Text why = start_message(c);
     ModelRuntime* rt = c->rt;
@@ -287,12 +297,10 @@ static fmi2Status refresh(Instance* c)
         available = model_set_inputs(rt, c->values, &why) == NH_OK;
         c->inputs_dirty = !available;
     }
-    if (available) available = model_calculate(rt, c->values, &why);
+    if (available) available = model_calculate(rt, c->values, requested, n_requested, c->fresh, &why);
     if (provisional) model_free(rt);
-    if (available) {
-        c->stale = false;
-        return fmi2OK;
-    }
+    if (available) return fmi2OK;
+    make_stale(c);
     if (provisional) /* no values at all: NaN, as the pythonfmu FMU gives them */
         for (size_t vr = 0; vr < NUMBER_OF_VARIABLES; vr++)
             if (is_calculated(&model_variables[vr])) c->values[vr] = NAN;
@@ -305,13 +313,15 @@ static fmi2Status get_values(Instance* c, const fmi2ValueReference vr[], size_t 
                              const char* function)
 {
     fmi2Status status = fmi2OK;
-    bool needs_refresh = false;
+    unsigned requested[NUMBER_OF_VARIABLES];
+    size_t n_requested = 0;
     for (size_t i = 0; i < nvr; i++) {
         fmi2Status checked = check_reference(c, vr[i], type, function);
         if (checked != fmi2OK) return checked;
-        needs_refresh = needs_refresh || is_calculated(&model_variables[vr[i]]);
+        if (is_calculated(&model_variables[vr[i]]) && !c->fresh[vr[i]] && n_requested < NUMBER_OF_VARIABLES)
+            requested[n_requested++] = vr[i];
     }
-    if (needs_refresh && c->stale) status = refresh(c);
+    if (n_requested > 0) status = refresh(c, requested, n_requested);
     for (size_t i = 0; i < nvr; i++) out[i] = c->values[vr[i]];
     return status;
 }
@@ -340,7 +350,7 @@ static fmi2Status set_value(Instance* c, fmi2ValueReference vr, double value)
         }
         c->values[vr] = value;
         c->inputs_dirty = true;
-        if (MODEL_EXCHANGE(c)) c->stale = true; /* Co-Simulation: the inputs act through the next step */
+        if (MODEL_EXCHANGE(c)) make_stale(c); /* Co-Simulation: the inputs act through the next step */
         return fmi2OK;
     }
     if (v->causality != CAUSALITY_PARAMETER) {
@@ -360,9 +370,10 @@ static fmi2Status set_value(Instance* c, fmi2ValueReference vr, double value)
     }
     double previous = c->values[vr];
     c->values[vr] = value;
-    c->stale = true;
+    make_stale(c);
     if (!initialized || c->rt == NULL) return fmi2OK;
     if (MODEL_EXCHANGE(c)) return apply_tunables_now(c, vr, previous);
+    if (!c->pending[vr]) c->n_pending++;
     c->pending[vr] = true; /* Co-Simulation: from the next step on */
     return fmi2OK;
 }
@@ -482,15 +493,14 @@ fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentCommunicationPoin
     char why_buffer[NH_MESSAGE_SIZE];
     Text why;
     text_init(&why, why_buffer, sizeof why_buffer);
-    bool any_pending = false;
-    for (size_t vr = 0; vr < NUMBER_OF_VARIABLES; vr++) any_pending = any_pending || c->pending[vr];
     int result = NH_OK;
-    if (any_pending) {
+    if (c->n_pending > 0) {
         result = model_set_tunables(c->rt, c->values, &why);
         for (size_t vr = 0; vr < NUMBER_OF_VARIABLES; vr++) {
             if (c->pending[vr] && result == NH_REFUSED) c->values[vr] = model_parameter(c->rt, (unsigned)vr);
             c->pending[vr] = false;
         }
+        c->n_pending = 0;
         if (result == NH_REFUSED) {
             text_printf(&text, "do_step refused (fmi2Discard), the previous values stay in effect: %s", why_buffer);
             return refuse(c, fmi2Discard, c->message);
@@ -499,14 +509,14 @@ fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentCommunicationPoin
     if (result == NH_OK && c->inputs_dirty) {
         result = model_set_inputs(c->rt, c->values, &why);
         c->inputs_dirty = false;
-        c->stale = true;
+        make_stale(c);
     }
     if (result == NH_OK) result = model_advance(c->rt, currentCommunicationPoint + h, &why) ? NH_OK : NH_FAILED;
     if (result != NH_OK) {
         text_printf(&text, "do_step failed (fmi2Discard, terminated): %s", why_buffer);
         return stop(c, c->message);
     }
-    c->stale = true;
+    make_stale(c);
     c->last_successful_time = currentCommunicationPoint + h;
     return fmi2OK;
 }
@@ -635,7 +645,7 @@ fmi2Status fmi2SetTime(fmi2Component component, fmi2Real time)
     fmi2Status status = me_ready(c, "fmi2SetTime");
     if (status != fmi2OK) return status;
     model_set_time(c->rt, time);
-    c->stale = true;
+    make_stale(c);
     return fmi2OK;
 }
 
@@ -646,7 +656,7 @@ fmi2Status fmi2SetContinuousStates(fmi2Component component, const fmi2Real x[], 
     if (status != fmi2OK) return status;
     if (nx != NUMBER_OF_STATES) return refuse(c, fmi2Error, "fmi2SetContinuousStates: wrong number of states");
     model_set_states(c->rt, x);
-    c->stale = true;
+    make_stale(c);
     return fmi2OK;
 }
 
@@ -810,9 +820,13 @@ fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate FMUstate)
     c->t0 = saved->t0;
     c->last_successful_time = saved->last_successful_time;
     memcpy(c->values, saved->values, sizeof c->values);
-    for (size_t vr = 0; vr < NUMBER_OF_VARIABLES; vr++) c->pending[vr] = saved->pending[vr] != 0;
+    c->n_pending = 0;
+    for (size_t vr = 0; vr < NUMBER_OF_VARIABLES; vr++) {
+        c->pending[vr] = saved->pending[vr] != 0;
+        c->n_pending += c->pending[vr];
+    }
     memcpy(c->failed, saved->failed, sizeof c->failed);
-    c->stale = true;
+    make_stale(c);
     return fmi2OK;
 }
 

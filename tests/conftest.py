@@ -2,6 +2,7 @@
 
 ``fmu_path``: NonholonomicColumn_N2.fmu; ``fmu_dir``: the folder holding the three FMUs the
 co-simulation scenarios use (the column for N = 2 and 3, the driven column for N = 2)."""
+
 from __future__ import annotations
 
 import pytest
@@ -13,8 +14,7 @@ def _fmu_folder(tmp_path_factory):
 
 
 def _build(folder, kind, N):
-    from nhfmu.fmu_build import build_fmu
-    from nhfmu.fmu_driven_build import build_driven_fmu
+    from nhfmu.fmu.build import build_driven_fmu, build_fmu
 
     return (build_fmu if kind == "column" else build_driven_fmu)(N=N, out=folder)
 
@@ -40,3 +40,19 @@ def fmu_driven(_fmu_folder):
 def fmu_dir(_fmu_folder, fmu_path, fmu_column_n3, fmu_driven):
     """The folder of the three FMUs the co-simulation scenarios use."""
     return _fmu_folder
+
+
+@pytest.fixture(scope="session")
+def reference_100():
+    """theta, X, omega at 100 s of the default case, both constraints (keyed by their FMU codes
+    1, 2), DOP853 at rtol 1e-12."""
+    from nhfmu.physics.dynamics import integrate
+    from nhfmu.physics.parameters import default_parameters
+
+    out = {}
+    for code, name in ((1, "skate"), (2, "violin")):
+        tr = integrate(
+            default_parameters(2, constraint=name), 100.0, rtol=1e-12, atol=1e-14, t_eval=[100.0]
+        )
+        out[code] = tr.y[-1]
+    return out

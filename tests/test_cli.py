@@ -1,4 +1,5 @@
 """nhfmu analyze: the JSON fields and the one-line errors."""
+
 import json
 import subprocess
 import sys
@@ -9,7 +10,9 @@ import nhfmu
 
 
 def run(*args):
-    return subprocess.run([sys.executable, "-m", "nhfmu.cli", *args], capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "nhfmu.cli", *args], capture_output=True, text=True, timeout=120
+    )
 
 
 def test_analyze_json_headline():
@@ -29,12 +32,23 @@ def test_analyze_overrides():
     data = json.loads(run("analyze", "--json", "--set", "ci=0", "--set", "F=50").stdout)
     assert data["flutter_load"] == pytest.approx(76.2073, abs=1e-4)
     assert data["stable"] is True and data["hopf"] is None
-    data = json.loads(run("analyze", "--json", "--bars", "3", "--set", "m[1]=2", "--set", "constraint=violin").stdout)
+    data = json.loads(
+        run(
+            "analyze", "--json", "--bars", "3", "--set", "m[1]=2", "--set", "constraint=violin"
+        ).stdout
+    )
     assert data["N"] == 3 and data["constraint"] == "violin" and data["parameters"]["m[1]"] == 2.0
 
 
-@pytest.mark.parametrize("setting, name", [("m[1]=-2", "m[1]"), ("foo=1", "foo"), ("beta0=3", "beta0"),
-                                           ("constraint=wheel", "constraint")])
+@pytest.mark.parametrize(
+    "setting, name",
+    [
+        ("m[1]=-2", "m[1]"),
+        ("foo=1", "foo"),
+        ("beta0=3", "beta0"),
+        ("constraint=wheel", "constraint"),
+    ],
+)
 def test_bad_input_exits_with_one_line(setting, name):
     out = run("analyze", "--set", setting)
     assert out.returncode == 2
@@ -43,7 +57,76 @@ def test_bad_input_exits_with_one_line(setting, name):
 
 
 def test_statespace_without_equilibrium_is_a_one_line_error(tmp_path):
-    out = run("statespace", "--set", "beta0=0.1", "--set", "F=150", "--out", str(tmp_path / "x.json"))
+    out = run(
+        "statespace", "--set", "beta0=0.1", "--set", "F=150", "--out", str(tmp_path / "x.json")
+    )
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and "fold of the equilibria" in lines[0]
+
+
+FIG7_LOWER = ["--bars", "7", "--set", "k[1]=1", "--set", "loading=spring", "--set", "Delta=0.015"]
+
+
+def test_equilibria_json_of_fig7_with_beta0_half_pi():
+    out = run("equilibria", "--json", *FIG7_LOWER, "--set", "beta0=pi/2", "--X", "0")
+    assert out.returncode == 0, out.stderr
+    found = json.loads(out.stdout)
+    assert len(found) == 16 and all(set(e) == {"theta", "X", "reaction", "stable"} for e in found)
+    assert found[0]["reaction"] == pytest.approx(2.8744, abs=1e-4) and found[0]["X"] == 0.0
+    assert found[0]["theta"][0] == pytest.approx(-found[1]["theta"][0])  # a mirror pair
+    assert all(e["stable"] is False for e in found)
+
+
+@pytest.mark.parametrize(
+    "command, name",
+    [
+        (["analyze", "--set", "beta0=pi/2"], "beta0"),  # the dynamics keep the open interval
+        (["equilibria", "--set", "constraint=violin", "--set", "beta0=pi/2"], "beta0"),
+        (["equilibria", "--set", "beta0=1.6"], "beta0"),
+        (["figures", "--only", "99"], "--only"),
+        (["figures", "--scheduler", "localhost"], "--scheduler"),
+        (["animate", "--duration", "-1"], "duration"),
+    ],
+)
+def test_paper_commands_refuse_bad_input_in_one_line(command, name, capsys):
+    from nhfmu.cli import main
+
+    assert main(command) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and name in lines[0]
+
+
+def test_animate_writes_a_gif(tmp_path):
+    from PIL import Image
+
+    gif = tmp_path / "motion.gif"
+    out = run("animate", "--duration", "4", "--step", "0.5", "--out", str(gif))
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == str(gif)
+    assert Image.open(gif).n_frames == 9
+
+
+def test_figures_command_writes_and_prints(tmp_path, capsys):
+    from nhfmu.cli import main
+
+    assert (
+        main(
+            [
+                "figures",
+                "--only",
+                "ziegler",
+                "8",
+                "--quick",
+                "--scheduler",
+                "serial",
+                "--out",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
+    text = capsys.readouterr().out
+    assert "Fig. 8" in text and "Fig. 10" in text and "0.770566   (paper: 0.771)" in text
+    assert (tmp_path / "fig10_ziegler_paradox_flutter_load_maps.png").stat().st_size > 20_000
+    assert "fig08_eigenvalues_vs_load_undamped.png" in (tmp_path / "gallery.md").read_text()

@@ -3,8 +3,8 @@
 Prints, for the headline case 0 -> 1000 s at the communication step 0.01 s (ratios measured in one
 run, on a machine that may be busy: compare the ratios, not the seconds):
 
-1. the suite's C host (tests/c_host/fmu_host.c, a whole process each): the native FMU against the
-   pythonfmu FMU (goal <= 0.05);
+1. the suite's C host (tests/fmu/c_host/fmu_host.c, a whole process each): the native FMU against
+   the pythonfmu FMU (goal <= 0.05);
 2. fmpy.simulate_fmu: the native FMU against an empty C FMU with the same modelDescription and the
    same FMI plumbing whose model computes nothing (tests/benchmarks/empty_model.c), fmpy's own floor
    (goal <= 1.3);
@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
-HOST = HERE.parent / "c_host" / "fmu_host.c"
+HOST = HERE.parent / "fmu" / "c_host" / "fmu_host.c"
 EMPTY_MODEL = HERE / "empty_model.c"
 #: the generic plumbing and what it needs, without the column (empty_model.c stands in for it)
 PLUMBING_SOURCES = ("pyformat.c", "variables.c", "model_variables.c", "fmi2_plumbing.c")
@@ -122,7 +122,7 @@ def core_cost(
     time advances in chunks sized to take about a hundred steps each, until `steps` steps are done
     (or `max_seconds` have passed)."""
     from nhfmu.fmu.native_build import build_core_library
-    from nhfmu.parameters import default_parameters
+    from nhfmu.physics.parameters import default_parameters
 
     lib = ctypes.CDLL(str(build_core_library(N, folder)))
     vp, d = ctypes.c_void_p, ctypes.c_double
@@ -193,8 +193,8 @@ def main(argv=None):
         "--repeat", type=int, default=3, help="alternating runs of each FMU; the fastest counts"
     )
     args = ap.parse_args(argv)
+    from nhfmu.fmu.build import build_fmu, fmi_headers
     from nhfmu.fmu.native_build import build_native_fmu
-    from nhfmu.fmu_build import build_fmu, fmi_headers
 
     with tempfile.TemporaryDirectory(prefix="nhfmu_bench_native_") as tmp:
         tmp = Path(tmp)
@@ -229,9 +229,9 @@ def main(argv=None):
             ("C host: native / pythonfmu", "C host, native", "C host, pythonfmu", 0.05),
             ("fmpy: native / empty C FMU", "fmpy, native", "fmpy, empty", 1.3),
         ):
+            wall, cpu = best[a][0] / best[b][0], best[a][1] / best[b][1]
             print(
-                f"  {label}: {best[a][0] / best[b][0]:.3f} (wall), {best[a][1] / best[b][1]:.3f} (CPU)"
-                f"   (goal <= {goal:g})",
+                f"  {label}: {wall:.3f} (wall), {cpu:.3f} (CPU)   (goal <= {goal:g})",
                 flush=True,
             )
         floor = best["C host, empty"][1]  # the host's own work: loading, printing every output

@@ -2,7 +2,7 @@
  * (column_eval_real.c: doubles; column_eval_dual.c: dual numbers). The including file defines S and
  * its s_* operations (scalar_real.h, scalar_dual.h), SUFFIX (real or dual) and WORKSPACE.
  *
- * The equations are those of nhfmu.model.Column: Xdot follows from the constraint,
+ * The equations are those of nhfmu.physics.model.Column: Xdot follows from the constraint,
  * Xdot = -(a_theta . omega) / a_X, so a(q) . qdot = 0 holds to rounding; omega dot comes from the
  * null-space form of the pythonfmu FMU's right-hand side (the same arithmetic, hence the same
  * integrator steps), the reaction p of the outputs from the bordered system of
@@ -186,7 +186,7 @@ static void FN(mass_of)(const ColumnConstants* cc, const FN(Trig)* tr, S* M, int
 }
 
 /* x = A^-1 r for the symmetric positive definite reduced matrix (lower triangle used and
- * overwritten): closed forms for N = 1, 2 and Cholesky beyond, as nhfmu.simulation._solve_spd;
+ * overwritten): closed forms for N = 1, 2 and Cholesky beyond, as nhfmu.fmu.codegen._solve_spd;
  * a vanishing or negative pivot is the overflow of a non-finite state */
 static EvalStatus FN(solve_spd)(S A[NH_N][NH_N], const S* r, S* x)
 {

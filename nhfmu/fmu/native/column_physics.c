@@ -12,7 +12,7 @@
 
 /* mu = A^T W A, s = A^T w and the total weight of point weights w[r] on the chain: point r sits on
  * bar bar[r] at pos[r] from its hinge, so its lever A[r][j] is l_j before its bar, pos[r] on it and
- * 0 beyond (nhfmu.model.chain_form) */
+ * 0 beyond (nhfmu.physics.model.chain_form) */
 static void chain_form(const double* l, size_t points, const int* bar, const double* pos, const double* w,
                        double mu[NH_N][NH_N], double* s, double* total)
 {

@@ -1,8 +1,8 @@
 /* The physics of the column of NH_N bars (NH_N fixed at compile time by model_config.h): a port of
- * nhfmu.model.Column, tested function by function against it (tests/test_native_fmu.py).
+ * nhfmu.physics.model.Column, tested function by function against it (tests/fmu/test_native_fmu.py).
  *
  * q = [theta_1..theta_N, X], qdot = [omega, Xdot]; the integration state is
- * z = [theta, X, omega, E_diss, W_in] (nhfmu.simulation). The constants of a parameter set
+ * z = [theta, X, omega, E_diss, W_in] (nhfmu.fmu.stepper). The constants of a parameter set
  * (column_prepare) are the chain-form inertia and damping of Column; the state-dependent part
  * (column_eval.inc) is written once over a scalar type and compiled twice: for doubles (_real)
  * and for dual numbers (_dual, exact directional derivatives). */
@@ -37,7 +37,7 @@ typedef struct { double reduced[NH_N][NH_N], bordered[NH_N + 2][NH_N + 2]; } Rea
 typedef struct { Dual reduced[NH_N][NH_N], bordered[NH_N + 2][NH_N + 2]; } DualWorkspace;
 
 /* The constants of the physical parameters p[0 .. NH_PARAMETERS-1] (value-reference order) after
- * the checks of nhfmu.parameters.Parameters and Column: every value in its range, 0 <= d[i] <= l[i],
+ * the checks of nhfmu.physics.parameters.Parameters and Column: every value in its range, 0 <= d[i] <= l[i],
  * K > 0 for spring loading, a mass matrix with some inertia for every rotation. False with the
  * message of the ParameterError otherwise. */
 NH_API bool column_prepare(const double* p, ColumnConstants* cc, Text* why);

@@ -1,5 +1,5 @@
 /* The FMU's variables as the generated table (model_variables.c, from nhfmu's variable list and
- * PARAMETER_SPECS) describes them, and the value checks of nhfmu.parameters.ParameterSpec.check. */
+ * PARAMETER_SPECS) describes them, and the value checks of nhfmu.physics.parameters.ParameterSpec.check. */
 #ifndef NH_VARIABLES_H
 #define NH_VARIABLES_H
 

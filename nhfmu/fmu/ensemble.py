@@ -1,0 +1,62 @@
+"""FMU runs over many processes (ensembles of start values), each process extracting the FMU once.
+
+``fmpy.simulate_fmu(path)`` extracts the FMU anew on every call, and a pythonfmu binary loaded
+from a new folder can never be unloaded: a loop of calls grows without bound. Here every run of a
+process goes through the folder ``nhfmu.fmu.host.unzipped`` extracted for it, so the binary is
+loaded once per process: once per worker of a dask.distributed cluster (a LocalCluster on this
+machine's cores by default, or an existing one), or of a process pool.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from ..analysis.sweep import dask_client, is_address
+from ..errors import ParameterError
+from .host import unzipped
+
+
+def simulate(fmu, start_values: dict | None = None, **options) -> dict[str, np.ndarray]:
+    """``fmpy.simulate_fmu`` of ``fmu`` (a path) from this process's extracted copy; the result as
+    {variable: array} (picklable)."""
+    import fmpy
+
+    res = fmpy.simulate_fmu(unzipped(fmu), start_values=dict(start_values or {}), **options)
+    return {name: np.array(res[name]) for name in res.dtype.names}
+
+
+def _simulate(job):
+    fmu, start_values, options = job
+    return simulate(fmu, start_values, **options)
+
+
+def simulate_fmu_cases(
+    fmu,
+    start_values: Sequence[dict],
+    max_workers: int | None = None,
+    scheduler: str = "distributed",
+    client=None,
+    **options,
+) -> list[dict[str, np.ndarray]]:
+    """``simulate(fmu, s, **options)`` for each s, in order: on a dask.distributed cluster
+    ("distributed": a LocalCluster of ``max_workers`` processes, default one per core; a scheduler
+    address ``tcp://HOST:PORT``; or ``client``, a Client or an address), or over a process pool
+    ("processes"). The FMU file must be readable by the workers at the same path."""
+    jobs = [(str(Path(fmu).resolve()), dict(s), options) for s in start_values]
+    if client is not None or scheduler == "distributed" or is_address(scheduler):
+        cluster = client if client is not None else (scheduler if is_address(scheduler) else None)
+        with dask_client(cluster, max_workers) as dask:
+            return dask.gather(dask.map(_simulate, jobs, pure=False))
+    if scheduler != "processes":
+        raise ParameterError(
+            "scheduler", scheduler, "distributed, processes or an address tcp://HOST:PORT"
+        )
+    with ProcessPoolExecutor(max_workers=max_workers) as pool:
+        return list(pool.map(_simulate, jobs))
+
+
+__all__ = ["simulate", "simulate_fmu_cases"]

@@ -1,0 +1,378 @@
+"""The stateful stepper of the nonlinear column, as the co-simulation FMU drives it.
+
+``Simulation`` owns an adaptive DOP853 integrator (the coefficients and the step-size control
+of scipy's DOP853, re-implemented so that its whole state is a handful of floats and arrays)
+whose state persists across communication steps: the integrator runs freely in time, and the
+values at a communication point come from its 7th-order dense output. It is restarted from
+the current communication point only when an input or a tunable parameter changes.
+
+The right-hand side is generated code (``nhfmu.fmu.codegen``): the equations of
+``nhfmu.physics.model.Column`` unrolled for one N with the constants of one parameter set inlined.
+
+The integration state is z = [theta(N), X, omega(N), E_diss, W_in].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate._ivp import dop853_coefficients as _dop
+
+from ..errors import NonFiniteStateError, ParameterError, SimulationError, SingularConstraintError
+from ..physics.dynamics import DEFAULT_OMEGA0
+from ..physics.model import Column
+from ..physics.parameters import Parameters, with_tunables
+from .codegen import FastColumn, compile_core, overflow_error
+
+#: absolute tolerance = ATOL_RATIO * rtol (the same ratio as nhfmu.physics.dynamics.integrate's
+#: defaults)
+ATOL_RATIO = 1e-2
+
+#: what Python float arithmetic raises in the generated core on an overflowed (or infinite) state
+_FLOAT_FAILURES = (ValueError, OverflowError, ZeroDivisionError)
+
+
+# --- DOP853 (scipy's coefficients and control) -----------------------------------------------
+_NS = _dop.N_STAGES
+_A = _dop.A[:_NS, :_NS]
+_B = _dop.B
+_C = _dop.C[:_NS]
+_E3, _E5, _D = _dop.E3, _dop.E5, _dop.D
+_A_EXTRA = _dop.A[_NS + 1 :]
+_C_EXTRA = _dop.C[_NS + 1 :]
+_SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
+_ERR_EXP = -1.0 / 8.0  # error estimator order 7
+_A_ROWS = [(_A[s, :s].copy(), float(_C[s])) for s in range(1, _NS)]
+_X_ROWS = [(_A_EXTRA[i, : _NS + 1 + i].copy(), float(_C_EXTRA[i])) for i in range(len(_C_EXTRA))]
+
+
+@dataclass
+class StepperState:
+    """Everything the future of a Simulation depends on (a snapshot for get/set FMU state)."""
+
+    params: Parameters
+    Q: tuple | None
+    inputs: tuple
+    t: float
+    z: np.ndarray
+    f: np.ndarray
+    h_abs: float
+    t_old: float | None
+    z_old: np.ndarray | None
+    F: np.ndarray | None
+    time: float
+    n_steps: int
+    n_rejected: int
+    n_restarts: int
+    rtol: float
+    atol: float
+
+
+class Simulation:
+    """The nonlinear column advanced over communication steps (see the module docstring).
+
+    ``advance(t_end)`` moves the communication time to t_end; ``outputs()`` gives the FMU's outputs
+    there; ``set_inputs`` / ``set_parameters`` change the inputs or tunable parameters for the next
+    steps (restarting the integrator only when a value really changes)."""
+
+    def __init__(
+        self,
+        params: Parameters,
+        theta0=None,
+        omega0=None,
+        X0: float = 0.0,
+        rtol: float = 1e-8,
+        atol: float | None = None,
+        t0: float = 0.0,
+        log=None,
+    ):
+        N = params.N
+        self.N = N
+        self.rtol = float(rtol)
+        self.atol = float(atol) if atol is not None else ATOL_RATIO * self.rtol
+        self.log = log or (lambda msg: None)
+        theta = (
+            [0.0] * N
+            if theta0 is None
+            else [float(v) for v in np.broadcast_to(np.asarray(theta0, float), (N,))]
+        )
+        omega = (
+            [DEFAULT_OMEGA0] * N
+            if omega0 is None
+            else [float(v) for v in np.broadcast_to(np.asarray(omega0, float), (N,))]
+        )
+        self._set_model(params)
+        self.inputs = (0.0, (0.0,) * N)
+        self.Q = None
+        z0 = theta + [float(X0)] + omega + [0.0, 0.0]
+        if not all(math.isfinite(v) for v in z0):
+            raise SimulationError(f"non-finite initial state {z0}")
+        self.t = float(t0)
+        self.time = float(t0)
+        self.z = np.array(z0)
+        self.n_steps = self.n_rejected = self.n_restarts = 0
+        self._start(initial=True)
+
+    # --- model and restarts ----------------------------------------------------------
+    def _set_model(self, params: Parameters):
+        self.params = params
+        self.column = Column(params)
+        self.fast = FastColumn(self.column)
+        self._core = compile_core(self.fast)
+
+    def _eval(self, z: list, want_p):
+        """The generated core at z; what Python's float arithmetic raises on a state too large
+        (math.sin of an infinity: ValueError, x ** 2: OverflowError) becomes NonFiniteStateError."""
+        try:
+            return self._core(z, self.Q, want_p)
+        except _FLOAT_FAILURES:
+            raise overflow_error() from None
+
+    def _fun(self, z):
+        try:
+            return np.array(self._core(z.tolist(), self.Q, False))
+        except _FLOAT_FAILURES:
+            raise overflow_error() from None
+
+    def _start(self, initial=False):
+        """(Re)start the integrator at (self.t, self.z): new derivative, no dense interval, and
+        for a first start the initial step size. Raises SimulationError, whatever goes wrong."""
+        self.t_old = self.z_old = self.F = None
+        try:
+            with np.errstate(all="ignore"):
+                f = self._fun(self.z)
+                if not np.all(np.isfinite(f)):
+                    raise SimulationError(
+                        f"non-finite derivative at the start (t = {self.t:.9g} s): "
+                        f"the state {self.z.tolist()} is too large"
+                    )
+                self.f = f
+                if initial or not getattr(self, "h_abs", None):
+                    self.h_abs = self._initial_step()
+        except (SingularConstraintError, NonFiniteStateError) as exc:
+            raise SimulationError(str(exc)) from None
+
+    def _initial_step(self):
+        z, f0 = self.z, self.f
+        scale = self.atol + np.abs(z) * self.rtol
+        rms = lambda v: float(np.sqrt(np.mean(v * v)))  # noqa: E731
+        d0, d1 = rms(z / scale), rms(f0 / scale)
+        h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
+        if not 0.0 < h0 < math.inf:
+            raise SimulationError(
+                f"initial step size {h0!r} at t = {self.t:.9g} s: the state "
+                f"{z.tolist()} is too large (its norms overflow)"
+            )
+        f1 = self._fun(z + h0 * f0)
+        d2 = rms((f1 - f0) / scale) / h0
+        h1 = (
+            max(1e-6, h0 * 1e-3)
+            if (d1 <= 1e-15 and d2 <= 1e-15)
+            else (0.01 / max(d1, d2)) ** (1 / 8)
+        )
+        h = min(100 * h0, h1)
+        if not 0.0 < h < math.inf:
+            raise SimulationError(
+                f"initial step size {h!r} at t = {self.t:.9g} s: the state "
+                f"{z.tolist()} is too large"
+            )
+        return h
+
+    def _restart_at_time(self, reason: str):
+        """Bring the integrator back to the communication time and restart it there."""
+        if self.t != self.time:
+            self.z = self._dense(self.time)
+            self.t = self.time
+        self.n_restarts += 1
+        self._start()
+        self.log(f"integrator restarted at t = {self.time:.9g} s ({reason})")
+
+    def set_inputs(self, F_in: float, torque) -> None:
+        torque = tuple(float(v) for v in torque)
+        new = (float(F_in), torque)
+        if new == self.inputs:
+            return
+        if not all(math.isfinite(v) for v in (new[0],) + torque):
+            raise ParameterError("F_in/torque", new, "finite input values")
+        old = self.inputs
+        self.inputs = new
+        zero = new[0] == 0.0 and not any(torque)
+        self.Q = None if zero else self.column.generalized_input(new[0], torque).tolist()
+        self._restart_at_time(
+            f"inputs changed from F_in = {old[0]:g}, torque = {list(old[1])} "
+            f"to F_in = {new[0]:g}, torque = {list(torque)}"
+        )
+
+    def set_parameters(self, changes: dict) -> None:
+        """Change tunable parameters ({'F': 80.0, 'ci': 1.0}); validates (ParameterError) first."""
+        params = with_tunables(self.params, changes)
+        if params == self.params:
+            return
+        old = self.params
+        self._set_model(params)
+        if self.Q is not None:
+            self.Q = self.column.generalized_input(self.inputs[0], self.inputs[1]).tolist()
+        diff = ", ".join(
+            f"{k} = {old.flat()[k]:g} -> {v:g}"
+            for k, v in params.flat().items()
+            if isinstance(v, float) and v != old.flat()[k]
+        )
+        self._restart_at_time(f"tunable parameters changed: {diff}")
+
+    # --- stepping ------------------------------------------------------------------------
+    def _step(self):
+        with np.errstate(
+            all="ignore"
+        ):  # overflow shows as a non-finite error norm: the step is rejected
+            self._step_impl()
+
+    def _step_impl(self):
+        t, z, f = self.t, self.z, self.f
+        rtol, atol = self.rtol, self.atol
+        min_step = 10 * abs(np.nextafter(t, np.inf) - t)
+        h_abs = self.h_abs
+        rejected = False
+        K = np.empty((_dop.N_STAGES_EXTENDED, z.size))
+        fun = self._fun
+        while True:
+            if h_abs < min_step:
+                raise SimulationError(f"step size {h_abs:.3g} s underflow at t = {t:.9g} s")
+            h = h_abs
+            K[0] = f
+            try:
+                for s, (arow, _c) in enumerate(_A_ROWS, start=1):
+                    K[s] = fun(z + (arow @ K[:s]) * h)
+                z_new = z + h * (_B @ K[:_NS])
+                f_new = fun(z_new)
+            except SingularConstraintError as exc:
+                raise SimulationError(f"at t = {t:.9g} s: {exc}") from None
+            except NonFiniteStateError:
+                err = math.inf  # a stage overflowed: reject the step
+            else:
+                K[_NS] = f_new
+                scale = atol + np.maximum(np.abs(z), np.abs(z_new)) * rtol
+                err5 = (_E5 @ K[: _NS + 1]) / scale
+                err3 = (_E3 @ K[: _NS + 1]) / scale
+                e5, e3 = float(err5 @ err5), float(err3 @ err3)
+                if e5 == 0.0 and e3 == 0.0:
+                    err = 0.0
+                else:
+                    err = h * e5 / math.sqrt((e5 + 0.01 * e3) * z.size)
+            if not math.isfinite(err):
+                err = math.inf
+            if err < 1:
+                factor = _MAX_FACTOR if err == 0 else min(_MAX_FACTOR, _SAFETY * err**_ERR_EXP)
+                if rejected:
+                    factor = min(1.0, factor)
+                self.h_abs = h_abs * factor
+                break
+            h_abs *= max(_MIN_FACTOR, _SAFETY * err**_ERR_EXP)
+            rejected = True
+            self.n_rejected += 1
+        if not np.all(np.isfinite(z_new)):
+            raise SimulationError(f"non-finite state at t = {t + h:.9g} s")
+        # dense output on [t, t + h]
+        try:
+            for i, (arow, _c) in enumerate(_X_ROWS):
+                s = _NS + 1 + i
+                K[s] = fun(z + (arow @ K[:s]) * h)
+        except (SingularConstraintError, NonFiniteStateError) as exc:
+            raise SimulationError(f"at t = {t:.9g} s: {exc}") from None
+        F = np.empty((_dop.INTERPOLATOR_POWER, z.size))
+        dz = z_new - z
+        F[0] = dz
+        F[1] = h * f - dz
+        F[2] = 2 * dz - h * (f_new + f)
+        F[3:] = h * (_D @ K)
+        self.t_old, self.z_old, self.F = t, z, F
+        self.t, self.z, self.f = t + h, z_new, f_new
+        self.n_steps += 1
+
+    def _dense(self, t):
+        if t == self.t:
+            return self.z
+        # y = z_old + x (F0 + (1-x) (F1 + x (F2 + (1-x) (F3 + ...)))) as weights of the rows F_i
+        x = (t - self.t_old) / (self.t - self.t_old)
+        y1 = 1.0 - x
+        w = []
+        c = 1.0
+        for i in range(len(self.F)):
+            c *= x if i % 2 == 0 else y1
+            w.append(c)
+        return self.z_old + np.array(w) @ self.F
+
+    def advance(self, t_end: float) -> None:
+        """Move the communication time to t_end (>= the current time); raises SimulationError."""
+        t_end = float(t_end)
+        if not t_end >= self.time:
+            raise SimulationError(f"cannot go back in time from {self.time!r} to {t_end!r}")
+        while self.t < t_end:
+            self._step()
+        self.time = t_end
+        self._out = None
+
+    def state_vector(self) -> np.ndarray:
+        """z at the communication time."""
+        return self._dense(self.time) if self.time != self.t else self.z.copy()
+
+    def outputs(self) -> dict:
+        """The outputs at the communication time (computed once per communication point)."""
+        out = getattr(self, "_out", None)
+        if out is None:
+            try:
+                out = self._out = self._eval(self.state_vector().tolist(), True)
+            except (SingularConstraintError, NonFiniteStateError) as exc:
+                raise SimulationError(str(exc)) from None
+        return out
+
+    def outputs_flat(self) -> list:
+        """The outputs at the communication time as one list, in the order of OUTPUTS (per-bar ones
+        expanded): what the FMU's getReal returns."""
+        try:
+            return self._eval(self.state_vector().tolist(), 2)
+        except (SingularConstraintError, NonFiniteStateError) as exc:
+            raise SimulationError(str(exc)) from None
+
+    # --- snapshot ----------------------------------------------------------------------
+    def get_state(self) -> StepperState:
+        cp = lambda a: None if a is None else a.copy()  # noqa: E731
+        return StepperState(
+            self.params,
+            None if self.Q is None else tuple(self.Q),
+            self.inputs,
+            self.t,
+            self.z.copy(),
+            self.f.copy(),
+            self.h_abs,
+            self.t_old,
+            cp(self.z_old),
+            cp(self.F),
+            self.time,
+            self.n_steps,
+            self.n_rejected,
+            self.n_restarts,
+            self.rtol,
+            self.atol,
+        )
+
+    def set_state(self, st: StepperState) -> None:
+        if st.params is not self.params and st.params != self.params:
+            self._set_model(st.params)
+        cp = lambda a: None if a is None else a.copy()  # noqa: E731
+        self.Q = None if st.Q is None else list(st.Q)
+        self.inputs = st.inputs
+        self.t, self.z, self.f, self.h_abs = st.t, st.z.copy(), st.f.copy(), st.h_abs
+        self.t_old, self.z_old, self.F = st.t_old, cp(st.z_old), cp(st.F)
+        self.time, self.n_steps, self.n_rejected, self.n_restarts = (
+            st.time,
+            st.n_steps,
+            st.n_rejected,
+            st.n_restarts,
+        )
+        self.rtol, self.atol = st.rtol, st.atol
+        self._out = None
+
+
+__all__ = ["ATOL_RATIO", "Simulation", "StepperState"]

@@ -219,3 +219,24 @@ def test_installed_commands_run_from_an_empty_folder(installed):
     demo = _run([nhfmu, "demo"], work, env)
     assert "limit cycle checks passed" in demo
     assert (work / "cosim" / "output" / "limit_cycles.png").stat().st_size > 10_000
+
+
+def test_installed_wheel_builds_the_native_fmu(installed):
+    """The native FMU's C sources are package data: the installed wheel builds it from an empty
+    folder, and it validates and runs."""
+    bin_dir, work, env = installed
+    built = Path(_run([str(bin_dir / "nhfmu"), "build", "--native"], work, env).strip())
+    assert built == work / "fmus" / "NonholonomicColumnNative_N2.fmu"
+    out = _run(
+        [
+            str(bin_dir / "python"),
+            "-c",
+            "import sys, json, fmpy, fmpy.validation as v; r = fmpy.simulate_fmu(sys.argv[1]); "
+            "print(json.dumps([v.validate_fmu(sys.argv[1]), float(r['theta[1]'][-1])]))",
+            str(built),
+        ],
+        work,
+        env,
+    )
+    problems, theta = json.loads(out)
+    assert problems == [] and 0.1 < abs(theta) < 3  # on the limit cycle at 200 s

@@ -110,6 +110,7 @@ SI_DEFINITIONS = {
     "rad": {"rad": 1},
     "N": {"kg": 1, "m": 1, "s": -2},  # newton = kg m s^-2
     "J": {"kg": 1, "m": 2, "s": -2},  # joule = N m
+    "W": {"kg": 1, "m": 2, "s": -3},  # watt = J / s
 }
 
 

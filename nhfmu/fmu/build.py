@@ -12,6 +12,9 @@ does it for any ``FmuModel``:
 * the modelDescription completed where bare pythonfmu 0.7 leaves gaps: unit definitions and a unit
   on every physical variable (from the parameter description), min/max, InitialUnknowns,
   generation tool;
+* for the column, with a C compiler available, the native FMU's core (``nhfmu/fmu/native/``, the
+  same C sources) compiled into ``resources/libnhfmu_core_N{N}.so``: the slave steps it through
+  ctypes (``nhfmu.fmu.compiled_stepper``); without a compiler it steps in Python;
 * with gcc available, nhfmu's own binary (``resources/fmu_shim.c``) in place of pythonfmu's: the
   FMI functions in C over the Python slave. It loads libpython in a non-Python host (no LD_PRELOAD
   needed), starts the interpreter without ever finalizing it (no crash at exit), imports the slave
@@ -178,6 +181,19 @@ def compile_shim(out: Path, libpython: str | None) -> bool:
     return True
 
 
+def compile_core_library(N: int, folder: Path) -> Path | None:
+    """The native FMU's core for N bars compiled into ``folder`` (the library the compiled stepper
+    loads); None without a C compiler (the FMU then steps in Python)."""
+    from .native_build import build_core_library  # it imports this module
+
+    if shutil.which("gcc") is None and shutil.which("cc") is None:
+        return None
+    try:
+        return build_core_library(N, folder)
+    except OSError as exc:  # a compiler that fails on the sources: a bug to report
+        raise BuildError(str(exc)) from None
+
+
 def package_sources(package_dir: Path = PACKAGE_DIR) -> list[Path]:
     """The package's Python sources (paths relative to ``package_dir``): in a git checkout the
     ``*.py`` files git tracks (untracked scratch files stay out), else every ``*.py`` file;
@@ -228,10 +244,18 @@ class FmuModel:
     #: values at t follow inputs set at t); an output not named depends on none (no direct
     #: feedthrough)
     output_dependencies: Mapping[str, tuple[str, ...]] | None = None
+    #: its slave steps the native FMU's core compiled into the resources when the build can
+    #: compile it (``nhfmu.fmu.compiled_stepper``), else its Python stepper
+    steps_compiled_core: bool = False
 
 
 #: the column's inputs act through the next doStep only: no output depends on an input set at t
-COLUMN = FmuModel("NonholonomicColumn", RESOURCES / "nonholonomic_column.py", fmu_variables)
+COLUMN = FmuModel(
+    "NonholonomicColumn",
+    RESOURCES / "nonholonomic_column.py",
+    fmu_variables,
+    steps_compiled_core=True,
+)
 #: The driven FMU records its inputs as the prescribed motion at the communication point where they
 #: are set, and its outputs there follow them at once (direct feedthrough): the block velocity from
 #: the constraint at theta_in, omega_in; the reaction and the actuator torques from the Lagrange
@@ -339,8 +363,11 @@ def complete_model_description(
     return minidom.parseString(text).toprettyxml(indent="  ", encoding="UTF-8")
 
 
-def build_model_fmu(model: FmuModel, N: int = 2, out: str | Path = "fmus") -> Path:
-    """Build ``{out}/{model.name}_N{N}.fmu`` and return its path."""
+def build_model_fmu(
+    model: FmuModel, N: int = 2, out: str | Path = "fmus", compiled_core: bool = True
+) -> Path:
+    """Build ``{out}/{model.name}_N{N}.fmu`` and return its path. ``compiled_core=False`` leaves the
+    compiled core out of a model that can step it (as a build without a C compiler does)."""
     from pythonfmu.builder import FmuBuilder
 
     N = SPECS["N"].check(N)
@@ -356,6 +383,9 @@ def build_model_fmu(model: FmuModel, N: int = 2, out: str | Path = "fmus") -> Pa
         stage = tmp / "stage"
         stage.mkdir()
         _stage_package(stage / "nhfmu")
+        core = None
+        if model.steps_compiled_core and compiled_core and sys.platform.startswith("linux"):
+            core = compile_core_library(N, tmp / "core")
         config = {
             "N": N,
             "model_identifier": identifier,
@@ -366,13 +396,15 @@ def build_model_fmu(model: FmuModel, N: int = 2, out: str | Path = "fmus") -> Pa
             "requirements": _requirements(),
             "libpython": libpython,
             "status_layer": bool(have_shim),
+            "core_library": None if core is None else core.name,
         }
         (stage / "nhfmu_build.json").write_text(json.dumps(config, indent=1))
         raw = tmp / f"{identifier}.fmu"
         FmuBuilder.build_FMU(
             model.slave_script,
             dest=raw,
-            project_files=[stage / "nhfmu", stage / "nhfmu_build.json", BOOTSTRAP],
+            project_files=[stage / "nhfmu", stage / "nhfmu_build.json", BOOTSTRAP]
+            + ([] if core is None else [core]),
             canGetAndSetFMUstate=True,
             canSerializeFMUstate=True,
         )
@@ -395,9 +427,10 @@ def build_model_fmu(model: FmuModel, N: int = 2, out: str | Path = "fmus") -> Pa
     return target
 
 
-def build_fmu(N: int = 2, out: str | Path = "fmus") -> Path:
-    """Build ``{out}/NonholonomicColumn_N{N}.fmu`` and return its path."""
-    return build_model_fmu(COLUMN, N, out)
+def build_fmu(N: int = 2, out: str | Path = "fmus", compiled_core: bool = True) -> Path:
+    """Build ``{out}/NonholonomicColumn_N{N}.fmu`` and return its path: stepping on the compiled
+    core where a C compiler is found, else (or with ``compiled_core=False``) in Python."""
+    return build_model_fmu(COLUMN, N, out, compiled_core)
 
 
 def build_driven_fmu(N: int = 2, out: str | Path = "fmus") -> Path:

@@ -125,6 +125,8 @@ class DrivenSimulation:
     ``advance(t_end)`` integrates z = [X, E_diss, W_in] with ``substeps`` RK4 steps on the hold
     polynomial, ``outputs()`` evaluates everything at the communication time."""
 
+    engine = "the driven column's RK4 in Python"
+
     def __init__(
         self,
         params: Parameters,

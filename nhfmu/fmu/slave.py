@@ -5,7 +5,8 @@ layer's config. A slave script (``nhfmu/fmu/resources/*.py``) is a thin adapter 
 naming its model: its variable list, how to build its stepper from the parameters and how the
 stepper takes the inputs.
 
-A stepper has ``time``, ``params``, ``set_parameters(changes)``, ``advance(t_end)``,
+A stepper has ``time``, ``params``, ``engine`` (what steps it, for the log),
+``set_parameters(changes)``, ``advance(t_end)``,
 ``outputs_flat()`` (the outputs in the variable list's order), ``get_state()`` / ``set_state()``;
 it raises an ``nhfmu.errors.NhfmuError`` (``REFUSALS``) when it cannot continue, which the slave
 turns into a refusal instead of fmi2Fatal.
@@ -109,7 +110,7 @@ class ModelSlave(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         script = getattr(sys.modules.get(type(self).__module__), "__file__", None)
-        config = read_build_config(
+        config = self.build_config = read_build_config(
             self.resources, script and os.path.dirname(os.path.abspath(script))
         )
         N = self.N = int(config["N"])
@@ -290,7 +291,10 @@ class ModelSlave(Fmi2Slave):
             for vr, v in enumerate(self._info)
             if v.causality == "parameter" and v.base in self.start_specs
         )
-        self.log(f"initialized {self.modelName}: {flat}; {starts} (nhfmu from {NHFMU_HOME})")
+        self.log(
+            f"initialized {self.modelName}: {flat}; {starts} (nhfmu from {NHFMU_HOME}, stepping "
+            f"with {self._sim.engine})"
+        )
 
     def do_step(self, current_time, step_size):
         sim = self._sim
@@ -355,17 +359,20 @@ class ModelSlave(Fmi2Slave):
         }
 
     def _set_fmu_state(self, state):
+        saved = state["sim"]
+        sim = None
+        if saved is not None:
+            try:
+                sim = self._sim if self._sim is not None else self.restore_stepper(saved)
+                sim.set_state(saved)
+            except REFUSALS as exc:  # nothing changed
+                return self._reject(f"fmi2SetFMUstate refused: {exc}")
+        self._sim = sim
         self._val = list(state["values"])
         self._pending = dict(state["pending"])
         self._mode = state["mode"]
         self._failed = state["failed"]
         self._inputs_dirty = state["dirty"]
-        if state["sim"] is None:
-            self._sim = None
-        else:
-            if self._sim is None:
-                self._sim = self.restore_stepper(state["sim"])
-            self._sim.set_state(state["sim"])
         self._stale = True
 
     @staticmethod

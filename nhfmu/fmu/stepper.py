@@ -48,6 +48,39 @@ _A_ROWS = [(_A[s, :s].copy(), float(_C[s])) for s in range(1, _NS)]
 _X_ROWS = [(_A_EXTRA[i, : _NS + 1 + i].copy(), float(_C_EXTRA[i])) for i in range(len(_C_EXTRA))]
 
 
+def inputs_change(old: tuple, new: tuple) -> str:
+    """Why the integrator restarts when the inputs (F_in, torque) go from ``old`` to ``new``."""
+    return (
+        f"inputs changed from F_in = {old[0]:g}, torque = {list(old[1])} "
+        f"to F_in = {new[0]:g}, torque = {list(new[1])}"
+    )
+
+
+def parameters_change(old: Parameters, new: Parameters) -> str:
+    """Why the integrator restarts when tunable parameters go from ``old`` to ``new``."""
+    before = old.flat()
+    diff = ", ".join(
+        f"{k} = {before[k]:g} -> {v:g}"
+        for k, v in new.flat().items()
+        if isinstance(v, float) and v != before[k]
+    )
+    return f"tunable parameters changed: {diff}"
+
+
+def foreign_state_message(state, stepper) -> str:
+    """The refusal of an FMU state that another kind of stepper saved (the Python stepper and the
+    compiled core keep different states)."""
+    return (
+        f"the FMU state was saved by {getattr(state, 'engine', type(state).__name__)}; this "
+        f"instance steps with {stepper.engine} and cannot load it (a state loads only into an FMU "
+        "stepping as the one that saved it)"
+    )
+
+
+def restart_message(time: float, reason: str) -> str:
+    return f"integrator restarted at t = {time:.9g} s ({reason})"
+
+
 @dataclass
 class StepperState:
     """Everything the future of a Simulation depends on (a snapshot for get/set FMU state)."""
@@ -69,6 +102,8 @@ class StepperState:
     rtol: float
     atol: float
 
+    engine = "the Python stepper"
+
 
 class Simulation:
     """The nonlinear column advanced over communication steps (see the module docstring).
@@ -76,6 +111,8 @@ class Simulation:
     ``advance(t_end)`` moves the communication time to t_end; ``outputs()`` gives the FMU's outputs
     there; ``set_inputs`` / ``set_parameters`` change the inputs or tunable parameters for the next
     steps (restarting the integrator only when a value really changes)."""
+
+    engine = "the Python stepper"
 
     def __init__(
         self,
@@ -187,7 +224,7 @@ class Simulation:
             self.t = self.time
         self.n_restarts += 1
         self._start()
-        self.log(f"integrator restarted at t = {self.time:.9g} s ({reason})")
+        self.log(restart_message(self.time, reason))
 
     def set_inputs(self, F_in: float, torque) -> None:
         torque = tuple(float(v) for v in torque)
@@ -200,10 +237,7 @@ class Simulation:
         self.inputs = new
         zero = new[0] == 0.0 and not any(torque)
         self.Q = None if zero else self.column.generalized_input(new[0], torque).tolist()
-        self._restart_at_time(
-            f"inputs changed from F_in = {old[0]:g}, torque = {list(old[1])} "
-            f"to F_in = {new[0]:g}, torque = {list(torque)}"
-        )
+        self._restart_at_time(inputs_change(old, new))
 
     def set_parameters(self, changes: dict) -> None:
         """Change tunable parameters ({'F': 80.0, 'ci': 1.0}); validates (ParameterError) first."""
@@ -214,12 +248,7 @@ class Simulation:
         self._set_model(params)
         if self.Q is not None:
             self.Q = self.column.generalized_input(self.inputs[0], self.inputs[1]).tolist()
-        diff = ", ".join(
-            f"{k} = {old.flat()[k]:g} -> {v:g}"
-            for k, v in params.flat().items()
-            if isinstance(v, float) and v != old.flat()[k]
-        )
-        self._restart_at_time(f"tunable parameters changed: {diff}")
+        self._restart_at_time(parameters_change(old, params))
 
     # --- stepping ------------------------------------------------------------------------
     def _step(self):
@@ -358,6 +387,8 @@ class Simulation:
         )
 
     def set_state(self, st: StepperState) -> None:
+        if not isinstance(st, StepperState):
+            raise SimulationError(foreign_state_message(st, self))
         if st.params is not self.params and st.params != self.params:
             self._set_model(st.params)
         cp = lambda a: None if a is None else a.copy()  # noqa: E731
@@ -375,4 +406,12 @@ class Simulation:
         self._out = None
 
 
-__all__ = ["ATOL_RATIO", "Simulation", "StepperState"]
+__all__ = [
+    "ATOL_RATIO",
+    "Simulation",
+    "StepperState",
+    "foreign_state_message",
+    "inputs_change",
+    "parameters_change",
+    "restart_message",
+]

@@ -2,14 +2,20 @@
 (the FMI plumbing), no physics.
 
 The variables come from ``nhfmu.fmu.variables.fmu_variables`` (itself built on
-``nhfmu.physics.parameters.PARAMETER_SPECS``); stepping is ``nhfmu.fmu.stepper.Simulation``. The
-number of bars N and the environment of the building machine are read from ``nhfmu_build.json``,
-which ``nhfmu.fmu.build.build_fmu`` puts into the FMU's resources next to this file,
+``nhfmu.physics.parameters.PARAMETER_SPECS``). Stepping is the compiled core
+(``nhfmu.fmu.compiled_stepper.CompiledSimulation``) when the build put one into the resources, else
+the Python ``nhfmu.fmu.stepper.Simulation``. The number of bars N, the core's file and the
+environment of the building machine are read from ``nhfmu_build.json``, which
+``nhfmu.fmu.build.build_fmu`` puts into the FMU's resources next to this file,
 ``nhfmu_bootstrap.py`` and a copy of the ``nhfmu`` package's runtime part.
 """
 
-import nhfmu_bootstrap  # noqa: F401  (first: numpy/scipy for an embedded Python)
+import os
 
+import nhfmu_bootstrap  # noqa: F401  (before numpy/scipy: their paths for an embedded Python)
+from pythonfmu.enums import Fmi2Status  # noqa: E402
+
+from nhfmu.fmu import compiled_stepper as _compiled  # noqa: E402
 from nhfmu.fmu import stepper as _sim  # noqa: E402
 from nhfmu.fmu import variables as _var
 from nhfmu.fmu.slave import ModelSlave  # noqa: E402
@@ -26,21 +32,40 @@ class NonholonomicColumn(ModelSlave):
     outputs_before_initialization = True
     variables = staticmethod(_var.fmu_variables)
 
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.core = None  # the compiled core, None: the Python stepper
+        name = self.build_config.get("core_library")
+        if name:
+            path = os.path.join(self.resources or "", name)
+            try:
+                self.core = _compiled.load_core(path, self.N)
+            except OSError as exc:
+                self.log(
+                    f"the compiled core {path} cannot be loaded ({exc}): stepping with "
+                    f"{_sim.Simulation.engine}",
+                    Fmi2Status.warning,
+                )
+
+    def _stepper(self, params, **kwargs):
+        if self.core is None:
+            return _sim.Simulation(params, log=self.stepper_log, **kwargs)
+        return _compiled.CompiledSimulation(self.core, params, log=self.stepper_log, **kwargs)
+
     def make_stepper(self, params, t0):
-        sim = _sim.Simulation(
+        sim = self._stepper(
             params,
             theta0=self.current("theta_start"),
             omega0=self.current("omega_start"),
             X0=self.current("X_start"),
             rtol=self.current("rtol"),
             t0=t0,
-            log=self.stepper_log,
         )
         self.feed_inputs(sim)
         return sim
 
     def restore_stepper(self, state):
-        return _sim.Simulation(state.params, rtol=self.current("rtol"), log=self.stepper_log)
+        return self._stepper(state.params, rtol=self.current("rtol"))
 
     def feed_inputs(self, sim):
         sim.set_inputs(self.current("F_in"), self.current("torque"))

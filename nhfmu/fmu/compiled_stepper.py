@@ -1,0 +1,221 @@
+"""The column FMU's stepper on the compiled core: the interface of ``nhfmu.fmu.stepper.Simulation``
+with the work done by the native FMU's C core (``nhfmu/fmu/native/column_core.[ch]``: the same
+sources, so one physics and one DOP853) through ctypes: one call per communication step to
+advance, one per output request to fill the output buffer.
+
+``nhfmu.fmu.build`` compiles the core into the FMU's resources (``libnhfmu_core_N{N}.so``) when a
+C compiler is there and names it in ``nhfmu_build.json``; without one the FMU steps the Python
+``Simulation``. Both integrators take the same steps; their results agree to rounding (the C core
+sums in another order). Their FMU states differ: a state saved by one loads only into the other
+kind of stepper's FMU with a refusal (``nhfmu.fmu.stepper.foreign_state_message``).
+
+The messages (refusals, failures, restarts) are the Python stepper's: the core's own texts match
+them (checked side by side by the tests) and the restart lines are written here with the
+Python stepper's functions.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import math
+import os
+import weakref
+from dataclasses import dataclass
+
+from ..errors import ParameterError, SimulationError
+from ..physics.dynamics import DEFAULT_OMEGA0
+from ..physics.parameters import Parameters, with_tunables
+from .stepper import foreign_state_message, inputs_change, parameters_change, restart_message
+from .variables import OUTPUTS
+
+#: the size of the core's message buffers (NH_MESSAGE_SIZE of nh_common.h)
+MESSAGE_SIZE = 16384
+_OK = 0  # NH_OK of nh_common.h
+
+
+class CoreLibrary:
+    """The simulation functions of one compiled core (``nhfmu.fmu.native_build.build_core_library``)
+    for N bars, through ctypes."""
+
+    def __init__(self, path: str, N: int):
+        self.path, self.N = path, N
+        lib = ctypes.CDLL(path)
+        vp, d, sz, i = ctypes.c_void_p, ctypes.c_double, ctypes.c_size_t, ctypes.c_int
+        signatures = {
+            "nh_simulation_create": (vp, [vp, vp, vp, d, d, d, vp, vp, ctypes.c_char_p, sz]),
+            "nh_simulation_free": (None, [vp]),
+            "nh_simulation_set_inputs": (i, [vp, d, vp]),
+            "nh_simulation_set_parameters": (i, [vp, vp]),
+            "nh_simulation_advance": (i, [vp, d]),
+            "nh_simulation_state_vector": (None, [vp, vp]),
+            "nh_simulation_outputs": (i, [vp, vp, vp]),
+            "nh_simulation_counters": (None, [vp, vp]),
+            "nh_simulation_message": (ctypes.c_char_p, [vp]),
+            "nh_simulation_state_size": (sz, []),
+            "nh_simulation_get_state": (None, [vp, vp]),
+            "nh_simulation_set_state": (i, [vp, ctypes.c_char_p, sz]),
+        }
+        for name, (restype, argtypes) in signatures.items():
+            fn = getattr(lib, name)
+            fn.restype, fn.argtypes = restype, argtypes
+            setattr(self, name[len("nh_simulation_") :], fn)
+        self.state_bytes = self.state_size()
+        self.lib = lib
+
+
+#: sha256 of a library file -> its CoreLibrary: each distinct core is loaded once per process,
+#: however many extracted copies of the FMU a host makes (fmpy.simulate_fmu extracts one per call)
+_LOADED: dict[str, CoreLibrary] = {}
+
+
+def load_core(path: str, N: int) -> CoreLibrary:
+    """The compiled core at ``path`` (raises OSError when it cannot be loaded)."""
+    with open(path, "rb") as fh:
+        key = hashlib.sha256(fh.read()).hexdigest()
+    core = _LOADED.get(key)
+    if core is None:
+        core = _LOADED[key] = CoreLibrary(os.path.abspath(path), N)
+    return core
+
+
+@dataclass
+class CompiledState:
+    """A snapshot of a CompiledSimulation (get/set FMU state): the core's bytes (parameters,
+    inputs, communication time, the whole integrator) and their Python side."""
+
+    params: Parameters
+    inputs: tuple
+    time: float
+    core: bytes
+
+    engine = "the compiled core"
+
+
+class CompiledSimulation:
+    """``nhfmu.fmu.stepper.Simulation`` on the compiled core (see the module docstring)."""
+
+    engine = "the compiled core"
+
+    def __init__(
+        self,
+        core: CoreLibrary,
+        params: Parameters,
+        theta0=None,
+        omega0=None,
+        X0: float = 0.0,
+        rtol: float = 1e-8,
+        t0: float = 0.0,
+        log=None,
+    ):
+        N = self.N = params.N
+        if N != core.N:
+            raise SimulationError(f"the compiled core {core.path} is for N = {core.N}, not {N}")
+        self.core = core
+        self.log = log or (lambda msg: None)
+        theta = [0.0] * N if theta0 is None else [float(v) for v in theta0]
+        omega = [DEFAULT_OMEGA0] * N if omega0 is None else [float(v) for v in omega0]
+        message = ctypes.create_string_buffer(MESSAGE_SIZE)
+        handle = core.create(
+            _doubles(_coded(params)),
+            _doubles(theta),
+            _doubles(omega),
+            float(X0),
+            float(rtol),
+            float(t0),
+            None,
+            None,
+            message,
+            MESSAGE_SIZE,
+        )
+        if not handle:
+            raise SimulationError(message.value.decode())
+        self._handle = ctypes.c_void_p(handle)
+        weakref.finalize(self, core.free, self._handle)  # no reference to self: no cycle
+        self.params = params
+        self.inputs = (0.0, (0.0,) * N)
+        self.time = float(t0)
+        self._out = (ctypes.c_double * _output_count(N))()
+        self._out_view = memoryview(self._out).cast("B").cast("d")
+
+    def _failure(self) -> SimulationError:
+        return SimulationError(self.core.message(self._handle).decode())
+
+    # --- inputs and tunables -------------------------------------------------------------------
+    def set_inputs(self, F_in: float, torque) -> None:
+        torque = tuple(float(v) for v in torque)
+        new = (float(F_in), torque)
+        if new == self.inputs:
+            return
+        if not all(math.isfinite(v) for v in (new[0],) + torque):
+            raise ParameterError("F_in/torque", new, "finite input values")
+        old, self.inputs = self.inputs, new
+        if self.core.set_inputs(self._handle, new[0], _doubles(torque)) != _OK:
+            raise self._failure()
+        self.log(restart_message(self.time, inputs_change(old, new)))
+
+    def set_parameters(self, changes: dict) -> None:
+        """Change tunable parameters ({'F': 80.0, 'ci': 1.0}); validates (ParameterError) first."""
+        params = with_tunables(self.params, changes)
+        if params == self.params:
+            return
+        old, self.params = self.params, params
+        # the values passed Parameters' checks, which are the core's: it can only fail to restart
+        if self.core.set_parameters(self._handle, _doubles(_coded(params))) != _OK:
+            raise self._failure()
+        self.log(restart_message(self.time, parameters_change(old, params)))
+
+    # --- stepping and values -------------------------------------------------------------------
+    def advance(self, t_end: float) -> None:
+        """Move the communication time to t_end (>= the current time); raises SimulationError."""
+        if self.core.advance(self._handle, t_end) != _OK:
+            raise self._failure()
+        self.time = t_end
+
+    def outputs_flat(self) -> list:
+        """The outputs at the communication time in the order of OUTPUTS (per-bar ones expanded)."""
+        if self.core.outputs(self._handle, self._out, None) != _OK:
+            raise self._failure()
+        return self._out_view.tolist()
+
+    def state_vector(self) -> list:
+        """z = [theta, X, omega, E_diss, W_in] at the communication time."""
+        z = (ctypes.c_double * (2 * self.N + 3))()
+        self.core.state_vector(self._handle, z)
+        return list(z)
+
+    @property
+    def counters(self) -> tuple[int, int, int]:
+        """(accepted steps, rejected steps, restarts) so far."""
+        counts = (ctypes.c_ulong * 3)()
+        self.core.counters(self._handle, counts)
+        return tuple(counts)
+
+    # --- snapshot ------------------------------------------------------------------------------
+    def get_state(self) -> CompiledState:
+        buffer = ctypes.create_string_buffer(self.core.state_bytes)
+        self.core.get_state(self._handle, buffer)
+        return CompiledState(self.params, self.inputs, self.time, buffer.raw)
+
+    def set_state(self, st: CompiledState) -> None:
+        if not isinstance(st, CompiledState):
+            raise SimulationError(foreign_state_message(st, self))
+        if self.core.set_state(self._handle, st.core, len(st.core)) != _OK:
+            raise self._failure()
+        self.params, self.inputs, self.time = st.params, st.inputs, st.time
+
+
+def _coded(params: Parameters) -> list:
+    """The parameter values in value-reference order, choices as their codes (the core's array)."""
+    return list(params.coded().values())
+
+
+def _doubles(values) -> ctypes.Array:
+    return (ctypes.c_double * len(values))(*values)
+
+
+def _output_count(N: int) -> int:
+    return sum(N if per_bar else 1 for _, _, _, per_bar in OUTPUTS)
+
+
+__all__ = ["CompiledSimulation", "CompiledState", "CoreLibrary", "load_core"]

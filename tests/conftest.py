@@ -1,6 +1,7 @@
 """Session fixtures: each FMU is built once per test session (about 2 s each), into one folder.
 
-``fmu_path``: NonholonomicColumn_N2.fmu; ``fmu_dir``: the folder holding the three FMUs the
+``fmu_path``: NonholonomicColumn_N2.fmu (stepping on its compiled core), ``fmu_python_stepper``:
+the same built without it (the Python stepper); ``fmu_dir``: the folder holding the three FMUs the
 co-simulation scenarios use (the column for N = 2 and 3, the driven column for N = 2)."""
 
 from __future__ import annotations
@@ -16,6 +17,8 @@ def _fmu_folder(tmp_path_factory):
 def _build(folder, kind, N):
     from nhfmu.fmu.build import build_driven_fmu, build_fmu
 
+    if kind == "python stepper":  # a folder of its own: the same file name
+        return build_fmu(N=N, out=folder / "python_stepper", compiled_core=False)
     return (build_fmu if kind == "column" else build_driven_fmu)(N=N, out=folder)
 
 
@@ -28,6 +31,18 @@ def fmu_path(_fmu_folder):
 @pytest.fixture(scope="session")
 def fmu_column_n3(_fmu_folder):
     return _build(_fmu_folder, "column", 3)
+
+
+@pytest.fixture(scope="session")
+def fmu_python_stepper(_fmu_folder):
+    """NonholonomicColumn_N2.fmu built without its compiled core (as without a C compiler): the
+    Python stepper."""
+    return _build(_fmu_folder, "python stepper", 2)
+
+
+@pytest.fixture(scope="session")
+def fmu_python_stepper_n3(_fmu_folder):
+    return _build(_fmu_folder, "python stepper", 3)
 
 
 @pytest.fixture(scope="session")

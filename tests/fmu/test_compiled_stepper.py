@@ -1,0 +1,296 @@
+"""The column FMU's two stepping paths (issue 12): the native core compiled into the FMU's
+resources and driven through ctypes (``nhfmu.fmu.compiled_stepper``), and the Python stepper
+(``nhfmu.fmu.stepper``) of a build without a C compiler.
+
+Which path an FMU takes (the build, the log, a fallback), then the two paths against each other:
+every output at every communication point within 1e-10 of that output's largest magnitude over
+the run (measured: 3e-12), the constraint residual at rounding level on both, the same restart
+messages, refusals and failures with the same statuses and messages; each path's FMU states
+continue bit for bit, and a state of the other path is refused with fmi2Error.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import zipfile
+
+import numpy as np
+import pytest
+
+from nhfmu.errors import FmuError, SimulationError
+from nhfmu.fmu.build import build_fmu
+from nhfmu.fmu.compiled_stepper import CompiledSimulation, load_core
+from nhfmu.fmu.host import FmuInstance
+from nhfmu.fmu.native_build import build_core_library
+from nhfmu.fmu.stepper import Simulation
+from nhfmu.physics.parameters import default_parameters
+
+#: agreement of the two paths: relative to each output's largest magnitude over the run
+PATH_RTOL = 1e-10
+
+
+def build_config(fmu) -> dict:
+    with zipfile.ZipFile(fmu) as z:
+        return json.loads(z.read("resources/nhfmu_build.json"))
+
+
+def run(fmu, start=None, n=1000, h=0.01, schedule=None):
+    """(output names, their values after each of n steps, the messages of the run): ``schedule``
+    {step index: {name: value}} sets values before that step."""
+    inst = FmuInstance(fmu, logging=True).initialize(start)
+    names = [name for name, v in inst.variables.items() if v.causality == "output"]
+    rows = []
+    try:
+        for k in range(n):
+            if schedule and k in schedule:
+                inst.set(schedule[k])
+            inst.step(h)
+            rows.append(inst.get(names))
+    finally:
+        inst.close()
+    return names, np.array(rows), inst.messages
+
+
+def assert_paths_agree(compiled, python):
+    names, a, log_a = compiled
+    assert names == python[0]
+    b, log_b = python[1], python[2]
+    assert a.shape == b.shape
+    residual = names.index("constraint_residual")
+    assert a[:, residual].max() < 1e-15 and b[:, residual].max() < 1e-15
+    others = [j for j in range(len(names)) if j != residual]
+    scale = np.abs(b[:, others]).max(axis=0)
+    difference = np.abs(a[:, others] - b[:, others]).max(axis=0)
+    assert np.all(difference <= PATH_RTOL * scale), dict(
+        zip([names[j] for j in others], difference / np.where(scale > 0, scale, 1.0), strict=True)
+    )
+    restarts = lambda log: [m for _, _, m in log if "restarted" in m]  # noqa: E731
+    assert restarts(log_a) == restarts(log_b)
+    return restarts(log_a)
+
+
+# --- which path ---------------------------------------------------------------------------------
+def stepping_line(fmu) -> str:
+    with FmuInstance(fmu, logging=True) as inst:
+        inst.initialize()
+        return next(m for _, _, m in inst.messages if m.startswith("initialized "))
+
+
+def test_the_build_puts_the_compiled_core_into_the_fmu_and_the_fmu_steps_it(
+    fmu_path, fmu_python_stepper
+):
+    config = build_config(fmu_path)
+    assert config["core_library"] == "libnhfmu_core_N2.so"
+    with zipfile.ZipFile(fmu_path) as z:
+        assert "resources/libnhfmu_core_N2.so" in z.namelist()
+    assert stepping_line(fmu_path).endswith("stepping with the compiled core)")
+    assert build_config(fmu_python_stepper)["core_library"] is None
+    with zipfile.ZipFile(fmu_python_stepper) as z:
+        assert not any("libnhfmu_core" in name for name in z.namelist())
+    assert stepping_line(fmu_python_stepper).endswith("stepping with the Python stepper)")
+
+
+def test_without_a_compiler_the_fmu_steps_in_python(fmu_python_stepper, tmp_path, monkeypatch):
+    """No gcc or cc at build time: neither nhfmu's binary nor the core, pythonfmu's binary over the
+    Python stepper, the same results as the Python stepper behind nhfmu's binary, bit for bit."""
+    monkeypatch.setattr(shutil, "which", lambda name: None)
+    fmu = build_fmu(2, tmp_path)
+    monkeypatch.undo()
+    config = build_config(fmu)
+    assert config["core_library"] is None and config["status_layer"] is False
+    names, values, log = run(fmu, n=300)
+    assert np.array_equal(values, run(fmu_python_stepper, n=300)[1])
+    assert np.all(np.isfinite(values))
+
+
+def test_a_core_that_cannot_be_loaded_falls_back_to_python_with_a_warning(
+    fmu_path, fmu_python_stepper, tmp_path
+):
+    broken = tmp_path / "NonholonomicColumn_N2.fmu"
+    with zipfile.ZipFile(fmu_path) as src, zipfile.ZipFile(broken, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item.filename)
+            if item.filename == "resources/libnhfmu_core_N2.so":
+                data = b"not a shared library"
+            dst.writestr(item, data)
+    names, values, log = run(broken, n=300)
+    warnings = [m for status, _, m in log if status == 1]
+    assert len(warnings) == 1 and "the compiled core" in warnings[0]
+    assert "cannot be loaded" in warnings[0] and "stepping with the Python stepper" in warnings[0]
+    assert np.array_equal(values, run(fmu_python_stepper, n=300)[1])
+
+
+# --- the two paths against each other -----------------------------------------------------------
+@pytest.mark.parametrize("constraint", [1, 2])
+def test_headline_case_agrees_on_both_paths(fmu_path, fmu_python_stepper, constraint):
+    """0 -> 100 s at 0.01 s, every output (measured: 3e-12 of its range; theta(100) 3e-13)."""
+    start = {"constraint": constraint}
+    compiled = run(fmu_path, start, n=10000)
+    python = run(fmu_python_stepper, start, n=10000)
+    assert_paths_agree(compiled, python)
+    assert np.abs(compiled[1][-1, :2] - python[1][-1, :2]).max() < 1e-11
+
+
+@pytest.mark.parametrize("constraint", [1, 2])
+def test_three_bars_spring_misaligned_inputs_and_tunables_agree(
+    fmu_column_n3, fmu_python_stepper_n3, constraint
+):
+    """N = 3, spring loading, beta0 = 0.2, inputs switched on and off, tunables changed mid-run:
+    the same values (measured: 5e-12 of their ranges) and the same restarts."""
+    start = {
+        "constraint": constraint,
+        "loading": 2,
+        "K": 40.0,
+        "Delta": 0.05,
+        "beta0": 0.2,
+        "omega_start[1]": 0.05,
+    }
+    schedule = {
+        500: {"torque[2]": 0.3, "F_in": 0.5},
+        1000: {"K": 45.0, "ce": 1.0, "crL": 0.2},
+        1500: {"torque[2]": 0.0},
+    }
+    restarts = assert_paths_agree(
+        run(fmu_column_n3, start, n=2000, schedule=schedule),
+        run(fmu_python_stepper_n3, start, n=2000, schedule=schedule),
+    )
+    assert len(restarts) == 3 and "K = 40 -> 45" in restarts[1]
+
+
+def refusals(fmu, start, steps=0, mid_run=None):
+    """The statuses and messages (other than fmi2OK) of an initialization with ``start``, a few
+    steps and a change ``mid_run``, and what failed."""
+    failures = []
+    with FmuInstance(fmu) as inst:
+        for what, call in (
+            ("initialize", lambda: inst.initialize(start)),
+            ("step", lambda: [inst.step(0.01) for _ in range(steps)]),
+            ("set", lambda: inst.set(mid_run or {})),
+            ("step after", lambda: inst.step(0.01)),
+        ):
+            try:
+                call()
+            except FmuError as exc:
+                failures.append((what, exc.status))
+        return failures, [(s, m) for s, _, m in inst.messages if s != 0]
+
+
+@pytest.mark.parametrize(
+    "start, steps, mid_run",
+    [
+        ({"d[1]": 0.6}, 0, None),
+        ({"loading": 2, "K": 0.0}, 0, None),
+        ({"m[1]": 0.0, "m[2]": 0.0, "ML": 0.0, "IrL": 0.0}, 0, None),
+        ({"theta_start[2]": math.pi / 2}, 0, None),
+        ({"omega_start[1]": 1e300}, 0, None),
+        (None, 2, {"F": 1e300}),
+        (None, 2, {"ci": -1.0}),
+        (None, 2, {"m[1]": 2.0}),
+    ],
+)
+def test_refusals_and_failures_are_the_same_on_both_paths(
+    fmu_path, fmu_python_stepper, start, steps, mid_run
+):
+    compiled = refusals(fmu_path, start, steps, mid_run)
+    assert compiled[0] and compiled[1]  # something was refused, with a message
+    assert compiled == refusals(fmu_python_stepper, start, steps, mid_run)
+
+
+# --- FMU states -----------------------------------------------------------------------------------
+def test_each_path_continues_its_own_states_bit_for_bit(fmu_python_stepper):
+    """(The compiled path's: tests/fmu/test_column_fmu.py, whose fmu_path steps the core.)"""
+    names = ["theta[1]", "omega[2]", "p", "E_diss"]
+    with FmuInstance(fmu_python_stepper) as inst:
+        inst.initialize({"F": 80.0})
+        for _ in range(200):
+            inst.step(0.01)
+        saved = inst.get_state()
+        blob = inst.fmu.serializeFMUstate(saved[0])
+        first = [inst.step(0.013) or inst.get(names).tolist() for _ in range(100)]
+        inst.set_state((inst.fmu.deSerializeFMUstate(blob), saved[1]))
+        assert [inst.step(0.013) or inst.get(names).tolist() for _ in range(100)] == first
+
+
+@pytest.mark.parametrize("direction", ["python to compiled", "compiled to python"])
+def test_a_state_of_the_other_path_is_refused_and_changes_nothing(
+    fmu_path, fmu_python_stepper, direction
+):
+    source, target = (
+        (fmu_python_stepper, fmu_path)
+        if direction == "python to compiled"
+        else (fmu_path, fmu_python_stepper)
+    )
+    with FmuInstance(source) as a:
+        a.initialize()
+        for _ in range(100):
+            a.step(0.01)
+        blob = a.fmu.serializeFMUstate(a.fmu.getFMUstate())
+    with FmuInstance(target) as b, FmuInstance(target) as fresh:
+        for inst in (b, fresh):
+            inst.initialize()
+            for _ in range(50):
+                inst.step(0.01)
+        state = b.fmu.deSerializeFMUstate(blob)
+        with pytest.raises(FmuError) as refused:
+            b.set_state((state, 1.0))
+        assert refused.value.status == 3  # fmi2Error
+        saver, loader = (
+            ("the Python stepper", "the compiled core")
+            if direction == "python to compiled"
+            else ("the compiled core", "the Python stepper")
+        )
+        assert f"the FMU state was saved by {saver}; this instance steps with {loader}" in str(
+            refused.value
+        )
+        for inst in (b, fresh):
+            for _ in range(50):
+                inst.step(0.01)
+        assert b.get(["theta[1]", "X", "p"]).tolist() == fresh.get(["theta[1]", "X", "p"]).tolist()
+
+
+# --- the steppers themselves --------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def core_path(tmp_path_factory):
+    return build_core_library(2, tmp_path_factory.mktemp("core"))
+
+
+@pytest.fixture(scope="module")
+def core_n2(core_path):
+    return load_core(str(core_path), 2)
+
+
+def test_compiled_simulation_takes_the_python_steppers_steps(core_n2):
+    params = default_parameters(2, constraint="violin", beta0=0.1, F=80.0)
+    compiled, python = CompiledSimulation(core_n2, params), Simulation(params)
+    for k in range(1, 2001):
+        if k == 1000:
+            for sim in (compiled, python):
+                sim.set_parameters({"F": 75.0})
+                sim.set_inputs(0.2, [0.1, -0.1])
+        compiled.advance(0.01 * k)
+        python.advance(0.01 * k)
+    assert compiled.counters == (python.n_steps, python.n_rejected, python.n_restarts)
+    assert python.n_restarts == 2 and python.n_steps > 50
+    assert np.allclose(compiled.state_vector(), python.state_vector(), rtol=1e-11, atol=1e-13)
+    assert compiled.time == python.time == 20.0
+
+
+def test_compiled_simulation_refuses_another_n_and_another_steppers_state(core_n2):
+    with pytest.raises(SimulationError, match="is for N = 2, not 3"):
+        CompiledSimulation(core_n2, default_parameters(3))
+    python = Simulation(default_parameters(2))
+    compiled = CompiledSimulation(core_n2, default_parameters(2))
+    with pytest.raises(SimulationError, match="saved by the Python stepper"):
+        compiled.set_state(python.get_state())
+    with pytest.raises(SimulationError, match="saved by the compiled core"):
+        python.set_state(compiled.get_state())
+
+
+def test_each_distinct_core_is_loaded_once_per_process(core_path, core_n2, tmp_path):
+    copy = tmp_path / "copy.so"
+    shutil.copy(core_path, copy)
+    assert load_core(str(copy), 2) is core_n2
+    copy.write_bytes(core_path.read_bytes() + b"\0")  # another file: loaded on its own
+    assert load_core(str(copy), 2) is not core_n2

@@ -44,6 +44,7 @@ _A_EXTRA = _dop.A[_NS + 1 :]
 _C_EXTRA = _dop.C[_NS + 1 :]
 _SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
 _ERR_EXP = -1.0 / 8.0  # error estimator order 7
+assert _dop.INTERPOLATOR_POWER == 7  # the dense output's Horner form (Simulation._dense)
 _A_ROWS = [(_A[s, :s].copy(), float(_C[s])) for s in range(1, _NS)]
 _X_ROWS = [(_A_EXTRA[i, : _NS + 1 + i].copy(), float(_C_EXTRA[i])) for i in range(len(_C_EXTRA))]
 
@@ -177,6 +178,7 @@ class Simulation:
         """(Re)start the integrator at (self.t, self.z): new derivative, no dense interval, and
         for a first start the initial step size. Raises SimulationError, whatever goes wrong."""
         self.t_old = self.z_old = self.F = None
+        self._rows = None
         try:
             with np.errstate(all="ignore"):
                 f = self._fun(self.z)
@@ -220,7 +222,7 @@ class Simulation:
     def _restart_at_time(self, reason: str):
         """Bring the integrator back to the communication time and restart it there."""
         if self.t != self.time:
-            self.z = self._dense(self.time)
+            self.z = np.array(self._dense(self.time))
             self.t = self.time
         self.n_restarts += 1
         self._start()
@@ -316,21 +318,26 @@ class Simulation:
         F[2] = 2 * dz - h * (f_new + f)
         F[3:] = h * (_D @ K)
         self.t_old, self.z_old, self.F = t, z, F
+        self._rows = None
         self.t, self.z, self.f = t + h, z_new, f_new
         self.n_steps += 1
 
-    def _dense(self, t):
+    def _dense(self, t) -> list:
+        """z(t) in the last step [t_old, t] as floats: each component's polynomial
+        z_old + x (F0 + (1-x) (F1 + x (F2 + (1-x) (F3 + ...)))) by Horner's rule, its coefficients
+        taken out of the arrays once per step (for the column's few components floats are faster
+        than numpy)."""
         if t == self.t:
-            return self.z
-        # y = z_old + x (F0 + (1-x) (F1 + x (F2 + (1-x) (F3 + ...)))) as weights of the rows F_i
+            return self.z.tolist()
+        rows = self._rows
+        if rows is None:
+            rows = self._rows = list(zip(self.z_old.tolist(), self.F.T.tolist(), strict=True))
         x = (t - self.t_old) / (self.t - self.t_old)
-        y1 = 1.0 - x
-        w = []
-        c = 1.0
-        for i in range(len(self.F)):
-            c *= x if i % 2 == 0 else y1
-            w.append(c)
-        return self.z_old + np.array(w) @ self.F
+        y = 1.0 - x
+        return [
+            z0 + x * (f0 + y * (f1 + x * (f2 + y * (f3 + x * (f4 + y * (f5 + x * f6))))))
+            for z0, (f0, f1, f2, f3, f4, f5, f6) in rows
+        ]
 
     def advance(self, t_end: float) -> None:
         """Move the communication time to t_end (>= the current time); raises SimulationError."""
@@ -344,14 +351,14 @@ class Simulation:
 
     def state_vector(self) -> np.ndarray:
         """z at the communication time."""
-        return self._dense(self.time) if self.time != self.t else self.z.copy()
+        return np.array(self._dense(self.time))
 
     def outputs(self) -> dict:
         """The outputs at the communication time (computed once per communication point)."""
         out = getattr(self, "_out", None)
         if out is None:
             try:
-                out = self._out = self._eval(self.state_vector().tolist(), True)
+                out = self._out = self._eval(self._dense(self.time), True)
             except (SingularConstraintError, NonFiniteStateError) as exc:
                 raise SimulationError(str(exc)) from None
         return out
@@ -360,7 +367,7 @@ class Simulation:
         """The outputs at the communication time as one list, in the order of OUTPUTS (per-bar ones
         expanded): what the FMU's getReal returns."""
         try:
-            return self._eval(self.state_vector().tolist(), 2)
+            return self._eval(self._dense(self.time), 2)
         except (SingularConstraintError, NonFiniteStateError) as exc:
             raise SimulationError(str(exc)) from None
 
@@ -396,6 +403,7 @@ class Simulation:
         self.inputs = st.inputs
         self.t, self.z, self.f, self.h_abs = st.t, st.z.copy(), st.f.copy(), st.h_abs
         self.t_old, self.z_old, self.F = st.t_old, cp(st.z_old), cp(st.F)
+        self._rows = None
         self.time, self.n_steps, self.n_rejected, self.n_restarts = (
             st.time,
             st.n_steps,

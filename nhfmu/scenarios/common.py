@@ -59,18 +59,23 @@ def _sources_mtime() -> float:
 def ensure_fmu(
     kind: str = "column", N: int = 2, folder: str | Path | None = None, quiet: bool = False
 ) -> Path:
-    """The path of ``NonholonomicColumn_N{N}.fmu`` (kind 'column') or
-    ``NonholonomicDriven_N{N}.fmu`` (kind 'driven') in ``folder`` (default ``FMU_DIR``), built when
-    missing or older than the sources."""
-    from ..fmu import build
+    """The path of ``NonholonomicColumn_N{N}.fmu`` (kind 'column', the pythonfmu FMU),
+    ``NonholonomicColumnNative_N{N}.fmu`` ('native') or ``NonholonomicDriven_N{N}.fmu`` ('driven')
+    in ``folder`` (default ``FMU_DIR``), built when missing or older than the sources."""
+    from ..fmu import build, native_build
 
     folder = Path(folder) if folder is not None else FMU_DIR
-    model = {"column": build.COLUMN, "driven": build.DRIVEN}[kind]
-    path = folder / f"{model.name}_N{N}.fmu"
+    builders = {
+        "column": (build.COLUMN.name, lambda: build.build_model_fmu(build.COLUMN, N=N, out=folder)),
+        "driven": (build.DRIVEN.name, lambda: build.build_model_fmu(build.DRIVEN, N=N, out=folder)),
+        "native": (native_build.MODEL_NAME, lambda: native_build.build_native_fmu(N=N, out=folder)),
+    }
+    name, make = builders[kind]
+    path = folder / f"{name}_N{N}.fmu"
     if not path.exists() or path.stat().st_mtime < _sources_mtime():
         if not quiet:
             print(f"building {path} ...", flush=True)
-        path = build.build_model_fmu(model, N=N, out=folder)
+        path = make()
     return path
 
 

@@ -12,6 +12,8 @@ the same critical load, and the energy ledger closes.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from . import common
@@ -49,10 +51,14 @@ def tip_speed_ratio(t, x, y) -> float:
     return float(speed.min() / speed.max())
 
 
-def run_case(constraint: str, stop_time: float, fmu_dir=None, progress: bool = True) -> dict:
-    """One constraint through the FMU; the run and its measured cycle."""
+def run_case(
+    constraint: str, stop_time: float, fmu_dir=None, progress: bool = True, kind: str = "column"
+) -> dict:
+    """One constraint through the FMU (``kind``: 'column', the pythonfmu FMU, or 'native'); the
+    run, its wall time and its measured cycle."""
     params, F_cr = headline(constraint)
-    fmu = common.ensure_fmu("column", 2, fmu_dir)
+    fmu = common.ensure_fmu(kind, 2, fmu_dir)
+    start = time.perf_counter()
     res = common.simulate(
         fmu,
         stop_time,
@@ -61,6 +67,7 @@ def run_case(constraint: str, stop_time: float, fmu_dir=None, progress: bool = T
         desc=f"limit cycle, {constraint}",
         progress=progress,
     )
+    wall_time = time.perf_counter() - start
     t = res["time"]
     states = np.column_stack([res[n] for n in OUTPUTS[:4]])
     rm = common.return_map(t, states, res["omega[1]"], last=5)
@@ -70,6 +77,7 @@ def run_case(constraint: str, stop_time: float, fmu_dir=None, progress: bool = T
         "params": params,
         "F_cr": F_cr,
         "res": res,
+        "wall_time": wall_time,
         "return_map": rm,
         "period": rm["period"],
         "return_residual": rm["residual"],

@@ -2,7 +2,6 @@
 (tests/scenarios/conftest.py): each asserts the figures of merit its run measures, to the digits
 README.md prints where it prints them, and every scenario's energy ledger closes."""
 
-import time
 from pathlib import Path
 
 import numpy as np
@@ -126,17 +125,31 @@ def test_scenario5_locomotion_two_fmus(full_runs):
     _figures_exist(s)
 
 
-def test_demo_runs_the_headline_case(fmu_dir, out, monkeypatch, capsys):
+def test_demo_runs_the_headline_case_on_both_fmus(fmu_dir, out, monkeypatch, capsys):
     from nhfmu.scenarios.demo import run_demo
 
     monkeypatch.setattr(common, "FMU_DIR", fmu_dir)
-    start = time.perf_counter()
     assert run_demo(out=out, progress=False) == 0
-    wall = time.perf_counter() - start
     text = capsys.readouterr().out
     assert "flutter load" in text and "divergence load" in text and "supercritical" in text
     assert "limit_cycles.png" in text and (out / "limit_cycles.png").exists()
-    assert wall < 60.0
+    assert "pythonfmu FMU wall time" in text and "native FMU wall time" in text
+    largest = float(text.split("relative to that state's range")[1].split()[0])
+    assert largest < 1e-9  # the same DOP853 in C and in Python: ~5e-12
+
+
+def test_demo_comparison_sees_a_difference():
+    """compare_fmus reports the largest state difference (a shifted omega[2] shows up)."""
+    from nhfmu.scenarios.demo import STATES, compare_fmus
+
+    t = np.linspace(0.0, 10.0, 101)
+    res = {"time": t, **{n: np.sin(t + k) for k, n in enumerate(STATES)}}
+    other = dict(res, **{"omega[2]": res["omega[2]"] + 1e-3})
+    both = compare_fmus({"res": res, "wall_time": 1.0}, {"res": other, "wall_time": 0.5})
+    assert both["largest_difference_of"] == "omega[2]"
+    assert both["largest_difference"] == pytest.approx(1e-3)
+    assert both["relative"] == pytest.approx(1e-3 / np.ptp(res["omega[2]"]))
+    assert (both["wall_pythonfmu"], both["wall_native"]) == (1.0, 0.5)
 
 
 def test_ledger_helper_detects_a_leak():

@@ -27,7 +27,7 @@ ALLOWED = {
     "figures": {"errors", "physics", "analysis", "linear", "fmu", "scenarios", "figures"},
 }
 #: the modules an FMU carries and runs (nhfmu.fmu.build.RUNTIME_PARTS): physics and each other only
-FMU_RUNTIME = {"variables", "stepper", "codegen", "slave", "driven_stepper"}
+FMU_RUNTIME = {"variables", "stepper", "compiled_stepper", "codegen", "slave", "driven_stepper"}
 FMU_TOOLING = ("fmpy", "pythonfmu")
 
 

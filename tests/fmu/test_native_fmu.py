@@ -549,10 +549,11 @@ CODES = {"skate": 1, "violin": 2, "dead": 1, "spring": 2}
 
 
 @pytest.mark.parametrize("constraint", [1, 2])
-def test_co_simulation_agrees_with_the_pythonfmu_fmu(native, fmu_path, constraint):
+def test_co_simulation_agrees_with_the_pythonfmu_fmu(native, fmu_python_stepper, constraint):
     """The headline case to 100 s at communication steps 0.001, 0.01 and 0.1 s: the same DOP853
     (coefficients, step control, dense output) gives the pythonfmu FMU's theta, X, omega far below
-    the issue's 1e-7, at every communication point."""
+    the issue's 1e-7, at every communication point (its Python stepper: the independent
+    implementation; on its compiled core it runs this very C)."""
     for dt in (0.001, 0.01, 0.1):
         runs = [
             fmpy.simulate_fmu(
@@ -562,7 +563,7 @@ def test_co_simulation_agrees_with_the_pythonfmu_fmu(native, fmu_path, constrain
                 step_size=dt,
                 start_values={"constraint": constraint},
             )
-            for fmu in (native, fmu_path)
+            for fmu in (native, fmu_python_stepper)
         ]
         assert runs[0]["time"][-1] == pytest.approx(100.0) and len(runs[0]) == len(runs[1])
         for name in STATE_OUTPUTS + ("p", "E_kin", "E_diss"):
@@ -573,9 +574,9 @@ def test_co_simulation_agrees_with_the_pythonfmu_fmu(native, fmu_path, constrain
 
 
 @pytest.mark.parametrize("constraint", [1, 2])
-def test_model_exchange_through_cvode_agrees(native, fmu_path, constraint):
-    """Model Exchange through fmpy's CVode at rtol 1e-12 against the pythonfmu FMU with rtol 1e-12:
-    theta(100 s) and the other states to 1e-7."""
+def test_model_exchange_through_cvode_agrees(native, fmu_python_stepper, constraint):
+    """Model Exchange through fmpy's CVode at rtol 1e-12 against the pythonfmu FMU (its Python
+    stepper) with rtol 1e-12: theta(100 s) and the other states to 1e-7."""
     me = fmpy.simulate_fmu(
         str(native),
         fmi_type="ModelExchange",
@@ -586,7 +587,7 @@ def test_model_exchange_through_cvode_agrees(native, fmu_path, constraint):
         start_values={"constraint": constraint},
     )
     cs = fmpy.simulate_fmu(
-        str(fmu_path),
+        str(fmu_python_stepper),
         stop_time=100.0,
         output_interval=0.1,
         start_values={"constraint": constraint, "rtol": 1e-12},

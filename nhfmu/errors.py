@@ -46,6 +46,11 @@ class NonFiniteStateError(SimulationError, ArithmeticError):
     the step is rejected; at a start or a communication point the simulation cannot continue)."""
 
 
+class ControlDesignError(NhfmuError, ValueError):
+    """A control design cannot be made as asked (a bad input name, weight or load, or a pair the
+    Riccati equation cannot stabilize); the message names what."""
+
+
 class BuildError(NhfmuError, RuntimeError):
     """An FMU could not be built (e.g. its C binary does not compile)."""
 
@@ -71,6 +76,7 @@ __all__ = [
     "LinearizationError",
     "SimulationError",
     "NonFiniteStateError",
+    "ControlDesignError",
     "BuildError",
     "FmuEnvironmentError",
     "FmuError",

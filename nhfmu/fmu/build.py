@@ -67,6 +67,8 @@ UNIT_EXPONENTS: dict[str, dict[str, int]] = {
     "J": {"kg": 1, "m": 2, "s": -2},
     "rad/s2": {"rad": 1, "s": -2},  # the native FMU's state derivatives
     "W": {"kg": 1, "m": 2, "s": -3},
+    "N/rad": {"kg": 1, "m": 1, "s": -2, "rad": -1},  # the controller's gains of F_in
+    "N.s/rad": {"kg": 1, "m": 1, "s": -1, "rad": -1},
 }
 
 

@@ -9,12 +9,14 @@ Pure functions: parameters in, results out. (The FMU in a loop closed by these d
 * ``modal_table``: natural frequencies and damping ratios (``control.damp``).
 * ``pair_controllability``: controllability and observability of every input/output pair, by
   the rank of the Kalman matrices and by the modal (PBH) measures |w_k^H b| and |c v_k|.
-* ``lqr_design``: an LQR state feedback through one input (default the base hinge torque
-  ``torque[1]``) that stabilizes the straight column beyond the flutter load.
+* ``lqr_design``: an LQR state feedback through one input or several (default the base hinge
+  torque ``torque[1]``) that stabilizes the straight column beyond the flutter load;
+  ``LQRDesign.poles_at`` gives its closed-loop poles on another case (the load it is run at).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,6 +24,7 @@ from scipy.optimize import brentq, linear_sum_assignment
 
 from ..analysis.equilibria import with_load
 from ..analysis.stability import flutter_load, growth_rates
+from ..errors import ControlDesignError, LinearizationError
 from ..physics.parameters import Parameters, default_parameters
 from .statespace import linearization
 
@@ -216,14 +219,18 @@ def pair_controllability(
 
 
 # --- LQR: flutter suppression -------------------------------------------------------------------
+def _sort_poles(lam: np.ndarray) -> np.ndarray:
+    return lam[np.lexsort((-lam.imag, -lam.real))]
+
+
 @dataclass(frozen=True)
 class LQRDesign:
-    """u = -K x through ``input`` on the exported states; poles open and closed."""
+    """u = -K x through ``inputs`` on the exported states; poles open and closed."""
 
     params: Parameters
-    input: str
+    inputs: tuple[str, ...]
     states: list[str]
-    K: np.ndarray  # 1 x nx
+    K: np.ndarray  # len(inputs) x nx
     S: np.ndarray
     Q: np.ndarray
     R: np.ndarray
@@ -233,91 +240,178 @@ class LQRDesign:
     sys: object  # the open-loop StateSpace
 
     @property
+    def input(self) -> str:
+        """The input of a single-input design."""
+        if len(self.inputs) != 1:
+            raise ValueError(f"the design has {len(self.inputs)} inputs: {', '.join(self.inputs)}")
+        return self.inputs[0]
+
+    @property
     def gains(self) -> dict[str, float]:
-        """The gain on each state, {state name: K entry}."""
-        return dict(zip(self.states, self.K.ravel().tolist(), strict=False))
+        """The gain on each state of a single-input design, {state name: K entry}."""
+        self.input  # noqa: B018 (refuses a multi-input design)
+        return dict(zip(self.states, self.K.ravel().tolist(), strict=True))
+
+    def _input_matrix(self, sys) -> np.ndarray:
+        labels = list(sys.input_labels)
+        return np.asarray(sys.B, float)[:, [labels.index(u) for u in self.inputs]]
 
     def closed_loop(self):
         """The closed-loop StateSpace (the inputs now add to u = -K x)."""
         import control
 
-        j = list(self.sys.input_labels).index(self.input)
+        labels = list(self.sys.input_labels)
         A, B, C, D = (
             np.asarray(m, float) for m in (self.sys.A, self.sys.B, self.sys.C, self.sys.D)
         )
         Kfull = np.zeros((B.shape[1], A.shape[0]))
-        Kfull[j] = self.K.ravel()
+        for row, u in enumerate(self.inputs):
+            Kfull[labels.index(u)] = self.K[row]
         return control.ss(
             A - B @ Kfull,
             B,
             C - D @ Kfull,
             D,
-            inputs=list(self.sys.input_labels),
+            inputs=labels,
             outputs=list(self.sys.output_labels),
             states=list(self.sys.state_labels),
             name=f"{self.sys.name}_lqr",
         )
 
-    def sampled_poles(self, h: float) -> np.ndarray:
+    def poles_at(self, params: Parameters) -> np.ndarray:
+        """The closed-loop poles of this gain on the column of ``params`` (another load, another
+        damping: the case the controller is run at), linearized at that case's equilibrium with
+        the design's states; the trivial non-holonomic zero (X a state) is left out."""
+        lin = linearization(params, keep_X="X" in self.states)
+        sys = lin.statespace()
+        if list(sys.state_labels) != self.states:
+            raise LinearizationError(
+                f"the case has the states {list(sys.state_labels)}, the design {self.states}"
+            )
+        A = np.asarray(sys.A, float)
+        lam = np.linalg.eigvals(A - self._input_matrix(sys) @ self.K).astype(complex)
+        if lin.keep_X:
+            lam = np.delete(lam, int(np.argmin(np.abs(lam))))
+        return _sort_poles(lam)
+
+    def sampled_poles(self, h: float, delay_steps: int = 0) -> np.ndarray:
         """The closed-loop poles with the feedback sampled every h and held (ZOH), as continuous
-        rates log(z) / h: what an FMU loop with communication step h realizes."""
+        rates log(z) / h: what an FMU loop with communication step h realizes. ``delay_steps`` = 1
+        is a loop that applies over [t_k, t_k + h] the input computed from the state at t_k - h
+        (a Jacobi master, fmpy's SSP master: the controller's output reaches the column one step
+        late); it adds len(inputs) poles of the delay."""
         from scipy.linalg import expm
 
-        j = list(self.sys.input_labels).index(self.input)
         A = np.asarray(self.sys.A, float)
-        b = np.asarray(self.sys.B, float)[:, [j]]
-        n = A.shape[0]
-        E = expm(np.block([[A, b], [np.zeros((1, n + 1))]]) * h)
+        B = self._input_matrix(self.sys)
+        n, m = B.shape
+        E = expm(np.block([[A, B], [np.zeros((m, n + m))]]) * h)
         Ad, Bd = E[:n, :n], E[:n, n:]
-        z = np.linalg.eigvals(Ad - Bd @ self.K)
-        lam = np.log(z.astype(complex)) / h
-        return lam[np.lexsort((-lam.imag, -lam.real))]
+        if delay_steps == 0:
+            step = Ad - Bd @ self.K
+        elif delay_steps == 1:  # [x_{k+1}; u_{k+1}] = [Ad Bd; -K 0] [x_k; u_k]
+            step = np.block([[Ad, Bd], [-self.K, np.zeros((m, m))]])
+        else:
+            raise ValueError(f"delay_steps = {delay_steps}: allowed 0 or 1")
+        z = np.linalg.eigvals(step).astype(complex)
+        z = z[np.abs(z) > 1e-300]  # a pole at z = 0 (the delay's, with K of rank < m) has no rate
+        return _sort_poles(np.log(z) / h)
 
 
 def lqr_design(
     params: Parameters | None = None,
     load_factor: float | None = 1.5,
-    input: str = "torque[1]",
+    input: str | Sequence[str] = "torque[1]",
     Q=None,
     R=1.0,
     alpha: float = 0.0,
 ) -> LQRDesign:
-    """LQR state feedback (python-control ``lqr``) through ``input`` on the exported state space.
+    """LQR state feedback (python-control ``lqr``) through ``input`` (one input name or several)
+    on the exported state space.
 
     Default case: the headline column (skate, c_i = 1.5) at F = ``load_factor`` x F_cr (F_cr its
     flutter load); ``load_factor=None`` keeps the load of ``params``. Q defaults to the identity on
-    the states, R = 1. ``alpha`` > 0 designs on A + alpha I (a prescribed degree of stability:
-    every closed-loop pole then has Re < -alpha)."""
+    the states, R = 1 (a number: R times the identity on the inputs). ``alpha`` > 0 designs on
+    A + alpha I (a prescribed degree of stability: every closed-loop pole then has Re < -alpha).
+    A bad name, weight or load, or a pair (A, B) the Riccati equation cannot stabilize, raises
+    ``ControlDesignError`` naming it."""
     import control
 
     params = default_parameters() if params is None else params
     if load_factor is not None:
+        if not (np.isfinite(load_factor) and load_factor > 0):
+            raise ControlDesignError(
+                f"load factor = {load_factor!r} is invalid: allowed a finite number > 0"
+            )
         params = with_load(params, load_factor * flutter_load(params))
     lin = linearization(params)
     sys = lin.statespace()
-    j = list(sys.input_labels).index(input)
+    labels = list(sys.input_labels)
+    inputs = (input,) if isinstance(input, str) else tuple(input)
+    for u in inputs:
+        if u not in labels:
+            raise ControlDesignError(
+                f"input {u!r} is not an input of the column: allowed {', '.join(labels)}"
+            )
+    if not inputs or len(set(inputs)) != len(inputs):
+        raise ControlDesignError(f"inputs {list(inputs)}: allowed distinct names of {labels}")
+    if not (np.isfinite(alpha) and alpha >= 0):
+        raise ControlDesignError(f"alpha = {alpha!r} is invalid: allowed a finite number >= 0")
     A = np.asarray(sys.A, float)
-    b = np.asarray(sys.B, float)[:, [j]]
-    n = A.shape[0]
+    B = np.asarray(sys.B, float)[:, [labels.index(u) for u in inputs]]
+    n, m = B.shape
     Q = np.eye(n) if Q is None else np.asarray(Q, float)
-    R = np.atleast_2d(np.asarray(R, float))
-    K, S, _ = control.lqr(A + alpha * np.eye(n), b, Q, R)
-    K = np.asarray(K, float)
-    closed = np.linalg.eigvals(A - b @ K)
-    sort = lambda lam: lam[np.lexsort((-lam.imag, -lam.real))]  # noqa: E731
-    return LQRDesign(
+    R = np.asarray(R, float) * (np.eye(m) if np.ndim(R) == 0 else 1.0)
+    R = np.diag(R) if R.ndim == 1 else R
+    for name, W, size, strict in (("Q", Q, n, False), ("R", R, m, True)):
+        if W.shape != (size, size) or not np.all(np.isfinite(W)) or not np.allclose(W, W.T):
+            raise ControlDesignError(
+                f"{name} is invalid: allowed a symmetric {size} x {size} matrix of finite numbers"
+            )
+        least = float(np.linalg.eigvalsh(W).min())
+        if least < 0 or (strict and least <= 0):
+            raise ControlDesignError(
+                f"{name} is invalid (least eigenvalue {least:g}): allowed positive "
+                f"{'definite' if strict else 'semidefinite'}"
+            )
+    # With X a state, A has the trivial zero that no input reaches (w . q is constant): the
+    # Riccati equation has no stabilizing solution on the whole space, so the design is made on
+    # the invariant subspace l^T x = 0 (l the left null vector of A) that holds every other mode.
+    T = np.eye(n)
+    if lin.keep_X:
+        from scipy.linalg import null_space
+
+        l_vec = null_space(A.T)[:, :1]
+        T = null_space(l_vec.T)
+    Ar, Br = T.T @ A @ T, T.T @ B
+    try:
+        Kr, Sr, _ = control.lqr(Ar + alpha * np.eye(len(Ar)), Br, T.T @ Q @ T, R)
+    except Exception as exc:  # python-control / slycot: not stabilizable, not detectable
+        raise ControlDesignError(
+            f"no LQR gain through {', '.join(inputs)} for {sys.name}: {exc}"
+        ) from None
+    K = np.asarray(Kr, float) @ T.T
+    design = LQRDesign(
         params,
-        input,
+        inputs,
         list(sys.state_labels),
         K,
-        np.asarray(S, float),
+        T @ np.asarray(Sr, float) @ T.T,
         Q,
         R,
         float(alpha),
-        sort(np.linalg.eigvals(A)),
-        sort(closed),
+        _sort_poles(np.linalg.eigvals(A).astype(complex)),
+        _sort_poles(np.linalg.eigvals(A - B @ K).astype(complex)),
         sys,
     )
+    unstable = design.poles_at(params)
+    unstable = unstable[unstable.real >= -alpha]
+    if len(unstable):  # e.g. F_in at beta0 = 0: it does not reach the bars
+        raise ControlDesignError(
+            f"no stabilizing LQR gain through {', '.join(inputs)} for {sys.name}: the poles "
+            f"{', '.join(f'{p:.6g}' for p in unstable)} stay unstable (not reachable from it)"
+        )
+    return design
 
 
 __all__ = [

@@ -18,6 +18,13 @@
 #include "pyformat.h"
 #include "variables.h"
 
+/* A model whose outputs follow its inputs at once in Co-Simulation too (direct feedthrough, as a
+ * controller's) defines MODEL_INPUTS_FEED_THROUGH 1 in model_config.h: an input set then makes
+ * the calculated values stale, as in Model Exchange. */
+#ifndef MODEL_INPUTS_FEED_THROUGH
+#define MODEL_INPUTS_FEED_THROUGH 0
+#endif
+
 typedef struct ModelRuntime ModelRuntime;
 
 /* where a model's informational messages go (status OK, category logAll) */

@@ -351,7 +351,8 @@ static fmi2Status set_value(Instance* c, fmi2ValueReference vr, double value)
         }
         c->values[vr] = value;
         c->inputs_dirty = true;
-        if (MODEL_EXCHANGE(c)) make_stale(c); /* Co-Simulation: the inputs act through the next step */
+        /* Co-Simulation: the inputs act through the next step, unless they feed through */
+        if (MODEL_EXCHANGE(c) || MODEL_INPUTS_FEED_THROUGH) make_stale(c);
         return fmi2OK;
     }
     if (v->causality != CAUSALITY_PARAMETER) {

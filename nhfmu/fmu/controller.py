@@ -1,0 +1,342 @@
+"""The LQR controller as an FMI 2.0 co-simulation FMU in C, no Python at run time (issue 13).
+
+``build_controller_fmu(design)`` writes ``{out}/LqrController_N{N}.fmu`` for an
+``nhfmu.linear.control.LQRDesign``: the static state feedback u = -K (x - x_eq), built with the
+native FMU's machinery (``nhfmu.fmu.native_build``): the generic FMI 2.0 plumbing
+(``native/fmi2_plumbing.c``) with the model file ``native/controller/lqr_controller.c`` and two
+files generated from ``controller_variables(design)``, the one variable list the C table, the
+modelDescription and the docs come from:
+
+* inputs named as the column's state outputs the design feeds back (``theta[i]``, ``X`` where the
+  state keeps it, ``omega[i]``), outputs named as the column inputs it drives (``torque[i]``,
+  ``F_in``): an SSP connects them name to name;
+* the gain ``K[j,i]`` (output j, state i; unit: the output's over the state's) and the equilibrium
+  ``theta_eq[i]``, ``X_eq``, ``omega_eq[i]`` as tunable parameters with their start values from the
+  design, and ``t_on``: before it the outputs are 0, the loop open;
+* the outputs depend on every input at once (direct feedthrough), declared in the ModelStructure.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+import shutil
+import sys
+import tempfile
+import uuid
+from pathlib import Path
+from xml.dom import minidom
+from xml.etree import ElementTree as ET
+
+import numpy as np
+
+from ..linear.control import LQRDesign
+from ..physics.parameters import ParameterSpec
+from .build import _fmt, complete_model_description, fmi_headers
+from .native_build import (
+    FMI_HEADERS,
+    LOG_CATEGORIES,
+    NATIVE_DIR,
+    PLUMBING_FILES,
+    _c_string,
+    compile_library,
+    variable_table_source,
+    write_archive,
+)
+from .variables import INPUTS, OUTPUTS, FmuVariable
+
+MODEL_NAME = "LqrController"
+MODEL_FILE = NATIVE_DIR / "controller" / "lqr_controller.c"
+GENERATION_TOOL = "nhfmu.fmu.controller (C sources generated from the design's variable list)"
+UNITS = {name: unit for name, unit, _, _ in OUTPUTS + INPUTS}
+DESCRIPTIONS = {name: text for name, _, text, _ in OUTPUTS + INPUTS}
+#: the unit of a gain: the output's unit over the state's
+GAIN_UNITS = {
+    ("N.m", "rad"): "N.m/rad",
+    ("N.m", "rad/s"): "N.m.s/rad",
+    ("N.m", "m"): "N",
+    ("N", "rad"): "N/rad",
+    ("N", "rad/s"): "N.s/rad",
+    ("N", "m"): "N/m",
+}
+T_ON = ParameterSpec(
+    "t_on",
+    "real",
+    "s",
+    "time from which the feedback acts: before it every output is 0 (the loop open)",
+    0.0,
+    tunable=True,
+)
+
+
+def identifier(N: int) -> str:
+    return f"{MODEL_NAME}_N{N}"
+
+
+def _base_index(name: str) -> tuple[str, int | None]:
+    match = re.fullmatch(r"(\w+)\[(\d+)\]", name)
+    return (match.group(1), int(match.group(2))) if match else (name, None)
+
+
+def _equilibrium_name(state: str) -> str:
+    base, i = _base_index(state)
+    return f"{base}_eq" + (f"[{i}]" if i else "")
+
+
+def _real(spec: ParameterSpec, name: str, description: str, start: float, unit: str, index=None):
+    return FmuVariable(
+        name,
+        "Real",
+        "parameter",
+        "tunable",
+        unit,
+        f"{description} (allowed: {spec.allowed})",
+        float(start),
+        spec,
+        spec.name,
+        index,
+    )
+
+
+def controller_variables(design: LQRDesign) -> list[FmuVariable]:
+    """The controller FMU's variables in value-reference order: the gains K[j,i] (row-major),
+    the equilibrium, t_on, the inputs (the design's states), the outputs (its inputs)."""
+    x_eq = _state_equilibrium(design)
+    F = design.params.F
+    variables = []
+    for j, u in enumerate(design.inputs, start=1):
+        for i, x in enumerate(design.states, start=1):
+            unit = GAIN_UNITS[UNITS[_base_index(u)[0]], UNITS[_base_index(x)[0]]]
+            spec = ParameterSpec("K", "real", unit, "gain", 0.0, tunable=True)
+            text = f"gain of {u} on {x} in {u} = -K (x - x_eq) (designed at F = {F:.6g} N)"
+            variables.append(_real(spec, f"K[{j},{i}]", text, design.K[j - 1, i - 1], unit, j))
+    for x, value in zip(design.states, x_eq, strict=True):
+        base, i = _base_index(x)
+        unit = UNITS[base]
+        spec = ParameterSpec(f"{base}_eq", "real", unit, "equilibrium", 0.0, tunable=True)
+        text = f"{x} at the equilibrium the feedback holds (the design's, F = {F:.6g} N)"
+        variables.append(_real(spec, _equilibrium_name(x), text, value, unit, i))
+    variables.append(_real(T_ON, "t_on", T_ON.description, 0.0, "s"))
+    for causality, names in (("input", design.states), ("output", design.inputs)):
+        for name in names:
+            base, i = _base_index(name)
+            text = re.sub(r"\bi\b", str(i), DESCRIPTIONS[base]) if i else DESCRIPTIONS[base]
+            text += (
+                ", read from the column"
+                if causality == "input"
+                else ", the column's input: -K (x - x_eq)"
+            )
+            start = 0.0 if causality == "input" else None
+            variables.append(
+                FmuVariable(
+                    name, "Real", causality, "continuous", UNITS[base], text, start, None, base, i
+                )
+            )
+    return variables
+
+
+def _state_equilibrium(design: LQRDesign) -> list[float]:
+    """The equilibrium values of the design's states (what the column's outputs read there)."""
+    from ..linear.statespace import linearization
+
+    lin = linearization(design.params, keep_X="X" in design.states)
+    return [float(v) for v in lin.state_offsets]
+
+
+def model_config_header(design: LQRDesign, guid: str) -> str:
+    variables = controller_variables(design)
+    first = {}
+    for vr, v in enumerate(variables):
+        first.setdefault(v.causality if v.causality in ("input", "output") else v.base, vr)
+    n_x, n_u = len(design.states), len(design.inputs)
+    equilibrium = first[_base_index(_equilibrium_name(design.states[0]))[0]]
+    assert [v.name for v in variables[equilibrium : equilibrium + n_x]] == [
+        _equilibrium_name(x) for x in design.states
+    ]
+    model_id = identifier(design.params.N)
+    return "\n".join(
+        [
+            f"/* Generated by nhfmu.fmu.controller for {model_id} from the design's variable",
+            " * list (nhfmu.fmu.controller.controller_variables): do not edit. */",
+            "#ifndef NH_MODEL_CONFIG_H",
+            "#define NH_MODEL_CONFIG_H",
+            "",
+            f"#define MODEL_IDENTIFIER {model_id}",
+            f"#define MODEL_IDENTIFIER_STRING {_c_string(model_id)}",
+            f"#define MODEL_GUID {_c_string(guid)}",
+            f"#define NUMBER_OF_VARIABLES {len(variables)}",
+            "#define NUMBER_OF_STATES 0",
+            f"#define MODEL_TUNABLE_NAMES {_c_string('K, the equilibrium, t_on')}",
+            "#define MODEL_INPUTS_FEED_THROUGH 1",
+            "",
+            f"#define CTRL_INPUTS {n_x} /* the states fed back */",
+            f"#define CTRL_OUTPUTS {n_u} /* the column inputs driven */",
+            "/* value references: K row-major (output j, state i), x_eq, t_on, inputs, outputs */",
+            f"#define VR_K {first['K']}",
+            f"#define VR_EQUILIBRIUM {equilibrium}",
+            f"#define VR_t_on {first['t_on']}",
+            f"#define VR_FIRST_INPUT {first['input']}",
+            f"#define VR_FIRST_OUTPUT {first['output']}",
+            "",
+            "#endif",
+            "",
+        ]
+    )
+
+
+def generated_sources(design: LQRDesign, guid: str) -> dict[str, str]:
+    generator = f"nhfmu.fmu.controller for {identifier(design.params.N)}"
+    return {
+        "model_config.h": model_config_header(design, guid),
+        "model_variables.c": variable_table_source(controller_variables(design), generator),
+    }
+
+
+def _static_files() -> list[Path]:
+    return [NATIVE_DIR / name for name in PLUMBING_FILES] + [MODEL_FILE]
+
+
+def compilation_units() -> list[str]:
+    """The C files compiled, in the order given to the compiler."""
+    return ["pyformat.c", "variables.c", "model_variables.c", "fmi2_plumbing.c", MODEL_FILE.name]
+
+
+def _guid(design: LQRDesign) -> str:
+    """A GUID that changes whenever the sources, the interface or the design change."""
+    digest = hashlib.sha256()
+    for path in _static_files():
+        digest.update(path.name.encode() + path.read_bytes())
+    for name, text in generated_sources(design, "").items():
+        digest.update(name.encode() + text.encode())
+    name = f"nhfmu:{identifier(design.params.N)}:{digest.hexdigest()}"
+    return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, name)) + "}"
+
+
+def write_sources(design: LQRDesign, folder: Path, guid: str) -> list[str]:
+    """Every C file of the controller FMU into ``folder``; returns the compilation units."""
+    folder.mkdir(parents=True, exist_ok=True)
+    for path in _static_files():
+        shutil.copy2(path, folder / path.name)
+    for name, text in generated_sources(design, guid).items():
+        (folder / name).write_text(text)
+    for name in FMI_HEADERS:
+        shutil.copy2(fmi_headers() / name, folder / name)
+    return compilation_units()
+
+
+def _weights_text(W) -> str:
+    if np.allclose(W, np.diag(np.diag(W))):
+        return "diag(" + ", ".join(f"{w:g}" for w in np.diag(W)) + ")"
+    return "[" + "; ".join(" ".join(f"{w:g}" for w in row) for row in W) + "]"
+
+
+def _design_text(design: LQRDesign) -> str:
+    poles = ", ".join(
+        f"{p.real:.6g}" + (f"{p.imag:+.6g}j" if p.imag else "") for p in design.closed_poles
+    )
+    return (
+        f"LQR state feedback {', '.join(design.inputs)} = -K (x - x_eq) of the non-holonomic "
+        f"column NonholonomicColumn_N{design.params.N}, designed on its linearized state space at "
+        f"F = {design.params.F:.6g} N with Q = {_weights_text(design.Q)}, "
+        f"R = {_weights_text(design.R)}, alpha = {design.alpha:g}; closed-loop poles there: "
+        f"{poles}"
+    )
+
+
+def model_description(design: LQRDesign, guid: str, sources: list[str]) -> bytes:
+    variables = controller_variables(design)
+    model_id = identifier(design.params.N)
+    root = ET.Element(
+        "fmiModelDescription",
+        {
+            "fmiVersion": "2.0",
+            "modelName": model_id,
+            "guid": guid,
+            "description": _design_text(design),
+            "author": "nhfmu developers",
+            "license": "MIT",
+            "version": "0.1.0",
+            "variableNamingConvention": "structured",
+            "numberOfEventIndicators": "0",
+        },
+    )
+    cs = ET.SubElement(
+        root,
+        "CoSimulation",
+        {
+            "modelIdentifier": model_id,
+            "needsExecutionTool": "false",
+            "canHandleVariableCommunicationStepSize": "true",
+            "canInterpolateInputs": "false",
+            "maxOutputDerivativeOrder": "0",
+            "canBeInstantiatedOnlyOncePerProcess": "false",
+            "canNotUseMemoryManagementFunctions": "true",
+            "canGetAndSetFMUstate": "true",
+            "canSerializeFMUstate": "true",
+            "providesDirectionalDerivative": "true",
+        },
+    )
+    files = ET.SubElement(cs, "SourceFiles")
+    for name in sources:
+        ET.SubElement(files, "File", name=name)
+    categories = ET.SubElement(root, "LogCategories")
+    for name, text in LOG_CATEGORIES:
+        ET.SubElement(categories, "Category", name=name, description=text)
+    model_variables = ET.SubElement(root, "ModelVariables")
+    for vr, v in enumerate(variables):
+        sv = ET.SubElement(
+            model_variables,
+            "ScalarVariable",
+            name=v.name,
+            valueReference=str(vr),
+            causality=v.causality,
+            variability=v.variability,
+        )
+        typed = ET.SubElement(sv, v.type)
+        if v.start is not None:
+            typed.set("start", _fmt(v.start))
+    structure = ET.SubElement(root, "ModelStructure")
+    outputs = ET.SubElement(structure, "Outputs")
+    for i, v in enumerate(variables, start=1):
+        if v.causality == "output":
+            ET.SubElement(outputs, "Unknown", index=str(i))
+    inputs = tuple(dict.fromkeys(_base_index(x)[0] for x in design.states))
+    feedthrough = {_base_index(u)[0]: inputs for u in design.inputs}
+    completed = ET.fromstring(
+        complete_model_description(ET.tostring(root, encoding="UTF-8"), variables, feedthrough)
+    )
+    completed.set("generationTool", GENERATION_TOOL)
+    for unknown in completed.find("ModelStructure/Outputs"):
+        # linear in the inputs with factors that are tunable parameters (the gains)
+        unknown.set("dependenciesKind", " ".join("tunable" for _ in design.states))
+    for element in completed.iter():  # pretty-print afresh
+        if element.text is not None and not element.text.strip():
+            element.text = None
+        element.tail = None
+    text = ET.tostring(completed, encoding="UTF-8")
+    return minidom.parseString(text).toprettyxml(indent="  ", encoding="UTF-8")
+
+
+def build_controller_fmu(design: LQRDesign, out: str | Path = "fmus") -> Path:
+    """Build ``{out}/LqrController_N{N}.fmu`` for ``design`` and return its path."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    model_id = identifier(design.params.N)
+    target = (out / f"{model_id}.fmu").resolve()
+    if not sys.platform.startswith("linux"):
+        raise OSError("the controller FMU's binary is built on Linux (sources/ build elsewhere)")
+    guid = _guid(design)
+    with tempfile.TemporaryDirectory(prefix="nhfmu_controller_") as tmp:
+        sources = Path(tmp) / "sources"
+        units = write_sources(design, sources, guid)
+        binary = compile_library(sources, units, Path(tmp) / f"{model_id}.so")
+        write_archive(target, model_description(design, guid, units), binary, sources)
+    return target
+
+
+__all__ = [
+    "build_controller_fmu",
+    "controller_variables",
+    "identifier",
+    "model_description",
+]

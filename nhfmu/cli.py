@@ -1,5 +1,6 @@
 """The ``nhfmu`` command: analyze a case, build the FMU, export the state space, run the demo,
-reproduce the paper's figures, find every equilibrium at a block position, animate a motion."""
+reproduce the paper's figures, find every equilibrium at a block position, animate a motion,
+write the LQR controller as an FMU and the closed loop as an SSP."""
 
 from __future__ import annotations
 
@@ -110,6 +111,190 @@ def _cmd_animate(args) -> int:
     return animate_command(args, parameters_from_args(args.bars, args.set))
 
 
+def _positive(name: str, value: float | None) -> None:
+    if value is not None and not (math.isfinite(value) and value > 0):
+        raise ParameterError(name, value, "a finite number > 0")
+
+
+def _design_and_run_cases(args):
+    """(the LQR design of the command's options, the case the loop is run at)."""
+    import numpy as np
+
+    from .analysis.equilibria import with_load
+    from .analysis.stability import flutter_load
+    from .linear.control import lqr_design
+
+    overrides = parse_settings(args.set)
+    params = default_parameters(args.bars).replace(overrides)
+    load_factor = args.load_factor
+    if load_factor is None and not {"F", "Delta"} & set(overrides):
+        load_factor = 1.5
+    _positive("--load-factor", load_factor)
+    _positive("--run-load-factor", args.run_load_factor)
+    if args.r is not None and not all(math.isfinite(r) and r > 0 for r in args.r):
+        raise ParameterError("--r", args.r, "finite numbers > 0")
+    if args.q_diag is not None and not all(math.isfinite(q) and q >= 0 for q in args.q_diag):
+        raise ParameterError("--q-diag", args.q_diag, "finite numbers >= 0")
+    inputs = args.input or ["torque[1]"]
+    design = lqr_design(
+        params,
+        load_factor=load_factor,
+        input=inputs,
+        Q=None if args.q_diag is None else np.diag(args.q_diag),
+        R=1.0 if args.r is None else np.diag(args.r) if len(args.r) > 1 else args.r[0],
+        alpha=args.alpha,
+    )
+    run = design.params
+    if args.run_load_factor is not None:
+        run = with_load(design.params, args.run_load_factor * flutter_load(design.params))
+    return design, run
+
+
+def _report(design, run) -> int:
+    """Print the design and its verdict at the run case: 0 if it stabilises the column, else 1
+    (the files are written all the same)."""
+    from .linear.control import design_report
+
+    text, stable = design_report(design, run)
+    print(text)
+    if not stable:
+        print(
+            "nhfmu: warning: the closed loop is unstable at the load it is run at",
+            file=sys.stderr,
+        )
+    return 0 if stable else 1
+
+
+def _cmd_controller(args) -> int:
+    from .fmu.controller import build_controller_fmu
+
+    design, run = _design_and_run_cases(args)
+    status = _report(design, run)
+    print(build_controller_fmu(design, args.out))
+    return status
+
+
+def _cmd_system(args) -> int:
+    import tempfile
+    from pathlib import Path
+
+    from .fmu.build import build_fmu
+    from .fmu.controller import build_controller_fmu
+    from .fmu.native_build import build_native_fmu
+    from .fmu.system import build_container, build_ssp
+
+    _positive("--step", args.step)
+    _positive("--stop-time", args.stop_time)
+    if not math.isfinite(args.t_on):
+        raise ParameterError("--t-on", args.t_on, "a finite number")
+    design, run = _design_and_run_cases(args)
+    status = _report(design, run)
+    out = args.out or ("closed_loop.fmu" if args.container else "closed_loop.ssp")
+    with tempfile.TemporaryDirectory(prefix="nhfmu_system_") as tmp:
+        build_column = build_fmu if args.pythonfmu else build_native_fmu
+        column = build_column(N=design.params.N, out=tmp)
+        controller = build_controller_fmu(design, tmp)
+        options = dict(t_on=args.t_on, stop_time=args.stop_time)
+        if args.container:
+            path = build_container(column, controller, run, out, step=args.step, **options)
+        else:
+            path = build_ssp(column, controller, run, Path(out), **options)
+    print(path)
+    return status
+
+
+def _add_control_arguments(parser: argparse.ArgumentParser) -> None:
+    _add_case_arguments(parser)
+    parser.add_argument(
+        "--load-factor",
+        type=float,
+        default=None,
+        metavar="X",
+        help="design at X x the flutter load (default 1.5, unless --set gives F)",
+    )
+    parser.add_argument(
+        "--run-load-factor",
+        type=float,
+        default=None,
+        metavar="Y",
+        help="the load the column is run at, Y x the flutter load (default: the design's); "
+        "the closed-loop poles there are reported",
+    )
+    parser.add_argument(
+        "--input",
+        nargs="+",
+        metavar="NAME",
+        help="the column inputs the controller drives (default torque[1]; also F_in)",
+    )
+    parser.add_argument(
+        "--q-diag",
+        nargs="+",
+        type=float,
+        metavar="W",
+        help="the state weights, one per state (default 1 each)",
+    )
+    parser.add_argument(
+        "--r", nargs="+", type=float, metavar="W", help="the input weights (default 1)"
+    )
+    parser.add_argument(
+        "--alpha",
+        type=float,
+        default=0.0,
+        help="design on A + alpha I: every closed-loop pole has Re < -alpha (default 0)",
+    )
+
+
+def _add_control_commands(sub) -> None:
+    controller = sub.add_parser(
+        "controller",
+        help="design the LQR at a load and write it as LqrController_N{N}.fmu (C, no Python)",
+    )
+    _add_control_arguments(controller)
+    controller.add_argument("--out", default="fmus", metavar="DIR", help="default: fmus")
+    controller.set_defaults(func=_cmd_controller)
+    system = sub.add_parser(
+        "system",
+        help="the column + controller closed loop as an SSP archive (--container: one FMU)",
+    )
+    _add_control_arguments(system)
+    system.add_argument(
+        "--out",
+        default=None,
+        metavar="FILE",
+        help="default: closed_loop.ssp (closed_loop.fmu with --container)",
+    )
+    system.add_argument(
+        "--container", action="store_true", help="one container FMU (fmpy.container_fmu)"
+    )
+    system.add_argument(
+        "--pythonfmu",
+        action="store_true",
+        help="the pythonfmu column FMU in place of the native one",
+    )
+    system.add_argument(
+        "--t-on",
+        type=float,
+        default=0.0,
+        metavar="T",
+        help="the controller acts from T s on (default 0)",
+    )
+    system.add_argument(
+        "--step",
+        type=float,
+        default=0.01,
+        metavar="H",
+        help="the container's communication step [s] (default 0.01)",
+    )
+    system.add_argument(
+        "--stop-time",
+        type=float,
+        default=60.0,
+        metavar="T",
+        help="the default experiment's stop time [s] (default 60)",
+    )
+    system.set_defaults(func=_cmd_system)
+
+
 def _add_paper_commands(sub) -> None:
     figures = sub.add_parser(
         "figures", help="the paper's result figures: PNG + CSV each, a gallery, the numbers"
@@ -175,6 +360,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", default="cosim/output", metavar="DIR")
     demo.set_defaults(func=_cmd_demo)
     _add_paper_commands(sub)
+    _add_control_commands(sub)
     return parser
 
 

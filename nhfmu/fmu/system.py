@@ -18,8 +18,8 @@ Every master here is a Jacobi scheme as fmpy's SSP master is: each step all FMUs
 connection passes the values after the step. The controller's output therefore reaches the column
 one communication step after the state it was computed from (``LQRDesign.sampled_poles(h, 1)``).
 fmpy's SSP master starts every connection at 0 and the container passes the values at
-initialization, so the two differ in their first two steps; from a switch-on time ``t_on`` of two
-steps or more they are the same loop, step for step.
+initialization, so the two differ in what the controller sends over the first step; with the
+controller switched on after it (``t_on`` > h) they are the same loop, step for step.
 """
 
 from __future__ import annotations
@@ -370,9 +370,7 @@ def build_container(
         ),
         generationTool=f"{GENERATION_TOOL} (fmpy.container_fmu)",
         variableNamingConvention="structured",
-        unitDefinitions=[
-            Unit(name=u, baseUnit=BaseUnit(**UNIT_EXPONENTS[u])) for u in units
-        ],
+        unitDefinitions=[Unit(name=u, baseUnit=BaseUnit(**UNIT_EXPONENTS[u])) for u in units],
         defaultExperiment=DefaultExperiment(
             startTime="0.0", stopTime=repr(stop_time), stepSize=repr(step)
         ),

@@ -318,6 +318,48 @@ class LQRDesign:
         return _sort_poles(np.log(z) / h)
 
 
+def _poles_text(poles) -> str:
+    return ", ".join(
+        f"{p.real:.6g}" + (f" {'+-'[p.imag < 0]} {abs(p.imag):.6g}j" if p.imag else "")
+        for p in poles
+        if p.imag >= 0
+    )
+
+
+def _load_text(params: Parameters) -> str:
+    if params.loading == "spring":
+        return f"Delta = {params.Delta:.6g} m (K = {params.K:g} N/m)"
+    critical = flutter_load(params)
+    ratio = f" ({params.F / critical:.4g} x the flutter load)" if critical else ""
+    return f"F = {params.F:.6g} N{ratio}"
+
+
+def design_report(design: LQRDesign, run: Parameters | None = None) -> tuple[str, bool]:
+    """(the design in a few lines, whether it stabilizes the column of ``run``: the case the loop
+    is run at, default the design's): the closed-loop poles at the design load and, for another
+    run case, at that one (a complex pair printed once, as a +- b j)."""
+    run = design.params if run is None else run
+    lines = [
+        f"LQR through {', '.join(design.inputs)} on {', '.join(design.states)} at "
+        f"{_load_text(design.params)}, alpha = {design.alpha:g}",
+        *(
+            f"K[{u}] = [{', '.join(f'{k:.6g}' for k in row)}]"
+            for u, row in zip(design.inputs, design.K, strict=True)
+        ),
+        f"closed-loop poles at the design load: {_poles_text(design.closed_poles)}",
+    ]
+    poles = design.poles_at(run)
+    stable = bool(np.all(poles.real < 0))
+    if run != design.params:
+        lines.append(f"run at {_load_text(run)}: closed-loop poles {_poles_text(poles)}")
+    lines.append(
+        "the controller stabilises the column there"
+        if stable
+        else "the controller does NOT stabilise the column at the load it is run at"
+    )
+    return "\n".join(lines), stable
+
+
 def lqr_design(
     params: Parameters | None = None,
     load_factor: float | None = 1.5,
@@ -343,7 +385,13 @@ def lqr_design(
             raise ControlDesignError(
                 f"load factor = {load_factor!r} is invalid: allowed a finite number > 0"
             )
-        params = with_load(params, load_factor * flutter_load(params))
+        critical = flutter_load(params)
+        if critical is None:
+            raise ControlDesignError(
+                "load factor: the case has no flutter load to scale; give its load instead "
+                "(load_factor=None, --set F=...)"
+            )
+        params = with_load(params, load_factor * critical)
     lin = linearization(params)
     sys = lin.statespace()
     labels = list(sys.input_labels)
@@ -366,7 +414,9 @@ def lqr_design(
     for name, W, size, strict in (("Q", Q, n, False), ("R", R, m, True)):
         if W.shape != (size, size) or not np.all(np.isfinite(W)) or not np.allclose(W, W.T):
             raise ControlDesignError(
-                f"{name} is invalid: allowed a symmetric {size} x {size} matrix of finite numbers"
+                f"{name} is invalid: allowed a symmetric {size} x {size} matrix of finite numbers "
+                f"(one row per {'state' if name == 'Q' else 'input'}: "
+                f"{', '.join(sys.state_labels if name == 'Q' else inputs)})"
             )
         least = float(np.linalg.eigvalsh(W).min())
         if least < 0 or (strict and least <= 0):
@@ -409,7 +459,7 @@ def lqr_design(
     if len(unstable):  # e.g. F_in at beta0 = 0: it does not reach the bars
         raise ControlDesignError(
             f"no stabilizing LQR gain through {', '.join(inputs)} for {sys.name}: the poles "
-            f"{', '.join(f'{p:.6g}' for p in unstable)} stay unstable (not reachable from it)"
+            f"{_poles_text(unstable)} stay unstable (not reachable from it)"
         )
     return design
 
@@ -426,5 +476,6 @@ __all__ = [
     "PairTest",
     "pair_controllability",
     "LQRDesign",
+    "design_report",
     "lqr_design",
 ]

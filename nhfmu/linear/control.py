@@ -320,9 +320,7 @@ class LQRDesign:
 
 def _poles_text(poles) -> str:
     return ", ".join(
-        f"{p.real:.6g}" + (f" {'+-'[p.imag < 0]} {abs(p.imag):.6g}j" if p.imag else "")
-        for p in poles
-        if p.imag >= 0
+        f"{p.real:.6g}" + (f" +- {p.imag:.6g}j" if p.imag else "") for p in poles if p.imag >= 0
     )
 
 

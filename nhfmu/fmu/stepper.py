@@ -44,8 +44,42 @@ _A_EXTRA = _dop.A[_NS + 1 :]
 _C_EXTRA = _dop.C[_NS + 1 :]
 _SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
 _ERR_EXP = -1.0 / 8.0  # error estimator order 7
+assert _dop.INTERPOLATOR_POWER == 7  # the dense output's Horner form (Simulation._dense)
 _A_ROWS = [(_A[s, :s].copy(), float(_C[s])) for s in range(1, _NS)]
 _X_ROWS = [(_A_EXTRA[i, : _NS + 1 + i].copy(), float(_C_EXTRA[i])) for i in range(len(_C_EXTRA))]
+
+
+def inputs_change(old: tuple, new: tuple) -> str:
+    """Why the integrator restarts when the inputs (F_in, torque) go from ``old`` to ``new``."""
+    return (
+        f"inputs changed from F_in = {old[0]:g}, torque = {list(old[1])} "
+        f"to F_in = {new[0]:g}, torque = {list(new[1])}"
+    )
+
+
+def parameters_change(old: Parameters, new: Parameters) -> str:
+    """Why the integrator restarts when tunable parameters go from ``old`` to ``new``."""
+    before = old.flat()
+    diff = ", ".join(
+        f"{k} = {before[k]:g} -> {v:g}"
+        for k, v in new.flat().items()
+        if isinstance(v, float) and v != before[k]
+    )
+    return f"tunable parameters changed: {diff}"
+
+
+def foreign_state_message(state, stepper) -> str:
+    """The refusal of an FMU state that another kind of stepper saved (the Python stepper and the
+    compiled core keep different states)."""
+    return (
+        f"the FMU state was saved by {getattr(state, 'engine', type(state).__name__)}; this "
+        f"instance steps with {stepper.engine} and cannot load it (a state loads only into an FMU "
+        "stepping as the one that saved it)"
+    )
+
+
+def restart_message(time: float, reason: str) -> str:
+    return f"integrator restarted at t = {time:.9g} s ({reason})"
 
 
 @dataclass
@@ -69,6 +103,8 @@ class StepperState:
     rtol: float
     atol: float
 
+    engine = "the Python stepper"
+
 
 class Simulation:
     """The nonlinear column advanced over communication steps (see the module docstring).
@@ -76,6 +112,8 @@ class Simulation:
     ``advance(t_end)`` moves the communication time to t_end; ``outputs()`` gives the FMU's outputs
     there; ``set_inputs`` / ``set_parameters`` change the inputs or tunable parameters for the next
     steps (restarting the integrator only when a value really changes)."""
+
+    engine = "the Python stepper"
 
     def __init__(
         self,
@@ -140,6 +178,7 @@ class Simulation:
         """(Re)start the integrator at (self.t, self.z): new derivative, no dense interval, and
         for a first start the initial step size. Raises SimulationError, whatever goes wrong."""
         self.t_old = self.z_old = self.F = None
+        self._rows = None
         try:
             with np.errstate(all="ignore"):
                 f = self._fun(self.z)
@@ -183,11 +222,11 @@ class Simulation:
     def _restart_at_time(self, reason: str):
         """Bring the integrator back to the communication time and restart it there."""
         if self.t != self.time:
-            self.z = self._dense(self.time)
+            self.z = np.array(self._dense(self.time))
             self.t = self.time
         self.n_restarts += 1
         self._start()
-        self.log(f"integrator restarted at t = {self.time:.9g} s ({reason})")
+        self.log(restart_message(self.time, reason))
 
     def set_inputs(self, F_in: float, torque) -> None:
         torque = tuple(float(v) for v in torque)
@@ -200,10 +239,7 @@ class Simulation:
         self.inputs = new
         zero = new[0] == 0.0 and not any(torque)
         self.Q = None if zero else self.column.generalized_input(new[0], torque).tolist()
-        self._restart_at_time(
-            f"inputs changed from F_in = {old[0]:g}, torque = {list(old[1])} "
-            f"to F_in = {new[0]:g}, torque = {list(torque)}"
-        )
+        self._restart_at_time(inputs_change(old, new))
 
     def set_parameters(self, changes: dict) -> None:
         """Change tunable parameters ({'F': 80.0, 'ci': 1.0}); validates (ParameterError) first."""
@@ -214,12 +250,7 @@ class Simulation:
         self._set_model(params)
         if self.Q is not None:
             self.Q = self.column.generalized_input(self.inputs[0], self.inputs[1]).tolist()
-        diff = ", ".join(
-            f"{k} = {old.flat()[k]:g} -> {v:g}"
-            for k, v in params.flat().items()
-            if isinstance(v, float) and v != old.flat()[k]
-        )
-        self._restart_at_time(f"tunable parameters changed: {diff}")
+        self._restart_at_time(parameters_change(old, params))
 
     # --- stepping ------------------------------------------------------------------------
     def _step(self):
@@ -287,21 +318,26 @@ class Simulation:
         F[2] = 2 * dz - h * (f_new + f)
         F[3:] = h * (_D @ K)
         self.t_old, self.z_old, self.F = t, z, F
+        self._rows = None
         self.t, self.z, self.f = t + h, z_new, f_new
         self.n_steps += 1
 
-    def _dense(self, t):
+    def _dense(self, t) -> list:
+        """z(t) in the last step [t_old, t] as floats: each component's polynomial
+        z_old + x (F0 + (1-x) (F1 + x (F2 + (1-x) (F3 + ...)))) by Horner's rule, its coefficients
+        taken out of the arrays once per step (for the column's few components floats are faster
+        than numpy)."""
         if t == self.t:
-            return self.z
-        # y = z_old + x (F0 + (1-x) (F1 + x (F2 + (1-x) (F3 + ...)))) as weights of the rows F_i
+            return self.z.tolist()
+        rows = self._rows
+        if rows is None:
+            rows = self._rows = list(zip(self.z_old.tolist(), self.F.T.tolist(), strict=True))
         x = (t - self.t_old) / (self.t - self.t_old)
-        y1 = 1.0 - x
-        w = []
-        c = 1.0
-        for i in range(len(self.F)):
-            c *= x if i % 2 == 0 else y1
-            w.append(c)
-        return self.z_old + np.array(w) @ self.F
+        y = 1.0 - x
+        return [
+            z0 + x * (f0 + y * (f1 + x * (f2 + y * (f3 + x * (f4 + y * (f5 + x * f6))))))
+            for z0, (f0, f1, f2, f3, f4, f5, f6) in rows
+        ]
 
     def advance(self, t_end: float) -> None:
         """Move the communication time to t_end (>= the current time); raises SimulationError."""
@@ -315,14 +351,14 @@ class Simulation:
 
     def state_vector(self) -> np.ndarray:
         """z at the communication time."""
-        return self._dense(self.time) if self.time != self.t else self.z.copy()
+        return np.array(self._dense(self.time))
 
     def outputs(self) -> dict:
         """The outputs at the communication time (computed once per communication point)."""
         out = getattr(self, "_out", None)
         if out is None:
             try:
-                out = self._out = self._eval(self.state_vector().tolist(), True)
+                out = self._out = self._eval(self._dense(self.time), True)
             except (SingularConstraintError, NonFiniteStateError) as exc:
                 raise SimulationError(str(exc)) from None
         return out
@@ -331,7 +367,7 @@ class Simulation:
         """The outputs at the communication time as one list, in the order of OUTPUTS (per-bar ones
         expanded): what the FMU's getReal returns."""
         try:
-            return self._eval(self.state_vector().tolist(), 2)
+            return self._eval(self._dense(self.time), 2)
         except (SingularConstraintError, NonFiniteStateError) as exc:
             raise SimulationError(str(exc)) from None
 
@@ -358,6 +394,8 @@ class Simulation:
         )
 
     def set_state(self, st: StepperState) -> None:
+        if not isinstance(st, StepperState):
+            raise SimulationError(foreign_state_message(st, self))
         if st.params is not self.params and st.params != self.params:
             self._set_model(st.params)
         cp = lambda a: None if a is None else a.copy()  # noqa: E731
@@ -365,6 +403,7 @@ class Simulation:
         self.inputs = st.inputs
         self.t, self.z, self.f, self.h_abs = st.t, st.z.copy(), st.f.copy(), st.h_abs
         self.t_old, self.z_old, self.F = st.t_old, cp(st.z_old), cp(st.F)
+        self._rows = None
         self.time, self.n_steps, self.n_rejected, self.n_restarts = (
             st.time,
             st.n_steps,
@@ -375,4 +414,12 @@ class Simulation:
         self._out = None
 
 
-__all__ = ["ATOL_RATIO", "Simulation", "StepperState"]
+__all__ = [
+    "ATOL_RATIO",
+    "Simulation",
+    "StepperState",
+    "foreign_state_message",
+    "inputs_change",
+    "parameters_change",
+    "restart_message",
+]

@@ -3,12 +3,14 @@
 Prints, for the headline case 0 -> 1000 s at the communication step 0.01 s (ratios measured in one
 run, on a machine that may be busy: compare the ratios, not the seconds):
 
-1. the suite's C host (tests/fmu/c_host/fmu_host.c, a whole process each): the native FMU against
-   the pythonfmu FMU (goal <= 0.05);
+1. the suite's C host (tests/fmu/c_host/fmu_host.c, a whole process each, recording theta[1] and
+   theta[2] at every step in binary): the native FMU against the pythonfmu FMU stepping in Python
+   (the FMU issue 10 measured; goal <= 0.05), and against the pythonfmu FMU stepping the compiled
+   core (issue 12);
 2. fmpy.simulate_fmu: the native FMU against an empty C FMU with the same modelDescription and the
    same FMI plumbing whose model computes nothing (tests/benchmarks/empty_model.c), fmpy's own floor
    (goal <= 1.3);
-   The empty FMU in the C host is the host's own floor (loading, printing every output): the share
+   The empty FMU in the C host is the host's own floor (loading, recording every output): the share
    of each FMU above it is printed too;
 3. the cost of the core (no FMI) per integrator step and per right-hand side evaluation for
    N = 2, 5, 10, 20, 50, 100 bars.
@@ -58,10 +60,10 @@ def c_host_seconds(
     host: Path, fmu: Path, folder: Path, stop: float, dt: float
 ) -> tuple[float, float]:
     """(wall, CPU) seconds of the C host running the FMU: a whole process, loading included, its
-    outputs theta[1], theta[2] printed every step (to /dev/null)."""
+    outputs theta[1], theta[2] recorded every step (raw doubles, to /dev/null)."""
     import fmpy
 
-    unzip = folder / f"host_{fmu.stem}"
+    unzip = folder / f"host_{fmu.parent.name}_{fmu.stem}"  # two pythonfmu FMUs share a name
     if not unzip.exists():
         with zipfile.ZipFile(fmu) as z:
             z.extractall(unzip)
@@ -69,6 +71,7 @@ def c_host_seconds(
     vr = {v.name: v.valueReference for v in md.modelVariables}
     cmd = [
         str(host),
+        "-b",
         str(unzip),
         md.coSimulation.modelIdentifier,
         md.guid,
@@ -199,7 +202,9 @@ def main(argv=None):
     with tempfile.TemporaryDirectory(prefix="nhfmu_bench_native_") as tmp:
         tmp = Path(tmp)
         native = build_native_fmu(2, tmp)
-        python_fmu = build_fmu(2, tmp)
+        python_stepper = tmp / "python_stepper"
+        python_fmu = build_fmu(2, python_stepper, compiled_core=False)
+        compiled_core_fmu = build_fmu(2, tmp)
         empty = build_empty_fmu(native, tmp)
         host = tmp / "fmu_host"
         gcc = shutil.which("gcc") or shutil.which("cc")
@@ -208,7 +213,12 @@ def main(argv=None):
         )
         n = round(args.stop / args.dt)
         print(f"headline case, 0 -> {args.stop:g} s, communication step {args.dt:g} s ({n} steps)")
-        hosted = {"native": native, "pythonfmu": python_fmu, "empty": empty}
+        hosted = {
+            "native": native,
+            "pythonfmu, Python stepper": python_fmu,
+            "pythonfmu, compiled core": compiled_core_fmu,
+            "empty": empty,
+        }
         runs = {f"C host, {k}": [] for k in hosted} | {"fmpy, native": [], "fmpy, empty": []}
         for _ in range(args.repeat):  # alternating, so that a busy machine slows all alike
             for name, fmu in hosted.items():
@@ -222,21 +232,28 @@ def main(argv=None):
             f"(the fastest of {args.repeat} alternating runs; CPU time is less sensitive to a busy"
         )
         print(" machine than wall time)")
-        print("                              wall [s]    CPU [s]")
+        print(f"  {'':36s}  {'wall [s]':>8s}  {'CPU [s]':>9s}")
         for key, (wall, cpu) in best.items():
-            print(f"  {key:26s}  {wall:8.3f}  {cpu:9.3f}")
+            print(f"  {key:36s}  {wall:8.3f}  {cpu:9.3f}")
+        python_stepper, compiled_core = (
+            "C host, pythonfmu, Python stepper",
+            "C host, pythonfmu, compiled core",
+        )
         for label, a, b, goal in (
-            ("C host: native / pythonfmu", "C host, native", "C host, pythonfmu", 0.05),
+            ("C host: native / pythonfmu (Python stepper)", "C host, native", python_stepper, 0.05),
+            ("C host: native / pythonfmu (compiled core)", "C host, native", compiled_core, None),
             ("fmpy: native / empty C FMU", "fmpy, native", "fmpy, empty", 1.3),
         ):
             wall, cpu = best[a][0] / best[b][0], best[a][1] / best[b][1]
+            aim = "" if goal is None else f"   (goal <= {goal:g})"
+            print(f"  {label}: {wall:.3f} (wall), {cpu:.3f} (CPU){aim}", flush=True)
+        floor = best["C host, empty"][1]  # the host's own work: loading, recording every output
+        for reference in (python_stepper, compiled_core):
+            share = (best["C host, native"][1] - floor) / (best[reference][1] - floor)
             print(
-                f"  {label}: {wall:.3f} (wall), {cpu:.3f} (CPU)   (goal <= {goal:g})",
-                flush=True,
+                f"  C host above its floor (the empty FMU): native / {reference[8:]} = "
+                f"{share:.4f} (CPU)"
             )
-        floor = best["C host, empty"][1]  # the host's own work: loading, printing every output
-        share = (best["C host, native"][1] - floor) / (best["C host, pythonfmu"][1] - floor)
-        print(f"  C host above its floor (the empty FMU): native / pythonfmu = {share:.4f} (CPU)")
         print("cost of the core per accepted integrator step and per right-hand side evaluation")
         print("     N    us/step  us/evaluation  accepted  rejected")
         for N in args.bars:

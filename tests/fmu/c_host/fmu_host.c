@@ -1,6 +1,6 @@
 /* A minimal FMI 2.0 co-simulation host in C (no Python): loads an unzipped FMU's binary with
  * dlopen, sets Real parameters given on the command line, steps with a fixed communication step
- * and prints the requested Real outputs as CSV (time first, %.17g).
+ * and prints the requested Real outputs as CSV (time first, %.17g) or as raw doubles (-b).
  *
  *   fmu_host [options] <unzipped-fmu-dir> <modelIdentifier> <guid> <stop> <step> <vr,vr,...>
  *            [vr=value ...]
@@ -8,6 +8,8 @@
  *   -n K   K instances one after the other (instantiate, initialize, step to stop, terminate,
  *          free); the CSV is the last instance's
  *   -q     print only the last row
+ *   -b     write the rows as raw doubles (time, then the outputs) instead of CSV: a host that
+ *          records its results in binary, so that formatting text does not dominate a benchmark
  *   -d     dlclose the FMU's binary before returning from main (default: leave it to the exit)
  *   -m W   print "rss_kB warm=<after instance W> last=<after the last>" to stderr
  *
@@ -46,10 +48,11 @@ int main(int argc, char** argv)
 {
     long instances = 1;
     long warm = 0;
-    int quiet = 0, close_lib = 0, opt;
-    while ((opt = getopt(argc, argv, "n:qdm:")) != -1) {
+    int quiet = 0, binary = 0, close_lib = 0, opt;
+    while ((opt = getopt(argc, argv, "n:qbdm:")) != -1) {
         if (opt == 'n') instances = atol(optarg);
         else if (opt == 'q') quiet = 1;
+        else if (opt == 'b') binary = 1;
         else if (opt == 'd') close_lib = 1;
         else if (opt == 'm') warm = atol(optarg);
         else return 2;
@@ -57,7 +60,7 @@ int main(int argc, char** argv)
     argv += optind - 1;
     argc -= optind - 1;
     if (argc < 7 || instances < 1) {
-        fprintf(stderr, "usage: fmu_host [-n K] [-q] [-d] [-m W] dir modelIdentifier guid stop step vrs [vr=value ...]\n");
+        fprintf(stderr, "usage: fmu_host [-n K] [-q] [-b] [-d] [-m W] dir modelIdentifier guid stop step vrs [vr=value ...]\n");
         return 2;
     }
     const char* dir = argv[1];
@@ -96,9 +99,14 @@ int main(int argc, char** argv)
             double t = k * step;
             if (print && (!quiet || k == n)) {
                 if (fmi2GetReal(c, vrs, nvr, values) > fmi2Warning) return 6;
-                printf("%.17g", t);
-                for (size_t i = 0; i < nvr; i++) printf(",%.17g", values[i]);
-                printf("\n");
+                if (binary) {
+                    fwrite(&t, sizeof t, 1, stdout);
+                    fwrite(values, sizeof values[0], nvr, stdout);
+                } else {
+                    printf("%.17g", t);
+                    for (size_t i = 0; i < nvr; i++) printf(",%.17g", values[i]);
+                    printf("\n");
+                }
             }
             if (k < n && fmi2DoStep(c, t, step, fmi2True) > fmi2Warning) { fprintf(stderr, "doStep failed at %g\n", t); return 7; }
         }

@@ -198,8 +198,9 @@ def compile_core_library(N: int, folder: Path) -> Path | None:
 
 def package_sources(package_dir: Path = PACKAGE_DIR) -> list[Path]:
     """The package's Python sources (paths relative to ``package_dir``): in a git checkout the
-    ``*.py`` files git tracks (untracked scratch files stay out), else every ``*.py`` file;
-    never ``__pycache__`` or compiled files."""
+    ``*.py`` files git tracks (untracked scratch files stay out), else every ``*.py`` file (also
+    for an installed copy that lies, untracked, inside some work tree: a virtual environment in a
+    checkout); never ``__pycache__`` or compiled files."""
     package_dir = Path(package_dir)
     found = sorted(
         p.relative_to(package_dir)
@@ -215,6 +216,8 @@ def package_sources(package_dir: Path = PACKAGE_DIR) -> list[Path]:
     if res.returncode != 0:  # not a git checkout (an sdist, an installed copy)
         return found
     tracked = {Path(name) for name in res.stdout.split("\0") if name}
+    if not tracked:  # inside a work tree that does not hold the package
+        return found
     return [p for p in found if p in tracked]
 
 

@@ -803,6 +803,16 @@ def test_fmu_carries_only_the_package_sources(fmu_path, tmp_path):
         subprocess.run([git, "init", "-q"], cwd=pkg, check=True)
         subprocess.run([git, "add", "a.py"], cwd=pkg, check=True)
         assert package_sources(pkg) == [Path("a.py")]  # b.py is not tracked
+        # an installed copy in a virtual environment inside some other checkout: git tracks none
+        # of its files, so it is not a checkout of the package
+        tree = tmp_path / "tree"
+        installed = tree / ".venv" / "site-packages" / "pkg"
+        installed.mkdir(parents=True)
+        (installed / "a.py").write_text("")
+        (tree / ".gitignore").write_text(".venv/\n")
+        subprocess.run([git, "init", "-q"], cwd=tree, check=True)
+        subprocess.run([git, "add", ".gitignore"], cwd=tree, check=True)
+        assert package_sources(installed) == [Path("a.py")]
 
 
 # --- a non-Python host ---------------------------------------------------------------------------

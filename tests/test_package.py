@@ -7,6 +7,7 @@ from __future__ import annotations
 import ast
 import json
 import os
+import shutil
 import subprocess
 import sys
 import venv
@@ -134,8 +135,15 @@ def _run(cmd, cwd, env, timeout=600):
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory):
     """A wheel of this checkout installed (with its dependencies) in a fresh virtual environment;
-    returns (its bin folder, an empty working folder, the environment for commands)."""
+    returns (its bin folder, an empty working folder, the environment for commands). The venv
+    lies in a git work tree that ignores it, as in the README's quick start (a venv in a
+    checkout): the installed copy must not be taken for a checkout of the package."""
     root = tmp_path_factory.mktemp("wheel")
+    git = shutil.which("git")
+    if git is not None:
+        (root / ".gitignore").write_text("venv/\ndist/\n")
+        subprocess.run([git, "init", "-q"], cwd=root, check=True)
+        subprocess.run([git, "add", ".gitignore"], cwd=root, check=True)
     env = {
         "PATH": os.environ.get("PATH", "/usr/bin:/bin"),
         "HOME": os.environ.get("HOME", str(root)),

@@ -24,6 +24,7 @@ does it for any ``FmuModel``:
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import shutil
@@ -231,11 +232,16 @@ def runtime_sources(package_dir: Path = PACKAGE_DIR) -> list[Path]:
     ]
 
 
-def _stage_package(dest: Path) -> None:
-    """Copy ``runtime_sources()`` to ``dest``."""
+def _stage_package(dest: Path) -> str:
+    """Copy ``runtime_sources()`` to ``dest``; return the private name the FMU imports the copy
+    under (``nhfmu_bootstrap.runtime_package``): ``_nhfmu_`` and a digest of the sources, so that
+    FMUs of the same sources share one copy in a process and others do not."""
+    digest = hashlib.sha256()
     for rel in runtime_sources():
         (dest / rel).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(PACKAGE_DIR / rel, dest / rel)
+        digest.update(rel.as_posix().encode() + b"\0" + (dest / rel).read_bytes() + b"\0")
+    return f"_nhfmu_{digest.hexdigest()[:16]}"
 
 
 @dataclass(frozen=True)
@@ -387,13 +393,14 @@ def build_model_fmu(
         have_shim = sys.platform.startswith("linux") and compile_shim(shim, libpython)
         stage = tmp / "stage"
         stage.mkdir()
-        _stage_package(stage / "nhfmu")
+        package = _stage_package(stage / "nhfmu")
         core = None
         if model.steps_compiled_core and compiled_core and sys.platform.startswith("linux"):
             core = compile_core_library(N, tmp / "core")
         config = {
             "N": N,
             "model_identifier": identifier,
+            "package": package,
             "python": list(sys.version_info[:2]),
             "python_executable": sys.executable,
             "site_packages": _site_packages(),

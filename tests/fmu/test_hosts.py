@@ -324,3 +324,81 @@ def test_c_host_refuses_a_preloaded_libpython_of_another_version(fmu_path, c_hos
         code, out, err = _run(command, {"PATH": "/usr/bin:/bin", "LD_PRELOAD": lib})
         assert code == 3, (lib, code, err[-2000:])  # fmi2Instantiate returned NULL: no crash
         assert f"this FMU needs Python {built}" in err and sysconfig.get_config_var("LIBDIR") in err
+
+
+# --- the FMU's copy of nhfmu and the host's ------------------------------------------------------
+ISOLATION_SCRIPT = """
+import json, sys, zipfile
+import fmpy
+from fmpy.fmi2 import FMU2Slave
+
+column, driven, import_first = sys.argv[1], sys.argv[2], sys.argv[3] == "1"
+if import_first:
+    import nhfmu.fmu.slave
+with zipfile.ZipFile(column) as z:
+    package = json.loads(z.read("resources/nhfmu_build.json")).get("package")
+# fmpy extracts each FMU into a temporary folder and deletes it after the run
+fmpy.simulate_fmu(column, stop_time=1.0)
+fmpy.simulate_fmu(driven, stop_time=1.0)
+# a saved state of the column, serialized and restored, continues as before
+unzipdir = fmpy.extract(column)
+md = fmpy.read_model_description(column)
+vr = {v.name: v.valueReference for v in md.modelVariables}
+fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
+                modelIdentifier=md.coSimulation.modelIdentifier, instanceName="a")
+fmu.instantiate()
+fmu.setupExperiment(startTime=0.0)
+fmu.enterInitializationMode()
+fmu.exitInitializationMode()
+fmu.doStep(0.0, 0.5)
+saved = fmu.serializeFMUstate(fmu.getFMUstate())
+fmu.doStep(0.5, 0.5)
+ahead = fmu.getReal([vr["theta[1]"]])[0]
+fmu.setFMUstate(fmu.deSerializeFMUstate(saved))
+fmu.doStep(0.5, 0.5)
+again = fmu.getReal([vr["theta[1]"]])[0]
+slave_module = [m for m in sys.modules if m.endswith("_nonholonomic_column")]
+fmu.terminate()
+fmu.freeInstance()
+import nhfmu
+import nhfmu.fmu.ensemble
+summary = nhfmu.analyze(nhfmu.default_parameters())
+print(json.dumps({
+    "nhfmu": nhfmu.__file__, "package": package,
+    "loaded": sorted(m for m in sys.modules if m.split(".")[0] == package),
+    "slave_modules": slave_module, "ahead": ahead, "again": again,
+    "flutter_load": summary["flutter_load"],
+}))
+"""
+
+
+@pytest.mark.parametrize("import_first", [False, True], ids=["fmu-first", "library-first"])
+def test_the_fmu_runs_its_own_copy_of_nhfmu_beside_the_hosts(
+    fmu_path, fmu_driven, tmp_path, import_first
+):
+    """In a Python host the FMU imports the copy of nhfmu it carries under a private name (from a
+    digest of its sources), whether or not the host imported nhfmu first; after fmpy has run and
+    deleted two FMUs of the same sources, the host's ``import nhfmu`` is the library (not the
+    FMU's deleted copy, which left the host's next ``import nhfmu.analysis`` failing), and a
+    serialized FMU state of the private copy's classes restores."""
+    script = tmp_path / "isolation.py"
+    script.write_text(ISOLATION_SCRIPT)
+    run = subprocess.run(
+        [sys.executable, str(script), str(fmu_path), str(fmu_driven), str(int(import_first))],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=300,
+    )
+    assert run.returncode == 0, run.stderr[-3000:]
+    got = json.loads(run.stdout.strip().splitlines()[-1])
+    import nhfmu
+
+    assert got["nhfmu"] == nhfmu.__file__
+    assert got["package"].startswith("_nhfmu_")
+    assert {f"{got['package']}.fmu.slave", f"{got['package']}.fmu.driven_stepper"} <= set(
+        got["loaded"]
+    )
+    assert got["slave_modules"] == [f"{got['package']}_nonholonomic_column"]
+    assert got["again"] == got["ahead"]
+    assert got["flutter_load"] == pytest.approx(76.33797, abs=1e-5)

@@ -8,18 +8,41 @@ Python version is the building one's. If a module is still missing, raise
 ``nhfmu.errors.FmuEnvironmentError`` with one line naming every missing module, the Python the FMU
 needs and the fix.
 
+``runtime_package``: the FMU's own copy of nhfmu, imported under the private name the build gave it
+(``package`` in ``nhfmu_build.json``, from a digest of the copy's sources). In a Python host the
+copy must neither stand in for the host's nhfmu (fmpy deletes the extracted FMU after a run, and
+the host's next ``import nhfmu`` would find a package whose files are gone) nor the host's nhfmu
+for it (the FMU runs the code it carries).
+
 ``instantiate``: what the FMU's binary (``fmu_shim.c``) calls for each instance, with the resources
-folder on ``sys.path`` for the call: the slave module is imported once per process and its class
-reused, so an instance costs no new class and leaves ``sys.path`` as it was.
+folder on ``sys.path`` for the call: the slave module is imported once per process and build and its
+class reused, so an instance costs no new class and leaves ``sys.path`` as it was.
 """
 
 import importlib
+import importlib.util
 import json
 import os
 import sys
 
 _checked = set()  # resources folders whose environment was checked in this process
-_classes = {}  # slave module name -> its slave class
+_classes = {}  # (runtime package, slave module name) -> its slave class
+#: the modules of its copy of nhfmu that an FMU runs, all imported when the copy is first loaded,
+#: while its folder exists: fmpy deletes an extracted FMU after the run, and a later FMU of the same
+#: build (the driven column after the column) may need a module the first one did not
+PACKAGE_MODULES = (
+    "errors",
+    "physics.parameters",
+    "physics.model",
+    "physics.dynamics",
+    "physics.driven",
+    "fmu.variables",
+    "fmu.codegen",
+    "fmu.stepper",
+    "fmu.compiled_stepper",
+    "fmu.driven_stepper",
+    "fmu.slave",
+)
 
 
 def read_config(folder):
@@ -73,45 +96,103 @@ def prepare_imports(folder=None):
     config = read_config(folder)
     needed = config.get("modules", ["numpy", "scipy"])
     if tuple(sys.version_info[:2]) == tuple(config.get("python", sys.version_info[:2])):
-        import importlib.util
-
         if any(importlib.util.find_spec(name) is None for name in needed):
             for site in config.get("site_packages", []):
                 if site not in sys.path and os.path.isdir(site):
                     sys.path.append(site)
     missing = missing_modules(needed)
     if missing:
-        raise _environment_error(environment_message(config, missing))
+        raise _environment_error(environment_message(config, missing), folder)
     _checked.add(folder)
 
 
-def _environment_error(message):
+def _environment_error(message, folder):
     try:
-        from nhfmu.errors import FmuEnvironmentError
+        errors = importlib.import_module(f"{_register_package(folder)}.errors")
     except SyntaxError:  # a Python older than nhfmu's oldest (3.10) cannot even read nhfmu
         return ImportError(message)
-    return FmuEnvironmentError(message)
+    return errors.FmuEnvironmentError(message)
+
+
+def _register_package(folder):
+    """The name of the copy of nhfmu in ``folder``, its package module imported (light: nhfmu's
+    ``__init__`` loads its names on first use); "nhfmu" where ``folder`` holds no copy (the build
+    importing a slave script from the library)."""
+    name = read_config(folder).get("package")
+    if name is None:
+        return "nhfmu"
+    if name not in sys.modules:
+        home = os.path.join(folder, "nhfmu")
+        spec = importlib.util.spec_from_file_location(
+            name, os.path.join(home, "__init__.py"), submodule_search_locations=[home]
+        )
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        try:
+            spec.loader.exec_module(module)
+        except BaseException:
+            del sys.modules[name]
+            raise
+    return name
+
+
+def runtime_package(folder):
+    """The name under which the FMU whose resources are ``folder`` imports its copy of nhfmu,
+    every module of ``PACKAGE_MODULES`` imported."""
+    name = _register_package(folder)
+    if name != "nhfmu":
+        try:
+            for module in PACKAGE_MODULES:
+                importlib.import_module(f"{name}.{module}")
+        except BaseException:  # a copy half imported is no copy: the next instance tries again
+            for key in [k for k in sys.modules if k == name or k.startswith(name + ".")]:
+                del sys.modules[key]
+            raise
+    return name
+
+
+def _slave_module(folder, module_name, package):
+    """The slave script of ``folder``: imported from its file under a name private to the build
+    (the FMU runs its own script, also in a process that imported the library's one)."""
+    if package == "nhfmu":
+        return importlib.import_module(module_name)
+    name = f"{package}_{module_name}"
+    module = sys.modules.get(name)
+    if module is None:
+        spec = importlib.util.spec_from_file_location(
+            name, os.path.join(folder, f"{module_name}.py")
+        )
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        try:
+            spec.loader.exec_module(module)
+        except BaseException:
+            del sys.modules[name]
+            raise
+    return module
 
 
 def slave_class(folder):
-    """The slave class of the FMU whose resources are ``folder`` (its module imported once)."""
+    """The slave class of the FMU whose resources are ``folder`` (its module imported once per
+    build)."""
     with open(os.path.join(folder, "slavemodule.txt")) as fh:
         module_name = fh.read().strip()
-    cls = _classes.get(module_name)
+    package = runtime_package(folder)
+    cls = _classes.get((package, module_name))
     if cls is None:
         from pythonfmu import Fmi2Slave
 
-        module = importlib.import_module(module_name)
+        module = _slave_module(folder, module_name, package)
         found = [
             obj
             for obj in vars(module).values()
             if isinstance(obj, type)
             and issubclass(obj, Fmi2Slave)
-            and obj.__module__ == module_name
+            and obj.__module__ == module.__name__
         ]
         if len(found) != 1:
             raise TypeError(f"{module_name} defines {len(found)} slave classes, expected one")
-        cls = _classes[module_name] = found[0]
+        cls = _classes[(package, module_name)] = found[0]
     return cls
 
 

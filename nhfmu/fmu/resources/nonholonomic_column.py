@@ -10,15 +10,18 @@ environment of the building machine are read from ``nhfmu_build.json``, which
 ``nhfmu_bootstrap.py`` and a copy of the ``nhfmu`` package's runtime part.
 """
 
+import importlib
 import os
 
-import nhfmu_bootstrap  # noqa: F401  (before numpy/scipy: their paths for an embedded Python)
-from pythonfmu.enums import Fmi2Status  # noqa: E402
+import nhfmu_bootstrap  # before numpy/scipy: their paths for an embedded Python
+from pythonfmu.enums import Fmi2Status
 
-from nhfmu.fmu import compiled_stepper as _compiled  # noqa: E402
-from nhfmu.fmu import stepper as _sim  # noqa: E402
-from nhfmu.fmu import variables as _var
-from nhfmu.fmu.slave import ModelSlave  # noqa: E402
+#: the FMU's own copy of nhfmu, under the private name the build gave it (never the host's nhfmu)
+_nhfmu = nhfmu_bootstrap.runtime_package(os.path.dirname(os.path.abspath(__file__)))
+_compiled = importlib.import_module(f"{_nhfmu}.fmu.compiled_stepper")
+_sim = importlib.import_module(f"{_nhfmu}.fmu.stepper")
+_var = importlib.import_module(f"{_nhfmu}.fmu.variables")
+ModelSlave = importlib.import_module(f"{_nhfmu}.fmu.slave").ModelSlave
 
 
 class NonholonomicColumn(ModelSlave):

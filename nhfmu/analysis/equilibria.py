@@ -80,39 +80,64 @@ def _solve_theta(column: Column, theta_guess, X):
     return sol.x if ok else None
 
 
-def equilibrium(params: Parameters, X: float = 0.0, steps: int = 40, guess=None) -> Equilibrium:
+def equilibrium(
+    params: Parameters, X: float = 0.0, steps: int = 40, guess=None, start=None
+) -> Equilibrium:
     """The quasi-static solution with X^QS = X prescribed (Eq. (24)).
 
-    For beta0 = 0 it is the straight column. Otherwise the branch is followed from the unloaded
-    straight column (load 0) to the case's load in ``steps`` steps, or solved from ``guess``."""
+    For beta0 = 0 it is the straight column; for the violin bow it is explicit and unique at every
+    load (see the module's notes; polished by Newton's method), so that its branch never folds.
+    The skate's is solved from ``guess`` (theta), or its branch is followed to the case's load
+    from ``start`` = (load value, theta) on it (default: the unloaded straight column, load 0) in
+    ``steps`` steps, each halved where Newton's method fails from the last point (a long step,
+    not the end of the branch) down to 1e-9 of the whole way (the branch ends there: a fold)."""
     column = Column(params)
     N = params.N
     if params.beta0 == 0.0:
         q = np.zeros(N + 1)
         q[N] = X
         return Equilibrium(q, float(reaction(column, q)))
-    if guess is not None:
+    if params.constraint == "violin":
+        explicit, _ = _violin_solution(params, params.beta0, block_load(params, X), X)
+        theta = _solve_theta(column, explicit, X)
+        if theta is None:
+            raise EquilibriumError(
+                f"the violin bow's equilibrium at X = {X:g} does not hold to rounding "
+                f"(theta = {list(explicit)})"
+            )
+    elif guess is not None:
         theta = _solve_theta(column, np.asarray(guess, float)[:N], X)
         if theta is None:
             raise EquilibriumError(f"no equilibrium found near theta = {list(guess)[:N]}")
     else:
-        target = load_value(params)
-        unloaded = 0.0 if params.loading == "dead" else X  # p = 0: the straight column
-        theta = np.zeros(N)
-        reached = unloaded
-        for value in np.linspace(unloaded, target, steps + 1)[1:]:
-            col = Column(with_load(params, value))
-            nxt = _solve_theta(col, theta, X)
-            if nxt is None:
-                name = "F" if params.loading == "dead" else "Delta"
-                raise EquilibriumError(
-                    "the equilibrium branch from the straight column ends between "
-                    f"{name} = {reached:.6g} and {value:.6g} (a fold of the equilibria: buckling); "
-                    f"no equilibrium at {name} = {target:.6g}"
-                )
-            theta, reached = nxt, value
+        if start is None:  # p = 0: the straight column
+            start = (0.0 if params.loading == "dead" else X, np.zeros(N))
+        theta = _follow_branch(params, X, float(start[0]), np.asarray(start[1], float), steps)
     q = np.append(theta, X)
     return Equilibrium(q, float(reaction(column, q)))
+
+
+def _follow_branch(params: Parameters, X: float, reached: float, theta, steps: int):
+    """theta at the case's load, followed from ``theta`` at the load value ``reached``."""
+    target = load_value(params)
+    full = (target - reached) / steps
+    step, way = full, abs(target - reached)
+    while reached != target:
+        value = target if abs(target - reached) <= abs(step) else reached + step
+        nxt = _solve_theta(Column(with_load(params, value)), theta, X)
+        if nxt is not None:
+            theta, reached = nxt, value
+            step = full if abs(2 * step) >= abs(full) else 2 * step
+            continue
+        step /= 2
+        if abs(step) < 1e-9 * way or reached + step == reached:
+            name = "F" if params.loading == "dead" else "Delta"
+            raise EquilibriumError(
+                "the equilibrium branch from the straight column ends between "
+                f"{name} = {reached:.6g} and {value:.6g} (a fold of the equilibria: buckling); "
+                f"no equilibrium at {name} = {target:.6g}"
+            )
+    return theta
 
 
 # --- every equilibrium at a prescribed X (Fig. 7) ------------------------------------------------

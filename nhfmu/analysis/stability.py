@@ -163,13 +163,11 @@ class _Spectrum:
         return self.equilibrium(s).p
 
     def equilibrium(self, s: float) -> Equilibrium:
+        """The equilibrium at load value s, the branch followed from the nearest point known."""
         params = with_load(self.params, s)
         if self._branch:
             nearest = min(self._branch, key=lambda item: abs(item[0] - s))
-            try:
-                eq = equilibrium(params, guess=nearest[1])
-            except EquilibriumError:
-                eq = equilibrium(params)
+            eq = equilibrium(params, steps=4, start=nearest)
         else:
             eq = equilibrium(params)
         self._branch.append((s, eq.q[: self.params.N]))

@@ -182,3 +182,29 @@ def test_buckling_of_misaligned_constraints():
         is None
     )
     assert critical_loads(default_parameters()).buckling is None
+
+
+def test_the_fold_does_not_depend_on_the_continuation_steps():
+    """The skate's fold is where its branch ends, not where a long continuation step lost it:
+    just below it the same equilibrium is reached in 1, 3, 40 or 400 steps. The violin bow under a
+    dead load has one equilibrium at every load (Sec. 4.1), also for N = 3 where its chain turns
+    by many radians (its buckling load was once an artefact of the step count: F = 832 for
+    beta0 = 0.0314), and its equilibrium there is the explicit solution's, checked here against a
+    continuation in 1 N steps."""
+    skate = default_parameters(beta0=0.1)
+    fold = critical_loads(skate).buckling_control
+    assert fold == pytest.approx(14.800081, abs=2e-6)
+    below = skate.replace(F=0.999 * fold)
+    reached = [equilibrium(below, steps=steps).q for steps in (1, 3, 40, 400)]
+    assert np.ptp(reached, axis=0).max() < 1e-10
+    violin = default_parameters(3, constraint="violin", beta0=0.0314)
+    assert critical_loads(violin).buckling is None
+    from nhfmu.analysis.equilibria import _solve_theta
+    from nhfmu.physics.model import Column
+
+    theta = np.zeros(3)
+    for F in np.arange(1.0, 832.0):  # Newton from the last load; its residual checked to 1e-11 k
+        theta = _solve_theta(Column(violin.replace(F=F)), theta, 0.0)
+        assert theta is not None, F
+    explicit = equilibrium(violin.replace(F=831.0)).q[:3]
+    assert np.abs(explicit - theta).max() < 1e-8 * np.abs(theta).max()

@@ -9,6 +9,7 @@ import json
 import math
 import re
 import sys
+from pathlib import Path
 
 from .errors import NhfmuError, ParameterError
 from .physics.parameters import Parameters, default_parameters
@@ -38,6 +39,8 @@ def parse_settings(settings: list[str]) -> dict:
         if "=" not in item:
             raise ParameterError(item, None, "NAME=VALUE, e.g. --set ci=0 or --set 'm[1]=2'")
         name, value = item.split("=", 1)
+        if name.strip() == "N":  # the defaults depend on N: --set N=3 would keep those of N = 2
+            raise ParameterError("N", value.strip(), "set by --bars, e.g. --bars 3")
         overrides[name.strip()] = _parse_value(value.strip())
     return overrides
 
@@ -176,7 +179,6 @@ def _cmd_controller(args) -> int:
 
 def _cmd_system(args) -> int:
     import tempfile
-    from pathlib import Path
 
     from .fmu.build import build_fmu
     from .fmu.controller import build_controller_fmu
@@ -185,11 +187,19 @@ def _cmd_system(args) -> int:
 
     _positive("--step", args.step)
     _positive("--stop-time", args.stop_time)
-    if not math.isfinite(args.t_on):
-        raise ParameterError("--t-on", args.t_on, "a finite number")
+    if not (math.isfinite(args.t_on) and args.t_on >= 0):
+        raise ParameterError("--t-on", args.t_on, "a finite number >= 0")
+    suffix = ".fmu" if args.container else ".ssp"
+    out = args.out or f"closed_loop{suffix}"
+    if Path(out).suffix.lower() != suffix:
+        raise ParameterError(
+            "--out",
+            out,
+            f"a file name ending in {suffix}"
+            + (" (with --container)" if args.container else " (--container: .fmu)"),
+        )
     design, run = _design_and_run_cases(args)
     status = _report(design, run)
-    out = args.out or ("closed_loop.fmu" if args.container else "closed_loop.ssp")
     with tempfile.TemporaryDirectory(prefix="nhfmu_system_") as tmp:
         build_column = build_fmu if args.pythonfmu else build_native_fmu
         column = build_column(N=design.params.N, out=tmp)
@@ -318,15 +328,23 @@ def _add_paper_commands(sub) -> None:
         "equilibria", help="every equilibrium with the block at X, with its stability"
     )
     _add_case_arguments(eq)
-    eq.add_argument("--X", type=float, default=0.0, metavar="VALUE", help="block position [m]")
+    eq.add_argument(
+        "--X", type=float, default=0.0, metavar="VALUE", help="block position [m] (default 0)"
+    )
     eq.add_argument("--json", action="store_true", help="print a JSON list")
     eq.set_defaults(func=_cmd_equilibria)
     anim = sub.add_parser("animate", help="a GIF of the column's motion")
     _add_case_arguments(anim)
-    anim.add_argument("--out", default="column.gif", metavar="FILE")
-    anim.add_argument("--duration", type=float, default=120.0, help="simulated seconds")
-    anim.add_argument("--step", type=float, default=0.5, help="simulated seconds per frame")
-    anim.add_argument("--fps", type=int, default=20, help="frames per second of the GIF")
+    anim.add_argument("--out", default="column.gif", metavar="FILE", help="default: column.gif")
+    anim.add_argument(
+        "--duration", type=float, default=120.0, help="simulated seconds (default 120)"
+    )
+    anim.add_argument(
+        "--step", type=float, default=0.5, help="simulated seconds per frame (default 0.5)"
+    )
+    anim.add_argument(
+        "--fps", type=int, default=20, help="frames per second of the GIF (default 20)"
+    )
     anim.set_defaults(func=_cmd_animate)
 
 
@@ -342,8 +360,10 @@ def build_parser() -> argparse.ArgumentParser:
         "build",
         help="build fmus/NonholonomicColumn_N{N}.fmu (--native: NonholonomicColumnNative_N{N}.fmu)",
     )
-    build.add_argument("--bars", type=int, default=2, metavar="N")
-    build.add_argument("--out", default="fmus", metavar="DIR")
+    build.add_argument(
+        "--bars", type=int, default=2, metavar="N", help="number of bars (default 2)"
+    )
+    build.add_argument("--out", default="fmus", metavar="DIR", help="default: fmus")
     build.add_argument(
         "--native",
         action="store_true",
@@ -352,12 +372,14 @@ def build_parser() -> argparse.ArgumentParser:
     build.set_defaults(func=_cmd_build)
     ss = sub.add_parser("statespace", help="export the linearized state space (.npz, .mat, .json)")
     _add_case_arguments(ss)
-    ss.add_argument("--out", required=True, metavar="FILE")
+    ss.add_argument(
+        "--out", required=True, metavar="FILE", help="the file; its suffix picks the format"
+    )
     ss.set_defaults(func=_cmd_statespace)
     demo = sub.add_parser(
         "demo", help="build the FMU, co-simulate the headline case, print the summary"
     )
-    demo.add_argument("--out", default="cosim/output", metavar="DIR")
+    demo.add_argument("--out", default="cosim/output", metavar="DIR", help="default: cosim/output")
     demo.set_defaults(func=_cmd_demo)
     _add_paper_commands(sub)
     _add_control_commands(sub)

@@ -103,6 +103,11 @@ def test_equilibria_json_of_fig7_with_beta0_half_pi():
         (["figures", "--only", "99"], "--only"),
         (["figures", "--scheduler", "localhost"], "--scheduler"),
         (["animate", "--duration", "-1"], "duration"),
+        (["animate", "--out", "column.mp4"], "out"),  # at once, not after the frames are drawn
+        (["analyze", "--set", "N=3"], "--bars"),  # --set N would keep the N = 2 defaults
+        (["system", "--out", "loop.txt"], ".ssp"),
+        (["system", "--container", "--out", "loop.ssp"], ".fmu"),
+        (["system", "--t-on", "-1"], "--t-on"),
     ],
 )
 def test_paper_commands_refuse_bad_input_in_one_line(command, name, capsys):

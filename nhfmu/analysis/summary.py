@@ -104,7 +104,8 @@ def summary_text(result: dict[str, Any]) -> str:
         lines.append(f"  equilibrium: {result.get('note')}")
     else:
         eq = ", ".join(f"{v:.6g}" for v in result["equilibrium"])
-        lines.append(f"  equilibrium q = [{eq}], reaction p = {result['reaction']:.6g}")
+        reaction = result["reaction"] + 0.0  # + 0.0: no "-0"
+        lines.append(f"  equilibrium q = [{eq}], reaction p = {reaction:.6g}")
         eig = ", ".join(f"{re:.6g}{im:+.6g}i" for re, im in result["eigenvalues"])
         lines.append(f"  eigenvalues at this load: {eig}")
         lines.append(

@@ -59,7 +59,16 @@ def animate_command(args, params) -> int:
     """``nhfmu animate``: write the GIF, print its path."""
     from .evolution import animate
 
-    print(animate(params, args.out, duration=args.duration, frame_step=args.step, fps=args.fps))
+    print(
+        animate(
+            params,
+            args.out,
+            duration=args.duration,
+            frame_step=args.step,
+            fps=args.fps,
+            progress=True,
+        )
+    )
     return 0
 
 

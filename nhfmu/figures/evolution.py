@@ -123,7 +123,9 @@ def render(results: dict, settings: base.Settings, out: Path) -> base.Rendered:
         base.Number("period of the limit cycle [s]", m["period"], decimals=4),
         base.Number("mean velocity of the block on the cycle [m/s]", m["mean_velocity"]),
         base.Number("return-map residual (last 5 returns)", f"{m['return_residual']:.1e}"),
-        base.Number("tip speed min / max on the cycle (corners)", m["tip_speed_ratio"], decimals=4),
+        base.Number(
+            "tip speed ratio min/max on the cycle (corners)", m["tip_speed_ratio"], decimals=4
+        ),
     ]
     caption = (
         "The double pendulum of the headline case (skate, xi^ = [1/2, 15, 15, 50], c~_i = 1.5) "
@@ -149,10 +151,11 @@ def animate(
     frame_step: float = 0.5,
     fps: int = 20,
     trail: float = 20.0,
+    progress: bool = False,
 ) -> Path:
     """A GIF of the column's motion from theta = 0, thetadot = 0.01: one frame every
     ``frame_step`` simulated seconds, shown at ``fps``, with the tip's path over the last
-    ``trail`` seconds."""
+    ``trail`` seconds (``progress``: a progress bar of the frames drawn); returns its path."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -161,6 +164,8 @@ def animate(
     for name, value in (("duration", duration), ("frame_step", frame_step), ("fps", fps)):
         if not value > 0:
             raise ParameterError(name, value, "a number > 0")
+    if Path(out).suffix.lower() != ".gif":  # before the minute of work, not after
+        raise ParameterError("out", str(out), "a file name ending in .gif")
     dt = frame_step / 5
     t = np.arange(0.0, duration + 0.5 * dt, dt)
     try:
@@ -191,7 +196,12 @@ def animate(
 
     path = Path(out)
     path.parent.mkdir(parents=True, exist_ok=True)
-    FuncAnimation(fig, frame, frames=frames, blit=False).save(path, writer=PillowWriter(fps=fps))
+    from tqdm import tqdm
+
+    with tqdm(total=len(frames), desc="frames", unit="frame", disable=not progress) as bar:
+        FuncAnimation(fig, frame, frames=frames, blit=False).save(
+            path, writer=PillowWriter(fps=fps), progress_callback=lambda i, n: bar.update()
+        )
     base.close(fig)
     return path
 

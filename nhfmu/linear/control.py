@@ -387,7 +387,7 @@ def lqr_design(
         if critical is None:
             raise ControlDesignError(
                 "load factor: the case has no flutter load to scale; give its load instead "
-                "(load_factor=None, --set F=...)"
+                "(--set F=... on the command line, load_factor=None with F in Python)"
             )
         params = with_load(params, load_factor * critical)
     lin = linearization(params)

@@ -221,7 +221,7 @@ def print_summary(summary: dict) -> None:
                 "half peak-to-peak theta1, theta2 [rad]": ", ".join(
                     f"{a:.4f}" for a in s["amplitudes"][:2]
                 ),
-                "tip speed min / max (corners: ~0)": s["tip_speed_ratio"],
+                "tip speed ratio min/max (corners: ~0)": s["tip_speed_ratio"],
                 "energy ledger closure": s["ledger_closure"],
             },
         )

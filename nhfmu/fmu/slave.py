@@ -14,6 +14,7 @@ turns into a refusal instead of fmi2Fatal.
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import pickle
@@ -44,6 +45,53 @@ _VARIABILITY = {
     "continuous": Fmi2Variability.continuous,
     "constant": Fmi2Variability.constant,
 }
+#: the start of a serialized FMU state (fmi2SerializeFMUstate): the format's name and version
+STATE_MAGIC = b"NHFMU-STATE\x00\x01"
+#: the numpy globals a pickled ndarray or dtype names (numpy 2 and 1)
+_NUMPY_GLOBALS = frozenset(
+    {
+        ("numpy", "dtype"),
+        ("numpy", "ndarray"),
+        ("numpy._core.numeric", "_frombuffer"),
+        ("numpy.core.numeric", "_frombuffer"),
+        ("numpy._core.multiarray", "_reconstruct"),
+        ("numpy.core.multiarray", "_reconstruct"),
+    }
+)
+
+
+def _state_classes() -> dict:
+    """(module, qualified name) -> class of what a state contains, from the classes' own modules:
+    under the private package name the FMU imports its copy of nhfmu as."""
+    from . import compiled_stepper, driven_stepper, stepper
+
+    classes = (
+        stepper.StepperState,
+        compiled_stepper.CompiledState,
+        driven_stepper.InputHold,
+        Parameters,
+    )
+    return {(c.__module__, c.__qualname__): c for c in classes}
+
+
+class _StateUnpickler(pickle.Unpickler):
+    """Unpickles only the classes an FMU state holds (the Python docs' "Restricting Globals"): a
+    crafted state cannot run code in the host."""
+
+    classes: dict = {}
+
+    def find_class(self, module, name):
+        cls = self.classes.get((module, name))
+        if cls is not None:
+            return cls
+        if (module, name) in _NUMPY_GLOBALS:
+            return super().find_class(module, name)
+        raise pickle.UnpicklingError(f"{module}.{name} is not part of an FMU state")
+
+
+#: the keys of the slave's part of a state
+_STATE_KEYS = frozenset({"model", "values", "pending", "mode", "failed", "dirty", "sim"})
+
 #: the folder holding the nhfmu package this module belongs to (the FMU's resources in an FMU)
 NHFMU_HOME = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -350,6 +398,7 @@ class ModelSlave(Fmi2Slave):
     # --- FMU state: the whole stepper, integrator included ----------------------------------------
     def _get_fmu_state(self):
         return {
+            "model": self.modelName,
             "values": list(self._val),
             "pending": dict(self._pending),
             "mode": self._mode,
@@ -359,6 +408,8 @@ class ModelSlave(Fmi2Slave):
         }
 
     def _set_fmu_state(self, state):
+        if not self._is_state(state):
+            return self._reject("fmi2SetFMUstate: not a state of this FMU and interface")
         saved = state["sim"]
         sim = None
         if saved is not None:
@@ -375,13 +426,43 @@ class ModelSlave(Fmi2Slave):
         self._inputs_dirty = state["dirty"]
         self._stale = True
 
-    @staticmethod
-    def _fmu_state_to_bytes(state):
-        return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+    def _is_state(self, state) -> bool:
+        """Whether ``state`` is the slave part of a state of this model (any stepping path)."""
+        return (
+            isinstance(state, dict)
+            and state.keys() == _STATE_KEYS
+            and state["model"] == self.modelName
+            and isinstance(state["values"], list)
+            and len(state["values"]) == len(self._info)
+            and isinstance(state["pending"], dict)
+            and state["mode"] in ("instantiated", "initialization", "step", "terminated")
+        )
 
     @staticmethod
-    def _fmu_state_from_bytes(state):
-        return pickle.loads(state)
+    def _fmu_state_to_bytes(state):
+        return STATE_MAGIC + pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+
+    def _fmu_state_from_bytes(self, data):
+        """The state of ``fmi2SerializeFMUstate``'s bytes: a header, then a pickle of only the
+        classes a state holds (``_StateUnpickler``); anything else is refused with fmi2Error."""
+        why = None
+        if not isinstance(data, bytes) or not data.startswith(STATE_MAGIC):
+            why = f"no {STATE_MAGIC[:-2].decode()} header of version {STATE_MAGIC[-1]}"
+        else:
+            if not _StateUnpickler.classes:
+                _StateUnpickler.classes = _state_classes()
+            try:
+                state = _StateUnpickler(io.BytesIO(data[len(STATE_MAGIC) :])).load()
+            except Exception as exc:  # noqa: BLE001 - any malformed pickle is a refusal
+                why = f"{type(exc).__name__}: {exc}"
+            else:
+                if self._is_state(state):
+                    return state
+                why = f"not a state of {self.modelName}"
+        self._reject(
+            f"fmi2DeSerializeFMUstate: not a serialized state of this FMU and interface ({why})"
+        )
+        return None
 
 
 __all__ = ["ModelSlave", "read_build_config", "NHFMU_HOME", "REFUSALS"]

@@ -1,0 +1,122 @@
+"""The pythonfmu FMU against a careless or hostile host: crafted serialized states, pointers of
+other FMUs, non-finite times, calls the FMI 2.0 state machine does not allow, bad value
+references, overflowing outputs. Every one is refused with fmi2Error and a message (never
+fmi2Fatal, a crash or code run for the host's bytes), and the instance lives on.
+
+The FMI functions are called raw (``inst.fmu.dll``, whose argument types fmpy has set) to see the
+status they return."""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import pickle
+
+import pytest
+
+from nhfmu.fmu.host import FmuInstance
+
+OK, WARNING, DISCARD, ERROR, FATAL = range(5)
+
+
+def raw(inst, name, *args):
+    """The status of the FMI function ``name`` (fmpy's wrapper declares its argument types)."""
+    getattr(inst.fmu, name)  # fmpy sets the ctypes signature of the functions it wraps
+    return getattr(inst.fmu.dll, name)(inst.fmu.component, *args)
+
+
+def last(inst) -> str:
+    return inst.messages[-1][2] if inst.messages else ""
+
+
+def vrs(*values):
+    return (ctypes.c_uint * len(values))(*values)
+
+
+def get_real(inst, *refs):
+    out = (ctypes.c_double * len(refs))()
+    return raw(inst, "fmi2GetReal", vrs(*refs), len(refs), out), list(out)
+
+
+def get_integer(inst, *refs):
+    out = (ctypes.c_int * len(refs))()
+    return raw(inst, "fmi2GetInteger", vrs(*refs), len(refs), out), list(out)
+
+
+def set_real(inst, ref, value):
+    return raw(inst, "fmi2SetReal", vrs(ref), 1, (ctypes.c_double * 1)(value))
+
+
+def deserialize(inst, data: bytes):
+    state = ctypes.c_void_p()
+    status = raw(inst, "fmi2DeSerializeFMUstate", data, len(data), ctypes.byref(state))
+    return status, state
+
+
+def terminated(inst) -> bool:
+    value = ctypes.c_int()
+    raw(inst, "fmi2GetBooleanStatus", 3, ctypes.byref(value))  # fmi2Terminated
+    return bool(value.value)
+
+
+def no_fatal(inst):
+    assert not any(status == FATAL for status, _, _ in inst.messages), inst.text()
+
+
+@pytest.fixture(params=["compiled core", "python stepper"])
+def column(request, fmu_path, fmu_python_stepper):
+    """An initialized instance of the column FMU on either stepping path."""
+    path = fmu_path if request.param == "compiled core" else fmu_python_stepper
+    inst = FmuInstance(path, logging=True).initialize()
+    yield inst
+    inst.close()
+
+
+# --- 1. serialized states: no pickle of the host's bytes ---------------------------------------
+class _RunsCode:
+    def __init__(self, marker):
+        self.marker = marker
+
+    def __reduce__(self):
+        return (open, (self.marker, "w"))
+
+
+def test_crafted_serialized_state_runs_no_code_and_is_an_error(column, tmp_path):
+    marker = tmp_path / "ran"
+    evil = pickle.dumps(_RunsCode(str(marker)))
+    blob = bytes(column.fmu.serializeFMUstate(column.fmu.getFMUstate()))
+    header = blob[: blob.index(b"\x80")]  # the format's header, then a pickle
+    for data in (evil, header + evil, header + pickle.dumps(os.system)):
+        status, _ = deserialize(column, data)
+        assert status == ERROR and not marker.exists(), (data, column.text())
+        assert "fmi2DeSerializeFMUstate: not a serialized state of this FMU" in last(column)
+    assert "is not part of an FMU state" in last(column)
+    for data in (b"", b"\x00" * 16, b"garbage", blob[: len(blob) // 2], header, blob[:-1]):
+        status, _ = deserialize(column, data)
+        assert status == ERROR, (data[:40], column.text())
+    no_fatal(column)
+    column.step(0.01)  # the instance lives on
+
+
+def test_serialized_state_round_trip_under_the_private_package_name(column):
+    """The classes of a state are those of the FMU's own copy of nhfmu (``_nhfmu_<digest>``)."""
+    column.step(0.05)
+    blob = column.fmu.serializeFMUstate(column.fmu.getFMUstate())
+    assert b"_nhfmu_" in blob and (b"StepperState" in blob or b"CompiledState" in blob)
+    column.step(0.05)
+    first = column.get(["theta[1]", "X"]).tolist()
+    state = column.fmu.deSerializeFMUstate(blob)
+    column.fmu.setFMUstate(state)
+    column.time = 0.05
+    column.step(0.05)
+    assert column.get(["theta[1]", "X"]).tolist() == first
+
+
+def test_state_of_the_driven_fmu_is_refused_by_the_column(fmu_path, fmu_driven):
+    driven = FmuInstance(fmu_driven).initialize()
+    blob = driven.fmu.serializeFMUstate(driven.fmu.getFMUstate())
+    inst = FmuInstance(fmu_path).initialize()
+    status, _ = deserialize(inst, bytes(blob))
+    assert status == ERROR and "not a state of NonholonomicColumn_N2" in last(inst)
+    driven.close()
+    inst.close()

@@ -11,6 +11,9 @@ from __future__ import annotations
 import ctypes
 import os
 import pickle
+import subprocess
+import sys
+import textwrap
 
 import pytest
 
@@ -120,3 +123,33 @@ def test_state_of_the_driven_fmu_is_refused_by_the_column(fmu_path, fmu_driven):
     assert status == ERROR and "not a state of NonholonomicColumn_N2" in last(inst)
     driven.close()
     inst.close()
+
+
+# --- 2. pointers of another FMU: refused, not dereferenced ---------------------------------------
+def test_foreign_state_pointer_is_refused_not_dereferenced(fmu_path, tmp_path):
+    """A state pointer of another FMU (here memory that is no state of this one): fmi2Error and a
+    message, no crash (in a subprocess: before, a segmentation fault)."""
+    script = textwrap.dedent(
+        f"""
+        import ctypes
+        from nhfmu.fmu.host import FmuInstance
+        inst = FmuInstance({str(fmu_path)!r}).initialize()
+        foreign = ctypes.create_string_buffer(b"\\x41" * 256)  # another FMU's state block
+        p = ctypes.c_void_p(ctypes.addressof(foreign))
+        fmu = inst.fmu
+        statuses = [
+            fmu.dll.fmi2SetFMUstate(fmu.component, p),
+            fmu.dll.fmi2FreeFMUstate(fmu.component, ctypes.byref(p)),
+        ]
+        size = ctypes.c_size_t()
+        statuses.append(fmu.dll.fmi2SerializedFMUstateSize(fmu.component, p, ctypes.byref(size)))
+        statuses.append(fmu.dll.fmi2DoStep(ctypes.c_void_p(ctypes.addressof(foreign)), 0.0, 0.1, 1))
+        print(statuses, inst.messages[-1][2])
+        inst.step(0.01)
+        print("alive")
+        """
+    )
+    run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 0, (run.returncode, run.stderr[-2000:])
+    assert "[3, 3, 3, 3]" in run.stdout and "not a state of this FMU and interface" in run.stdout
+    assert "alive" in run.stdout

@@ -194,7 +194,13 @@ static PyObject* attr(PyObject* o, const char* name)
 }
 
 /* --- an instance ------------------------------------------------------------------------------ */
+/* the first word of an instance and of a state of this layer: a pointer of another FMU (or freed)
+ * is refused with fmi2Error instead of being dereferenced */
+#define SHIM_MAGIC 0x4e48534du       /* "NHSM" */
+#define SHIM_STATE_MAGIC 0x4e485353u /* "NHSS" */
+
 typedef struct {
+    unsigned magic;              /* SHIM_MAGIC */
     PyObject* slave;             /* the Python slave */
     PyObject* log_queue;         /* its list of pythonfmu LogMsg */
     PyObject* strings;           /* the values of the last fmi2GetString (kept alive for the host) */
@@ -426,8 +432,9 @@ static fmi2Status merged(Shim* s, PyObject* result, fmi2Status st)
 }
 
 #define S ((Shim*)c)
+#define IS_SHIM(c) ((c) != NULL && ((Shim*)(c))->magic == SHIM_MAGIC)
 #define BEGIN \
-    if (c == NULL) return fmi2Error; \
+    if (!IS_SHIM(c)) return fmi2Error; \
     S->worst = fmi2OK; \
     int gil_ = py.PyGILState_Ensure();
 #define END(status) \
@@ -464,6 +471,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     }
     Shim* s = (Shim*)calloc(1, sizeof(Shim));
     if (s == NULL) return NULL;
+    s->magic = SHIM_MAGIC;
     if (functions) s->host = *functions;
     s->logging_on = loggingOn;
     s->visible = visible;
@@ -487,10 +495,11 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 
 void fmi2FreeInstance(fmi2Component c)
 {
-    if (c == NULL) return;
+    if (!IS_SHIM(c)) return;
     int gil = py.PyGILState_Ensure();
     release_slave(S);
     py.PyGILState_Release(gil);
+    S->magic = 0;
     free(S->resources);
     free(S->name);
     free(S);
@@ -500,7 +509,7 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t n,
 {
     (void)n;
     (void)categories;
-    if (c == NULL) return fmi2Error;
+    if (!IS_SHIM(c)) return fmi2Error;
     S->logging_on = loggingOn;
     return fmi2OK;
 }
@@ -520,7 +529,7 @@ static PyObject* experiment_args(void* data)
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean td, fmi2Real tol, fmi2Real t0, fmi2Boolean sd, fmi2Real t1)
 {
-    if (c == NULL) return fmi2Error;
+    if (!IS_SHIM(c)) return fmi2Error;
     Experiment e = {t0, t1, tol, sd, td};
     S->last_successful_time = t0;
     return simple_call(c, "setup_experiment", experiment_args, &e);
@@ -630,11 +639,24 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 }
 
 /* an FMU state: the slave's (a Python object) and this layer's flags */
-typedef struct { PyObject* inner; int terminated; double last_successful_time; } ShimState;
+typedef struct { unsigned magic; PyObject* inner; int terminated; double last_successful_time; } ShimState;
+
+/* `state` as a state of this layer, NULL (with an Error logged for `function`) when it is none:
+ * NULL, of another FMU or freed */
+static ShimState* shim_state(fmi2Component c, fmi2FMUstate state, const char* function)
+{
+    ShimState* st = (ShimState*)state;
+    if (st != NULL && st->magic == SHIM_STATE_MAGIC && st->inner != NULL) return st;
+    char message[160];
+    snprintf(message, sizeof message, "%s: not a state of this FMU and interface", function);
+    S->worst = fmi2OK;
+    shim_log(S, fmi2Error, "logStatusError", message);
+    return NULL;
+}
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate* state)
 {
-    if (c == NULL || state == NULL) return fmi2Error;
+    if (!IS_SHIM(c) || state == NULL) return fmi2Error;
     ShimState* st = (ShimState*)calloc(1, sizeof(ShimState));
     if (st == NULL) return fmi2Error;
     BEGIN
@@ -644,6 +666,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate* state)
         if (r) py.Py_DecRef(r);
         free(st);
     } else {
+        st->magic = SHIM_STATE_MAGIC;
         st->inner = r;
         st->terminated = S->terminated;
         st->last_successful_time = S->last_successful_time;
@@ -653,8 +676,9 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate* state)
 }
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
 {
-    ShimState* st = (ShimState*)state;
-    if (st == NULL || st->inner == NULL) return fmi2Error;
+    if (!IS_SHIM(c)) return fmi2Error;
+    ShimState* st = shim_state(c, state, "fmi2SetFMUstate");
+    if (st == NULL) return fmi2Error;
     BEGIN
     py.Py_IncRef(st->inner);
     PyObject* r = call(S, "_set_fmu_state", args1(st->inner));
@@ -669,13 +693,15 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate* state)
 {
     if (state == NULL || *state == NULL) return fmi2OK;
-    ShimState* st = (ShimState*)*state;
+    if (!IS_SHIM(c)) return fmi2Error;
+    ShimState* st = shim_state(c, *state, "fmi2FreeFMUstate");
+    if (st == NULL) return fmi2Error;
     int gil = py.PyGILState_Ensure();
-    if (st->inner) py.Py_DecRef(st->inner);
+    py.Py_DecRef(st->inner);
     py.PyGILState_Release(gil);
+    st->magic = 0;
     free(st);
     *state = NULL;
-    (void)c;
     return fmi2OK;
 }
 
@@ -687,8 +713,9 @@ static PyObject* state_bytes(Shim* s, ShimState* st)
 }
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t* size)
 {
-    ShimState* st = (ShimState*)state;
-    if (st == NULL || st->inner == NULL || size == NULL) return fmi2Error;
+    if (!IS_SHIM(c) || size == NULL) return fmi2Error;
+    ShimState* st = shim_state(c, state, "fmi2SerializedFMUstateSize");
+    if (st == NULL) return fmi2Error;
     BEGIN
     PyObject* b = state_bytes(S, st);
     char* data;
@@ -700,8 +727,9 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_
 }
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size)
 {
-    ShimState* st = (ShimState*)state;
-    if (st == NULL || st->inner == NULL) return fmi2Error;
+    if (!IS_SHIM(c)) return fmi2Error;
+    ShimState* st = shim_state(c, state, "fmi2SerializeFMUstate");
+    if (st == NULL) return fmi2Error;
     BEGIN
     PyObject* b = state_bytes(S, st);
     char* data;
@@ -718,7 +746,7 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte b
 }
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate* state)
 {
-    if (c == NULL || state == NULL) return fmi2Error;
+    if (!IS_SHIM(c) || state == NULL) return fmi2Error;
     ShimState* st = (ShimState*)calloc(1, sizeof(ShimState));
     if (st == NULL) return fmi2Error;
     BEGIN
@@ -728,6 +756,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size
         if (r) py.Py_DecRef(r);
         free(st);
     } else {
+        st->magic = SHIM_STATE_MAGIC;
         st->inner = r;
         st->last_successful_time = S->last_successful_time;
         *state = (fmi2FMUstate)st;
@@ -737,7 +766,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size
 
 static fmi2Status unsupported(fmi2Component c, const char* what)
 {
-    if (c == NULL) return fmi2Error;
+    if (!IS_SHIM(c)) return fmi2Error;
     char message[160];
     snprintf(message, sizeof message, "%s is not supported by this FMU", what);
     S->worst = fmi2OK;
@@ -767,7 +796,7 @@ typedef struct { double t, h; } StepArgs;
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior)
 {
     (void)noSetPrior;
-    if (c == NULL) return fmi2Error;
+    if (!IS_SHIM(c)) return fmi2Error;
     if (S->terminated) {
         S->worst = fmi2OK;
         shim_log(S, fmi2Error, "logStatusError",
@@ -795,13 +824,13 @@ fmi2Status fmi2CancelStep(fmi2Component c)
 }
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status* value)
 {
-    if (c == NULL || value == NULL) return fmi2Error;
+    if (!IS_SHIM(c) || value == NULL) return fmi2Error;
     if (s == fmi2DoStepStatus) { *value = S->terminated ? fmi2Discard : fmi2OK; return fmi2OK; }
     return fmi2Discard;
 }
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real* value)
 {
-    if (c == NULL || value == NULL) return fmi2Error;
+    if (!IS_SHIM(c) || value == NULL) return fmi2Error;
     if (s == fmi2LastSuccessfulTime) { *value = S->last_successful_time; return fmi2OK; }
     return fmi2Discard;
 }
@@ -812,7 +841,7 @@ fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Int
 }
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean* value)
 {
-    if (c == NULL || value == NULL) return fmi2Error;
+    if (!IS_SHIM(c) || value == NULL) return fmi2Error;
     if (s == fmi2Terminated) { *value = S->terminated ? fmi2True : fmi2False; return fmi2OK; }
     return fmi2Discard;
 }

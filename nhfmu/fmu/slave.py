@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import os
 import pickle
 import sys
@@ -276,6 +277,8 @@ class ModelSlave(Fmi2Slave):
 
     def _set(self, vr, value):
         info = self._info[vr]
+        if self._mode == "terminated":
+            return self._reject(f"{info.name} cannot be set: the FMU is terminated (fmi2Terminate)")
         if info.causality == "input":
             if value != value or value in (float("inf"), float("-inf")):
                 return self._reject(
@@ -317,13 +320,28 @@ class ModelSlave(Fmi2Slave):
         return self.make_stepper(self._parameters(), self._t0)
 
     # --- FMI calls -------------------------------------------------------------------------------
+    def _wrong_mode(self, function):
+        """The refusal of an FMI call the FMI 2.0 state machine does not allow now."""
+        return self._reject(f"{function} is not allowed now (see the FMI 2.0 state machine)")
+
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        if self._mode != "instantiated":
+            return self._wrong_mode("fmi2SetupExperiment")
+        for name, value in (("startTime", start_time), ("stopTime", stop_time)):
+            if value is not None and not math.isfinite(value):
+                return self._reject(
+                    f"fmi2SetupExperiment: {name} = {value!r} is invalid: allowed a finite number"
+                )
         self._t0 = float(start_time)
 
     def enter_initialization_mode(self):
+        if self._mode != "instantiated":
+            return self._wrong_mode("fmi2EnterInitializationMode")
         self._mode = "initialization"
 
     def exit_initialization_mode(self):
+        if self._mode != "initialization":
+            return self._wrong_mode("fmi2ExitInitializationMode")
         self._mode = "step"
         try:
             self._sim = self._build_stepper()
@@ -344,7 +362,21 @@ class ModelSlave(Fmi2Slave):
             f"with {self._sim.engine})"
         )
 
+    def terminate(self):
+        self._mode = "terminated"
+
     def do_step(self, current_time, step_size):
+        # a refusal with fmi2Error returns True: the C status layer turns the logged Error into
+        # the call's status (False is fmi2Discard)
+        if self._mode != "step":
+            self._wrong_mode("fmi2DoStep")
+            return True
+        if not math.isfinite(current_time):
+            self._reject(
+                f"fmi2DoStep: currentCommunicationPoint = {current_time!r} is invalid: allowed a "
+                "finite number"
+            )
+            return True
         sim = self._sim
         if sim is None:
             self.log(

@@ -9,6 +9,7 @@ status they return."""
 from __future__ import annotations
 
 import ctypes
+import math
 import os
 import pickle
 import subprocess
@@ -153,3 +154,66 @@ def test_foreign_state_pointer_is_refused_not_dereferenced(fmu_path, tmp_path):
     assert run.returncode == 0, (run.returncode, run.stderr[-2000:])
     assert "[3, 3, 3, 3]" in run.stdout and "not a state of this FMU and interface" in run.stdout
     assert "alive" in run.stdout
+
+
+# --- 3. non-finite times -------------------------------------------------------------------------
+@pytest.mark.parametrize("t", [math.nan, math.inf])
+def test_non_finite_communication_point_is_an_error_and_the_instance_lives(column, t):
+    column.step(0.5)
+    assert raw(column, "fmi2DoStep", t, 0.01, 1) == ERROR
+    assert last(column) == (
+        f"fmi2DoStep: currentCommunicationPoint = {t!r} is invalid: allowed a finite number"
+    )
+    assert not terminated(column)
+    column.step(0.01)
+    no_fatal(column)
+
+
+@pytest.mark.parametrize("which", ["startTime", "stopTime"])
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
+def test_non_finite_experiment_times_are_refused(fmu_path, which, value):
+    inst = FmuInstance(fmu_path)
+    start, stop = (value, 1.0) if which == "startTime" else (0.0, value)
+    assert raw(inst, "fmi2SetupExperiment", 0, 0.0, start, 1, stop) == ERROR
+    assert last(inst) == (
+        f"fmi2SetupExperiment: {which} = {value!r} is invalid: allowed a finite number"
+    )
+    inst.initialize()  # then a valid set-up works
+    inst.step(0.01)
+    inst.close()
+
+
+# --- 5. the FMI 2.0 state machine ----------------------------------------------------------------
+def test_state_machine_is_enforced_with_the_native_wording(column):
+    column.step(0.5)
+    theta = column.get(["theta[1]"]).tolist()
+    assert raw(column, "fmi2EnterInitializationMode") == ERROR
+    assert last(column) == (
+        "fmi2EnterInitializationMode is not allowed now (see the FMI 2.0 state machine)"
+    )
+    assert set_real(column, column.vr["l[1]"], 0.7) == ERROR  # still fixed
+    assert raw(column, "fmi2ExitInitializationMode") == ERROR
+    assert "fmi2ExitInitializationMode is not allowed now" in last(column)
+    assert raw(column, "fmi2SetupExperiment", 0, 0.0, 0.0, 0, 0.0) == ERROR
+    assert "fmi2SetupExperiment is not allowed now" in last(column)
+    assert column.get(["theta[1]"]).tolist() == theta  # nothing lost
+    column.step(0.01)
+    assert not terminated(column)
+    assert raw(column, "fmi2Terminate") == OK
+    column.initialized = False
+    assert set_real(column, column.vr["F_in"], 1.0) == ERROR
+    assert last(column) == "F_in cannot be set: the FMU is terminated (fmi2Terminate)"
+    assert raw(column, "fmi2DoStep", column.time, 0.01, 1) == ERROR
+    assert last(column) == "fmi2DoStep is not allowed now (see the FMI 2.0 state machine)"
+    column.get(["theta[1]"])  # values can still be read
+    no_fatal(column)
+    column.reset()  # back to work
+    column.initialize()
+    column.step(0.01)
+
+
+def test_do_step_before_initialization_is_an_error(fmu_path):
+    inst = FmuInstance(fmu_path)
+    assert raw(inst, "fmi2DoStep", 0.0, 0.01, 1) == ERROR
+    assert last(inst) == "fmi2DoStep is not allowed now (see the FMI 2.0 state machine)"
+    inst.close()

@@ -531,8 +531,9 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean td, fmi2Real tol, fm
 {
     if (!IS_SHIM(c)) return fmi2Error;
     Experiment e = {t0, t1, tol, sd, td};
-    S->last_successful_time = t0;
-    return simple_call(c, "setup_experiment", experiment_args, &e);
+    fmi2Status st = simple_call(c, "setup_experiment", experiment_args, &e);
+    if (st <= fmi2Warning) S->last_successful_time = t0;  /* not a refused (non-finite) time */
+    return st;
 }
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) { return simple_call(c, "enter_initialization_mode", NULL, NULL); }
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) { return simple_call(c, "exit_initialization_mode", NULL, NULL); }

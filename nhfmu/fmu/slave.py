@@ -199,6 +199,9 @@ class ModelSlave(Fmi2Slave):
             )
         self._outputs = [vr for vr, v in enumerate(self._info) if v.causality == "output"]
         self._o0, self._o1 = self._outputs[0], self._outputs[-1] + 1
+        self._real_vrs = frozenset(vr for vr, v in enumerate(self._info) if v.type == "Real")
+        self._integer_vrs = frozenset(vr for vr, v in enumerate(self._info) if v.type == "Integer")
+        self._nonfinite = None  # the output value references whose values are not finite
         assert self._outputs == list(range(self._o0, self._o1))  # the outputs are contiguous
         self._pending = {}  # tunable changes waiting for the next do_step
         self._mode = "instantiated"  # -> "initialization" -> "step"
@@ -239,12 +242,14 @@ class ModelSlave(Fmi2Slave):
         if sim is None:
             if not self.outputs_before_initialization:
                 self._val[self._o0 : self._o1] = [float("nan")] * (self._o1 - self._o0)
+                self._nonfinite = None  # NaN: not available (a warning), not an overflow
                 return
             try:
                 sim = self._build_stepper()
             except REFUSALS as exc:
                 self.log(f"outputs not available: {exc}", Fmi2Status.warning)
                 self._val[self._o0 : self._o1] = [float("nan")] * (self._o1 - self._o0)
+                self._nonfinite = None  # NaN: not available (a warning), not an overflow
                 return
         elif self.inputs_are_samples:
             self._apply_inputs()
@@ -254,26 +259,83 @@ class ModelSlave(Fmi2Slave):
             self.log(f"outputs not available: {exc}", Fmi2Status.warning)
             return
         self._val[self._o0 : self._o1] = flat
+        total = sum(flat)  # finite unless a value is not (or the sum overflows: then look closer)
+        if total - total == 0.0:
+            self._nonfinite = None
+        else:
+            self._nonfinite = frozenset(
+                self._o0 + i for i, v in enumerate(flat) if not math.isfinite(v)
+            )
         if self._sim is not None:
             self._stale = False
 
+    def _bad_references(self, vrs, function, type_name):
+        """The refusal of a call naming a value reference that is no variable of ``type_name``
+        (the native FMU's wording)."""
+        for vr in vrs:
+            if not 0 <= vr < len(self._info):
+                return self._reject(f"{function}: no variable has the value reference {vr}")
+            if self._info[vr].type != type_name:
+                return self._reject(
+                    f"{function}: variable {self._info[vr].name} is of type {self._info[vr].type}"
+                )
+
+    def _non_finite_outputs(self, vrs):
+        """The refusal of getReal of an output that is not a finite number."""
+        bad = [vr for vr in vrs if vr in self._nonfinite]
+        names = ", ".join(f"{self._info[vr].name} = {self._val[vr]!r}" for vr in bad)
+        self._reject(
+            f"fmi2GetReal: output {names} is not a finite number (the values overflow at time "
+            f"{self._sim.time if self._sim is not None else self._t0!r})"
+        )
+
     def get_real(self, vrs):
+        if not self._real_vrs.issuperset(vrs):
+            self._bad_references(vrs, "fmi2GetReal", "Real")
+            return [float("nan")] * len(vrs)
         if self._outdated():
             self._refresh()
+        if self._nonfinite and not self._nonfinite.isdisjoint(vrs):
+            self._non_finite_outputs(vrs)
         val = self._val
         return [val[vr] for vr in vrs]
 
     def get_integer(self, vrs):
+        if not self._integer_vrs.issuperset(vrs):
+            self._bad_references(vrs, "fmi2GetInteger", "Integer")
+            return [0] * len(vrs)
         val = self._val
         return [int(val[vr]) for vr in vrs]
 
     def set_real(self, vrs, values):
+        if not self._real_vrs.issuperset(vrs):
+            return self._bad_references(vrs, "fmi2SetReal", "Real")
         for vr, value in zip(vrs, values, strict=False):
             self._set(vr, value)
 
     def set_integer(self, vrs, values):
+        if not self._integer_vrs.issuperset(vrs):
+            return self._bad_references(vrs, "fmi2SetInteger", "Integer")
         for vr, value in zip(vrs, values, strict=False):
             self._set(vr, value)
+
+    def get_boolean(self, vrs):
+        if vrs:
+            self._reject("fmi2GetBoolean: this FMU has no Boolean variables")
+        return [False] * len(vrs)
+
+    def get_string(self, vrs):
+        if vrs:
+            self._reject("fmi2GetString: this FMU has no String variables")
+        return [""] * len(vrs)
+
+    def set_boolean(self, vrs, values):
+        if vrs:
+            self._reject("fmi2SetBoolean: this FMU has no Boolean variables")
+
+    def set_string(self, vrs, values):
+        if vrs:
+            self._reject("fmi2SetString: this FMU has no String variables")
 
     def _set(self, vr, value):
         info = self._info[vr]

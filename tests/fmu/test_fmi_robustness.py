@@ -183,6 +183,23 @@ def test_non_finite_experiment_times_are_refused(fmu_path, which, value):
     inst.close()
 
 
+# --- 4. non-finite outputs -----------------------------------------------------------------------
+def test_overflowing_output_is_an_error_naming_it(fmu_path, fmu_python_stepper):
+    for path in (fmu_path, fmu_python_stepper):
+        inst = FmuInstance(path, logging=True).initialize({"X_start": 1e308})
+        inst.step(0.01)
+        outputs = [v.valueReference for v in inst.md.modelVariables if v.causality == "output"]
+        status, values = get_real(inst, *outputs)
+        assert not all(math.isfinite(v) for v in values)
+        assert status == ERROR and "output E_pot = -inf is not a finite number" in last(inst)
+        # asked again, still an error; finite outputs alone are fine
+        assert get_real(inst, inst.vr["E_pot"])[0] == ERROR
+        status, values = get_real(inst, inst.vr["theta[1]"], inst.vr["X"])
+        assert status == OK and all(math.isfinite(v) for v in values)
+        no_fatal(inst)
+        inst.close()
+
+
 # --- 5. the FMI 2.0 state machine ----------------------------------------------------------------
 def test_state_machine_is_enforced_with_the_native_wording(column):
     column.step(0.5)
@@ -217,3 +234,22 @@ def test_do_step_before_initialization_is_an_error(fmu_path):
     assert raw(inst, "fmi2DoStep", 0.0, 0.01, 1) == ERROR
     assert last(inst) == "fmi2DoStep is not allowed now (see the FMI 2.0 state machine)"
     inst.close()
+
+
+# --- 6. bad value references and types -----------------------------------------------------------
+def test_bad_value_references_and_types_are_errors(column):
+    assert get_real(column, 45)[0] == ERROR
+    assert last(column) == "fmi2GetReal: no variable has the value reference 45"
+    assert set_real(column, 2**32 - 1, 1.0) == ERROR
+    assert last(column) == "fmi2SetReal: no variable has the value reference 4294967295"
+    assert get_real(column, column.vr["constraint"])[0] == ERROR
+    assert last(column) == "fmi2GetReal: variable constraint is of type Integer"
+    assert get_integer(column, column.vr["l[1]"])[0] == ERROR
+    assert last(column) == "fmi2GetInteger: variable l[1] is of type Real"
+    ints = (ctypes.c_int * 1)(1)
+    assert raw(column, "fmi2SetInteger", vrs(column.vr["l[1]"]), 1, ints) == ERROR
+    assert raw(column, "fmi2GetBoolean", vrs(0), 1, (ctypes.c_int * 1)()) == ERROR
+    assert last(column) == "fmi2GetBoolean: this FMU has no Boolean variables"
+    assert get_integer(column, column.vr["constraint"])[0] == OK
+    no_fatal(column)
+    column.step(0.01)

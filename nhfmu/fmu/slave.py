@@ -14,7 +14,9 @@ turns into a refusal instead of fmi2Fatal.
 
 from __future__ import annotations
 
+import io
 import json
+import math
 import os
 import pickle
 import sys
@@ -44,6 +46,53 @@ _VARIABILITY = {
     "continuous": Fmi2Variability.continuous,
     "constant": Fmi2Variability.constant,
 }
+#: the start of a serialized FMU state (fmi2SerializeFMUstate): the format's name and version
+STATE_MAGIC = b"NHFMU-STATE\x00\x01"
+#: the numpy globals a pickled ndarray or dtype names (numpy 2 and 1)
+_NUMPY_GLOBALS = frozenset(
+    {
+        ("numpy", "dtype"),
+        ("numpy", "ndarray"),
+        ("numpy._core.numeric", "_frombuffer"),
+        ("numpy.core.numeric", "_frombuffer"),
+        ("numpy._core.multiarray", "_reconstruct"),
+        ("numpy.core.multiarray", "_reconstruct"),
+    }
+)
+
+
+def _state_classes() -> dict:
+    """(module, qualified name) -> class of what a state contains, from the classes' own modules:
+    under the private package name the FMU imports its copy of nhfmu as."""
+    from . import compiled_stepper, driven_stepper, stepper
+
+    classes = (
+        stepper.StepperState,
+        compiled_stepper.CompiledState,
+        driven_stepper.InputHold,
+        Parameters,
+    )
+    return {(c.__module__, c.__qualname__): c for c in classes}
+
+
+class _StateUnpickler(pickle.Unpickler):
+    """Unpickles only the classes an FMU state holds (the Python docs' "Restricting Globals"): a
+    crafted state cannot run code in the host."""
+
+    classes: dict = {}
+
+    def find_class(self, module, name):
+        cls = self.classes.get((module, name))
+        if cls is not None:
+            return cls
+        if (module, name) in _NUMPY_GLOBALS:
+            return super().find_class(module, name)
+        raise pickle.UnpicklingError(f"{module}.{name} is not part of an FMU state")
+
+
+#: the keys of the slave's part of a state
+_STATE_KEYS = frozenset({"model", "values", "pending", "mode", "failed", "dirty", "sim"})
+
 #: the folder holding the nhfmu package this module belongs to (the FMU's resources in an FMU)
 NHFMU_HOME = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -150,6 +199,9 @@ class ModelSlave(Fmi2Slave):
             )
         self._outputs = [vr for vr, v in enumerate(self._info) if v.causality == "output"]
         self._o0, self._o1 = self._outputs[0], self._outputs[-1] + 1
+        self._real_vrs = frozenset(vr for vr, v in enumerate(self._info) if v.type == "Real")
+        self._integer_vrs = frozenset(vr for vr, v in enumerate(self._info) if v.type == "Integer")
+        self._nonfinite = None  # the output value references whose values are not finite
         assert self._outputs == list(range(self._o0, self._o1))  # the outputs are contiguous
         self._pending = {}  # tunable changes waiting for the next do_step
         self._mode = "instantiated"  # -> "initialization" -> "step"
@@ -190,12 +242,14 @@ class ModelSlave(Fmi2Slave):
         if sim is None:
             if not self.outputs_before_initialization:
                 self._val[self._o0 : self._o1] = [float("nan")] * (self._o1 - self._o0)
+                self._nonfinite = None  # NaN: not available (a warning), not an overflow
                 return
             try:
                 sim = self._build_stepper()
             except REFUSALS as exc:
                 self.log(f"outputs not available: {exc}", Fmi2Status.warning)
                 self._val[self._o0 : self._o1] = [float("nan")] * (self._o1 - self._o0)
+                self._nonfinite = None  # NaN: not available (a warning), not an overflow
                 return
         elif self.inputs_are_samples:
             self._apply_inputs()
@@ -205,29 +259,88 @@ class ModelSlave(Fmi2Slave):
             self.log(f"outputs not available: {exc}", Fmi2Status.warning)
             return
         self._val[self._o0 : self._o1] = flat
+        total = sum(flat)  # finite unless a value is not (or the sum overflows: then look closer)
+        if total - total == 0.0:
+            self._nonfinite = None
+        else:
+            self._nonfinite = frozenset(
+                self._o0 + i for i, v in enumerate(flat) if not math.isfinite(v)
+            )
         if self._sim is not None:
             self._stale = False
 
+    def _bad_references(self, vrs, function, type_name):
+        """The refusal of a call naming a value reference that is no variable of ``type_name``
+        (the native FMU's wording)."""
+        for vr in vrs:
+            if not 0 <= vr < len(self._info):
+                return self._reject(f"{function}: no variable has the value reference {vr}")
+            if self._info[vr].type != type_name:
+                return self._reject(
+                    f"{function}: variable {self._info[vr].name} is of type {self._info[vr].type}"
+                )
+
+    def _non_finite_outputs(self, vrs):
+        """The refusal of getReal of an output that is not a finite number."""
+        bad = [vr for vr in vrs if vr in self._nonfinite]
+        names = ", ".join(f"{self._info[vr].name} = {self._val[vr]!r}" for vr in bad)
+        self._reject(
+            f"fmi2GetReal: output {names} is not a finite number (the values overflow at time "
+            f"{self._sim.time if self._sim is not None else self._t0!r})"
+        )
+
     def get_real(self, vrs):
+        if not self._real_vrs.issuperset(vrs):
+            self._bad_references(vrs, "fmi2GetReal", "Real")
+            return [float("nan")] * len(vrs)
         if self._outdated():
             self._refresh()
+        if self._nonfinite and not self._nonfinite.isdisjoint(vrs):
+            self._non_finite_outputs(vrs)
         val = self._val
         return [val[vr] for vr in vrs]
 
     def get_integer(self, vrs):
+        if not self._integer_vrs.issuperset(vrs):
+            self._bad_references(vrs, "fmi2GetInteger", "Integer")
+            return [0] * len(vrs)
         val = self._val
         return [int(val[vr]) for vr in vrs]
 
     def set_real(self, vrs, values):
+        if not self._real_vrs.issuperset(vrs):
+            return self._bad_references(vrs, "fmi2SetReal", "Real")
         for vr, value in zip(vrs, values, strict=False):
             self._set(vr, value)
 
     def set_integer(self, vrs, values):
+        if not self._integer_vrs.issuperset(vrs):
+            return self._bad_references(vrs, "fmi2SetInteger", "Integer")
         for vr, value in zip(vrs, values, strict=False):
             self._set(vr, value)
 
+    def get_boolean(self, vrs):
+        if vrs:
+            self._reject("fmi2GetBoolean: this FMU has no Boolean variables")
+        return [False] * len(vrs)
+
+    def get_string(self, vrs):
+        if vrs:
+            self._reject("fmi2GetString: this FMU has no String variables")
+        return [""] * len(vrs)
+
+    def set_boolean(self, vrs, values):
+        if vrs:
+            self._reject("fmi2SetBoolean: this FMU has no Boolean variables")
+
+    def set_string(self, vrs, values):
+        if vrs:
+            self._reject("fmi2SetString: this FMU has no String variables")
+
     def _set(self, vr, value):
         info = self._info[vr]
+        if self._mode == "terminated":
+            return self._reject(f"{info.name} cannot be set: the FMU is terminated (fmi2Terminate)")
         if info.causality == "input":
             if value != value or value in (float("inf"), float("-inf")):
                 return self._reject(
@@ -269,13 +382,28 @@ class ModelSlave(Fmi2Slave):
         return self.make_stepper(self._parameters(), self._t0)
 
     # --- FMI calls -------------------------------------------------------------------------------
+    def _wrong_mode(self, function):
+        """The refusal of an FMI call the FMI 2.0 state machine does not allow now."""
+        return self._reject(f"{function} is not allowed now (see the FMI 2.0 state machine)")
+
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        if self._mode != "instantiated":
+            return self._wrong_mode("fmi2SetupExperiment")
+        for name, value in (("startTime", start_time), ("stopTime", stop_time)):
+            if value is not None and not math.isfinite(value):
+                return self._reject(
+                    f"fmi2SetupExperiment: {name} = {value!r} is invalid: allowed a finite number"
+                )
         self._t0 = float(start_time)
 
     def enter_initialization_mode(self):
+        if self._mode != "instantiated":
+            return self._wrong_mode("fmi2EnterInitializationMode")
         self._mode = "initialization"
 
     def exit_initialization_mode(self):
+        if self._mode != "initialization":
+            return self._wrong_mode("fmi2ExitInitializationMode")
         self._mode = "step"
         try:
             self._sim = self._build_stepper()
@@ -296,7 +424,21 @@ class ModelSlave(Fmi2Slave):
             f"with {self._sim.engine})"
         )
 
+    def terminate(self):
+        self._mode = "terminated"
+
     def do_step(self, current_time, step_size):
+        # a refusal with fmi2Error returns True: the C status layer turns the logged Error into
+        # the call's status (False is fmi2Discard)
+        if self._mode != "step":
+            self._wrong_mode("fmi2DoStep")
+            return True
+        if not math.isfinite(current_time):
+            self._reject(
+                f"fmi2DoStep: currentCommunicationPoint = {current_time!r} is invalid: allowed a "
+                "finite number"
+            )
+            return True
         sim = self._sim
         if sim is None:
             self.log(
@@ -350,6 +492,7 @@ class ModelSlave(Fmi2Slave):
     # --- FMU state: the whole stepper, integrator included ----------------------------------------
     def _get_fmu_state(self):
         return {
+            "model": self.modelName,
             "values": list(self._val),
             "pending": dict(self._pending),
             "mode": self._mode,
@@ -359,6 +502,8 @@ class ModelSlave(Fmi2Slave):
         }
 
     def _set_fmu_state(self, state):
+        if not self._is_state(state):
+            return self._reject("fmi2SetFMUstate: not a state of this FMU and interface")
         saved = state["sim"]
         sim = None
         if saved is not None:
@@ -375,13 +520,43 @@ class ModelSlave(Fmi2Slave):
         self._inputs_dirty = state["dirty"]
         self._stale = True
 
-    @staticmethod
-    def _fmu_state_to_bytes(state):
-        return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+    def _is_state(self, state) -> bool:
+        """Whether ``state`` is the slave part of a state of this model (any stepping path)."""
+        return (
+            isinstance(state, dict)
+            and state.keys() == _STATE_KEYS
+            and state["model"] == self.modelName
+            and isinstance(state["values"], list)
+            and len(state["values"]) == len(self._info)
+            and isinstance(state["pending"], dict)
+            and state["mode"] in ("instantiated", "initialization", "step", "terminated")
+        )
 
     @staticmethod
-    def _fmu_state_from_bytes(state):
-        return pickle.loads(state)
+    def _fmu_state_to_bytes(state):
+        return STATE_MAGIC + pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+
+    def _fmu_state_from_bytes(self, data):
+        """The state of ``fmi2SerializeFMUstate``'s bytes: a header, then a pickle of only the
+        classes a state holds (``_StateUnpickler``); anything else is refused with fmi2Error."""
+        why = None
+        if not isinstance(data, bytes) or not data.startswith(STATE_MAGIC):
+            why = f"no {STATE_MAGIC[:-2].decode()} header of version {STATE_MAGIC[-1]}"
+        else:
+            if not _StateUnpickler.classes:
+                _StateUnpickler.classes = _state_classes()
+            try:
+                state = _StateUnpickler(io.BytesIO(data[len(STATE_MAGIC) :])).load()
+            except Exception as exc:  # noqa: BLE001 - any malformed pickle is a refusal
+                why = f"{type(exc).__name__}: {exc}"
+            else:
+                if self._is_state(state):
+                    return state
+                why = f"not a state of {self.modelName}"
+        self._reject(
+            f"fmi2DeSerializeFMUstate: not a serialized state of this FMU and interface ({why})"
+        )
+        return None
 
 
 __all__ = ["ModelSlave", "read_build_config", "NHFMU_HOME", "REFUSALS"]

@@ -30,6 +30,12 @@ from .codegen import FastColumn, compile_core, overflow_error
 #: defaults)
 ATOL_RATIO = 1e-2
 
+#: the most integrator steps one advance takes before it fails (NH_MAX_STEPS of the C core): a
+#: bound on the time one communication step takes (a stiff but valid case such as ci = 1e12 would
+#: otherwise take hours): ~3 s in this stepper (~150 us a step), ~0.03 s in the C core; the
+#: default case takes steps of ~0.2 s, so one advance still covers ~4000 s of it
+MAX_STEPS = 20_000
+
 #: what Python float arithmetic raises in the generated core on an overflowed (or infinite) state
 _FLOAT_FAILURES = (ValueError, OverflowError, ZeroDivisionError)
 
@@ -253,16 +259,19 @@ class Simulation:
         self._restart_at_time(parameters_change(old, params))
 
     # --- stepping ------------------------------------------------------------------------
-    def _step(self):
+    def _step(self, t_end):
         with np.errstate(
             all="ignore"
         ):  # overflow shows as a non-finite error norm: the step is rejected
-            self._step_impl()
+            self._step_impl(t_end)
 
-    def _step_impl(self):
+    def _step_impl(self, t_end):
         t, z, f = self.t, self.z, self.f
         rtol, atol = self.rtol, self.atol
-        min_step = 10 * abs(np.nextafter(t, np.inf) - t)
+        # 10 ulp of max(|t|, |t_end|), as dop853.c: 10 ulp of t alone vanish at t = 0 (5e-323); a
+        # shorter step cannot be told apart in time values of t_end's size
+        scale = max(abs(t), abs(t_end))
+        min_step = 10.0 * (float(np.nextafter(scale, np.inf)) - scale)
         h_abs = self.h_abs
         rejected = False
         K = np.empty((_dop.N_STAGES_EXTENDED, z.size))
@@ -344,8 +353,15 @@ class Simulation:
         t_end = float(t_end)
         if not t_end >= self.time:
             raise SimulationError(f"cannot go back in time from {self.time!r} to {t_end!r}")
+        steps = 0
         while self.t < t_end:
-            self._step()
+            if steps == MAX_STEPS:
+                raise SimulationError(
+                    f"more than {MAX_STEPS} integrator steps from t = {self.time:.9g} s to "
+                    f"{t_end:.9g} s: stopped at t = {self.t:.9g} s"
+                )
+            self._step(t_end)
+            steps += 1
         self.time = t_end
         self._out = None
 
@@ -416,6 +432,7 @@ class Simulation:
 
 __all__ = [
     "ATOL_RATIO",
+    "MAX_STEPS",
     "Simulation",
     "StepperState",
     "foreign_state_message",

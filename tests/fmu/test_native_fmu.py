@@ -12,6 +12,7 @@ import ctypes
 import math
 import shutil
 import subprocess
+import time
 import zipfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -39,6 +40,7 @@ from nhfmu.fmu.native_build import (
     dependencies,
     state_names,
 )
+from nhfmu.fmu.stepper import MAX_STEPS
 from nhfmu.fmu.variables import OUTPUTS, fmu_variables
 from nhfmu.linear.statespace import linearization
 from nhfmu.physics.model import Column
@@ -1013,6 +1015,52 @@ def test_failing_step_stops_fmpy_with_finite_results(native):
     assert [after[i] for i in (0, 1, 2, 3, 5)] == [
         before[i] for i in (0, 1, 2, 3, 5)
     ]  # the state stays
+    inst.close()
+
+
+# (start values, values set after initialization, communication step from t = 0)
+RUNAWAY = {
+    "F_in = 1e30": ({}, {"F_in": 1e30}, 0.01),
+    "torque[1] = 1e20": ({}, {"torque[1]": 1e20}, 0.01),
+    "ci = 1e12": ({}, {"ci": 1e12}, 0.01),
+    **{
+        f"{name} = 1e30": ({name: 1e30}, {}, 0.01)
+        for name in ("k[1]", "ce", "ctL", "crL", "F", "theta_start[1]", "omega_start[1]")
+    },
+    "doStep(0, 1e6)": ({}, {}, 1e6),
+    "doStep(0, 1e308)": ({}, {}, 1e308),
+}
+
+
+@pytest.mark.parametrize("stepping", ["native", "compiled core", "python stepper"])
+@pytest.mark.parametrize("case", RUNAWAY)
+def test_runaway_step_from_zero_is_discarded_within_seconds(
+    native, fmu_path, fmu_python_stepper, case, stepping
+):
+    """A huge but valid input or parameter, or a huge step, from t = 0: fmi2Discard with a message
+    (the step size floor is 10 ulp of max(|t|, |t_end|), not of t alone, which is 5e-323 at t = 0;
+    and at most MAX_STEPS integrator steps per communication step) within seconds, where the
+    integrator ran for ever before."""
+    fmu = {"native": native, "compiled core": fmu_path, "python stepper": fmu_python_stepper}
+    start, after, h = RUNAWAY[case]
+    inst = Instance(fmu[stepping])
+    inst.fmu.setupExperiment(startTime=0.0)
+    inst.fmu.enterInitializationMode()
+    for name, value in start.items():
+        inst.call("setReal", [inst.vr[name]], [value])
+    inst.call("exitInitializationMode")
+    for name, value in after.items():
+        inst.call("setReal", [inst.vr[name]], [value])
+    began = time.perf_counter()
+    inst.call("doStep", 0.0, h)
+    took = time.perf_counter() - began
+    refused = [m for s, m in inst.problems() if s >= 2]
+    assert inst.statuses[-1] >= 2 and refused, inst.statuses  # Discard (or an earlier refusal)
+    assert took < (20.0 if stepping == "python stepper" else 2.0)
+    if inst.statuses == [0] * (len(inst.statuses) - 1) + [2]:
+        assert any(
+            "underflow" in m or f"more than {MAX_STEPS} integrator steps" in m for m in refused
+        ), refused
     inst.close()
 
 

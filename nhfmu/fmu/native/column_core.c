@@ -314,8 +314,19 @@ int nh_simulation_advance(NhSimulation* sim, double t_end)
         text_repr(&why, t_end);
         return NH_FAILED;
     }
-    while (sim->stepper.t < t_end)
-        if (!dop853_step(&sim->stepper, simulation_rhs, sim->column, &why)) return NH_FAILED;
+    for (unsigned long steps = 0; sim->stepper.t < t_end; steps++) {
+        if (steps == NH_MAX_STEPS) {
+            text_printf(&why, "more than %lu integrator steps from t = ", (unsigned long)NH_MAX_STEPS);
+            text_g(&why, sim->time, 9);
+            text_printf(&why, " s to ");
+            text_g(&why, t_end, 9);
+            text_printf(&why, " s: stopped at t = ");
+            text_g(&why, sim->stepper.t, 9);
+            text_printf(&why, " s");
+            return NH_FAILED;
+        }
+        if (!dop853_step(&sim->stepper, simulation_rhs, sim->column, t_end, &why)) return NH_FAILED;
+    }
     sim->time = t_end;
     return NH_OK;
 }

@@ -132,11 +132,18 @@ static bool failed_at(const Dop853* st, const char* why, Text* message)
     return false;
 }
 
-bool dop853_step(Dop853* st, Dop853Rhs rhs, void* context, Text* message)
+/* 10 units in the last place of x >= 0 (inf for the largest double) */
+static double ten_ulp(double x)
+{
+    return 10.0 * (nextafter(x, INFINITY) - x);
+}
+
+bool dop853_step(Dop853* st, Dop853Rhs rhs, void* context, double t_end, Text* message)
 {
     size_t n = st->n;
     double t = st->t;
-    double min_step = 10.0 * fabs(nextafter(t, INFINITY) - t);
+    /* relative to the larger of |t| and |t_end|: 10 ulp of t alone vanish at t = 0 (5e-323) */
+    double min_step = ten_ulp(fmax(fabs(t), fabs(t_end)));
     double h_abs = st->h_abs, h = 0.0;
     bool rejected = false;
     char why_buffer[NH_MESSAGE_SIZE];

@@ -37,8 +37,11 @@ NH_INTERNAL void dop853_destroy(Dop853* st);
 /* (Re)start at (st->t, st->z): a new derivative, no dense output, an initial step size when
  * `initial` (or when none is known). False with a message when the model refuses the state. */
 NH_INTERNAL bool dop853_start(Dop853* st, Dop853Rhs rhs, void* context, bool initial, Text* message);
-/* One accepted step (rejected trials are retried shorter); false with a message on failure. */
-NH_INTERNAL bool dop853_step(Dop853* st, Dop853Rhs rhs, void* context, Text* message);
+/* One accepted step (rejected trials are retried shorter); false with a message on failure, among
+ * them a step size below 10 ulp of max(|t|, |t_end|) (t_end: where the caller's advance ends; a
+ * shorter step could not be told apart in time values of that size, and from t = 0 it would take
+ * more than 2^52 / 10 such steps to get there). */
+NH_INTERNAL bool dop853_step(Dop853* st, Dop853Rhs rhs, void* context, double t_end, Text* message);
 /* The state at time t in [t_old, t] (the current state where t == st->t). */
 NH_INTERNAL void dop853_dense(const Dop853* st, double t, double* out);
 /* The integrator's whole future as bytes (the stages are scratch and not saved). */

@@ -1064,6 +1064,47 @@ def test_runaway_step_from_zero_is_discarded_within_seconds(
     inst.close()
 
 
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_non_finite_times_are_refused_and_the_instance_goes_on(native, bad):
+    """fmi2DoStep(currentCommunicationPoint), fmi2SetupExperiment(startTime, a defined stopTime)
+    and fmi2SetTime refuse a time that is not a finite number with fmi2Error and a message, and
+    the instance goes on (a NaN point used to terminate it: "cannot go back in time from 0.5 to
+    nan"; the others were accepted)."""
+    text = repr(bad)
+    inst = Instance(native).initialize()
+    inst.step(0.5)
+    inst.call("doStep", bad, 0.01)
+    assert inst.statuses == [3]
+    assert inst.problems()[-1] == (
+        3,
+        f"fmi2DoStep: currentCommunicationPoint = {text} is invalid: allowed a finite number",
+    )
+    assert not inst.fmu.getBooleanStatus(3)  # fmi2Terminated
+    assert inst.fmu.getRealStatus(2) == 0.5  # fmi2LastSuccessfulTime
+    inst.step(0.01)  # goes on from 0.5
+    assert inst.fmu.getRealStatus(2) == 0.51
+    inst.close()
+    for kind, arguments, argument in (
+        ("CoSimulation", (None, bad, None), "startTime"),
+        ("ModelExchange", (None, 0.0, bad), "stopTime"),
+    ):
+        inst = Instance(native, interface=kind)
+        inst.call("setupExperiment", *arguments)
+        assert inst.statuses == [3]
+        assert inst.problems()[-1][1] == (
+            f"fmi2SetupExperiment: {argument} = {text} is invalid: allowed a finite number"
+        )
+        inst.initialize()  # the instance is still to be set up
+        if kind == "ModelExchange":
+            inst.call("setTime", bad)
+            inst.call("setTime", 0.25)
+            assert inst.statuses == [3, 3, 0]
+            assert inst.problems()[-1][1] == (
+                f"fmi2SetTime: time = {text} is invalid: allowed a finite number"
+            )
+        inst.close()
+
+
 def test_model_exchange_refuses_what_it_cannot_evaluate(native):
     """No derivative where the skate stands across the guide (fmi2Error), a discard for a state too
     large (the solver may retry shorter), never a NaN derivative or output."""

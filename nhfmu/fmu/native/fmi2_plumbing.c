@@ -190,6 +190,16 @@ fmi2Status fmi2SetDebugLogging(fmi2Component component, fmi2Boolean loggingOn, s
     Instance* c = (Instance*)(component);         \
     if (c == NULL) return fmi2Error
 
+/* a time argument that is not a finite number: fmi2Error, nothing changes */
+static fmi2Status refuse_time(Instance* c, const char* function, const char* argument, double value)
+{
+    Text text = start_message(c);
+    text_printf(&text, "%s: %s = ", function, argument);
+    text_repr(&text, value);
+    text_printf(&text, " is invalid: allowed a finite number");
+    return refuse(c, fmi2Error, c->message);
+}
+
 static fmi2Status wrong_mode(Instance* c, const char* function)
 {
     Text text = start_message(c);
@@ -203,9 +213,10 @@ fmi2Status fmi2SetupExperiment(fmi2Component component, fmi2Boolean toleranceDef
     INSTANCE(component);
     (void)toleranceDefined; /* the integrator's tolerance is the parameter rtol */
     (void)tolerance;
-    (void)stopTimeDefined;
-    (void)stopTime;
     if (c->mode != MODE_INSTANTIATED) return wrong_mode(c, "fmi2SetupExperiment");
+    if (!isfinite(startTime)) return refuse_time(c, "fmi2SetupExperiment", "startTime", startTime);
+    /* stopTime means nothing unless stopTimeDefined (FMI 2.0, 4.2.1) */
+    if (stopTimeDefined && !isfinite(stopTime)) return refuse_time(c, "fmi2SetupExperiment", "stopTime", stopTime);
     c->t0 = c->last_successful_time = startTime;
     make_stale(c);
     return fmi2OK;
@@ -467,6 +478,8 @@ fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentCommunicationPoin
 {
     INSTANCE(component);
     (void)noSetFMUStatePriorToCurrentPoint;
+    if (!isfinite(currentCommunicationPoint))
+        return refuse_time(c, "fmi2DoStep", "currentCommunicationPoint", currentCommunicationPoint);
     Text text = start_message(c);
     if (c->terminated) {
         return refuse(c, fmi2Error, "fmi2DoStep refused: the FMU has terminated (see the earlier message); "
@@ -646,6 +659,7 @@ fmi2Status fmi2SetTime(fmi2Component component, fmi2Real time)
     INSTANCE(component);
     fmi2Status status = me_ready(c, "fmi2SetTime");
     if (status != fmi2OK) return status;
+    if (!isfinite(time)) return refuse_time(c, "fmi2SetTime", "time", time);
     model_set_time(c->rt, time);
     make_stale(c);
     return fmi2OK;

@@ -1105,6 +1105,41 @@ def test_non_finite_times_are_refused_and_the_instance_goes_on(native, bad):
         inst.close()
 
 
+def test_a_foreign_state_pointer_is_refused_reading_its_first_bytes_only(native):
+    """fmi2SetFMUstate and the other state functions check the block's magic word before reading
+    anything else: a foreign block at the end of readable memory (a guard page after it) is refused
+    with fmi2Error, where the old check read the whole ~17 kB header from it (and crashed here)."""
+    import mmap
+
+    page = mmap.PAGESIZE
+    memory = mmap.mmap(-1, 2 * page)
+    base = ctypes.addressof(ctypes.c_char.from_buffer(memory))
+    libc = ctypes.CDLL(None)
+    libc.mprotect.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_int]
+    assert libc.mprotect(base + page, page, 0) == 0  # PROT_NONE
+    foreign = base + page - 16  # 16 readable bytes: a plausible size field, then the guard page
+    ctypes.c_size_t.from_address(foreign).value = 20000
+    inst = Instance(native).initialize()
+    inst.call("setFMUstate", ctypes.c_void_p(foreign))
+    size = ctypes.c_size_t()
+    inst.call("fmi2SerializedFMUstateSize", inst.fmu.component, foreign, ctypes.byref(size))
+    inst.call("fmi2SetFMUstate", inst.fmu.component, None)
+    assert inst.statuses == [3, 3, 3]
+    assert [m for _, m in inst.problems()] == [
+        "fmi2SetFMUstate: not an FMU state of this FMU (fmi2GetFMUstate makes them)",
+        "fmi2SerializedFMUstateSize: not an FMU state of this FMU (fmi2GetFMUstate makes them)",
+        "fmi2SetFMUstate: no state (NULL)",
+    ]
+    inst.step(0.01)  # the instance goes on; its own states still load
+    state = inst.fmu.getFMUstate()
+    inst.step(0.01)
+    inst.fmu.setFMUstate(state)
+    inst.fmu.freeFMUstate(state)
+    inst.close()
+    libc.mprotect(base + page, page, 3)
+    memory.close()
+
+
 def test_model_exchange_refuses_what_it_cannot_evaluate(native):
     """No derivative where the skate stands across the guide (fmi2Error), a discard for a state too
     large (the solver may retry shorter), never a NaN derivative or output."""

@@ -758,10 +758,27 @@ typedef struct {
     char failed[NH_MESSAGE_SIZE];
 } SavedInstance;
 
+/* an fmi2FMUstate: the magic word and the size first, checked before anything else is read (a
+ * pointer of another FMU is refused having read these 16 bytes only) */
+#define BLOCK_MAGIC 0x4e484642u /* "NHFB" */
+
 typedef struct {
+    uint32_t magic, reserved;
     size_t size;
     unsigned char bytes[];
 } StateBlock;
+
+/* the block behind an fmi2FMUstate, or NULL (with a message) for anything else */
+static const StateBlock* state_block(Instance* c, fmi2FMUstate FMUstate, const char* function)
+{
+    const StateBlock* block = (const StateBlock*)FMUstate;
+    if (block != NULL && block->magic == BLOCK_MAGIC) return block;
+    Text text = start_message(c);
+    text_printf(&text, "%s: %s", function,
+                block == NULL ? "no state (NULL)" : "not an FMU state of this FMU (fmi2GetFMUstate makes them)");
+    refuse(c, fmi2Error, c->message);
+    return NULL;
+}
 
 static size_t saved_size(const Instance* c, bool has_runtime)
 {
@@ -774,11 +791,18 @@ fmi2Status fmi2GetFMUstate(fmi2Component component, fmi2FMUstate* FMUstate)
     size_t size = saved_size(c, c->rt != NULL);
     SavedInstance* saved = (SavedInstance*)calloc(1, sizeof(SavedInstance)); /* zeroed padding */
     StateBlock* block = (StateBlock*)*FMUstate;
+    if (block != NULL && block->magic != BLOCK_MAGIC) {
+        free(saved);
+        return refuse(c, fmi2Error, "fmi2GetFMUstate: *FMUstate is neither NULL nor an FMU state of this FMU");
+    }
     if (saved != NULL && (block == NULL || block->size != size)) {
         block = (StateBlock*)malloc(sizeof(StateBlock) + size);
         if (block != NULL) {
+            if (*FMUstate != NULL) ((StateBlock*)*FMUstate)->magic = 0;
             free(*FMUstate);
             *FMUstate = NULL;
+            block->magic = BLOCK_MAGIC;
+            block->reserved = 0;
             block->size = size;
         }
     }
@@ -809,7 +833,10 @@ fmi2Status fmi2GetFMUstate(fmi2Component component, fmi2FMUstate* FMUstate)
 static bool valid_state(Instance* c, const unsigned char* bytes, size_t size)
 {
     SavedInstance header;
-    if (size < sizeof header) return false;
+    uint32_t magic;
+    if (bytes == NULL || size < sizeof header) return false;
+    memcpy(&magic, bytes, sizeof magic); /* the magic word first: nothing more of foreign bytes */
+    if (magic != STATE_MAGIC) return false;
     memcpy(&header, bytes, sizeof header);
     return header.magic == STATE_MAGIC && header.version == STATE_VERSION && header.variables == NUMBER_OF_VARIABLES &&
            header.type == (int32_t)c->type && size == saved_size(c, header.has_runtime != 0);
@@ -818,8 +845,9 @@ static bool valid_state(Instance* c, const unsigned char* bytes, size_t size)
 fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate FMUstate)
 {
     INSTANCE(component);
-    const StateBlock* block = (const StateBlock*)FMUstate;
-    if (block == NULL || !valid_state(c, block->bytes, block->size))
+    const StateBlock* block = state_block(c, FMUstate, "fmi2SetFMUstate");
+    if (block == NULL) return fmi2Error;
+    if (!valid_state(c, block->bytes, block->size))
         return refuse(c, fmi2Error, "fmi2SetFMUstate: not a state of this FMU and interface");
     const SavedInstance* saved = (const SavedInstance*)block->bytes;
     ModelRuntime* rt = NULL;
@@ -848,19 +876,22 @@ fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate FMUstate)
 
 fmi2Status fmi2FreeFMUstate(fmi2Component component, fmi2FMUstate* FMUstate)
 {
-    (void)component;
-    if (FMUstate != NULL) {
-        free(*FMUstate);
-        *FMUstate = NULL;
-    }
+    INSTANCE(component);
+    if (FMUstate == NULL || *FMUstate == NULL) return fmi2OK;
+    StateBlock* block = (StateBlock*)state_block(c, *FMUstate, "fmi2FreeFMUstate");
+    if (block == NULL) return fmi2Error; /* not ours: not freed */
+    block->magic = 0;
+    free(block);
+    *FMUstate = NULL;
     return fmi2OK;
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component component, fmi2FMUstate FMUstate, size_t* size)
 {
     INSTANCE(component);
-    if (FMUstate == NULL) return refuse(c, fmi2Error, "fmi2SerializedFMUstateSize: no state");
-    *size = ((const StateBlock*)FMUstate)->size;
+    const StateBlock* block = state_block(c, FMUstate, "fmi2SerializedFMUstateSize");
+    if (block == NULL) return fmi2Error;
+    *size = block->size;
     return fmi2OK;
 }
 
@@ -868,8 +899,9 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component component, fmi2FMUstate FMUstate,
                                  size_t size)
 {
     INSTANCE(component);
-    const StateBlock* block = (const StateBlock*)FMUstate;
-    if (block == NULL || size < block->size) return refuse(c, fmi2Error, "fmi2SerializeFMUstate: buffer too small");
+    const StateBlock* block = state_block(c, FMUstate, "fmi2SerializeFMUstate");
+    if (block == NULL) return fmi2Error;
+    if (size < block->size) return refuse(c, fmi2Error, "fmi2SerializeFMUstate: buffer too small");
     memcpy(serializedState, block->bytes, block->size);
     return fmi2OK;
 }
@@ -882,6 +914,8 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component component, const fmi2Byte seria
         return refuse(c, fmi2Error, "fmi2DeSerializeFMUstate: not a serialized state of this FMU and interface");
     StateBlock* block = (StateBlock*)malloc(sizeof(StateBlock) + size);
     if (block == NULL) return refuse(c, fmi2Error, "fmi2DeSerializeFMUstate: out of memory");
+    block->magic = BLOCK_MAGIC;
+    block->reserved = 0;
     block->size = size;
     memcpy(block->bytes, serializedState, size);
     *FMUstate = (fmi2FMUstate)block;

@@ -175,6 +175,28 @@ def test_controller_is_off_before_t_on(fmus):
         assert outputs[:3] == [0.0, 0.0, 0.0] and outputs[3] != 0.0  # acts from t = 0.03 >= t_on
 
 
+def test_controller_refuses_a_non_finite_time_and_never_gives_a_stale_output(fmus):
+    """doStep at a NaN communication point is fmi2Error with a message and the controller goes
+    on (it returned fmi2OK, fmi2LastSuccessfulTime becoming NaN); an output that overflows
+    (K[1,1] = 1e308) is fmi2Error naming it (it was fmi2Warning with the last finite value)."""
+    with FmuInstance(fmus["controller"]) as ctl:
+        ctl.initialize({"theta[1]": 0.1})
+        ctl.step(H)
+        with pytest.raises(
+            FmuError,
+            match=r"fmi2DoStep: currentCommunicationPoint = nan is invalid: allowed a finite",
+        ):
+            ctl._call("fmi2DoStep", lambda: ctl.fmu.doStep(float("nan"), H))
+        assert ctl.fmu.getRealStatus(2) == H  # fmi2LastSuccessfulTime
+        ctl.step(H)  # goes on at t = H
+        assert ctl.fmu.getRealStatus(2) == 2 * H
+        ctl.set({"K[1,1]": 1e308})
+        ctl.step(H)
+        ctl.set({"theta[1]": 20.0})
+        with pytest.raises(FmuError, match=r"torque\[1\] = -K \(x - x_eq\) is not finite"):
+            ctl.get(["torque[1]"])
+
+
 # --- the closed loop ----------------------------------------------------------------------------
 def test_three_masters_run_the_same_loop(runs):
     """fmpy's SSP master, the container under fmpy.simulate_fmu and a plain fmpy master loop: the

@@ -1140,6 +1140,38 @@ def test_a_foreign_state_pointer_is_refused_reading_its_first_bytes_only(native)
     memory.close()
 
 
+def test_model_exchange_never_hands_out_stale_or_infinite_values(native):
+    """A non-finite state is refused naming it (fmi2Error, the states unchanged); at a state the
+    model cannot evaluate (the spring energy of theta[1] = 1e154 overflows) getReal is fmi2Error
+    (it was fmi2Warning with the previous point's values); a derivative that overflows is
+    fmi2Discard and leaves the caller's array as it was (inf was written into it)."""
+    inst = Instance(native, interface="ModelExchange").initialize()
+    x = (ctypes.c_double * 7)(0.3, 0.0, 0.0, 0.01, 0.01, 0.0, 0.0)
+    inst.fmu.setContinuousStates(x, 7)
+    before = inst.get("theta[1]", "E_kin")
+    x[0] = math.nan
+    inst.call("setContinuousStates", x, 7)
+    assert inst.statuses == [3] and inst.problems()[-1][1] == (
+        "fmi2SetContinuousStates: state theta[1] = nan is invalid: allowed a finite number"
+    )
+    assert inst.get("theta[1]", "E_kin") == before  # the state did not change
+    x[0] = 1e154
+    inst.fmu.setContinuousStates(x, 7)
+    inst.call("getReal", [inst.vr["theta[1]"], inst.vr["E_kin"]])
+    assert inst.statuses == [3, 3]
+    assert inst.problems()[-1][1].startswith(
+        "outputs not available: non-finite values at the state"
+    )
+    dx = (ctypes.c_double * 7)()
+    inst.fmu.getDerivatives(dx, 7)  # finite: theta enters the derivatives through sin, cos, k theta
+    assert all(math.isfinite(v) for v in dx)
+    inst.fmu.setContinuousStates((ctypes.c_double * 7)(0.0, 0.0, 0.0, 1e300, 0.01, 0.0, 0.0), 7)
+    dx = (ctypes.c_double * 7)(*[7.0] * 7)
+    inst.call("getDerivatives", dx, 7)
+    assert inst.statuses == [3, 3, 2] and list(dx) == [7.0] * 7
+    inst.close()
+
+
 def test_model_exchange_refuses_what_it_cannot_evaluate(native):
     """No derivative where the skate stands across the guide (fmi2Error), a discard for a state too
     large (the solver may retry shorter), never a NaN derivative or output."""
@@ -1153,7 +1185,8 @@ def test_model_exchange_refuses_what_it_cannot_evaluate(native):
     inst.call("getDerivatives", dx, 7)
     assert inst.statuses == [3, 2]
     assert "cannot be solved for Xdot" in inst.text() and "non-finite" in inst.text()
-    assert all(math.isfinite(v) for v in inst.get("theta[1]", "p"))  # the last evaluated values
+    inst.call("getReal", [inst.vr["theta[1]"], inst.vr["p"]])  # never the last point's values
+    assert inst.statuses == [3, 2, 3]
     inst.close()
 
 

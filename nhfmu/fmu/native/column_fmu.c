@@ -170,9 +170,17 @@ void model_get_states(const ModelRuntime* rt, double* x)
     memcpy(x, rt->x, sizeof rt->x);
 }
 
-void model_set_states(ModelRuntime* rt, const double* x)
+bool model_set_states(ModelRuntime* rt, const double* x, Text* why)
 {
+    for (int k = 0; k < NUMBER_OF_STATES; k++) {
+        if (isfinite(x[k])) continue;
+        text_printf(why, "fmi2SetContinuousStates: state %s = ", model_variables[model_state_vrs[k]].name);
+        text_repr(why, x[k]);
+        text_printf(why, " is invalid: allowed a finite number");
+        return false;
+    }
     memcpy(rt->x, x, sizeof rt->x);
+    return true;
 }
 
 void model_set_time(ModelRuntime* rt, double t)
@@ -182,14 +190,18 @@ void model_set_time(ModelRuntime* rt, double t)
 
 EvalStatus model_derivatives(ModelRuntime* rt, double* dx, Text* why)
 {
-    EvalStatus status = nh_column_evaluate(rt->column, rt->x, dx, NULL);
+    double dz[NH_NZ]; /* the host's array is written only with finite values */
+    EvalStatus status = nh_column_evaluate(rt->column, rt->x, dz, NULL);
     if (status != EVAL_OK) {
         text_printf(why, "%s", nh_column_message(rt->column));
         return status;
     }
-    if (all_finite(dx, NH_NZ)) return EVAL_OK;
-    too_large(rt->x, why);
-    return EVAL_NONFINITE;
+    if (!all_finite(dz, NH_NZ)) {
+        too_large(rt->x, why);
+        return EVAL_NONFINITE;
+    }
+    memcpy(dx, dz, sizeof dz);
+    return EVAL_OK;
 }
 
 bool model_directional_derivative(ModelRuntime* rt, const unsigned* unknowns, size_t n_unknowns,

@@ -54,10 +54,12 @@ NH_INTERNAL double model_parameter(const ModelRuntime* rt, unsigned vr);
 NH_INTERNAL bool model_advance(ModelRuntime* rt, double t_end, Text* why);
 NH_INTERNAL double model_time(const ModelRuntime* rt);
 
-/* Model Exchange: the NUMBER_OF_STATES continuous states, the time, the state derivatives
- * (EVAL_NONFINITE: the state is too large; EVAL_FAILED: no derivative there) */
+/* Model Exchange: the NUMBER_OF_STATES continuous states (set: false with a message naming the
+ * state for a value that is not finite, nothing changed), the time, the state derivatives
+ * (EVAL_NONFINITE: the state is too large; EVAL_FAILED: no derivative there; dx is written only
+ * with EVAL_OK) */
 NH_INTERNAL void model_get_states(const ModelRuntime* rt, double* x);
-NH_INTERNAL void model_set_states(ModelRuntime* rt, const double* x);
+NH_INTERNAL bool model_set_states(ModelRuntime* rt, const double* x, Text* why);
 NH_INTERNAL void model_set_time(ModelRuntime* rt, double t);
 NH_INTERNAL EvalStatus model_derivatives(ModelRuntime* rt, double* dx, Text* why);
 

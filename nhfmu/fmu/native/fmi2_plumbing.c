@@ -313,12 +313,14 @@ static fmi2Status refresh(Instance* c, const unsigned* requested, size_t n_reque
     if (provisional) model_free(rt);
     if (available) return fmi2OK;
     make_stale(c);
-    if (provisional) /* no values at all: NaN, as the pythonfmu FMU gives them */
-        for (size_t vr = 0; vr < NUMBER_OF_VARIABLES; vr++)
-            if (is_calculated(&model_variables[vr])) c->values[vr] = NAN;
+    /* no values at all, never those of an earlier point: NaN, as the pythonfmu FMU gives them
+     * before initialization (fmi2Warning there: values of the start values; fmi2Error at the
+     * current point of an initialized instance: the model cannot be evaluated there) */
+    for (size_t vr = 0; vr < NUMBER_OF_VARIABLES; vr++)
+        if (is_calculated(&model_variables[vr])) c->values[vr] = NAN;
     char text[NH_MESSAGE_SIZE + 32];
     snprintf(text, sizeof text, "outputs not available: %s", c->message);
-    return refuse(c, fmi2Warning, text);
+    return refuse(c, provisional ? fmi2Warning : fmi2Error, text);
 }
 
 static fmi2Status get_values(Instance* c, const fmi2ValueReference vr[], size_t nvr, double* out, VariableType type,
@@ -671,7 +673,8 @@ fmi2Status fmi2SetContinuousStates(fmi2Component component, const fmi2Real x[], 
     fmi2Status status = me_ready(c, "fmi2SetContinuousStates");
     if (status != fmi2OK) return status;
     if (nx != NUMBER_OF_STATES) return refuse(c, fmi2Error, "fmi2SetContinuousStates: wrong number of states");
-    model_set_states(c->rt, x);
+    Text why = start_message(c);
+    if (!model_set_states(c->rt, x, &why)) return refuse(c, fmi2Error, c->message);
     make_stale(c);
     return fmi2OK;
 }

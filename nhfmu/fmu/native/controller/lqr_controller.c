@@ -108,10 +108,12 @@ void model_get_states(const ModelRuntime* rt, double* x)
     (void)x;
 }
 
-void model_set_states(ModelRuntime* rt, const double* x)
+bool model_set_states(ModelRuntime* rt, const double* x, Text* why)
 {
     (void)rt;
     (void)x;
+    (void)why;
+    return true;
 }
 
 void model_set_time(ModelRuntime* rt, double t) { rt->time = t; }

@@ -1172,6 +1172,31 @@ def test_model_exchange_never_hands_out_stale_or_infinite_values(native):
     inst.close()
 
 
+def test_an_unknown_fmu_type_and_a_nan_seed_are_refused_naming_them(native):
+    """fmi2Instantiate with fmuType 7 returns NULL with a message (it made a Co-Simulation
+    instance); a NaN seed of a directional derivative is refused naming the seed (the message
+    blamed the state)."""
+    inst = Instance(native, interface="ModelExchange")
+    component = inst.fmu.fmi2Instantiate(
+        b"seven", 7, inst.md.guid.encode(), b"", ctypes.byref(inst._cb), False, True
+    )
+    assert component is None
+    assert inst.messages[-1][2] == (
+        "fmi2Instantiate: fmuType = 7 is invalid: allowed fmi2ModelExchange (= 0) or "
+        "fmi2CoSimulation (= 1)"
+    )
+    inst.initialize()
+    inst.call(
+        "getDirectionalDerivative", [inst.vr["der(omega[1])"]], [inst.vr["theta[1]"]], [math.nan]
+    )
+    assert inst.statuses == [3]
+    assert inst.problems()[-1][1] == (
+        "fmi2GetDirectionalDerivative: the seed dvKnown[0] = nan of theta[1] is invalid: "
+        "allowed a finite number"
+    )
+    inst.close()
+
+
 def test_model_exchange_refuses_what_it_cannot_evaluate(native):
     """No derivative where the skate stands across the guide (fmi2Error), a discard for a state too
     large (the solver may retry shorter), never a NaN derivative or output."""

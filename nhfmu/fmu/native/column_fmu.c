@@ -212,6 +212,13 @@ bool model_directional_derivative(ModelRuntime* rt, const unsigned* unknowns, si
     double ddz[NH_NZ], dout[NH_OUTPUTS];
     for (size_t i = 0; i < n_knowns; i++) {
         unsigned vr = knowns[i];
+        if (!isfinite(seed[i])) { /* not the state's fault */
+            text_printf(why, "fmi2GetDirectionalDerivative: the seed dvKnown[%u] = ", (unsigned)i);
+            text_repr(why, seed[i]);
+            text_printf(why, " of %s is invalid: allowed a finite number",
+                        vr < NUMBER_OF_VARIABLES ? model_variables[vr].name : "(no such variable)");
+            return false;
+        }
         int state = position(model_state_vrs, NUMBER_OF_STATES, vr);
         if (state >= 0) z_seed[state] += seed[i];
         else if (vr == VR_F_in) F_in_seed += seed[i];

@@ -143,10 +143,21 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     (void)visible;
     fmi2CallbackLogger logger = functions ? functions->logger : NULL;
     const char* name = instanceName ? instanceName : "";
-    if (fmuGUID == NULL || strcmp(fmuGUID, MODEL_GUID) != 0) {
-        if (logger)
-            logger(functions->componentEnvironment, name, fmi2Error, "logStatusError",
-                   "fmi2Instantiate: the GUID %s is not this FMU's (%s)", fmuGUID ? fmuGUID : "(null)", MODEL_GUID);
+    char refusal[512];
+    refusal[0] = '\0';
+    if (fmuType != fmi2ModelExchange && fmuType != fmi2CoSimulation)
+        snprintf(refusal, sizeof refusal,
+                 "fmi2Instantiate: fmuType = %d is invalid: allowed fmi2ModelExchange (= 0) or fmi2CoSimulation (= 1)",
+                 (int)fmuType);
+    else if (fmuGUID == NULL || strcmp(fmuGUID, MODEL_GUID) != 0)
+        snprintf(refusal, sizeof refusal, "fmi2Instantiate: the GUID %.200s is not this FMU's (%s)",
+                 fmuGUID ? fmuGUID : "(null)", MODEL_GUID);
+    if (refusal[0]) { /* formatted here: a host's logger need not format (fmpy's does not) */
+        if (logger) {
+            if (strchr(refusal, '%'))
+                logger(functions->componentEnvironment, name, fmi2Error, "logStatusError", "%s", refusal);
+            else logger(functions->componentEnvironment, name, fmi2Error, "logStatusError", refusal);
+        }
         return NULL;
     }
     Instance* c = (Instance*)calloc(1, sizeof(Instance));

@@ -12,6 +12,7 @@ import ctypes
 import math
 import shutil
 import subprocess
+import time
 import zipfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -39,6 +40,7 @@ from nhfmu.fmu.native_build import (
     dependencies,
     state_names,
 )
+from nhfmu.fmu.stepper import MAX_STEPS
 from nhfmu.fmu.variables import OUTPUTS, fmu_variables
 from nhfmu.linear.statespace import linearization
 from nhfmu.physics.model import Column
@@ -1016,6 +1018,185 @@ def test_failing_step_stops_fmpy_with_finite_results(native):
     inst.close()
 
 
+# (start values, values set after initialization, communication step from t = 0)
+RUNAWAY = {
+    "F_in = 1e30": ({}, {"F_in": 1e30}, 0.01),
+    "torque[1] = 1e20": ({}, {"torque[1]": 1e20}, 0.01),
+    "ci = 1e12": ({}, {"ci": 1e12}, 0.01),
+    **{
+        f"{name} = 1e30": ({name: 1e30}, {}, 0.01)
+        for name in ("k[1]", "ce", "ctL", "crL", "F", "theta_start[1]", "omega_start[1]")
+    },
+    "doStep(0, 1e6)": ({}, {}, 1e6),
+    "doStep(0, 1e308)": ({}, {}, 1e308),
+}
+
+
+@pytest.mark.parametrize("stepping", ["native", "compiled core", "python stepper"])
+@pytest.mark.parametrize("case", RUNAWAY)
+def test_runaway_step_from_zero_is_discarded_within_seconds(
+    native, fmu_path, fmu_python_stepper, case, stepping
+):
+    """A huge but valid input or parameter, or a huge step, from t = 0: fmi2Discard with a message
+    (the step size floor is 10 ulp of max(|t|, |t_end|), not of t alone, which is 5e-323 at t = 0;
+    and at most MAX_STEPS integrator steps per communication step) within seconds, where the
+    integrator ran for ever before."""
+    fmu = {"native": native, "compiled core": fmu_path, "python stepper": fmu_python_stepper}
+    start, after, h = RUNAWAY[case]
+    inst = Instance(fmu[stepping])
+    inst.fmu.setupExperiment(startTime=0.0)
+    inst.fmu.enterInitializationMode()
+    for name, value in start.items():
+        inst.call("setReal", [inst.vr[name]], [value])
+    inst.call("exitInitializationMode")
+    for name, value in after.items():
+        inst.call("setReal", [inst.vr[name]], [value])
+    began = time.perf_counter()
+    inst.call("doStep", 0.0, h)
+    took = time.perf_counter() - began
+    refused = [m for s, m in inst.problems() if s >= 2]
+    assert inst.statuses[-1] >= 2 and refused, inst.statuses  # Discard (or an earlier refusal)
+    assert took < (20.0 if stepping == "python stepper" else 2.0)
+    if inst.statuses == [0] * (len(inst.statuses) - 1) + [2]:
+        assert any(
+            "underflow" in m or f"more than {MAX_STEPS} integrator steps" in m for m in refused
+        ), refused
+    inst.close()
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_non_finite_times_are_refused_and_the_instance_goes_on(native, bad):
+    """fmi2DoStep(currentCommunicationPoint), fmi2SetupExperiment(startTime, a defined stopTime)
+    and fmi2SetTime refuse a time that is not a finite number with fmi2Error and a message, and
+    the instance goes on (a NaN point used to terminate it: "cannot go back in time from 0.5 to
+    nan"; the others were accepted)."""
+    text = repr(bad)
+    inst = Instance(native).initialize()
+    inst.step(0.5)
+    inst.call("doStep", bad, 0.01)
+    assert inst.statuses == [3]
+    assert inst.problems()[-1] == (
+        3,
+        f"fmi2DoStep: currentCommunicationPoint = {text} is invalid: allowed a finite number",
+    )
+    assert not inst.fmu.getBooleanStatus(3)  # fmi2Terminated
+    assert inst.fmu.getRealStatus(2) == 0.5  # fmi2LastSuccessfulTime
+    inst.step(0.01)  # goes on from 0.5
+    assert inst.fmu.getRealStatus(2) == 0.51
+    inst.close()
+    for kind, arguments, argument in (
+        ("CoSimulation", (None, bad, None), "startTime"),
+        ("ModelExchange", (None, 0.0, bad), "stopTime"),
+    ):
+        inst = Instance(native, interface=kind)
+        inst.call("setupExperiment", *arguments)
+        assert inst.statuses == [3]
+        assert inst.problems()[-1][1] == (
+            f"fmi2SetupExperiment: {argument} = {text} is invalid: allowed a finite number"
+        )
+        inst.initialize()  # the instance is still to be set up
+        if kind == "ModelExchange":
+            inst.call("setTime", bad)
+            inst.call("setTime", 0.25)
+            assert inst.statuses == [3, 3, 0]
+            assert inst.problems()[-1][1] == (
+                f"fmi2SetTime: time = {text} is invalid: allowed a finite number"
+            )
+        inst.close()
+
+
+def test_a_foreign_state_pointer_is_refused_reading_its_first_bytes_only(native):
+    """fmi2SetFMUstate and the other state functions check the block's magic word before reading
+    anything else: a foreign block at the end of readable memory (a guard page after it) is refused
+    with fmi2Error, where the old check read the whole ~17 kB header from it (and crashed here)."""
+    import mmap
+
+    page = mmap.PAGESIZE
+    memory = mmap.mmap(-1, 2 * page)
+    base = ctypes.addressof(ctypes.c_char.from_buffer(memory))
+    libc = ctypes.CDLL(None)
+    libc.mprotect.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_int]
+    assert libc.mprotect(base + page, page, 0) == 0  # PROT_NONE
+    foreign = base + page - 16  # 16 readable bytes: a plausible size field, then the guard page
+    ctypes.c_size_t.from_address(foreign).value = 20000
+    inst = Instance(native).initialize()
+    inst.call("setFMUstate", ctypes.c_void_p(foreign))
+    size = ctypes.c_size_t()
+    inst.call("fmi2SerializedFMUstateSize", inst.fmu.component, foreign, ctypes.byref(size))
+    inst.call("fmi2SetFMUstate", inst.fmu.component, None)
+    assert inst.statuses == [3, 3, 3]
+    assert [m for _, m in inst.problems()] == [
+        "fmi2SetFMUstate: not an FMU state of this FMU (fmi2GetFMUstate makes them)",
+        "fmi2SerializedFMUstateSize: not an FMU state of this FMU (fmi2GetFMUstate makes them)",
+        "fmi2SetFMUstate: no state (NULL)",
+    ]
+    inst.step(0.01)  # the instance goes on; its own states still load
+    state = inst.fmu.getFMUstate()
+    inst.step(0.01)
+    inst.fmu.setFMUstate(state)
+    inst.fmu.freeFMUstate(state)
+    inst.close()
+    libc.mprotect(base + page, page, 3)
+    memory.close()
+
+
+def test_model_exchange_never_hands_out_stale_or_infinite_values(native):
+    """A non-finite state is refused naming it (fmi2Error, the states unchanged); at a state the
+    model cannot evaluate (the spring energy of theta[1] = 1e154 overflows) getReal is fmi2Error
+    (it was fmi2Warning with the previous point's values); a derivative that overflows is
+    fmi2Discard and leaves the caller's array as it was (inf was written into it)."""
+    inst = Instance(native, interface="ModelExchange").initialize()
+    x = (ctypes.c_double * 7)(0.3, 0.0, 0.0, 0.01, 0.01, 0.0, 0.0)
+    inst.fmu.setContinuousStates(x, 7)
+    before = inst.get("theta[1]", "E_kin")
+    x[0] = math.nan
+    inst.call("setContinuousStates", x, 7)
+    assert inst.statuses == [3] and inst.problems()[-1][1] == (
+        "fmi2SetContinuousStates: state theta[1] = nan is invalid: allowed a finite number"
+    )
+    assert inst.get("theta[1]", "E_kin") == before  # the state did not change
+    x[0] = 1e154
+    inst.fmu.setContinuousStates(x, 7)
+    inst.call("getReal", [inst.vr["theta[1]"], inst.vr["E_kin"]])
+    assert inst.statuses == [3, 3]
+    assert inst.problems()[-1][1].startswith(
+        "outputs not available: non-finite values at the state"
+    )
+    dx = (ctypes.c_double * 7)()
+    inst.fmu.getDerivatives(dx, 7)  # finite: theta enters the derivatives through sin, cos, k theta
+    assert all(math.isfinite(v) for v in dx)
+    inst.fmu.setContinuousStates((ctypes.c_double * 7)(0.0, 0.0, 0.0, 1e300, 0.01, 0.0, 0.0), 7)
+    dx = (ctypes.c_double * 7)(*[7.0] * 7)
+    inst.call("getDerivatives", dx, 7)
+    assert inst.statuses == [3, 3, 2] and list(dx) == [7.0] * 7
+    inst.close()
+
+
+def test_an_unknown_fmu_type_and_a_nan_seed_are_refused_naming_them(native):
+    """fmi2Instantiate with fmuType 7 returns NULL with a message (it made a Co-Simulation
+    instance); a NaN seed of a directional derivative is refused naming the seed (the message
+    blamed the state)."""
+    inst = Instance(native, interface="ModelExchange")
+    component = inst.fmu.fmi2Instantiate(
+        b"seven", 7, inst.md.guid.encode(), b"", ctypes.byref(inst._cb), False, True
+    )
+    assert component is None
+    assert inst.messages[-1][2] == (
+        "fmi2Instantiate: fmuType = 7 is invalid: allowed fmi2ModelExchange (= 0) or "
+        "fmi2CoSimulation (= 1)"
+    )
+    inst.initialize()
+    inst.call(
+        "getDirectionalDerivative", [inst.vr["der(omega[1])"]], [inst.vr["theta[1]"]], [math.nan]
+    )
+    assert inst.statuses == [3]
+    assert inst.problems()[-1][1] == (
+        "fmi2GetDirectionalDerivative: the seed dvKnown[0] = nan of theta[1] is invalid: "
+        "allowed a finite number"
+    )
+    inst.close()
+
+
 def test_model_exchange_refuses_what_it_cannot_evaluate(native):
     """No derivative where the skate stands across the guide (fmi2Error), a discard for a state too
     large (the solver may retry shorter), never a NaN derivative or output."""
@@ -1029,7 +1210,8 @@ def test_model_exchange_refuses_what_it_cannot_evaluate(native):
     inst.call("getDerivatives", dx, 7)
     assert inst.statuses == [3, 2]
     assert "cannot be solved for Xdot" in inst.text() and "non-finite" in inst.text()
-    assert all(math.isfinite(v) for v in inst.get("theta[1]", "p"))  # the last evaluated values
+    inst.call("getReal", [inst.vr["theta[1]"], inst.vr["p"]])  # never the last point's values
+    assert inst.statuses == [3, 2, 3]
     inst.close()
 
 

@@ -143,10 +143,21 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     (void)visible;
     fmi2CallbackLogger logger = functions ? functions->logger : NULL;
     const char* name = instanceName ? instanceName : "";
-    if (fmuGUID == NULL || strcmp(fmuGUID, MODEL_GUID) != 0) {
-        if (logger)
-            logger(functions->componentEnvironment, name, fmi2Error, "logStatusError",
-                   "fmi2Instantiate: the GUID %s is not this FMU's (%s)", fmuGUID ? fmuGUID : "(null)", MODEL_GUID);
+    char refusal[512];
+    refusal[0] = '\0';
+    if (fmuType != fmi2ModelExchange && fmuType != fmi2CoSimulation)
+        snprintf(refusal, sizeof refusal,
+                 "fmi2Instantiate: fmuType = %d is invalid: allowed fmi2ModelExchange (= 0) or fmi2CoSimulation (= 1)",
+                 (int)fmuType);
+    else if (fmuGUID == NULL || strcmp(fmuGUID, MODEL_GUID) != 0)
+        snprintf(refusal, sizeof refusal, "fmi2Instantiate: the GUID %.200s is not this FMU's (%s)",
+                 fmuGUID ? fmuGUID : "(null)", MODEL_GUID);
+    if (refusal[0]) { /* formatted here: a host's logger need not format (fmpy's does not) */
+        if (logger) {
+            if (strchr(refusal, '%'))
+                logger(functions->componentEnvironment, name, fmi2Error, "logStatusError", "%s", refusal);
+            else logger(functions->componentEnvironment, name, fmi2Error, "logStatusError", refusal);
+        }
         return NULL;
     }
     Instance* c = (Instance*)calloc(1, sizeof(Instance));
@@ -190,6 +201,16 @@ fmi2Status fmi2SetDebugLogging(fmi2Component component, fmi2Boolean loggingOn, s
     Instance* c = (Instance*)(component);         \
     if (c == NULL) return fmi2Error
 
+/* a time argument that is not a finite number: fmi2Error, nothing changes */
+static fmi2Status refuse_time(Instance* c, const char* function, const char* argument, double value)
+{
+    Text text = start_message(c);
+    text_printf(&text, "%s: %s = ", function, argument);
+    text_repr(&text, value);
+    text_printf(&text, " is invalid: allowed a finite number");
+    return refuse(c, fmi2Error, c->message);
+}
+
 static fmi2Status wrong_mode(Instance* c, const char* function)
 {
     Text text = start_message(c);
@@ -203,9 +224,10 @@ fmi2Status fmi2SetupExperiment(fmi2Component component, fmi2Boolean toleranceDef
     INSTANCE(component);
     (void)toleranceDefined; /* the integrator's tolerance is the parameter rtol */
     (void)tolerance;
-    (void)stopTimeDefined;
-    (void)stopTime;
     if (c->mode != MODE_INSTANTIATED) return wrong_mode(c, "fmi2SetupExperiment");
+    if (!isfinite(startTime)) return refuse_time(c, "fmi2SetupExperiment", "startTime", startTime);
+    /* stopTime means nothing unless stopTimeDefined (FMI 2.0, 4.2.1) */
+    if (stopTimeDefined && !isfinite(stopTime)) return refuse_time(c, "fmi2SetupExperiment", "stopTime", stopTime);
     c->t0 = c->last_successful_time = startTime;
     make_stale(c);
     return fmi2OK;
@@ -302,12 +324,14 @@ static fmi2Status refresh(Instance* c, const unsigned* requested, size_t n_reque
     if (provisional) model_free(rt);
     if (available) return fmi2OK;
     make_stale(c);
-    if (provisional) /* no values at all: NaN, as the pythonfmu FMU gives them */
-        for (size_t vr = 0; vr < NUMBER_OF_VARIABLES; vr++)
-            if (is_calculated(&model_variables[vr])) c->values[vr] = NAN;
+    /* no values at all, never those of an earlier point: NaN, as the pythonfmu FMU gives them
+     * before initialization (fmi2Warning there: values of the start values; fmi2Error at the
+     * current point of an initialized instance: the model cannot be evaluated there) */
+    for (size_t vr = 0; vr < NUMBER_OF_VARIABLES; vr++)
+        if (is_calculated(&model_variables[vr])) c->values[vr] = NAN;
     char text[NH_MESSAGE_SIZE + 32];
     snprintf(text, sizeof text, "outputs not available: %s", c->message);
-    return refuse(c, fmi2Warning, text);
+    return refuse(c, provisional ? fmi2Warning : fmi2Error, text);
 }
 
 static fmi2Status get_values(Instance* c, const fmi2ValueReference vr[], size_t nvr, double* out, VariableType type,
@@ -467,6 +491,8 @@ fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentCommunicationPoin
 {
     INSTANCE(component);
     (void)noSetFMUStatePriorToCurrentPoint;
+    if (!isfinite(currentCommunicationPoint))
+        return refuse_time(c, "fmi2DoStep", "currentCommunicationPoint", currentCommunicationPoint);
     Text text = start_message(c);
     if (c->terminated) {
         return refuse(c, fmi2Error, "fmi2DoStep refused: the FMU has terminated (see the earlier message); "
@@ -646,6 +672,7 @@ fmi2Status fmi2SetTime(fmi2Component component, fmi2Real time)
     INSTANCE(component);
     fmi2Status status = me_ready(c, "fmi2SetTime");
     if (status != fmi2OK) return status;
+    if (!isfinite(time)) return refuse_time(c, "fmi2SetTime", "time", time);
     model_set_time(c->rt, time);
     make_stale(c);
     return fmi2OK;
@@ -657,7 +684,8 @@ fmi2Status fmi2SetContinuousStates(fmi2Component component, const fmi2Real x[], 
     fmi2Status status = me_ready(c, "fmi2SetContinuousStates");
     if (status != fmi2OK) return status;
     if (nx != NUMBER_OF_STATES) return refuse(c, fmi2Error, "fmi2SetContinuousStates: wrong number of states");
-    model_set_states(c->rt, x);
+    Text why = start_message(c);
+    if (!model_set_states(c->rt, x, &why)) return refuse(c, fmi2Error, c->message);
     make_stale(c);
     return fmi2OK;
 }
@@ -744,10 +772,27 @@ typedef struct {
     char failed[NH_MESSAGE_SIZE];
 } SavedInstance;
 
+/* an fmi2FMUstate: the magic word and the size first, checked before anything else is read (a
+ * pointer of another FMU is refused having read these 16 bytes only) */
+#define BLOCK_MAGIC 0x4e484642u /* "NHFB" */
+
 typedef struct {
+    uint32_t magic, reserved;
     size_t size;
     unsigned char bytes[];
 } StateBlock;
+
+/* the block behind an fmi2FMUstate, or NULL (with a message) for anything else */
+static const StateBlock* state_block(Instance* c, fmi2FMUstate FMUstate, const char* function)
+{
+    const StateBlock* block = (const StateBlock*)FMUstate;
+    if (block != NULL && block->magic == BLOCK_MAGIC) return block;
+    Text text = start_message(c);
+    text_printf(&text, "%s: %s", function,
+                block == NULL ? "no state (NULL)" : "not an FMU state of this FMU (fmi2GetFMUstate makes them)");
+    refuse(c, fmi2Error, c->message);
+    return NULL;
+}
 
 static size_t saved_size(const Instance* c, bool has_runtime)
 {
@@ -760,11 +805,18 @@ fmi2Status fmi2GetFMUstate(fmi2Component component, fmi2FMUstate* FMUstate)
     size_t size = saved_size(c, c->rt != NULL);
     SavedInstance* saved = (SavedInstance*)calloc(1, sizeof(SavedInstance)); /* zeroed padding */
     StateBlock* block = (StateBlock*)*FMUstate;
+    if (block != NULL && block->magic != BLOCK_MAGIC) {
+        free(saved);
+        return refuse(c, fmi2Error, "fmi2GetFMUstate: *FMUstate is neither NULL nor an FMU state of this FMU");
+    }
     if (saved != NULL && (block == NULL || block->size != size)) {
         block = (StateBlock*)malloc(sizeof(StateBlock) + size);
         if (block != NULL) {
+            if (*FMUstate != NULL) ((StateBlock*)*FMUstate)->magic = 0;
             free(*FMUstate);
             *FMUstate = NULL;
+            block->magic = BLOCK_MAGIC;
+            block->reserved = 0;
             block->size = size;
         }
     }
@@ -795,7 +847,10 @@ fmi2Status fmi2GetFMUstate(fmi2Component component, fmi2FMUstate* FMUstate)
 static bool valid_state(Instance* c, const unsigned char* bytes, size_t size)
 {
     SavedInstance header;
-    if (size < sizeof header) return false;
+    uint32_t magic;
+    if (bytes == NULL || size < sizeof header) return false;
+    memcpy(&magic, bytes, sizeof magic); /* the magic word first: nothing more of foreign bytes */
+    if (magic != STATE_MAGIC) return false;
     memcpy(&header, bytes, sizeof header);
     return header.magic == STATE_MAGIC && header.version == STATE_VERSION && header.variables == NUMBER_OF_VARIABLES &&
            header.type == (int32_t)c->type && size == saved_size(c, header.has_runtime != 0);
@@ -804,8 +859,9 @@ static bool valid_state(Instance* c, const unsigned char* bytes, size_t size)
 fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate FMUstate)
 {
     INSTANCE(component);
-    const StateBlock* block = (const StateBlock*)FMUstate;
-    if (block == NULL || !valid_state(c, block->bytes, block->size))
+    const StateBlock* block = state_block(c, FMUstate, "fmi2SetFMUstate");
+    if (block == NULL) return fmi2Error;
+    if (!valid_state(c, block->bytes, block->size))
         return refuse(c, fmi2Error, "fmi2SetFMUstate: not a state of this FMU and interface");
     const SavedInstance* saved = (const SavedInstance*)block->bytes;
     ModelRuntime* rt = NULL;
@@ -834,19 +890,22 @@ fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate FMUstate)
 
 fmi2Status fmi2FreeFMUstate(fmi2Component component, fmi2FMUstate* FMUstate)
 {
-    (void)component;
-    if (FMUstate != NULL) {
-        free(*FMUstate);
-        *FMUstate = NULL;
-    }
+    INSTANCE(component);
+    if (FMUstate == NULL || *FMUstate == NULL) return fmi2OK;
+    StateBlock* block = (StateBlock*)state_block(c, *FMUstate, "fmi2FreeFMUstate");
+    if (block == NULL) return fmi2Error; /* not ours: not freed */
+    block->magic = 0;
+    free(block);
+    *FMUstate = NULL;
     return fmi2OK;
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component component, fmi2FMUstate FMUstate, size_t* size)
 {
     INSTANCE(component);
-    if (FMUstate == NULL) return refuse(c, fmi2Error, "fmi2SerializedFMUstateSize: no state");
-    *size = ((const StateBlock*)FMUstate)->size;
+    const StateBlock* block = state_block(c, FMUstate, "fmi2SerializedFMUstateSize");
+    if (block == NULL) return fmi2Error;
+    *size = block->size;
     return fmi2OK;
 }
 
@@ -854,8 +913,9 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component component, fmi2FMUstate FMUstate,
                                  size_t size)
 {
     INSTANCE(component);
-    const StateBlock* block = (const StateBlock*)FMUstate;
-    if (block == NULL || size < block->size) return refuse(c, fmi2Error, "fmi2SerializeFMUstate: buffer too small");
+    const StateBlock* block = state_block(c, FMUstate, "fmi2SerializeFMUstate");
+    if (block == NULL) return fmi2Error;
+    if (size < block->size) return refuse(c, fmi2Error, "fmi2SerializeFMUstate: buffer too small");
     memcpy(serializedState, block->bytes, block->size);
     return fmi2OK;
 }
@@ -868,6 +928,8 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component component, const fmi2Byte seria
         return refuse(c, fmi2Error, "fmi2DeSerializeFMUstate: not a serialized state of this FMU and interface");
     StateBlock* block = (StateBlock*)malloc(sizeof(StateBlock) + size);
     if (block == NULL) return refuse(c, fmi2Error, "fmi2DeSerializeFMUstate: out of memory");
+    block->magic = BLOCK_MAGIC;
+    block->reserved = 0;
     block->size = size;
     memcpy(block->bytes, serializedState, size);
     *FMUstate = (fmi2FMUstate)block;

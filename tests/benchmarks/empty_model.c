@@ -65,7 +65,12 @@ bool model_advance(ModelRuntime* rt, double t_end, Text* why)
 
 double model_time(const ModelRuntime* rt) { return rt->time; }
 void model_get_states(const ModelRuntime* rt, double* x) { memcpy(x, rt->x, sizeof rt->x); }
-void model_set_states(ModelRuntime* rt, const double* x) { memcpy(rt->x, x, sizeof rt->x); }
+bool model_set_states(ModelRuntime* rt, const double* x, Text* why)
+{
+    (void)why;
+    memcpy(rt->x, x, sizeof rt->x);
+    return true;
+}
 void model_set_time(ModelRuntime* rt, double t) { rt->time = t; }
 
 EvalStatus model_derivatives(ModelRuntime* rt, double* dx, Text* why)

@@ -394,8 +394,17 @@ def main(argv=None) -> int:
     try:
         return args.func(args)
     except (NhfmuError, OSError) as exc:
-        print(f"nhfmu: error: {exc}", file=sys.stderr)
+        print(f"nhfmu: error: {exc}{_out_hint(exc, getattr(args, 'out', None))}", file=sys.stderr)
         return 2
+
+
+def _out_hint(exc: Exception, out) -> str:
+    """Names --out where a file error concerns the path it gave or one below it (e.g. a folder
+    below a file)."""
+    if not (isinstance(exc, OSError) and out and exc.filename):
+        return ""
+    failed, given = str(exc.filename), str(out)
+    return f" (--out {out})" if given.startswith(failed) or failed.startswith(given) else ""
 
 
 __all__ = ["build_parser", "main", "parameters_from_args", "parse_settings"]

@@ -118,6 +118,16 @@ def test_paper_commands_refuse_bad_input_in_one_line(command, name, capsys):
     assert len(lines) == 1 and name in lines[0]
 
 
+def test_an_unwritable_out_path_is_one_line_naming_the_option(tmp_path, capsys, monkeypatch):
+    from nhfmu.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "column.mat").write_text("")  # a file where --out wants a folder
+    assert main(["statespace", "--out", "column.mat/x.mat"]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "(--out column.mat/x.mat)" in lines[0], lines
+
+
 def test_animate_writes_a_gif(tmp_path):
     from PIL import Image
 

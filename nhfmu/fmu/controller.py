@@ -25,21 +25,22 @@ import sys
 import tempfile
 import uuid
 from pathlib import Path
-from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
 import numpy as np
 
 from ..linear.control import LQRDesign
 from ..physics.parameters import ParameterSpec
-from .build import _fmt, complete_model_description, fmi_headers
+from .build import complete_model_description, fmi_headers
 from .native_build import (
     FMI_HEADERS,
-    LOG_CATEGORIES,
     NATIVE_DIR,
     PLUMBING_FILES,
     _c_string,
+    add_log_categories,
+    add_variables_and_outputs,
     compile_library,
+    pretty_xml,
     variable_table_source,
     write_archive,
 )
@@ -279,27 +280,8 @@ def model_description(design: LQRDesign, guid: str, sources: list[str]) -> bytes
     files = ET.SubElement(cs, "SourceFiles")
     for name in sources:
         ET.SubElement(files, "File", name=name)
-    categories = ET.SubElement(root, "LogCategories")
-    for name, text in LOG_CATEGORIES:
-        ET.SubElement(categories, "Category", name=name, description=text)
-    model_variables = ET.SubElement(root, "ModelVariables")
-    for vr, v in enumerate(variables):
-        sv = ET.SubElement(
-            model_variables,
-            "ScalarVariable",
-            name=v.name,
-            valueReference=str(vr),
-            causality=v.causality,
-            variability=v.variability,
-        )
-        typed = ET.SubElement(sv, v.type)
-        if v.start is not None:
-            typed.set("start", _fmt(v.start))
-    structure = ET.SubElement(root, "ModelStructure")
-    outputs = ET.SubElement(structure, "Outputs")
-    for i, v in enumerate(variables, start=1):
-        if v.causality == "output":
-            ET.SubElement(outputs, "Unknown", index=str(i))
+    add_log_categories(root)
+    add_variables_and_outputs(root, variables)
     inputs = tuple(dict.fromkeys(_base_index(x)[0] for x in design.states))
     feedthrough = {_base_index(u)[0]: inputs for u in design.inputs}
     completed = ET.fromstring(
@@ -309,12 +291,7 @@ def model_description(design: LQRDesign, guid: str, sources: list[str]) -> bytes
     for unknown in completed.find("ModelStructure/Outputs"):
         # linear in the inputs with factors that are tunable parameters (the gains)
         unknown.set("dependenciesKind", " ".join("tunable" for _ in design.states))
-    for element in completed.iter():  # pretty-print afresh
-        if element.text is not None and not element.text.strip():
-            element.text = None
-        element.tail = None
-    text = ET.tostring(completed, encoding="UTF-8")
-    return minidom.parseString(text).toprettyxml(indent="  ", encoding="UTF-8")
+    return pretty_xml(completed)
 
 
 def build_controller_fmu(design: LQRDesign, out: str | Path = "fmus") -> Path:

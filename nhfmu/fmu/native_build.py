@@ -504,9 +504,7 @@ def model_description(N: int, guid: str, sources: list[str]) -> bytes:
         files = ET.SubElement(element, "SourceFiles")
         for name in sources:
             ET.SubElement(files, "File", name=name)
-    categories = ET.SubElement(root, "LogCategories")
-    for name, text in LOG_CATEGORIES:
-        ET.SubElement(categories, "Category", name=name, description=text)
+    add_log_categories(root)
     ET.SubElement(
         root,
         "DefaultExperiment",
@@ -514,26 +512,7 @@ def model_description(N: int, guid: str, sources: list[str]) -> bytes:
         stopTime=_fmt(float(slave["stop_time"])),
         stepSize="0.01",
     )
-    model_variables = ET.SubElement(root, "ModelVariables")
-    for vr, v in enumerate(variables):
-        sv = ET.SubElement(
-            model_variables,
-            "ScalarVariable",
-            name=v.name,
-            valueReference=str(vr),
-            causality=v.causality,
-            variability=v.variability,
-        )
-        typed = ET.SubElement(sv, v.type)
-        if v.start is not None:
-            typed.set("start", _fmt(v.start))
-        if v.name.startswith("der("):
-            typed.set("derivative", str(index[v.name[4:-1]]))
-    structure = ET.SubElement(root, "ModelStructure")
-    outputs = ET.SubElement(structure, "Outputs")
-    for i, v in enumerate(variables, start=1):
-        if v.causality == "output":
-            ET.SubElement(outputs, "Unknown", index=str(i))
+    add_variables_and_outputs(root, variables)
     completed = ET.fromstring(
         complete_model_description(ET.tostring(root, encoding="UTF-8"), variables)
     )
@@ -556,11 +535,48 @@ def model_description(N: int, guid: str, sources: list[str]) -> bytes:
     initial = structure.find("InitialUnknowns")
     for state in state_names(N):
         ET.SubElement(initial, "Unknown", index=str(index[f"der({state})"]))
-    for element in completed.iter():  # pretty-print afresh
-        if element.text is not None and not element.text.strip():
-            element.text = None
-        element.tail = None
-    text = ET.tostring(completed, encoding="UTF-8")
+    return pretty_xml(completed)
+
+
+def add_log_categories(root: ET.Element) -> None:
+    """The LogCategories of the native plumbing (``LOG_CATEGORIES``) into ``root``."""
+    categories = ET.SubElement(root, "LogCategories")
+    for name, text in LOG_CATEGORIES:
+        ET.SubElement(categories, "Category", name=name, description=text)
+
+
+def add_variables_and_outputs(root: ET.Element, variables: list[FmuVariable]) -> None:
+    """ModelVariables (value references in list order, ``der(x)`` marked as x's derivative) and
+    the ModelStructure's Outputs into ``root``; ``complete_model_description`` adds the rest."""
+    index = {v.name: i for i, v in enumerate(variables, start=1)}
+    model_variables = ET.SubElement(root, "ModelVariables")
+    for vr, v in enumerate(variables):
+        sv = ET.SubElement(
+            model_variables,
+            "ScalarVariable",
+            name=v.name,
+            valueReference=str(vr),
+            causality=v.causality,
+            variability=v.variability,
+        )
+        typed = ET.SubElement(sv, v.type)
+        if v.start is not None:
+            typed.set("start", _fmt(v.start))
+        if v.name.startswith("der("):
+            typed.set("derivative", str(index[v.name[4:-1]]))
+    outputs = ET.SubElement(ET.SubElement(root, "ModelStructure"), "Outputs")
+    for i, v in enumerate(variables, start=1):
+        if v.causality == "output":
+            ET.SubElement(outputs, "Unknown", index=str(i))
+
+
+def pretty_xml(element: ET.Element) -> bytes:
+    """``element`` as indented UTF-8 XML (whitespace of an earlier printing dropped first)."""
+    for node in element.iter():
+        if node.text is not None and not node.text.strip():
+            node.text = None
+        node.tail = None
+    text = ET.tostring(element, encoding="UTF-8")
     return minidom.parseString(text).toprettyxml(indent="  ", encoding="UTF-8")
 
 

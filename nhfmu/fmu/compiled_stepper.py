@@ -18,15 +18,20 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
-import math
 import os
 import weakref
 from dataclasses import dataclass
 
-from ..errors import ParameterError, SimulationError
+from ..errors import SimulationError
 from ..physics.dynamics import DEFAULT_OMEGA0
 from ..physics.parameters import Parameters, with_tunables
-from .stepper import foreign_state_message, inputs_change, parameters_change, restart_message
+from .stepper import (
+    foreign_state_message,
+    inputs_change,
+    new_inputs,
+    parameters_change,
+    restart_message,
+)
 from .variables import OUTPUTS
 
 #: the size of the core's message buffers (NH_MESSAGE_SIZE of nh_common.h)
@@ -143,14 +148,11 @@ class CompiledSimulation:
 
     # --- inputs and tunables -------------------------------------------------------------------
     def set_inputs(self, F_in: float, torque) -> None:
-        torque = tuple(float(v) for v in torque)
-        new = (float(F_in), torque)
-        if new == self.inputs:
+        new = new_inputs(self.inputs, F_in, torque)
+        if new is None:
             return
-        if not all(math.isfinite(v) for v in (new[0],) + torque):
-            raise ParameterError("F_in/torque", new, "finite input values")
         old, self.inputs = self.inputs, new
-        if self.core.set_inputs(self._handle, new[0], _doubles(torque)) != _OK:
+        if self.core.set_inputs(self._handle, new[0], _doubles(new[1])) != _OK:
             raise self._failure()
         self.log(restart_message(self.time, inputs_change(old, new)))
 

@@ -55,6 +55,18 @@ _A_ROWS = [(_A[s, :s].copy(), float(_C[s])) for s in range(1, _NS)]
 _X_ROWS = [(_A_EXTRA[i, : _NS + 1 + i].copy(), float(_C_EXTRA[i])) for i in range(len(_C_EXTRA))]
 
 
+def new_inputs(current: tuple, F_in: float, torque) -> tuple | None:
+    """The inputs (F_in, torque) as floats, None where they equal ``current`` (no restart);
+    ParameterError where one is not finite."""
+    torque = tuple(float(v) for v in torque)
+    new = (float(F_in), torque)
+    if new == current:
+        return None
+    if not all(math.isfinite(v) for v in (new[0],) + torque):
+        raise ParameterError("F_in/torque", new, "finite input values")
+    return new
+
+
 def inputs_change(old: tuple, new: tuple) -> str:
     """Why the integrator restarts when the inputs (F_in, torque) go from ``old`` to ``new``."""
     return (
@@ -235,16 +247,13 @@ class Simulation:
         self.log(restart_message(self.time, reason))
 
     def set_inputs(self, F_in: float, torque) -> None:
-        torque = tuple(float(v) for v in torque)
-        new = (float(F_in), torque)
-        if new == self.inputs:
+        new = new_inputs(self.inputs, F_in, torque)
+        if new is None:
             return
-        if not all(math.isfinite(v) for v in (new[0],) + torque):
-            raise ParameterError("F_in/torque", new, "finite input values")
         old = self.inputs
         self.inputs = new
-        zero = new[0] == 0.0 and not any(torque)
-        self.Q = None if zero else self.column.generalized_input(new[0], torque).tolist()
+        zero = new[0] == 0.0 and not any(new[1])
+        self.Q = None if zero else self.column.generalized_input(new[0], new[1]).tolist()
         self._restart_at_time(inputs_change(old, new))
 
     def set_parameters(self, changes: dict) -> None:

@@ -123,17 +123,29 @@ def _register_package(folder):
         return "nhfmu"
     if name not in sys.modules:
         home = os.path.join(folder, "nhfmu")
-        spec = importlib.util.spec_from_file_location(
-            name, os.path.join(home, "__init__.py"), submodule_search_locations=[home]
-        )
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        try:
-            spec.loader.exec_module(module)
-        except BaseException:
-            del sys.modules[name]
-            raise
+        _import_file(name, os.path.join(home, "__init__.py"), submodule_search_locations=[home])
     return name
+
+
+def _import_file(name, path, **spec_options):
+    """The module (or package) of the file ``path`` imported as ``name`` (in ``sys.modules``
+    unless it fails)."""
+    spec = importlib.util.spec_from_file_location(name, path, **spec_options)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    try:
+        spec.loader.exec_module(module)
+    except BaseException:
+        del sys.modules[name]
+        raise
+    return module
+
+
+def runtime_module(script, module):
+    """``module`` (e.g. "fmu.slave") of the copy of nhfmu beside the slave script ``script``
+    (its ``__file__``)."""
+    package = runtime_package(os.path.dirname(os.path.abspath(script)))
+    return importlib.import_module(f"{package}.{module}")
 
 
 def runtime_package(folder):
@@ -158,18 +170,7 @@ def _slave_module(folder, module_name, package):
         return importlib.import_module(module_name)
     name = f"{package}_{module_name}"
     module = sys.modules.get(name)
-    if module is None:
-        spec = importlib.util.spec_from_file_location(
-            name, os.path.join(folder, f"{module_name}.py")
-        )
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        try:
-            spec.loader.exec_module(module)
-        except BaseException:
-            del sys.modules[name]
-            raise
-    return module
+    return module or _import_file(name, os.path.join(folder, f"{module_name}.py"))
 
 
 def slave_class(folder):

@@ -10,18 +10,16 @@ environment of the building machine are read from ``nhfmu_build.json``, which
 ``nhfmu_bootstrap.py`` and a copy of the ``nhfmu`` package's runtime part.
 """
 
-import importlib
 import os
 
 import nhfmu_bootstrap  # before numpy/scipy: their paths for an embedded Python
 from pythonfmu.enums import Fmi2Status
 
-#: the FMU's own copy of nhfmu, under the private name the build gave it (never the host's nhfmu)
-_nhfmu = nhfmu_bootstrap.runtime_package(os.path.dirname(os.path.abspath(__file__)))
-_compiled = importlib.import_module(f"{_nhfmu}.fmu.compiled_stepper")
-_sim = importlib.import_module(f"{_nhfmu}.fmu.stepper")
-_var = importlib.import_module(f"{_nhfmu}.fmu.variables")
-ModelSlave = importlib.import_module(f"{_nhfmu}.fmu.slave").ModelSlave
+# the FMU's own copy of nhfmu, under the private name the build gave it (never the host's nhfmu)
+_compiled = nhfmu_bootstrap.runtime_module(__file__, "fmu.compiled_stepper")
+_sim = nhfmu_bootstrap.runtime_module(__file__, "fmu.stepper")
+_var = nhfmu_bootstrap.runtime_module(__file__, "fmu.variables")
+ModelSlave = nhfmu_bootstrap.runtime_module(__file__, "fmu.slave").ModelSlave
 
 
 class NonholonomicColumn(ModelSlave):

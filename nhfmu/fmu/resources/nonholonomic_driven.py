@@ -12,16 +12,12 @@ Inputs follow FMI 2.0 co-simulation: the values set before ``doStep(t, h)`` are 
 the step the motion is the Hermite polynomial through the last ``hold_samples`` input samples.
 """
 
-import importlib
-import os
-
 import nhfmu_bootstrap  # first: numpy/scipy for an embedded Python
 
-#: the FMU's own copy of nhfmu, under the private name the build gave it (never the host's nhfmu)
-_nhfmu = nhfmu_bootstrap.runtime_package(os.path.dirname(os.path.abspath(__file__)))
-_drv = importlib.import_module(f"{_nhfmu}.fmu.driven_stepper")
-_var = importlib.import_module(f"{_nhfmu}.fmu.variables")
-ModelSlave = importlib.import_module(f"{_nhfmu}.fmu.slave").ModelSlave
+# the FMU's own copy of nhfmu, under the private name the build gave it (never the host's nhfmu)
+_drv = nhfmu_bootstrap.runtime_module(__file__, "fmu.driven_stepper")
+_var = nhfmu_bootstrap.runtime_module(__file__, "fmu.variables")
+ModelSlave = nhfmu_bootstrap.runtime_module(__file__, "fmu.slave").ModelSlave
 
 
 class NonholonomicDriven(ModelSlave):

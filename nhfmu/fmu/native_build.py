@@ -39,7 +39,7 @@ from xml.etree import ElementTree as ET
 from ..errors import ParameterError
 from ..physics.parameters import PARAMETER_SPECS, SPECS, TUNABLE, default_parameters
 from .build import COLUMN, _fmt, complete_model_description, fmi_headers
-from .stepper import ATOL_RATIO
+from .stepper import ATOL_RATIO, MAX_STEPS
 from .variables import OUTPUTS, FmuVariable, fmu_variables
 
 NATIVE_DIR = Path(__file__).resolve().parent / "native"
@@ -231,6 +231,7 @@ def model_config_header(N: int, guid: str) -> str:
         f"#define NH_OUTPUTS {len(outputs)}",
         f"#define NH_FIRST_DERIVATIVE {derivatives[0]}",
         f"#define NH_ATOL_RATIO {_c_double(ATOL_RATIO)}",
+        f"#define NH_MAX_STEPS {MAX_STEPS}UL",
         f"#define MODEL_TUNABLE_NAMES {_c_string(', '.join(TUNABLE))}",
         "#define NH_TUNABLE_NAMES MODEL_TUNABLE_NAMES",
         f"#define NH_SINGULAR_MASS_MESSAGE {_c_string(_singular_mass_message())}",

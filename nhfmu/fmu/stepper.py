@@ -30,10 +30,10 @@ from .codegen import FastColumn, compile_core, overflow_error
 #: defaults)
 ATOL_RATIO = 1e-2
 
-#: the most integrator steps one advance takes before it fails (NH_MAX_STEPS of the C core): a
-#: bound on the time one communication step takes (a stiff but valid case such as ci = 1e12 would
-#: otherwise take hours): ~3 s in this stepper (~150 us a step), ~0.03 s in the C core; the
-#: default case takes steps of ~0.2 s, so one advance still covers ~4000 s of it
+#: the most integrator steps one advance takes before it fails (also the C core's NH_MAX_STEPS,
+#: written from this): a bound on the time one communication step takes (a stiff but valid case
+#: such as ci = 1e12 would otherwise take hours): ~3 s in this stepper (~150 us a step), ~0.03 s
+#: in the C core; the default case takes steps of ~0.2 s, so one advance still covers ~4000 s
 MAX_STEPS = 20_000
 
 #: what Python float arithmetic raises in the generated core on an overflowed (or infinite) state

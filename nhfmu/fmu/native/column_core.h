@@ -23,9 +23,6 @@
 #include "dop853.h"
 #include "nh_common.h"
 
-/* the most integrator steps one advance takes before it fails (nhfmu.fmu.stepper.MAX_STEPS) */
-#define NH_MAX_STEPS 20000UL
-
 /* info messages (the integrator's restarts) */
 typedef void (*NhLogger)(void* environment, const char* message);
 

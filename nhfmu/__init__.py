@@ -18,6 +18,7 @@ from __future__ import annotations
 import importlib
 
 from .errors import (
+    AnalysisError,
     EquilibriumError,
     FmuError,
     LinearizationError,
@@ -58,6 +59,7 @@ def __dir__():
 
 
 __all__ = [
+    "AnalysisError",
     "Column",
     "EquilibriumError",
     "FmuError",

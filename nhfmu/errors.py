@@ -33,6 +33,22 @@ class EquilibriumError(NhfmuError, RuntimeError):
     buckling)."""
 
 
+class BranchEndError(EquilibriumError):
+    """The branch of equilibria followed from the unloaded column ends (a fold: buckling) between
+    the load value ``reached`` (where it stands at ``theta``) and ``beyond`` of the parameter
+    ``name`` (F or Delta)."""
+
+    def __init__(self, message: str, name: str, reached: float, beyond: float, theta):
+        self.name, self.reached, self.beyond, self.theta = name, reached, beyond, theta
+        super().__init__(message)
+
+
+class AnalysisError(NhfmuError, RuntimeError):
+    """A search of the analysis (equilibria, critical loads, Hopf point) used up its budget of
+    evaluations without a result; the message names the case's parameters and the range reached.
+    """
+
+
 class LinearizationError(NhfmuError, ValueError):
     """The state space cannot be formed as asked (e.g. X dropped where it is not cyclic)."""
 
@@ -82,6 +98,8 @@ __all__ = [
     "ParameterError",
     "SingularConstraintError",
     "EquilibriumError",
+    "BranchEndError",
+    "AnalysisError",
     "LinearizationError",
     "SimulationError",
     "NonFiniteStateError",

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import root
 
-from ..errors import EquilibriumError
+from ..errors import AnalysisError, BranchEndError, EquilibriumError
 from ..physics.model import Column
 from ..physics.parameters import Parameters
 
@@ -99,13 +99,32 @@ def equilibrium(
     return Equilibrium(q, float(reaction(column, q)))
 
 
+#: the Newton solves one continuation may spend beyond one a step (its step halvings, 1e-9 of the
+#: way and the slow approach of a fold take about 100): past them it is an ``AnalysisError``
+BRANCH_SOLVES_MARGIN = 200
+
+
 def _follow_branch(params: Parameters, X: float, reached: float, theta, steps: int):
-    """theta at the case's load, followed from ``theta`` at the load value ``reached``."""
+    """theta at the case's load, followed from ``theta`` at the load value ``reached``.
+
+    A step that no longer moves the load (below its rounding) goes to the target at once, so that
+    the loop ends; the Newton solves are counted against ``steps + BRANCH_SOLVES_MARGIN``."""
     target = load_value(params)
+    name = "F" if params.loading == "dead" else "Delta"
     full = (target - reached) / steps
-    step, way = full, abs(target - reached)
+    origin, step, way = reached, full, abs(target - reached)
+    budget, solves = steps + BRANCH_SOLVES_MARGIN, 0
     while reached != target:
-        value = target if abs(target - reached) <= abs(step) else reached + step
+        near = abs(target - reached) <= abs(step) or reached + step == reached
+        value = target if near else reached + step
+        if solves == budget:
+            raise AnalysisError(
+                f"following the equilibria of N = {params.N}, {params.constraint}, "
+                f"{params.loading} loading, beta0 = {params.beta0:g} from {name} = {origin:.6g} to "
+                f"{target:.6g} used its {budget} Newton solves at "
+                f"{name} = {reached:.6g}"
+            )
+        solves += 1
         nxt = _solve_theta(Column(with_load(params, value)), theta, X)
         if nxt is not None:
             theta, reached = nxt, value
@@ -113,11 +132,14 @@ def _follow_branch(params: Parameters, X: float, reached: float, theta, steps: i
             continue
         step /= 2
         if abs(step) < 1e-9 * way or reached + step == reached:
-            name = "F" if params.loading == "dead" else "Delta"
-            raise EquilibriumError(
+            raise BranchEndError(
                 "the equilibrium branch from the straight column ends between "
                 f"{name} = {reached:.6g} and {value:.6g} (a fold of the equilibria: buckling); "
-                f"no equilibrium at {name} = {target:.6g}"
+                f"no equilibrium at {name} = {target:.6g}",
+                name,
+                float(reached),
+                float(value),
+                np.array(theta),
             )
     return theta
 

@@ -20,7 +20,7 @@ import numpy as np
 from scipy.linalg import cholesky, null_space, solve_triangular
 from scipy.optimize import brentq
 
-from ..errors import EquilibriumError
+from ..errors import AnalysisError, BranchEndError, EquilibriumError
 from ..physics.model import Column
 from ..physics.parameters import Parameters
 from ._blas import single_blas_thread
@@ -195,6 +195,11 @@ class CriticalLoads:
     divergence_control: float | None = None
     buckling: float | None = None  # beta0 != 0: the fold of the branch of equilibria (rho_m = 0)
     buckling_control: float | None = None
+    #: the load parameter (F or Delta) up to which flutter and divergence were searched, and the
+    #: fold (None on the straight column, which has no fold): "none below ..., searched to ..."
+    searched_to: float | None = None
+    buckling_searched_to: float | None = None
+    evaluations: int = 0  # spectra and equilibria the search computed (``MAX_EVALUATIONS``)
 
 
 def growth_rates(lam):
@@ -206,14 +211,29 @@ def growth_rates(lam):
     return cplx, real
 
 
+#: the spectra and equilibria one ``critical_loads`` may compute (the N <= 10 grid of
+#: tests/analysis/test_search_budget.py needs at most about 400): past them it is an
+#: ``AnalysisError`` naming the case and the range reached
+MAX_EVALUATIONS = 2000
+#: the bisections that refine a fold from where the continuation lost the branch
+FOLD_BISECTIONS = 40
+
+
 class _Spectrum:
     """Eigenvalues as a function of one load parameter s (p on the straight column, or F / Delta
     along the equilibrium branch for beta0 != 0), with caching: all 2N of them, or with ``low``
-    the SEARCH_COUNT of smallest modulus (``QuadraticPencil.low_eigenvalues``)."""
+    the SEARCH_COUNT of smallest modulus (``QuadraticPencil.low_eigenvalues``).
 
-    def __init__(self, params: Parameters, low: bool = False):
+    Every spectrum and equilibrium computed counts against ``MAX_EVALUATIONS``; ``progress``
+    (if given) is called with (s, evaluations) at each. The branch of equilibria is continued from
+    the nearest point reached on it, and its end (``BranchEndError``), once met, answers every
+    load beyond it at once."""
+
+    def __init__(self, params: Parameters, low: bool = False, progress=None):
         self.params = params
         self.low = low
+        self.progress = progress
+        self.evaluations = 0
         self.straight = params.beta0 == 0.0
         self._lin = linear_model(params) if self.straight else None
         if self.straight:  # the reduced matrices at p = 0 and per unit p: S is constant
@@ -221,8 +241,25 @@ class _Spectrum:
             self._reduced = [S.T @ A @ S for A in (self._lin.M, self._lin.C, self._lin.K)]
             self._reduced_G = S.T @ self._lin.G @ S
         self._branch: list[tuple[float, np.ndarray]] = []
+        self.end: BranchEndError | None = None  # where the branch from the unloaded column ends
         self.damped = bool(np.any(Column(params).damping.matrix(np.zeros(params.N)) != 0.0))
         self.cache: dict[float, np.ndarray] = {}
+        self._equilibria: dict[float, Equilibrium] = {}
+
+    def _count(self, s: float) -> None:
+        self.evaluations += 1
+        if self.evaluations > MAX_EVALUATIONS:
+            p = self.params
+            control = "F" if p.loading == "dead" else "Delta"
+            reached = max((v for v, _ in self._branch), default=0.0)
+            raise AnalysisError(
+                f"the search for the critical loads of N = {p.N}, {p.constraint}, {p.loading} "
+                f"loading, beta0 = {p.beta0:g} used its {MAX_EVALUATIONS} evaluations at "
+                f"{'p' if self.straight else control} = {s:.6g} (branch of equilibria followed "
+                f"to {control} = {reached:.6g})"
+            )
+        if self.progress is not None:
+            self.progress(s, self.evaluations)
 
     def reaction(self, s: float) -> float:
         if self.straight:
@@ -230,15 +267,49 @@ class _Spectrum:
         return self.equilibrium(s).p
 
     def equilibrium(self, s: float) -> Equilibrium:
-        """The equilibrium at load value s, the branch followed from the nearest point known."""
+        """The equilibrium at load value s, the branch followed from the nearest point reached
+        (the unloaded column at first); beyond the branch's end, its ``BranchEndError``."""
+        if s in self._equilibria:
+            return self._equilibria[s]
+        if self.end is not None and s >= self.end.beyond:
+            raise self.end
+        self._count(s)
         params = with_load(self.params, s)
-        if self._branch:
-            nearest = min(self._branch, key=lambda item: abs(item[0] - s))
-            eq = equilibrium(params, steps=4, start=nearest)
-        else:
-            eq = equilibrium(params)
+        try:
+            if self._branch:
+                nearest = min(self._branch, key=lambda item: abs(item[0] - s))
+                eq = equilibrium(params, steps=4, start=nearest)
+            else:
+                eq = equilibrium(params)
+        except BranchEndError as end:
+            self._branch.append((end.reached, end.theta))
+            if self.end is None or end.beyond < self.end.beyond:
+                self.end = end
+            raise
         self._branch.append((s, eq.q[: self.params.N]))
+        self._equilibria[s] = eq
         return eq
+
+    def refine_end(self, bisections: int = FOLD_BISECTIONS) -> float:
+        """The fold at the branch's end to ~1e-13 relative: bisection on whether an equilibrium
+        exists, each one Newton solve from the last one found (the continuation's end stands
+        within 1e-9 of its last step, where the critical eigenvalue, ~ sqrt(fold - s), is still
+        ~1e-5)."""
+        lo, hi, theta = self.end.reached, self.end.beyond, self.end.theta
+        for _ in range(bisections):
+            if hi - lo <= 1e-13 * abs(hi):
+                break
+            mid = 0.5 * (lo + hi)
+            self._count(mid)
+            try:
+                eq = equilibrium(with_load(self.params, mid), guess=theta)
+            except EquilibriumError:
+                hi = mid
+                continue
+            lo, theta = mid, eq.q[: self.params.N]
+            self._branch.append((mid, theta))
+            self._equilibria[mid] = eq
+        return float(lo)
 
     def linear_model(self, s: float) -> LinearModel:
         if self.straight:
@@ -256,6 +327,7 @@ class _Spectrum:
 
     def __call__(self, s: float) -> np.ndarray:
         if s not in self.cache:
+            self._count(s)
             if self.low:
                 try:
                     self.cache[s] = self.pencil(s).low_eigenvalues(SEARCH_COUNT)
@@ -292,6 +364,7 @@ def critical_loads(
     scan: int | None = None,
     extend: int = 6,
     divergence: bool = True,
+    progress=None,
 ) -> CriticalLoads:
     """Flutter (a complex pair crossing to Re > 0) and divergence (a real eigenvalue > 0)
     thresholds.
@@ -308,17 +381,27 @@ def critical_loads(
     From N = LOW_SEARCH_N on, the search follows the SEARCH_COUNT eigenvalues of smallest modulus
     (accurate to rounding, O(N^2) a load) and the dense spectrum at the flutter load confirms
     that no other eigenvalue is unstable there; where one is, the search runs again on the
-    dense spectrum."""
+    dense spectrum.
+
+    Every search is bounded: the brackets by ``BRACKET_DOUBLINGS`` and ``FOLD_DOUBLINGS`` (the
+    ranges searched are returned: ``searched_to``, ``buckling_searched_to``), the spectra and
+    equilibria computed by ``MAX_EVALUATIONS`` (past it: ``AnalysisError``), each continuation of
+    the branch by its Newton solves (``equilibria.BRANCH_SOLVES_MARGIN``). ``progress(s, count)``,
+    if given, is called at every evaluation (for a progress report: ``analyze``)."""
     if scan is None:
         scan = 24 if params.N <= 10 else 2
     options = dict(load_max=load_max, scan=scan, extend=extend, divergence=divergence)
-    spectrum = _Spectrum(params, low=params.N >= LOW_SEARCH_N)
-    flutter, diverging = _search(spectrum, **options)
+    spectrum = _Spectrum(params, low=params.N >= LOW_SEARCH_N, progress=progress)
+    flutter, diverging, searched = _search(spectrum, **options)
     if spectrum.low and flutter is not None and not _only_pair_unstable(spectrum, flutter):
-        spectrum = _Spectrum(params)
-        flutter, diverging = _search(spectrum, **options)
+        spent = spectrum.evaluations
+        spectrum = _Spectrum(params, progress=progress)
+        spectrum.evaluations = spent  # one budget for both searches
+        flutter, diverging, searched = _search(spectrum, **options)
     to_p = spectrum.reaction
-    fold = None if spectrum.straight else _fold(spectrum, _load_scale(params, spectrum))
+    fold, fold_searched = (
+        (None, None) if spectrum.straight else _fold(spectrum, _load_scale(params, spectrum))
+    )
     return CriticalLoads(
         None if flutter is None else float(to_p(flutter)),
         None if diverging is None else float(to_p(diverging)),
@@ -326,6 +409,9 @@ def critical_loads(
         None if diverging is None else _control_value(params, diverging, spectrum.straight),
         None if fold is None else float(to_p(fold)),
         fold,
+        _control_value(params, searched, spectrum.straight),
+        fold_searched,
+        spectrum.evaluations,
     )
 
 
@@ -356,8 +442,16 @@ def _only_pair_unstable(spectrum: _Spectrum, flutter: float) -> bool:
     return not np.any(others.real > _noise_level(full))
 
 
+#: the doublings (or halvings) from the load scale that may bracket the first instability, and
+#: those that may bracket the fold: 2^12 times the Euler-like scale is far beyond every critical
+#: load of the default columns (N = 2: flutter at 76 times it)
+BRACKET_DOUBLINGS = 30
+FOLD_DOUBLINGS = 12
+
+
 def _search(spectrum: _Spectrum, load_max, scan, extend, divergence):
-    """The first flutter and divergence loads (load values s, None where none) of ``spectrum``."""
+    """The first flutter and divergence loads (load values s, None where none) of ``spectrum``,
+    and the load value up to which they were searched."""
     scale = _load_scale(spectrum.params, spectrum)
     tol = _noise_level(spectrum(0.0))
     wanted = (0, 1) if divergence else (0,)
@@ -374,46 +468,50 @@ def _search(spectrum: _Spectrum, load_max, scan, extend, divergence):
     else:  # bracket the first instability by doubling or halving from the scale
         hi = scale
         if unstable(hi):
-            while hi > scale * 2.0**-30 and unstable(hi / 2):
+            while hi > scale * 2.0**-BRACKET_DOUBLINGS and unstable(hi / 2):
                 hi /= 2
         else:
-            while hi < scale * 2.0**30 and not unstable(hi):
+            while hi < scale * 2.0**BRACKET_DOUBLINGS and not unstable(hi):
                 hi *= 2
         first = [(hi / 2, hi)] if scan <= 2 else [(0.0, hi)]
         intervals = first + [(hi * 2**j, hi * 2 ** (j + 1)) for j in range(extend)]
+    searched = 0.0
     for lo, hi in intervals:
         grid = np.linspace(lo, hi, scan + 1)
         for which in wanted:
             if found[which] is None:
                 found[which] = _first_crossing(spectrum, which, grid, tol)
+        searched = hi
         if all(found[which] is not None for which in wanted):
             break
-    return found[0], found[1]
+        if spectrum.end is not None and spectrum.end.beyond <= hi:
+            break  # the branch of equilibria ends: no load beyond it is reached
+    if spectrum.end is not None:
+        searched = min(searched, spectrum.end.reached)
+    return found[0], found[1], searched
 
 
-def _fold(spectrum: _Spectrum, scale: float, doublings: int = 12) -> float | None:
+def _fold(spectrum: _Spectrum, scale: float, doublings: int = FOLD_DOUBLINGS):
     """Buckling for beta0 != 0: the load where the branch of equilibria followed from the
-    unloaded column turns back (a fold, where rho_m = det S^T (K + pG) S vanishes), by bisection
-    between the last load reached and the first one not reached. None if the branch goes on."""
-    lo, hi = 0.0, scale
-    while True:
+    unloaded column turns back (a fold, where rho_m = det S^T (K + pG) S vanishes), the last load
+    the continuation reaches (to 1e-9 of its last step: ``equilibria._follow_branch``), and the
+    load up to which it was searched: (fold, searched to), fold None if the branch goes on to
+    ``scale * 2**doublings``. Each load is continued from the last point reached."""
+    limit = scale * 2.0**doublings
+    hi = scale
+    while spectrum.end is None:
         try:
             spectrum.equilibrium(hi)
-        except EquilibriumError:
+        except BranchEndError:
             break
-        lo, hi = hi, 2 * hi
-        if hi > scale * 2**doublings:
-            return None
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        try:
-            spectrum.equilibrium(mid)
-            lo = mid
-        except EquilibriumError:
-            hi = mid
-        if hi - lo <= 1e-10 * hi:
-            break
-    return float(lo)
+        if hi >= limit:
+            return None, float(limit)
+        hi = min(2.0 * hi, limit)
+    end = spectrum.end
+    if end.reached > limit:  # met by the flutter search beyond the fold's range
+        return None, float(limit)
+    fold = spectrum.refine_end()
+    return fold, fold
 
 
 def _control_value(params: Parameters, s: float, straight: bool) -> float:

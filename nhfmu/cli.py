@@ -73,10 +73,13 @@ def _add_case_arguments(parser: argparse.ArgumentParser):
 
 
 def _cmd_analyze(args) -> int:
-    from .analysis.summary import PROGRESS_N, analyze, summary_text
+    from .analysis.summary import PROGRESS_N, QUIET_SECONDS, analyze, summary_text
 
     params = parameters_from_args(args.bars, args.set)
-    result = analyze(params, progress=params.N >= PROGRESS_N)
+    # progress on stderr (never stdout, which --json keeps for the JSON): long chains from the
+    # start, others once a search has run a few seconds
+    quiet = 0.0 if params.N >= PROGRESS_N else QUIET_SECONDS
+    result = analyze(params, progress=True, quiet_seconds=quiet)
     print(json.dumps(result, indent=2) if args.json else summary_text(result))
     return 0
 

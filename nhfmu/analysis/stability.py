@@ -225,14 +225,15 @@ class _Spectrum:
     the SEARCH_COUNT of smallest modulus (``QuadraticPencil.low_eigenvalues``).
 
     Every spectrum and equilibrium computed counts against ``MAX_EVALUATIONS``; ``progress``
-    (if given) is called with (s, evaluations) at each. The branch of equilibria is continued from
-    the nearest point reached on it, and its end (``BranchEndError``), once met, answers every
-    load beyond it at once."""
+    (if given) is called with (the load's name, s, evaluations) at each. The branch of equilibria
+    is continued from the nearest point reached on it, and its end (``BranchEndError``), once
+    met, answers every load beyond it at once."""
 
     def __init__(self, params: Parameters, low: bool = False, progress=None):
         self.params = params
         self.low = low
         self.progress = progress
+        self.label = "p" if params.beta0 == 0.0 else ("F" if params.loading == "dead" else "Delta")
         self.evaluations = 0
         self.straight = params.beta0 == 0.0
         self._lin = linear_model(params) if self.straight else None
@@ -259,7 +260,7 @@ class _Spectrum:
                 f"to {control} = {reached:.6g})"
             )
         if self.progress is not None:
-            self.progress(s, self.evaluations)
+            self.progress(self.label, s, self.evaluations)
 
     def reaction(self, s: float) -> float:
         if self.straight:
@@ -386,8 +387,8 @@ def critical_loads(
     Every search is bounded: the brackets by ``BRACKET_DOUBLINGS`` and ``FOLD_DOUBLINGS`` (the
     ranges searched are returned: ``searched_to``, ``buckling_searched_to``), the spectra and
     equilibria computed by ``MAX_EVALUATIONS`` (past it: ``AnalysisError``), each continuation of
-    the branch by its Newton solves (``equilibria.BRANCH_SOLVES_MARGIN``). ``progress(s, count)``,
-    if given, is called at every evaluation (for a progress report: ``analyze``)."""
+    the branch by its Newton solves (``equilibria.BRANCH_SOLVES_MARGIN``). ``progress(name, s,
+    count)``, if given, is called at every evaluation (for a progress report: ``analyze``)."""
     if scan is None:
         scan = 24 if params.N <= 10 else 2
     options = dict(load_max=load_max, scan=scan, extend=extend, divergence=divergence)

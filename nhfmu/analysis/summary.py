@@ -7,6 +7,7 @@ dask cluster or a process pool. ``progress=True`` writes a line per stage on std
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from typing import Any
@@ -20,8 +21,12 @@ from .equilibria import equilibrium
 from .hopf import hopf_point
 from .stability import critical_loads, linear_model, straight_spectrum
 
-#: from this N on ``nhfmu analyze`` reports its stages on stderr (N = 100: about a second)
+#: from this N on ``nhfmu analyze`` reports its stages on stderr from the start (N = 100: about
+#: a second); for smaller N only once the analysis has run QUIET_SECONDS
 PROGRESS_N = 100
+QUIET_SECONDS = 3.0
+#: while a search runs, a line on stderr at most this often (its load and evaluations so far)
+HEARTBEAT_SECONDS = 2.0
 
 
 def _clean(x):
@@ -29,25 +34,52 @@ def _clean(x):
 
 
 class _Stages:
-    """A line on stderr as each stage of ``analyze`` ends (with ``show``), with its time."""
+    """Progress on stderr (with ``show``): a line as each stage of ``analyze`` ends, and while a
+    search runs a line every HEARTBEAT_SECONDS with the load it has reached, so that a long search
+    can be told from a hang; nothing before ``quiet`` seconds. The clock only decides what is
+    printed, never what is computed."""
 
-    def __init__(self, params: Parameters, show: bool):
-        self.show, self.start = show, time.perf_counter()
-        self.say(f"analyzing N = {params.N}, {params.constraint}, {params.loading} loading")
+    def __init__(self, params: Parameters, show: bool, quiet: float = 0.0):
+        self.show, self.quiet, self.start = show, quiet, time.perf_counter()
+        self.header = f"analyzing N = {params.N}, {params.constraint}, {params.loading} loading"
+        if params.beta0 != 0.0:
+            self.header += f", beta0 = {params.beta0:g}"
+        self.last = -math.inf
+        if show and quiet <= 0.0:
+            self._print()
+
+    def _print(self, text: str | None = None) -> None:
+        """The case's line first (once), then ``text``."""
+        lines = [self.header] if self.header else []
+        self.header = ""
+        elapsed = time.perf_counter() - self.start
+        for line in lines + ([] if text is None else [text]):
+            print(f"[{elapsed:7.1f} s] {line}", file=sys.stderr, flush=True)
+        self.last = elapsed
 
     def say(self, text: str) -> None:
-        if self.show:
-            print(
-                f"[{time.perf_counter() - self.start:7.1f} s] {text}", file=sys.stderr, flush=True
+        if self.show and time.perf_counter() - self.start >= self.quiet:
+            self._print(text)
+
+    def searching(self, name: str, value: float, evaluations: int) -> None:
+        """``critical_loads``' progress: called at every evaluation, printed now and then."""
+        if not self.show:
+            return
+        elapsed = time.perf_counter() - self.start
+        if elapsed >= self.quiet and elapsed - self.last >= HEARTBEAT_SECONDS:
+            self._print(
+                f"searching the critical loads: {name} = {value:.6g}, {evaluations} evaluations"
             )
 
 
 @single_blas_thread
-def analyze(params: Parameters, progress: bool = False) -> dict[str, Any]:
+def analyze(
+    params: Parameters, progress: bool = False, quiet_seconds: float = 0.0
+) -> dict[str, Any]:
     """The stability summary of a case (docs/command-line.md gives the meaning of each field);
-    ``progress``: a line per stage on stderr."""
-    stages = _Stages(params, progress)
-    loads = critical_loads(params)
+    ``progress``: progress lines on stderr (``_Stages``), none before ``quiet_seconds``."""
+    stages = _Stages(params, progress, quiet_seconds)
+    loads = critical_loads(params, progress=stages.searching)
     stages.say(f"critical loads: flutter {loads.flutter}, divergence {loads.divergence}")
     control = "F" if params.loading == "dead" else "Delta"
     result: dict[str, Any] = {
@@ -62,6 +94,11 @@ def analyze(params: Parameters, progress: bool = False) -> dict[str, Any]:
             "flutter": _clean(loads.flutter_control),
             "divergence": _clean(loads.divergence_control),
             "buckling": _clean(loads.buckling_control),
+        },
+        "search": {
+            "instabilities_searched_to": _clean(loads.searched_to),
+            "buckling_searched_to": _clean(loads.buckling_searched_to),
+            "evaluations": loads.evaluations,
         },
     }
     try:
@@ -114,23 +151,31 @@ def summary_text(result: dict[str, Any]) -> str:
     def fmt(x, digits=6):
         return "none found" if x is None else f"{x:.{digits}f}"
 
-    ctrl = result["critical_control"]
+    ctrl, search = result["critical_control"], result["search"]
+    name = ctrl["name"]
+    searched = search["instabilities_searched_to"]
+    below = f" below {name} = {searched:.6g}" if searched is not None else ""
+
+    def load_line(label: str, key: str) -> str:
+        if result[key] is None:
+            return f"  {label} p_cr = none found{below}"
+        return f"  {label} p_cr = {fmt(result[key])}   ({name} = {fmt(ctrl[key.split('_')[0]])})"
+
     lines = [
         f"Column: N = {result['N']}, {result['constraint']} constraint, "
         f"{result['loading']} loading",
-        f"  flutter load    p_cr = {fmt(result['flutter_load'])}"
-        + (f"   ({ctrl['name']} = {fmt(ctrl['flutter'])})" if ctrl["flutter"] is not None else ""),
-        f"  divergence load p_cr = {fmt(result['divergence_load'])}"
-        + (
-            f"   ({ctrl['name']} = {fmt(ctrl['divergence'])})"
-            if ctrl["divergence"] is not None
-            else ""
-        ),
+        load_line("flutter load   ", "flutter_load"),
+        load_line("divergence load", "divergence_load"),
     ]
     if result["buckling_load"] is not None:
         lines.append(
             f"  buckling (fold of the equilibria) p_cr = {fmt(result['buckling_load'])}   "
-            f"({ctrl['name']} = {fmt(ctrl['buckling'])})"
+            f"({name} = {fmt(ctrl['buckling'])})"
+        )
+    elif search["buckling_searched_to"] is not None:
+        lines.append(
+            f"  buckling: no fold of the equilibria below {name} = "
+            f"{search['buckling_searched_to']:.6g} (the range searched)"
         )
     if result["equilibrium"] is None:
         lines.append(f"  equilibrium: {result.get('note')}")

@@ -269,17 +269,17 @@ class _Spectrum:
 
     def equilibrium(self, s: float) -> Equilibrium:
         """The equilibrium at load value s, the branch followed from the nearest point reached
-        (the unloaded column at first); beyond the branch's end, its ``BranchEndError``."""
+        below s (the unloaded column at first); beyond the branch's end, its ``BranchEndError``."""
         if s in self._equilibria:
             return self._equilibria[s]
         if self.end is not None and s >= self.end.beyond:
             raise self.end
         self._count(s)
         params = with_load(self.params, s)
-        try:
-            if self._branch:
-                nearest = min(self._branch, key=lambda item: abs(item[0] - s))
-                eq = equilibrium(params, steps=4, start=nearest)
+        below = [item for item in self._branch if item[0] <= s]
+        try:  # forward in the load only: a continuation that fails going back is no fold
+            if below:
+                eq = equilibrium(params, steps=4, start=max(below, key=lambda item: item[0]))
             else:
                 eq = equilibrium(params)
         except BranchEndError as end:
@@ -308,8 +308,7 @@ class _Spectrum:
                 hi = mid
                 continue
             lo, theta = mid, eq.q[: self.params.N]
-            self._branch.append((mid, theta))
-            self._equilibria[mid] = eq
+            self._equilibria[mid] = eq  # not a start of continuations: it may be past the fold
         return float(lo)
 
     def linear_model(self, s: float) -> LinearModel:

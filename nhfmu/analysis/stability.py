@@ -200,6 +200,9 @@ class CriticalLoads:
     searched_to: float | None = None
     buckling_searched_to: float | None = None
     evaluations: int = 0  # spectra and equilibria the search computed (``MAX_EVALUATIONS``)
+    #: the 2N eigenvalues at the fold: one at zero where the fold is a loss of stability (dead
+    #: load), none where only the branch at X = 0 ends (the spring's stiffness in X)
+    buckling_eigenvalues: tuple[complex, ...] | None = None
 
 
 def growth_rates(lam):
@@ -402,6 +405,7 @@ def critical_loads(
     fold, fold_searched = (
         (None, None) if spectrum.straight else _fold(spectrum, _load_scale(params, spectrum))
     )
+    at_fold = None if fold is None else tuple(complex(z) for z in spectrum.all_eigenvalues(fold))
     return CriticalLoads(
         None if flutter is None else float(to_p(flutter)),
         None if diverging is None else float(to_p(diverging)),
@@ -412,6 +416,7 @@ def critical_loads(
         _control_value(params, searched, spectrum.straight),
         fold_searched,
         spectrum.evaluations,
+        at_fold,
     )
 
 

@@ -72,6 +72,24 @@ class _Stages:
             )
 
 
+#: at the fold an eigenvalue below this fraction of the median modulus counts as the zero one
+FOLD_ZERO_RTOL = 1e-3
+
+
+def _fold_spectrum(lam) -> dict[str, Any] | None:
+    """The eigenvalues at the fold: the largest real part, the smallest modulus, and whether one
+    is at zero (the fold is a loss of stability) or none (only the branch at X = 0 ends)."""
+    if lam is None:
+        return None
+    lam = np.asarray(lam)
+    modulus = np.abs(lam)
+    return {
+        "max_real": float(np.max(lam.real)),
+        "min_modulus": float(np.min(modulus)),
+        "zero_eigenvalue": bool(np.min(modulus) < FOLD_ZERO_RTOL * max(1.0, np.median(modulus))),
+    }
+
+
 @single_blas_thread
 def analyze(
     params: Parameters, progress: bool = False, quiet_seconds: float = 0.0
@@ -95,6 +113,7 @@ def analyze(
             "divergence": _clean(loads.divergence_control),
             "buckling": _clean(loads.buckling_control),
         },
+        "buckling_spectrum": _fold_spectrum(loads.buckling_eigenvalues),
         "search": {
             "instabilities_searched_to": _clean(loads.searched_to),
             "buckling_searched_to": _clean(loads.buckling_searched_to),
@@ -171,6 +190,16 @@ def summary_text(result: dict[str, Any]) -> str:
         lines.append(
             f"  buckling (fold of the equilibria) p_cr = {fmt(result['buckling_load'])}   "
             f"({name} = {fmt(ctrl['buckling'])})"
+        )
+        at = result["buckling_spectrum"]
+        verdict = (
+            "an eigenvalue at zero: the equilibria lose stability there"
+            if at["zero_eigenvalue"]
+            else "no eigenvalue at zero: the branch at X = 0 ends there, not its stability"
+        )
+        lines.append(
+            f"    at the fold max Re(lambda) = {at['max_real']:.3g}, "
+            f"min |lambda| = {at['min_modulus']:.3g} ({verdict})"
         )
     elif search["buckling_searched_to"] is not None:
         lines.append(

@@ -108,6 +108,8 @@ def test_every_analysis_ends_within_its_budget_and_is_consistent(
         equilibrium(with_load(params, fold * (1 - 1e-6)))
         with pytest.raises(EquilibriumError):
             equilibrium(with_load(params, fold * (1 + 1e-6)))
+        # under a dead load the fold is a loss of stability: an eigenvalue at zero there
+        assert result["buckling_spectrum"]["zero_eigenvalue"] == (loading == "dead")
     # a reported flutter load has a complex pair crossing there (the straight column's
     # search is in the reaction p); none found: the case at the end of the range has none unstable
     s = result["flutter_load"] if straight else ctrl["flutter"]
@@ -137,8 +139,11 @@ def test_the_issue_case_folds_without_losing_stability():
     assert fold == pytest.approx(0.14800081, abs=1e-8)
     assert result["buckling_load"] == pytest.approx(23.00723, abs=2e-5)
     assert result["flutter_load"] is None and result["divergence_load"] is None
+    assert result["search"]["instabilities_searched_to"] == pytest.approx(fold, rel=1e-8)
+    assert not result["buckling_spectrum"]["zero_eigenvalue"]
     dead = analyze(default_parameters(2, beta0=0.1))
     assert dead["critical_control"]["buckling"] == pytest.approx(100 * fold, rel=1e-9)
+    assert dead["buckling_spectrum"]["zero_eigenvalue"]
     below, above = (params.replace(Delta=fold * (1 + d)) for d in (-1e-4, 1e-4))
     at_fold = equilibrium(params.replace(Delta=fold * (1 - 1e-9))).q
     near = [e for e in equilibria(below) if np.max(np.abs(e.q - at_fold)) < 0.05]

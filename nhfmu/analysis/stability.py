@@ -215,7 +215,7 @@ def growth_rates(lam):
 
 
 #: the spectra and equilibria one ``critical_loads`` may compute (the N <= 10 grid of
-#: tests/analysis/test_search_budget.py needs at most about 400): past them it is an
+#: tests/analysis/test_search_budget.py needs at most 290): past them it is an
 #: ``AnalysisError`` naming the case and the range reached
 MAX_EVALUATIONS = 2000
 #: the bisections that refine a fold from where the continuation lost the branch

@@ -27,7 +27,7 @@ from nhfmu.errors import EquilibriumError
 from nhfmu.physics.parameters import default_parameters
 
 #: per analyze(): Newton solves of the equilibrium and spectra (dense or low) — the worst case of
-#: the grid needs about 600 and 400 (N = 5 skate, beta0 != 0)
+#: the grid needs 646 (N = 5 skate, dead, beta0 = 1) and 284 (N = 5 violin, spring, beta0 = 1)
 NEWTON_BUDGET = 3000
 SPECTRUM_BUDGET = 1500
 
@@ -153,3 +153,24 @@ def test_the_issue_case_folds_without_losing_stability():
         params.replace(Delta=fold), equilibrium(params.replace(Delta=fold))
     ).eigenvalues()
     assert np.max(lam.real) < -0.04 and np.min(np.abs(lam)) > 0.2
+
+
+def test_a_spent_budget_is_an_error_naming_the_case_and_the_range(monkeypatch, capsys):
+    """Past its budget a search stops with an AnalysisError naming the parameters and the load
+    reached (the CLI: one line, status 2), for the critical loads and for one continuation."""
+    import nhfmu.analysis.stability as stability
+    from nhfmu.cli import main
+    from nhfmu.errors import AnalysisError
+
+    params = default_parameters(2, loading="spring", beta0=0.1)
+    monkeypatch.setattr(stability, "MAX_EVALUATIONS", 10)
+    with pytest.raises(
+        AnalysisError, match=r"N = 2, skate, spring loading, beta0 = 0\.1 used its 10"
+    ):
+        stability.critical_loads(params)
+    assert main(["analyze", "--set", "loading=spring", "--set", "beta0=0.1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "used its 10 evaluations at Delta = " in err[0]
+    monkeypatch.setattr(equilibria_module, "BRANCH_SOLVES_MARGIN", 0)
+    with pytest.raises(AnalysisError, match=r"from Delta = 0 to 0\.16 used its 40 Newton solves"):
+        equilibrium(params.replace(Delta=0.16))

@@ -72,7 +72,9 @@ def equilibrium(
     The skate's is solved from ``guess`` (theta), or its branch is followed to the case's load
     from ``start`` = (load value, theta) on it (default: the unloaded straight column, load 0) in
     ``steps`` steps, each halved where Newton's method fails from the last point (a long step,
-    not the end of the branch) down to 1e-9 of the whole way (the branch ends there: a fold)."""
+    not the end of the branch) down to 1e-9 of the whole way (the branch ends there, a fold:
+    ``BranchEndError`` with the last point reached), within ``steps + BRANCH_SOLVES_MARGIN``
+    Newton solves (past them: ``AnalysisError``)."""
     column = Column(params)
     N = params.N
     if params.beta0 == 0.0:

@@ -229,16 +229,16 @@ class _Spectrum:
 
     Every spectrum and equilibrium computed counts against ``MAX_EVALUATIONS``; ``progress``
     (if given) is called with (the load's name, s, evaluations) at each. The branch of equilibria
-    is continued from the nearest point reached on it, and its end (``BranchEndError``), once
-    met, answers every load beyond it at once."""
+    is continued forward, from the nearest point reached on it below the load, and its end
+    (``BranchEndError``), once met, answers every load beyond it at once."""
 
     def __init__(self, params: Parameters, low: bool = False, progress=None):
         self.params = params
         self.low = low
         self.progress = progress
-        self.label = "p" if params.beta0 == 0.0 else ("F" if params.loading == "dead" else "Delta")
         self.evaluations = 0
         self.straight = params.beta0 == 0.0
+        self.label = "p" if self.straight else ("F" if params.loading == "dead" else "Delta")
         self._lin = linear_model(params) if self.straight else None
         if self.straight:  # the reduced matrices at p = 0 and per unit p: S is constant
             S = self._lin.basis
@@ -254,13 +254,12 @@ class _Spectrum:
         self.evaluations += 1
         if self.evaluations > MAX_EVALUATIONS:
             p = self.params
-            control = "F" if p.loading == "dead" else "Delta"
             reached = max((v for v, _ in self._branch), default=0.0)
             raise AnalysisError(
                 f"the search for the critical loads of N = {p.N}, {p.constraint}, {p.loading} "
                 f"loading, beta0 = {p.beta0:g} used its {MAX_EVALUATIONS} evaluations at "
-                f"{'p' if self.straight else control} = {s:.6g} (branch of equilibria followed "
-                f"to {control} = {reached:.6g})"
+                f"{self.label} = {s:.6g}"
+                + ("" if self.straight else f" (the branch of equilibria reached {reached:.6g})")
             )
         if self.progress is not None:
             self.progress(self.label, s, self.evaluations)

@@ -1,8 +1,9 @@
 """One call that evaluates a case: equilibrium, spectrum, critical loads and the Hopf point.
 
 ``analyze(params)`` is pure (parameters in, a JSON-ready dict out), so sweeps can map it over a
-dask cluster or a process pool. ``progress=True`` writes a line per stage on stderr (long chains:
-``nhfmu analyze`` does so from N = PROGRESS_N on).
+dask cluster or a process pool. ``progress=True`` writes a line per stage on stderr and, while a
+search runs, one every HEARTBEAT_SECONDS with the load it has reached (``nhfmu analyze``: from the
+start for N >= PROGRESS_N, otherwise once QUIET_SECONDS have passed).
 """
 
 from __future__ import annotations

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from . import __version__
 from .errors import BuildError, ControlDesignError, NhfmuError, ParameterError
-from .physics.parameters import Parameters, default_parameters
+from .physics.parameters import PRESETS, Parameters, default_parameters
 
 #: a multiple of pi as an angle is written: pi, -pi/2, 3pi/4, 0.5*pi/100
 _PI = re.compile(r"^([+-]?(?:\d+\.?\d*|\.\d+)?)\s*\*?\s*pi\s*(?:/\s*(\d+\.?\d*))?$")
@@ -54,9 +54,20 @@ def parse_settings(settings: list[str]) -> dict:
     return overrides
 
 
-def parameters_from_args(bars: int, settings: list[str]) -> Parameters:
-    """Defaults for ``bars`` bars with ``NAME=VALUE`` overrides (ParameterError on a bad one)."""
-    return default_parameters(bars).replace(parse_settings(settings))
+def case_overrides(bars: int, settings: list[str], preset: str = "paper") -> dict:
+    """The overrides of the defaults of ``bars`` bars: the ``preset``'s values (PRESETS: where
+    they differ from the defaults), then the ``NAME=VALUE`` items of --set."""
+    defaults = default_parameters(bars).flat()
+    named = PRESETS[preset](bars).flat()
+    overrides = {name: v for name, v in named.items() if name != "N" and v != defaults[name]}
+    overrides.update(parse_settings(settings))
+    return overrides
+
+
+def parameters_from_args(bars: int, settings: list[str], preset: str = "paper") -> Parameters:
+    """Defaults for ``bars`` bars, the ``preset``, then ``NAME=VALUE`` overrides (ParameterError
+    on a bad one)."""
+    return default_parameters(bars).replace(case_overrides(bars, settings, preset))
 
 
 def _add_case_arguments(parser: argparse.ArgumentParser):
@@ -70,12 +81,19 @@ def _add_case_arguments(parser: argparse.ArgumentParser):
         metavar="NAME=VALUE",
         help="override a parameter, e.g. --set ci=0 --set 'm[1]=2' --set constraint=violin",
     )
+    parser.add_argument(
+        "--preset",
+        choices=sorted(PRESETS),
+        default="paper",
+        help="the parameter set before --set: paper (point masses, the default) or uniform-rod "
+        "(each bar a uniform rod: rotary inertia J[i] = m[i] l[i]^2 / 12)",
+    )
 
 
 def _cmd_analyze(args) -> int:
     from .analysis.summary import PROGRESS_N, analyze, summary_text
 
-    params = parameters_from_args(args.bars, args.set)
+    params = parameters_from_args(args.bars, args.set, args.preset)
     result = analyze(params, progress=params.N >= PROGRESS_N)
     print(json.dumps(result, indent=2) if args.json else summary_text(result))
     return 0
@@ -98,7 +116,7 @@ def _cmd_build(args) -> int:
 def _cmd_statespace(args) -> int:
     from .linear.files import export_cli
 
-    print(export_cli(parameters_from_args(args.bars, args.set), args.out))
+    print(export_cli(parameters_from_args(args.bars, args.set, args.preset), args.out))
     return 0
 
 
@@ -117,13 +135,13 @@ def _cmd_figures(args) -> int:
 def _cmd_equilibria(args) -> int:
     from .figures.command import equilibria_command
 
-    return equilibria_command(args, parse_settings(args.set))
+    return equilibria_command(args, case_overrides(args.bars, args.set, args.preset))
 
 
 def _cmd_animate(args) -> int:
     from .figures.command import animate_command
 
-    return animate_command(args, parameters_from_args(args.bars, args.set))
+    return animate_command(args, parameters_from_args(args.bars, args.set, args.preset))
 
 
 def _positive(name: str, value: float | None) -> None:
@@ -139,7 +157,7 @@ def _design_and_run_cases(args):
     from .analysis.stability import flutter_load
     from .linear.control import lqr_design
 
-    overrides = parse_settings(args.set)
+    overrides = case_overrides(args.bars, args.set, args.preset)
     params = default_parameters(args.bars).replace(overrides)
     load_factor = args.load_factor
     if load_factor is None and not {"F", "Delta"} & set(overrides):
@@ -526,7 +544,7 @@ def _path_hint(exc: Exception, args) -> str:
     return ""
 
 
-__all__ = ["build_parser", "main", "parameters_from_args", "parse_settings"]
+__all__ = ["build_parser", "case_overrides", "main", "parameters_from_args", "parse_settings"]
 
 
 if __name__ == "__main__":

@@ -43,10 +43,26 @@ def test_analyze_overrides():
     assert data["N"] == 3 and data["constraint"] == "violin" and data["parameters"]["m[1]"] == 2.0
 
 
+def test_preset_uniform_rod_then_set():
+    """--preset uniform-rod gives each bar J = m l^2 / 12, --set changes one after it; the
+    rotary inertia moves the flutter load (3.937921 with point masses)."""
+    from nhfmu.physics.parameters import uniform_rod
+
+    out = run("analyze", "--json", "--bars", "3", "--preset", "uniform-rod", "--set", "J[3]=0.01")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    rod = (1 / 3) * (1 / 3) ** 2 / 12
+    assert [data["parameters"][f"J[{i}]"] for i in (1, 2, 3)] == pytest.approx([rod, rod, 0.01])
+    expected = nhfmu.analyze(uniform_rod(3, **{"J[3]": 0.01}))["flutter_load"]
+    assert data["flutter_load"] == expected
+    assert abs(data["flutter_load"] - 3.937921) > 1e-4
+
+
 @pytest.mark.parametrize(
     "setting, name",
     [
         ("m[1]=-2", "m[1]"),
+        ("J[2]=-0.1", "J[2]"),
         ("foo=1", "foo"),
         ("beta0=3", "beta0"),
         ("constraint=wheel", "constraint"),

@@ -2,11 +2,14 @@
 
 Everything here follows from the energies of Sec. 3 of the paper, with q = [theta_1..theta_N, X]:
 
-* kinetic energy T = 1/2 qdot^T M(q) qdot. Every material point r of the chain moves with
+* kinetic energy T = 1/2 sum_r w_r |v_r|^2 + 1/2 sum_i J_i thetadot_i^2 + 1/2 I_rL thetadot_N^2
+  = 1/2 qdot^T M(q) qdot: the point weights w_r (bar masses, the device's mass), bar i's rotary
+  inertia J_i about its mass point and the device's I_rL. Every material point r moves with
   v_r = sum_j A_rj thetadot_j e_perp(theta_j) + Xdot e_x, where the lever A_rj is l_j for the bars
   before the point's own bar, the point's distance from its hinge on its own bar, and 0 beyond.
   So M_theta theta[j,k] = mu_jk cos(theta_j - theta_k), M_theta X[j] = -s_j sin(theta_j),
-  M_XX = total mass, with the constant mu = A^T W A and s = A^T w of the point weights W.
+  M_XX = total mass, with the constant mu = A^T W A and s = A^T w of the point weights W; the
+  rotary inertias add the constant diag(J) + I_rL e_N e_N^T to the theta-theta block.
 * the Rayleigh function F_d = 1/2 qdot^T C(q) qdot has the same chain form for its translational
   sources (c_e along each bar, integrated exactly by a two-point Gauss rule, which is exact for
   the quadratic integrand, and c_tL at the tip) plus the rotational c_i (hinges) and c_rL (tip).
@@ -127,12 +130,13 @@ class Column:
         l, m, d = (np.asarray(v, dtype=float) for v in (params.l, params.m, params.d))
         self.l, self.L = l, float(l.sum())
         bars = np.arange(N)
-        # inertia: bar masses at d_i, the device mass at the tip, its inertia on theta_N, the block
+        # inertia: bar masses at d_i, the device mass at the tip, the bars' rotary inertias J_i
+        # and the device's on the theta diagonal (a J_i = 0 adds an exact +0.0), the block
         mu, s, total = chain_form(
             N, l, np.append(bars, N - 1), np.append(d, l[-1]), np.append(m, params.ML)
         )
-        rot = np.zeros((N, N))
-        rot[-1, -1] = params.IrL
+        rot = np.diag(np.asarray(params.J, dtype=float))
+        rot[-1, -1] += params.IrL
         self.inertia = ChainQuadratic(mu, s, total + params.MX, rot)
         # translational damping: c_e along each bar (2-point Gauss, exact) and c_tL at the tip
         gauss_bars = np.repeat(bars, 2)
@@ -164,11 +168,11 @@ class Column:
             pivots = np.zeros(1)
         if pivots.min() <= 1e-13 * np.abs(np.diag(M)).max():
             raise ParameterError(
-                "m, d, ML, IrL",
+                "m, d, J, ML, IrL",
                 None,
                 "masses and lever arms that give every bar rotation some inertia: these "
                 "give a singular (or too ill-conditioned) mass matrix; e.g. m[i] > 0 with "
-                "d[i] > 0, or ML > 0 / IrL > 0 beyond bar i",
+                "d[i] > 0, J[i] > 0, or ML > 0 / IrL > 0 beyond bar i",
             )
 
     # --- energies ------------------------------------------------------------------------

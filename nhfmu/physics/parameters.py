@@ -191,6 +191,16 @@ PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
         minimum=0.0,
     ),
     ParameterSpec(
+        "J",
+        "real",
+        "kg.m2",
+        "rotary inertia of bar i about its mass point (0: the paper's point mass; a uniform "
+        "rod of mass m[i] and length l[i] has m[i] l[i]^2 / 12 about its centre)",
+        lambda N, i: 0.0,
+        per_bar=True,
+        minimum=0.0,
+    ),
+    ParameterSpec(
         "k",
         "real",
         "N.m/rad",
@@ -330,6 +340,7 @@ class Parameters:
     l: tuple[float, ...]
     m: tuple[float, ...]
     d: tuple[float, ...]
+    J: tuple[float, ...]
     k: tuple[float, ...]
     MX: float
     ML: float
@@ -467,6 +478,29 @@ def default_parameters(N: int = 2, **overrides) -> Parameters:
     return params.replace(overrides) if overrides else params
 
 
+def rod_inertia(params: Parameters) -> tuple[float, ...]:
+    """J_i = m_i l_i^2 / 12: each bar a uniform rod, its mass m_i at its centre."""
+    return tuple(m * l * l / 12.0 for m, l in zip(params.m, params.l, strict=True))
+
+
+def uniform_rod(N: int = 2, **overrides) -> Parameters:
+    """The uniform-rod case of N bars: the defaults of N bars (a rod of length L = 1 m and mass
+    M = 1 kg cut into N equal bars, each mass m_i = M/N at its bar's centre d_i = l_i/2) with the
+    rotary inertia of a uniform bar, J_i = m_i l_i^2 / 12, so that the chain carries the rod's
+    kinetic energy of rotation which point masses leave out. ``overrides`` apply after (J does not
+    follow a changed m or l: set J too, or use ``rod_inertia``)."""
+    params = default_parameters(N)
+    return params.replace(J=rod_inertia(params)).replace(overrides)
+
+
+#: the named parameter sets of N bars (the command line's ``--preset``): the paper's point
+#: masses, and the uniform rod
+PRESETS: dict[str, Callable[..., Parameters]] = {
+    "paper": default_parameters,
+    "uniform-rod": uniform_rod,
+}
+
+
 # --- the paper's dimensionless groups (Sec. 5) -------------------------------------------
 @dataclass(frozen=True)
 class Scales:
@@ -564,6 +598,9 @@ __all__ = [
     "default_load",
     "default_parameters",
     "dimensionless",
+    "PRESETS",
+    "rod_inertia",
+    "uniform_rod",
     "from_dimensionless",
     "scales",
     "Scales",

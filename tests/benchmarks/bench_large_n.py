@@ -38,7 +38,7 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 EVAL_TIMER = HERE / "eval_timer.c"
-PARTS = ("target", "rhs", "sweep", "cost", "builds")
+PARTS = ("identity", "target", "rhs", "sweep", "cost", "builds")
 #: simulated seconds of each N in the cost table (about 5 to 20 s of CPU each at most)
 SPANS = {2: 10.0, 5: 10.0, 10: 10.0, 20: 10.0, 50: 2.0, 100: 0.5, 200: 0.1}
 DT = 0.01
@@ -63,16 +63,17 @@ def baseline_package(ref: str, folder: Path) -> Path:
     return folder
 
 
-def run_with(package: Path | None, code: str) -> str:
+def run_with(package: Path | None, code: str, *args: str) -> str:
     """The last line ``code`` prints in a fresh interpreter importing nhfmu from ``package`` (this
-    tree's where None)."""
+    tree's where None), with ``args`` on its command line."""
     env, cwd = None, None
     if package is not None:  # run from there: `python -c` puts the working folder first
         import os
 
         env, cwd = dict(os.environ, PYTHONPATH=str(package)), package
     out = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=cwd, check=True
+        [sys.executable, "-c", code, *args], capture_output=True, text=True, env=env, cwd=cwd,
+        check=True,
     )
     return out.stdout.strip().splitlines()[-1]
 
@@ -124,6 +125,105 @@ def target(tmp: Path, baseline: Path, repeat: int) -> None:
     difference = np.abs(final_new - final_old).max() / np.abs(final_old).max()
     print(f"   speed-up {ratio:.1f} x (goal >= 10); final states differ by {difference:.1e} of the")
     print("   largest (goal <= 1e-7)", flush=True)
+
+
+# --- 0. J = 0 is the paper's model to the last bit ---------------------------------------------
+#: the cases of the identity check: (N, overrides), every damping, both constraints and loadings
+IDENTITY_CASES = (
+    (2, {}),
+    (3, {"constraint": "violin", "beta0": 0.2, "ci": 0.3, "ctL": 0.2, "crL": 0.1, "MX": 0.4}),
+    (5, {"loading": "spring", "K": 40.0, "Delta": 0.01, "beta0": -0.1, "ce": 0.4}),
+)
+
+
+def _bits(*values) -> str:
+    """sha256 of the values' bytes (float64 arrays; a difference in any last bit shows)."""
+    import hashlib
+
+    digest = hashlib.sha256()
+    for value in values:
+        digest.update(np.ascontiguousarray(np.asarray(value, dtype=float)).tobytes())
+    return digest.hexdigest()[:16]
+
+
+def identity_digests(folder: str) -> str:
+    """One digest per computation J = 0 must leave unchanged, as JSON: the library's matrices and
+    accelerations, the reference integration, the analysis (eigenvalues, critical loads, Hopf,
+    linearization), both steppers, the native FMUs (FMI 2.0 and 3.0) and the pythonfmu FMU through
+    fmpy. Runs on any revision's nhfmu (it names no J), so this tree's J = 0 and git main's
+    point masses are compared bit for bit."""
+    import json
+
+    import fmpy
+
+    from nhfmu.analysis.hopf import hopf_point
+    from nhfmu.analysis.stability import critical_loads, eigenvalues
+    from nhfmu.fmu.core.build import build_core_library
+    from nhfmu.fmu.native.build import build_native_fmu
+    from nhfmu.fmu.python.build import build_fmu
+    from nhfmu.fmu.stepping.compiled_stepper import CompiledSimulation, load_core
+    from nhfmu.fmu.stepping.stepper import Simulation
+    from nhfmu.linear.statespace import linearize
+    from nhfmu.physics.dynamics import integrate
+    from nhfmu.physics.model import Column
+    from nhfmu.physics.parameters import default_parameters
+
+    out, folder = {}, Path(folder)
+    for N, overrides in IDENTITY_CASES:
+        params = default_parameters(N, **overrides)
+        column, rng = Column(params), np.random.default_rng(N)
+        library = []
+        for _ in range(3):
+            q, qdot = rng.uniform(-0.5, 0.5, N + 1), rng.uniform(-1, 1, N + 1)
+            Q = column.generalized_input(0.3, rng.normal(size=N))
+            qddot, p = column.accelerations(q, qdot, Q)
+            y = np.concatenate([q, qdot[:N]])
+            library += [column.inertia.matrix(q[:N]), qddot, p, column.state_derivative(y)]
+            library += [v for v in column.observe(y).values()]
+        out[f"N{N} library"] = _bits(*library)
+        run = integrate(params, 1.0, t_eval=[0.5, 1.0])
+        out[f"N{N} integrate"] = _bits(run.y, run.E_diss)
+        loads = critical_loads(default_parameters(N))
+        out[f"N{N} analysis"] = _bits(
+            eigenvalues(params).view(float), loads.flutter, loads.divergence or 0.0
+        )
+        out[f"N{N} statespace"] = _bits(*(getattr(linearize(params), m) for m in "ABCD"))
+        python = Simulation(params)
+        python.advance(1.0)
+        out[f"N{N} Python stepper"] = _bits(python.outputs_flat())
+        compiled = CompiledSimulation(load_core(str(build_core_library(N, folder)), N), params)
+        compiled.advance(2.0)
+        out[f"N{N} compiled core"] = _bits(compiled.outputs_flat(), compiled.counters)
+        starts = {k: v for k, v in params.coded().items()}
+        for fmi in (2, 3):
+            fmu = build_native_fmu(N, folder / f"fmi{fmi}", fmi=fmi)
+            result = fmpy.simulate_fmu(str(fmu), stop_time=2.0, output_interval=0.01,
+                                       start_values=starts)  # fmt: skip
+            out[f"N{N} native FMI {fmi}"] = _bits(*(result[n] for n in result.dtype.names))
+    hopf = hopf_point(default_parameters(2))
+    out["N2 Hopf"] = _bits(hopf.F, hopf.omega, hopf.lyapunov, hopf.crossing_speed, hopf.condition)
+    fmu = build_fmu(2, folder / "pythonfmu")
+    result = fmpy.simulate_fmu(str(fmu), stop_time=2.0, output_interval=0.01)
+    out["N2 pythonfmu FMU"] = _bits(*(result[n] for n in result.dtype.names))
+    return json.dumps(out)
+
+
+def identity(tmp: Path, baseline: Path) -> None:
+    """This tree at J = 0 against the baseline's point masses, bit for bit."""
+    import json
+
+    code = (
+        f"import sys; sys.path.insert(0, {str(HERE)!r}); import bench_large_n as b; "
+        "print(b.identity_digests(sys.argv[-1]))"
+    )
+    digests = [
+        json.loads(run_with(package, code, str(tmp / f"identity_{label}")))
+        for package, label in ((baseline, "old"), (None, "new"))
+    ]
+    print("0. J = 0 against the baseline, bit for bit (sha256 of every value's bytes)")
+    for key, old in digests[0].items():
+        new = digests[1][key]
+        print(f"   {key:26s} {'identical' if new == old else 'DIFFERENT'} ({new})", flush=True)
 
 
 # --- 2. the right-hand side -----------------------------------------------------------------------
@@ -331,8 +431,10 @@ def main(argv=None):
     with tempfile.TemporaryDirectory(prefix="nhfmu_bench_large_n_") as tmp:
         tmp = Path(tmp)
         baseline = None
-        if {"target", "rhs"} & set(args.parts):
+        if {"identity", "target", "rhs"} & set(args.parts):
             baseline = baseline_package(args.baseline, tmp / "baseline")
+        if "identity" in args.parts:
+            identity(tmp, baseline)
         if "target" in args.parts:
             target(tmp, baseline, args.repeat)
         if "rhs" in args.parts:

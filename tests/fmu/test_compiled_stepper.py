@@ -145,9 +145,12 @@ def test_headline_case_agrees_on_both_paths(fmu_path, fmu_python_stepper, constr
 def test_three_bars_spring_misaligned_inputs_and_tunables_agree(
     fmu_column_n3, fmu_python_stepper_n3, constraint
 ):
-    """N = 3, spring loading, beta0 = 0.2, inputs switched on and off, tunables changed mid-run:
-    the same values (measured: 3e-10 of their ranges) and the same restarts."""
+    """N = 3, spring loading, beta0 = 0.2, rotary inertias on two bars, inputs switched on and
+    off, tunables changed mid-run: the same values (measured: 3e-10 of their ranges) and the same
+    restarts."""
     start = {
+        "J[1]": 0.01,
+        "J[3]": 0.05,
         "constraint": constraint,
         "loading": 2,
         "K": 40.0,

@@ -23,7 +23,7 @@ from nhfmu.fmu.stepping.compiled_stepper import CompiledSimulation, load_core
 from nhfmu.fmu.variables import OUTPUTS
 from nhfmu.linear.statespace import input_matrix
 from nhfmu.physics.model import Column
-from nhfmu.physics.parameters import Parameters, default_parameters
+from nhfmu.physics.parameters import Parameters, default_parameters, rod_inertia
 
 BARS = (13, 20, 50)
 
@@ -90,12 +90,13 @@ def cores(tmp_path_factory):
     return {N: ColumnCore(path, N) for N, path in zip(BARS, paths, strict=True)}
 
 
-def random_column(N: int, constraint: str, loading: str, seed) -> Parameters:
+def random_column(N: int, constraint: str, loading: str, seed, rotary: bool = False) -> Parameters:
     """Non-uniform bars (masses, lever arms, lengths, springs), every damping source, a block mass,
-    a misaligned constraint (beta0 = 0.3)."""
+    a misaligned constraint (beta0 = 0.3); with ``rotary``, random rotary inertias J[i] of up to
+    twice a uniform bar's m l^2 / 12."""
     rng = np.random.default_rng(seed)
     l = rng.uniform(0.2, 1.0, N)
-    return default_parameters(N).replace(
+    params = default_parameters(N).replace(
         {
             "l": l.tolist(),
             "m": rng.uniform(0.1, 1.0, N).tolist(),
@@ -116,6 +117,10 @@ def random_column(N: int, constraint: str, loading: str, seed) -> Parameters:
             "Delta": 0.1,
         }
     )
+    if rotary:
+        m, l = np.array(params.m), np.array(params.l)
+        params = params.replace(J=(m * l**2 * rng.uniform(0.0, 1 / 6, N)).tolist())
+    return params
 
 
 def dense_field(column: Column, z, Q):
@@ -149,16 +154,21 @@ def _state(rng, N, theta_scale=0.6):
     )
 
 
-def _case(cores, N, constraint, loading, uniform=False):
+def _case(cores, N, constraint, loading, uniform=False, rotary=False):
     """(core, column handle, Column, Q, rng) of a random column (or the uniform one of the
-    defaults, with every damping source and beta0 = 0.3) with random inputs."""
+    defaults, with every damping source and beta0 = 0.3; ``rotary``: with rotary inertias) with
+    random inputs."""
     if uniform:
         params = default_parameters(
             N, constraint=constraint, loading=loading, K=30.0, Delta=0.1, beta0=0.3, ce=0.7,
             ci=1.1, ctL=0.4, crL=0.2,
         )  # fmt: skip
     else:
-        params = random_column(N, constraint, loading, [N, len(constraint), len(loading)])
+        params = random_column(
+            N, constraint, loading, [N, len(constraint), len(loading)], rotary=rotary
+        )
+    if uniform and rotary:
+        params = params.replace(J=rod_inertia(params))
     column = Column(params)
     rng = np.random.default_rng(N)
     F_in, torque = float(rng.normal()), rng.normal(size=N)
@@ -175,15 +185,17 @@ def _case(cores, N, constraint, loading, uniform=False):
 @pytest.mark.parametrize("N", BARS)
 @pytest.mark.parametrize("constraint", ["skate", "violin"])
 @pytest.mark.parametrize("loading", ["dead", "spring"])
-def test_recursion_matches_the_dense_equations(cores, N, constraint, loading):
+@pytest.mark.parametrize("rotary", [False, True], ids=["point-masses", "rotary-inertia"])
+def test_recursion_matches_the_dense_equations(cores, N, constraint, loading, rotary):
     """On random states with random inputs, against the dense Column: Xdot, the dissipated and
     input powers, the tip and the energies to 1e-12 of their magnitudes (measured: 2e-14), theta dot
     and the state outputs exactly, the constraint residual at rounding level; the reaction p to
     1e-12 of the generalized forces it balances (measured: 1e-13); the accelerations omega dot to
     1e-12, or to the 1e-16 cond(M) that rounding alone leaves either formulation (measured: 2e-12
     at N = 50, where cond(M) ~ 1e5 and the dense solve is as far from a 30-digit solution as the
-    recursion: hence the backward-error test below)."""
-    core, handle, column, Q, rng = _case(cores, N, constraint, loading)
+    recursion: hence the backward-error test below). With rotary inertias J[i] too (up to twice
+    a uniform bar's: J enters the recursion as a second moment, Column's M on its diagonal)."""
+    core, handle, column, Q, rng = _case(cores, N, constraint, loading, rotary=rotary)
     try:
         for _ in range(3):
             z = _state(rng, N)
@@ -226,14 +238,16 @@ def backward_error(column: Column, q, qdot, omega_dot, p, Q) -> float:
 
 @pytest.mark.parametrize("N", BARS)
 @pytest.mark.parametrize("uniform", [False, True], ids=["random", "uniform"])
-def test_recursion_solves_the_dense_equations_to_rounding(cores, N, uniform):
+@pytest.mark.parametrize("rotary", [False, True], ids=["point-masses", "rotary-inertia"])
+def test_recursion_solves_the_dense_equations_to_rounding(cores, N, uniform, rotary):
     """Whatever the conditioning: the recursion's omega dot and p satisfy Column's dense Lagrange
     equations with a componentwise backward error below 1e-14 (measured: 3e-16 in the bars' rows,
     5e-15 in the block's near straight, where Xddot from the constraint carries the forward error
     of omega dot; the dense solve's own, 1e-15), on random columns and on the uniform column of
-    the defaults (cond(M) up to 4e9 near straight), both constraints."""
+    the defaults (cond(M) up to 4e9 near straight), both constraints; with rotary inertias too
+    (the uniform rod: J[i] = m l^2 / 12)."""
     for constraint in ("skate", "violin"):
-        core, handle, column, Q, rng = _case(cores, N, constraint, "spring", uniform)
+        core, handle, column, Q, rng = _case(cores, N, constraint, "spring", uniform, rotary)
         try:
             for theta_scale in (0.6, 0.01):
                 z = _state(rng, N, theta_scale)
@@ -320,7 +334,7 @@ def test_dual_derivatives_equal_complex_steps_of_the_dense_model(cores, constrai
     of Column (both exact to rounding; measured: 3e-13 of the largest)."""
     N = 20
     core = cores[N]
-    params = random_column(N, constraint, "spring", [N, 7])
+    params = random_column(N, constraint, "spring", [N, 7], rotary=constraint == "violin")
     column = Column(params)
     B = input_matrix(column)  # Q = B [torque, F_in]
     rng = np.random.default_rng([N, 99])
@@ -342,12 +356,16 @@ def test_dual_derivatives_equal_complex_steps_of_the_dense_model(cores, constrai
         core.lib.nh_column_free(handle)
 
 
-def test_energy_ledger_holds_on_the_recursion(cores):
+@pytest.mark.parametrize("rotary", [False, True], ids=["point-masses", "uniform-rod"])
+def test_energy_ledger_holds_on_the_recursion(cores, rotary):
     """20 bars, every damping source, a force on the block and torques at two hinges, 2 s: E_kin +
     E_pot + E_diss - W_in stays at its start value within 1e-10 of the energy moved (measured:
-    4e-15), while E_diss and W_in grow to a sizable share of it (6 % and 3 %)."""
+    4e-15), while E_diss and W_in grow to a sizable share of it (6 % and 3 %); point masses and
+    the uniform rod (J[i] = m l^2 / 12)."""
     N = 20
     params = default_parameters(N, ce=0.02, ci=0.01, ctL=0.3, crL=0.1)
+    if rotary:
+        params = params.replace(J=rod_inertia(params))
     core = load_core(str(cores[N].path), N)
     sim = CompiledSimulation(core, params, omega0=[0.5] * N)
     torque = np.zeros(N)

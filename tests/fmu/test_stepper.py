@@ -19,9 +19,12 @@ from nhfmu.physics.parameters import default_parameters
 @pytest.mark.parametrize("loading", ["dead", "spring"])
 @pytest.mark.parametrize("beta0", [0.0, 0.3])
 @pytest.mark.parametrize("inputs", [None, "random"])
-def test_generated_core_matches_column(N, constraint, loading, beta0, inputs):
+@pytest.mark.parametrize("rotary", [False, True], ids=["point-masses", "rotary-inertia"])
+def test_generated_core_matches_column(N, constraint, loading, beta0, inputs, rotary):
     """The FMU's right-hand side (generated code) against nhfmu.model.Column: derivatives, the
-    dissipated and input powers, p, the tip, the energies, with every damping source on."""
+    dissipated and input powers, p, the tip, the energies, with every damping source on; point
+    masses, and bars with rotary inertias J[i] (of the order of a bar's m l^2 / 12 = 0.01 and up:
+    the last bar's adds to I_rL)."""
     rng = np.random.default_rng([N, len(constraint), len(loading), int(10 * beta0), inputs is None])
     p = default_parameters(
         N,
@@ -36,6 +39,8 @@ def test_generated_core_matches_column(N, constraint, loading, beta0, inputs):
         K=30.0,
         Delta=0.1,
     )
+    if rotary:
+        p = p.replace(J=[0.01 * (i + 1) for i in range(N)])
     column = Column(p)
     core = compile_core(FastColumn(column))
     rel = 1e-11

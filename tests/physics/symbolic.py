@@ -20,6 +20,7 @@ def symbolic_lagrangian(params):
     X, Xd, s = sp.symbols("X Xd s")
     q, qd = list(th) + [X], list(w) + [Xd]
     l, m, d, k = (list(map(sp.nsimplify, v)) for v in (params.l, params.m, params.d, params.k))
+    J = list(params.J)
     L = sum(l)
 
     def vel(expr):
@@ -30,7 +31,9 @@ def symbolic_lagrangian(params):
     for i in range(N):
         xi = X + sum(l[j] * sp.cos(th[j]) for j in range(i)) + d[i] * sp.cos(th[i])
         yi = sum(l[j] * sp.sin(th[j]) for j in range(i)) + d[i] * sp.sin(th[i])
+        # the bar's mass at d_i, and its rotary inertia about that point (a rigid body)
         T += sp.Rational(1, 2) * m[i] * (vel(xi) ** 2 + vel(yi) ** 2)
+        T += sp.Rational(1, 2) * J[i] * w[i] ** 2
         Xs = X + sum(l[j] * sp.cos(th[j]) for j in range(i)) + s * sp.cos(th[i])
         Ys = sum(l[j] * sp.sin(th[j]) for j in range(i)) + s * sp.sin(th[i])
         Fd += (

@@ -40,7 +40,11 @@ def test_equations_of_motion_match_symbolic_lagrangian(case):
             "l": rng.uniform(0.3, 0.8, N).tolist(),
         }
     )
-    params = params.replace(d=[0.3 * li for li in params.l], k=rng.uniform(1.0, 5.0, N).tolist())
+    params = params.replace(
+        d=[0.3 * li for li in params.l],
+        k=rng.uniform(1.0, 5.0, N).tolist(),
+        J=rng.uniform(0.01, 0.1, N).tolist(),  # rotary inertias of the order of m l^2 / 12
+    )
     fn = symbolic_lagrangian(params)
     column = Column(params)
     for _ in range(3):
@@ -103,10 +107,14 @@ def test_headline_matrices_are_the_papers_double_pendulum():
     )
 
 
-@pytest.mark.parametrize("loading", ["dead", "spring"])
-def test_energy_ledger_closes_with_all_dampings_and_inputs(loading):
+@pytest.mark.parametrize(
+    "loading, J", [("dead", None), ("spring", None), ("dead", [0.02, 0.05]), ("spring", [0.1, 0.0])]
+)
+def test_energy_ledger_closes_with_all_dampings_and_inputs(loading, J):
     """E_kin + V + int(dissipation) - int(input power) is constant over tau = 100 to 1e-8
-    relative."""
+    relative. With rotary inertias J the kinetic energy is counted on its own, as the point
+    masses' (J = 0) plus 1/2 sum J_i omega_i^2: equations of motion that dropped J, or counted it
+    twice, would not conserve it."""
     params = default_parameters(
         2,
         loading=loading,
@@ -119,7 +127,9 @@ def test_energy_ledger_closes_with_all_dampings_and_inputs(loading):
         constraint="violin",
         beta0=0.05,
     )
-    column = Column(params)
+    if J is not None:
+        params = params.replace(J=J)
+    column, points = Column(params), Column(params.replace(J=[0.0, 0.0]))
 
     def inputs(t):
         return 0.3 * math.sin(0.7 * t), [0.05 * math.cos(1.3 * t), -0.02 * math.sin(0.4 * t)]
@@ -130,11 +140,18 @@ def test_energy_ledger_closes_with_all_dampings_and_inputs(loading):
     )
     ledger = []
     for y, diss, work in zip(run.y, run.E_diss, run.W_in, strict=False):
-        obs = column.observe(y)
-        ledger.append(obs["E_kin"] + obs["E_pot"] + diss - work)
+        obs = points.observe(y)
+        rotary = 0.5 * np.dot(params.J, y[3:] ** 2)
+        ledger.append(obs["E_kin"] + rotary + obs["E_pot"] + diss - work)
     ledger = np.array(ledger)
     scale = max(abs(ledger[0]), float(np.max(run.E_diss)), float(np.max(np.abs(run.W_in))))
     assert np.max(np.abs(ledger - ledger[0])) < 1e-8 * scale
+    if J is not None:  # the rotary energy is a thousand times what the ledger may leave open
+        assert np.max([0.5 * np.dot(params.J, y[3:] ** 2) for y in run.y]) > 1e-5 * scale
+        assert column.observe(run.y[-1])["E_kin"] == pytest.approx(
+            points.observe(run.y[-1])["E_kin"] + 0.5 * np.dot(params.J, run.y[-1, 3:] ** 2),
+            rel=1e-12,
+        )
     assert run.E_diss[-1] > 1e-3 * scale  # the dampings really worked
 
 

@@ -50,6 +50,8 @@ def test_overrides_by_name_and_pickling():
         ({"m[3]": 1}, "m[3]"),
         ({"bogus": 1}, "bogus"),
         ({"IrL": math.inf}, "IrL"),
+        ({"J[2]": -1e-3}, "J[2]"),
+        ({"J[1]": math.nan}, "J[1]"),
     ],
 )
 def test_bad_values_name_the_parameter_and_range(override, name):

@@ -76,14 +76,15 @@ bool column_prepare(const double* p, ColumnConstants* cc, Text* why)
         cc->k[i] = p[VR_k + i];
         cc->L += l[i];
     }
-    /* inertia: the bar masses m_i at d_i, the device mass M_L at the tip and its I_rL on bar N,
-     * M_X on the block */
+    /* inertia: the bar masses m_i at d_i with their rotary inertias J_i (a second moment about
+     * the hinge: m_i d_i^2 + J_i, exact for J_i = 0), the device mass M_L at the tip and its I_rL on
+     * bar N, M_X on the block */
     ChainWeights* in = &cc->inertia;
     for (int i = 0; i < NH_N; i++) {
         double m = p[VR_m + i], d = p[VR_d + i];
         in->weight[i] = m;
         in->first_moment[i] = m * d;
-        in->second_moment[i] = m * d * d;
+        in->second_moment[i] = m * d * d + p[VR_J + i];
     }
     double ML = p[VR_ML], lN = l[NH_N - 1];
     in->weight[NH_N - 1] += ML;

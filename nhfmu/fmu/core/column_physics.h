@@ -32,7 +32,8 @@ typedef struct {
 } ChainWeights;
 
 typedef struct {
-    /* the masses m_i at d_i, M_L at the tip and I_rL on bar N (a second moment), M_X on the block */
+    /* the masses m_i at d_i with their rotary inertias J_i, M_L at the tip and I_rL on bar N (J_i
+     * and I_rL: second moments), M_X on the block */
     ChainWeights inertia;
     /* c_e along each bar and c_tL at the tip; plus the rotational c_i at every hinge, c_rL on theta_N */
     ChainWeights damping;

@@ -36,7 +36,8 @@ class FastColumn:
             tl(column.inertia.s),
             float(column.inertia.total),
         )
-        self.IrL = float(column.inertia.rotational[-1, -1])
+        #: the constant theta diagonal: the bars' rotary inertias J_i, plus I_rL on bar N
+        self.rotary = [float(v) for v in np.diag(column.inertia.rotational)]
         self.mu_c, self.s_c, self.Cxx = (
             tl(column.damping.mu),
             tl(column.damping.s),
@@ -206,7 +207,7 @@ def generate_core_source(fc: FastColumn) -> str:
             base = (
                 f"{_lit(mu[j][kk])} * {cd(j, kk)}"
                 if j != kk
-                else _lit(mu[j][kk] + (fc.IrL if j == N - 1 else 0.0))
+                else _lit(mu[j][kk] + fc.rotary[j])
             )
             e(f"    M{j}_{kk} = {base} - m{j} * k{kk} - k{j} * m{kk} + {Mxx} * k{j} * k{kk}")
         e(f"    r{j} = R{j} - m{j} * b - k{j} * RX + {Mxx} * k{j} * b")
@@ -238,7 +239,11 @@ def generate_core_source(fc: FastColumn) -> str:
         for j in r
         for kk in range(j, N)
     ]
-    ek.append(f"{_lit(fc.IrL)} * w{N - 1} * w{N - 1}")
+    # the rotary inertias: the bars' where they have one, bar N's (J_N + I_rL) always
+    ek += [
+        f"{_lit(fc.rotary[j])} * w{j} * w{j}" for j in range(N - 1) if fc.rotary[j] != 0.0
+    ]
+    ek.append(f"{_lit(fc.rotary[N - 1])} * w{N - 1} * w{N - 1}")
     ek.append(f"2.0 * Xd * {_sum([f'm{j} * w{j}' for j in r])}")
     ek.append(f"{Mxx} * Xd * Xd")
     e(f"    ek = 0.5 * {_sum(ek)}")

@@ -6,8 +6,11 @@ for a vanishing hinge (Kelvin-Voigt-like) damping, the Ziegler paradox of the co
 
 Per N: the flutter load and the frequency of the critical pair (``critical_loads``, the pencil's
 eigenvalues), undamped and with c_i = 1e-3 N m s/rad, and the Hopf type of the damped column
-(``hopf_point``: super- or subcritical, or "not trusted"). The limit N -> infinity by Richardson
-extrapolation in 1/N over the three largest N (errors a/N + b/N^2 removed).
+(``hopf_point``: super- or subcritical, or "not trusted"); and undamped the uniform-rod case, whose
+bars carry the rotary inertia of a uniform bar, J_i = m_i l_i^2 / 12, which the paper's point masses
+leave out. The limit N -> infinity by Richardson extrapolation in 1/N over the three largest N
+(errors a/N + b/N^2 removed), and the rate of convergence: the exponent r of |p(N) - limit| ~ N^-r
+over those N.
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ import numpy as np
 
 from ..analysis.hopf import hopf_point
 from ..analysis.stability import critical_loads, linear_model
-from ..physics.parameters import Parameters, default_parameters
+from ..physics.parameters import Parameters, default_parameters, rod_inertia
 from . import base
 
 #: the chains of the figure (and of ``--quick``)
@@ -30,17 +33,25 @@ SMALL_DAMPING = 1e-3
 BECK = 20.05
 
 
-def uniform_column(N: int, ci: float) -> Parameters:
-    """N uniform bars, k_i l_i = EI = 1, no tip device, beta0 = 0, hinge damping ``ci`` only."""
-    return default_parameters(N).replace(k=[float(N)] * N, ML=0.0, IrL=0.0, ci=ci, ce=0.0)
+#: the curves: (hinge damping c_i, bars with a uniform rod's rotary inertia)
+SERIES = ((0.0, False), (SMALL_DAMPING, False), (0.0, True))
 
 
-def flutter_point(N: int, ci: float) -> dict:
+def uniform_column(N: int, ci: float, rod: bool = False) -> Parameters:
+    """N uniform bars, k_i l_i = EI = 1, no tip device, beta0 = 0, hinge damping ``ci`` only;
+    ``rod``: each bar a uniform rod, J_i = m_i l_i^2 / 12 about its centre (its mass point)."""
+    params = default_parameters(N).replace(k=[float(N)] * N, ML=0.0, IrL=0.0, ci=ci, ce=0.0)
+    return params.replace(J=rod_inertia(params)) if rod else params
+
+
+def flutter_point(N: int, ci: float, rod: bool = False) -> dict:
     """The flutter load of the uniform column and its frequency; with damping the Hopf type."""
-    params = uniform_column(N, ci)
+    params = uniform_column(N, ci, rod)
     load = critical_loads(params, divergence=False).flutter
     if load is None:
-        return {"N": N, "ci": ci, "load": float("nan"), "omega": float("nan"), "type": ""}
+        return {
+            "N": N, "ci": ci, "rod": rod, "load": float("nan"), "omega": float("nan"), "type": "",
+        }  # fmt: skip
     if ci == 0.0:  # the pair meets on the imaginary axis at the load: its frequency there
         lam = linear_model(params.replace(F=load * (1 + 1e-9))).pencil().low_eigenvalues(8)
         omega = float(np.abs(lam[np.argmax(lam.real)].imag))
@@ -48,7 +59,7 @@ def flutter_point(N: int, ci: float) -> dict:
     else:
         hopf = hopf_point(params, load)
         omega, kind = hopf.omega, hopf.kind
-    return {"N": N, "ci": ci, "load": float(load), "omega": float(omega), "type": kind}
+    return {"N": N, "ci": ci, "rod": rod, "load": float(load), "omega": float(omega), "type": kind}
 
 
 def richardson(Ns, values) -> float:
@@ -58,32 +69,57 @@ def richardson(Ns, values) -> float:
     return float(np.linalg.solve(A, np.asarray(values[-3:], dtype=float))[0])
 
 
+def convergence_rate(Ns, values, limit: float) -> float:
+    """r of |values(N) - limit| ~ N^-r, fitted over the last three points."""
+    errors = np.abs(np.asarray(values[-3:], dtype=float) - limit)
+    return float(-np.polyfit(np.log(np.asarray(Ns[-3:], dtype=float)), np.log(errors), 1)[0])
+
+
+def _key(N: int, ci: float, rod: bool) -> str:
+    return f"fig15:{N}:{ci}" + (":rod" if rod else "")
+
+
 def _tasks(settings: base.Settings) -> list[base.Task]:
     bars = QUICK_BARS if settings.quick else BARS
     return [
-        base.Task(f"fig15:{N}:{ci}", flutter_point, (N, ci), cost=1e-3 * N + 0.1)
+        base.Task(_key(N, ci, rod), flutter_point, (N, ci, rod), cost=1e-3 * N + 0.1)
         for N in bars
-        for ci in (0.0, SMALL_DAMPING)
+        for ci, rod in SERIES
     ]
 
 
 def _render(results: dict, settings: base.Settings, out: Path) -> base.Rendered:
     bars = QUICK_BARS if settings.quick else BARS
-    series = {ci: [results[f"fig15:{N}:{ci}"] for N in bars] for ci in (0.0, SMALL_DAMPING)}
+    series = {case: [results[_key(N, *case)] for N in bars] for case in SERIES}
     limits = {
-        ci: (
+        case: (
             richardson(bars, [r["load"] for r in rows]),
             richardson(bars, [r["omega"] for r in rows]),
         )
-        for ci, rows in series.items()
+        for case, rows in series.items()
+    }
+    rates = {
+        case: convergence_rate(bars, [r["load"] for r in rows], limits[case][0])
+        for case, rows in series.items()
     }
     fig, axes = base.figure(1, 2, figsize=(13, 4.6))
-    labels = {0.0: "undamped", SMALL_DAMPING: rf"$c_i$ = {SMALL_DAMPING:g} N m s/rad"}
-    for ci, rows in series.items():
+    labels = {
+        (0.0, False): "point masses, undamped",
+        (SMALL_DAMPING, False): rf"point masses, $c_i$ = {SMALL_DAMPING:g} N m s/rad",
+        (0.0, True): r"uniform rod ($J_i = m_i l_i^2/12$), undamped",
+    }
+    for case, rows in series.items():
+        ci, rod = case
         N = np.array([r["N"] for r in rows])
         load, omega = np.array([r["load"] for r in rows]), np.array([r["omega"] for r in rows])
-        for ax, values, limit in ((axes[0], load, limits[ci][0]), (axes[1], omega, limits[ci][1])):
-            (line,) = ax.semilogx(N, values, "o-", ms=4, label=f"{labels[ci]}: limit {limit:.3f}")
+        style = dict(marker="s", ls="--", mfc="none") if rod else dict(marker="o", ls="-")
+        for ax, values, limit, rate in (
+            (axes[0], load, limits[case][0], f", error ~ N^-{rates[case]:.2f}"),
+            (axes[1], omega, limits[case][1], ""),
+        ):
+            (line,) = ax.semilogx(
+                N, values, ms=4, label=f"{labels[case]}: limit {limit:.3f}{rate}", **style
+            )
             ax.axhline(limit, color=line.get_color(), ls=":", lw=1)
         if ci:
             for r in rows:
@@ -107,16 +143,24 @@ def _render(results: dict, settings: base.Settings, out: Path) -> base.Rendered:
     stem = out / "fig15_continuum_limit_beck"
     png = base.save(fig, stem.with_suffix(".png"))
     rows = [
-        [r["N"], r["ci"], r["load"], r["omega"], r["type"]] for ci in series for r in series[ci]
-    ]
+        [r["N"], r["ci"], "uniform rod" if r["rod"] else "point masses", r["load"], r["omega"],
+         r["type"]]
+        for case in series for r in series[case]
+    ]  # fmt: skip
     csv = base.write_table(
-        stem.with_suffix(".csv"), ["N", "ci_Nms", "flutter_load_N", "omega_rad_s", "hopf"], rows
+        stem.with_suffix(".csv"),
+        ["N", "ci_Nms", "bars", "flutter_load_N", "omega_rad_s", "hopf"],
+        rows,
     )
-    (undamped, w_undamped), (damped, w_damped) = limits[0.0], limits[SMALL_DAMPING]
+    (undamped, w_undamped), (damped, w_damped) = limits[(0.0, False)], limits[SERIES[1]]
+    rod, w_rod = limits[(0.0, True)]
     note = f"Richardson over N = {', '.join(str(n) for n in bars[-3:])}"
     numbers = [
         base.Number("continuum flutter load, undamped", undamped, None, 3, f"Beck: {BECK}; {note}"),
         base.Number("its frequency (rad/s)", w_undamped, None, 3, note),
+        base.Number(
+            "its rate of convergence r (error ~ N^-r)", rates[(0.0, False)], None, 2, note
+        ),
         base.Number(
             f"continuum flutter load, c_i = {SMALL_DAMPING:g}",
             damped,
@@ -125,13 +169,26 @@ def _render(results: dict, settings: base.Settings, out: Path) -> base.Rendered:
             f"the known 10.94 for c_i -> 0; {note}",
         ),
         base.Number("its frequency (rad/s)", w_damped, None, 3, note),
+        base.Number(
+            "continuum flutter load, uniform rod (J = m l^2/12), undamped",
+            rod,
+            None,
+            3,
+            f"Beck: {BECK}; {note}",
+        ),
+        base.Number("its frequency (rad/s)", w_rod, None, 3, note),
+        base.Number(
+            "its rate of convergence r (error ~ N^-r)", rates[(0.0, True)], None, 2, note
+        ),
     ]
     caption = (
         "Flutter load and frequency of the critical pair of the uniform skate column of N bars "
-        "(k_i l_i = EI = 1, no tip device, beta0 = 0) against N, undamped and with a small hinge "
-        f"damping c_i = {SMALL_DAMPING:g}, with their limits N -> infinity (Richardson in 1/N, "
-        f"dotted) beside Beck's {BECK} (dashed); markers: the Hopf type of the damped column at "
-        "its flutter load (super- or subcritical, x where the analysis cannot be trusted)."
+        "(k_i l_i = EI = 1, no tip device, beta0 = 0) against N: point masses (the paper's bars) "
+        f"undamped and with a small hinge damping c_i = {SMALL_DAMPING:g}, and undamped the "
+        "uniform rod (each bar's rotary inertia m l^2/12 about its centre, dashed squares), with "
+        "their limits N -> infinity (Richardson in 1/N, dotted) and the rates of convergence, "
+        f"beside Beck's {BECK} (dashed); markers: the Hopf type of the damped column at its "
+        "flutter load (super- or subcritical, x where the analysis cannot be trusted)."
     )
     return base.Rendered(15, FIGURE.title, caption, [png], [csv], numbers)
 
@@ -145,4 +202,14 @@ FIGURE = base.Figure(
 )
 
 
-__all__ = ["BARS", "BECK", "FIGURE", "QUICK_BARS", "flutter_point", "richardson", "uniform_column"]
+__all__ = [
+    "BARS",
+    "BECK",
+    "FIGURE",
+    "QUICK_BARS",
+    "SERIES",
+    "convergence_rate",
+    "flutter_point",
+    "richardson",
+    "uniform_column",
+]

@@ -125,8 +125,10 @@ def _parameters_from_flat(flat: dict) -> Parameters:
     for spec in SPECS.values():
         if spec.name == "N":
             continue
-        if spec.per_bar:
-            values[spec.name] = [flat[f"{spec.name}[{i}]"] for i in range(1, N + 1)]
+        if spec.per_bar:  # a file from before J[i] existed has none: the default
+            values[spec.name] = [
+                flat.get(f"{spec.name}[{i}]", spec.default_for(N, i)) for i in range(1, N + 1)
+            ]
         else:
             values[spec.name] = flat[spec.name]
     return Parameters(**values)

@@ -38,7 +38,7 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 EVAL_TIMER = HERE / "eval_timer.c"
-PARTS = ("identity", "target", "rhs", "sweep", "cost", "builds")
+PARTS = ("identity", "target", "rhs", "sweep", "cost", "builds", "rod")
 #: simulated seconds of each N in the cost table (about 5 to 20 s of CPU each at most)
 SPANS = {2: 10.0, 5: 10.0, 10: 10.0, 20: 10.0, 50: 2.0, 100: 0.5, 200: 0.1}
 DT = 0.01
@@ -91,7 +91,7 @@ def build_core(package: Path | None, N: int, out: Path) -> Path:
 
 
 # --- 1. the speed target --------------------------------------------------------------------------
-def fmpy_run(fmu: Path, stop: float):
+def fmpy_run(fmu: Path, stop: float, start_values: dict | None = None):
     """(CPU seconds, final [theta, X, omega]) of fmpy.simulate_fmu over 0 -> stop at DT."""
     import fmpy
 
@@ -101,7 +101,8 @@ def fmpy_run(fmu: Path, stop: float):
     )
     cpu = time.process_time()
     result = fmpy.simulate_fmu(
-        str(fmu), stop_time=stop, step_size=DT, output_interval=DT, output=names
+        str(fmu), stop_time=stop, step_size=DT, output_interval=DT, output=names,
+        start_values=start_values or {},
     )
     cpu = time.process_time() - cpu
     return cpu, np.array([result[name][-1] for name in names])
@@ -402,6 +403,63 @@ def plot_costs(rows, exponents: dict, plot: Path) -> None:
     fig.savefig(plot, dpi=120)
 
 
+# --- 6. point masses against the uniform rod ------------------------------------------------
+ROD_BARS = (10, 20, 50, 100)
+ROD_STOP = 10.0
+#: the tolerances of the rod's step count (rtol of the FMU, default 1e-8)
+ROD_RTOLS = (1e-6, 1e-8, 1e-10)
+
+
+def _core_steps(core, params, span: float, rtol: float = 1e-8):
+    """(accepted, rejected) steps of ``span`` s on the core at the FMU's communication step."""
+    from nhfmu.fmu.stepping.compiled_stepper import CompiledSimulation
+
+    sim = CompiledSimulation(core, params, rtol=rtol)
+    for k in range(1, round(span / DT) + 1):
+        sim.advance(DT * k)
+    accepted, rejected, _ = sim.counters
+    return accepted, rejected
+
+
+def rod(tmp: Path) -> None:
+    """10 s of each N through fmpy on the native FMU, point masses (the defaults) against the
+    uniform rod (J[i] = m l^2 / 12, start values of the same FMU), with the steps the core takes
+    (the same integrator, run through ctypes), the top natural frequency of the linearization and
+    the slowest decay rate of the spectrum (from the generalized eigenproblem of M, C, K)."""
+    from nhfmu.analysis.stability import eigenvalues
+    from nhfmu.fmu.core.build import build_core_library
+    from nhfmu.fmu.stepping.compiled_stepper import load_core
+    from nhfmu.physics.parameters import default_parameters, uniform_rod
+
+    print(f"6. {ROD_STOP:g} s through fmpy (native FMU, DOP853 at rtol 1e-8): point masses against")
+    print("   the uniform rod, per simulated second")
+    print("      N  case          steps  rejected  |lambda|max  h|lambda|  fastest decay  CPU s/s")
+    for N in ROD_BARS:
+        fmu = build_native(None, N, tmp / "rod")
+        core = load_core(str(build_core_library(N, tmp / "rod_core")), N)
+        for case, params in (("point masses", default_parameters(N)), ("rod", uniform_rod(N))):
+            lam = eigenvalues(params)
+            accepted, rejected = _core_steps(core, params, ROD_STOP)
+            start = {f"J[{i}]": J for i, J in enumerate(params.J, 1)}
+            cpu, _ = fmpy_run(fmu, ROD_STOP, start)
+            top = float(np.abs(lam).max())
+            print(
+                f"   {N:4d}  {case:12s} {accepted / ROD_STOP:7.0f}  "
+                f"{100 * rejected / (accepted + rejected):6.1f} %  {top:11.4g}  "
+                f"{top * ROD_STOP / accepted:8.2f}  {-lam.real.min():12.4g}  "
+                f"{cpu / ROD_STOP:7.3f}",
+                flush=True,
+            )
+    N = ROD_BARS[-1]
+    core = load_core(str(build_core_library(N, tmp / "rod_core")), N)
+    counts = [_core_steps(core, uniform_rod(N), 1.0, rtol)[0] for rtol in ROD_RTOLS]
+    print(f"   the rod of N = {N}, steps per simulated second at rtol "
+          + ", ".join(f"{r:g}: {c}" for r, c in zip(ROD_RTOLS, counts, strict=True)))  # fmt: skip
+    slope = -np.polyfit(np.log(ROD_RTOLS), np.log(counts), 1)[0]
+    print(f"   (steps ~ rtol^-{slope:.3f}: accuracy, not stability, sets the step where h|lambda|")
+    print("   is well below DOP853's bound)", flush=True)
+
+
 # --- 5. builds ------------------------------------------------------------------------------------
 def builds(tmp: Path) -> None:
     print("5. nhfmu build (wall and CPU seconds; goal < 60 s at N = 1000)")
@@ -445,6 +503,8 @@ def main(argv=None):
             cost(tmp, args.plot)
         if "builds" in args.parts:
             builds(tmp)
+        if "rod" in args.parts:
+            rod(tmp)
 
 
 if __name__ == "__main__":

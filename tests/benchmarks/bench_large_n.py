@@ -2,6 +2,10 @@
 
 Prints, measured in one run (on a machine that may be busy: compare the ratios, not the seconds):
 
+0. ``identity``: every rotary inertia J[i] = 0 is the paper's model to the last bit: this tree's
+   library, reference integration, analysis, state space, both steppers, native FMUs (FMI 2.0 and
+   3.0) and pythonfmu FMU through fmpy against those of ``--baseline`` (git main; pass the
+   merge base), sha256 of every value's bytes, for N = 2, 3, 5 (about 5 minutes);
 1. ``target``: 10 s of the defaults of N = 50 through fmpy on the native FMU built from this tree
    and on the one built from the sources of git ``main`` (``--baseline``): CPU seconds, their ratio
    (goal >= 10) and the difference of the final states (goal <= 1e-7 of the largest);
@@ -17,7 +21,12 @@ Prints, measured in one run (on a machine that may be busy: compare the ratios, 
    and h |lambda|_max for the mean step; the fitted exponents of steps and of the cost per step
    (N >= 20) and a log-log plot (``--plot``);
 5. ``builds``: ``nhfmu build --bars N`` (the pythonfmu FMU) and ``--native`` for N = 200 and 1000,
-   wall and CPU seconds (goal < 60 s at N = 1000).
+   wall and CPU seconds (goal < 60 s at N = 1000);
+6. ``rod``: 10 s of N = 10, 20, 50, 100 through fmpy on the native FMU, the point masses of the
+   defaults against the uniform rod (J[i] = m l^2 / 12): steps and rejected steps (the core's),
+   the top frequency |lambda|max and h |lambda|max, the fastest decay rate of the spectrum, CPU s
+   per simulated second (goal for the rod at N = 100: <= 1); the rod's steps against rtol at
+   N = 100 (about 10 minutes, most of it the point masses of N = 100).
 """
 
 from __future__ import annotations

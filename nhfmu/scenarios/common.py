@@ -63,10 +63,10 @@ def ensure_fmu(
     """The path of ``NonholonomicColumn_N{N}.fmu`` (kind 'column', the pythonfmu FMU),
     ``NonholonomicColumnNative_N{N}.fmu`` ('native') or ``NonholonomicDriven_N{N}.fmu`` ('driven')
     in ``folder`` (default ``FMU_DIR``), built when missing, older than the sources or not a
-    valid FMU (truncated, corrupt)."""
+    valid FMU that runs here (truncated, corrupt, no binary for this platform)."""
     from ..errors import InvalidFmuError
     from ..fmu.core.build import MODEL_NAME as NATIVE_NAME
-    from ..fmu.hosting.host import check_fmu
+    from ..fmu.hosting.host import check_runnable_fmu
     from ..fmu.native.build import build_native_fmu
     from ..fmu.python import build
 
@@ -81,7 +81,7 @@ def ensure_fmu(
     note = ""
     if path.exists() and path.stat().st_mtime >= _sources_mtime():
         try:
-            check_fmu(path)
+            check_runnable_fmu(path)
             return path
         except InvalidFmuError as exc:
             note = f" (not a valid FMU: {exc.reason})"

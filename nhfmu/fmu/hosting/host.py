@@ -9,7 +9,8 @@ with given inputs, read the state back).
 An FMU file is extracted and its model description read once per process (``unzipped``,
 ``model_description``): every instance of it shares the folder, and fmpy loads its binary once.
 A file that is no valid FMU (truncated, corrupt) is ``InvalidFmuError`` in one line
-(``check_fmu``), and a failed extraction leaves no folder behind.
+(``check_fmu``; ``check_runnable_fmu`` also wants its binary for this platform), and a failed
+extraction leaves no folder behind.
 """
 
 from __future__ import annotations
@@ -65,6 +66,38 @@ def check_fmu(fmu_path) -> None:
         raise InvalidFmuError(fmu_path, f"{damaged} fails its CRC check")
     if "modelDescription.xml" not in names:
         raise InvalidFmuError(fmu_path, "no modelDescription.xml")
+
+
+def check_runnable_fmu(fmu_path) -> None:
+    """``check_fmu``, and raise ``InvalidFmuError`` unless the modelDescription parses, names a
+    co-simulation model identifier, and the archive holds that identifier's binary for this
+    platform (FMI 2.0: ``binaries/linux64/{id}.so``, FMI 3.0: ``binaries/x86_64-linux/{id}.so``),
+    not empty: the FMU can run here."""
+    from xml.etree import ElementTree as ET
+
+    import fmpy
+
+    check_fmu(fmu_path)
+    with zipfile.ZipFile(fmu_path) as archive:
+        try:
+            root = ET.fromstring(archive.read("modelDescription.xml"))
+        except ET.ParseError as exc:
+            raise InvalidFmuError(fmu_path, f"modelDescription.xml does not parse: {exc}") from None
+        cosim = root.find("CoSimulation")
+        identifier = None if cosim is None else cosim.get("modelIdentifier")
+        if not identifier:
+            raise InvalidFmuError(fmu_path, "its modelDescription names no co-simulation model")
+        platform = (
+            fmpy.platform_tuple if root.get("fmiVersion", "").startswith("3") else fmpy.platform
+        )
+        binary = f"binaries/{platform}/{identifier}{fmpy.sharedLibraryExtension}"
+        try:
+            size = archive.getinfo(binary).file_size
+        except KeyError:
+            size = None
+    if not size:
+        state = "missing" if size is None else "empty"
+        raise InvalidFmuError(fmu_path, f"no binary for this platform ({binary} {state})")
 
 
 def unzipped(fmu_path) -> str:
@@ -338,6 +371,7 @@ __all__ = [
     "ColumnInstance",
     "FmuInstance",
     "check_fmu",
+    "check_runnable_fmu",
     "model_description",
     "set_values",
     "unzipped",

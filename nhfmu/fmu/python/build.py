@@ -20,12 +20,18 @@ does it for any ``FmuModel``:
   needed), starts the interpreter without ever finalizing it (no crash at exit), imports the slave
   once per process (no leak per instance), can be unloaded, and turns logged errors into fmi2Error
   instead of pythonfmu's fmi2Fatal.
+
+pythonfmu's own step runs in a fresh interpreter (``run_pythonfmu_builder``): after a pythonfmu FMU
+ran in this process, ``pythonfmu`` here is the copy from that FMU's resources, which has no
+binaries. The archive written is checked (``check_built_fmu``: modelDescription, this platform's
+binary) before it replaces the one before.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -37,7 +43,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from ...errors import BuildError
+from ...errors import BuildError, InvalidFmuError
 from ...physics.parameters import SPECS
 from ..atomic import atomic_path
 from ..core.build import build_core_library, sanitize_flags
@@ -48,6 +54,7 @@ from ..documentation import (
     pythonfmu_build_html,
     pythonfmu_runtime_html,
 )
+from ..hosting.host import check_runnable_fmu
 from ..model_description import complete_model_description, fmi_headers
 from ..variables import FmuVariable, driven_fmu_variables, fmu_variables
 
@@ -208,6 +215,58 @@ def _stage_package(dest: Path) -> str:
     return f"_nhfmu_{digest.hexdigest()[:16]}"
 
 
+#: pythonfmu's own build step, run in a fresh interpreter (argv[1]: its arguments as JSON). In this
+#: process ``pythonfmu`` may be the copy an FMU run here imported from its resources (fmpy deletes
+#: that folder after the run): that copy has no binaries, and the FMU built with it none either.
+_PYTHONFMU_BUILD = """
+import json, sys
+from pathlib import Path
+import pythonfmu
+from pythonfmu.builder import FmuBuilder
+args = json.loads(sys.argv[1])
+if not FmuBuilder.has_binary():
+    sys.exit(f"the pythonfmu of {sys.executable} ({pythonfmu.__file__}) has no FMU binary for "
+             "this platform")
+FmuBuilder.build_FMU(Path(args["script"]), dest=Path(args["dest"]),
+                     project_files=[Path(p) for p in args["project_files"]],
+                     canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+"""
+
+
+def run_pythonfmu_builder(script: Path, dest: Path, project_files: list[Path], cwd: Path) -> None:
+    """pythonfmu's archive of ``script`` and ``project_files`` written to ``dest`` by the pythonfmu
+    installed for this interpreter, in a fresh process working (and keeping its temporary files)
+    in ``cwd``; ``BuildError`` in one line naming why when it fails."""
+    args = {
+        "script": str(script),
+        "dest": str(dest),
+        "project_files": [str(p) for p in project_files],
+    }
+    res = subprocess.run(
+        [sys.executable, "-c", _PYTHONFMU_BUILD, json.dumps(args)],
+        cwd=cwd,
+        env={**os.environ, "TMPDIR": str(cwd)},  # its scratch folders inside the build's
+        capture_output=True,
+        text=True,
+    )
+    if res.returncode != 0 or not dest.is_file():
+        lines = [line for line in res.stderr.splitlines() if line.strip()]
+        why = lines[-1].strip() if lines else f"exit status {res.returncode}"
+        raise BuildError(f"pythonfmu could not build {dest.name} with {sys.executable}: {why}")
+
+
+def check_built_fmu(written: Path, target: Path) -> None:
+    """``BuildError`` unless the archive ``written`` for ``target`` runs on this platform (its
+    modelDescription parses, its binary for this platform is there; ``check_runnable_fmu``): a
+    failed check leaves ``target`` as it was."""
+    try:
+        check_runnable_fmu(written)
+    except InvalidFmuError as exc:
+        raise BuildError(
+            f"the FMU built for {target} would not run: {exc.reason}; {target.name} left as it was"
+        ) from None
+
+
 @dataclass(frozen=True)
 class FmuModel:
     """What the build needs to know of one FMU: the model identifier is f"{name}_N{N}"."""
@@ -267,8 +326,6 @@ def build_model_fmu(
 ) -> Path:
     """Build ``{out}/{model.name}_N{N}.fmu`` and return its path. ``compiled_core=False`` leaves the
     compiled core out of a model that can step it (as a build without a C compiler does)."""
-    from pythonfmu.builder import FmuBuilder
-
     N = SPECS["N"].check(N)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -300,13 +357,12 @@ def build_model_fmu(
         }
         (stage / "nhfmu_build.json").write_text(json.dumps(config, indent=1))
         raw = tmp / f"{identifier}.fmu"
-        FmuBuilder.build_FMU(
+        run_pythonfmu_builder(
             model.slave_script,
-            dest=raw,
-            project_files=[stage / "nhfmu", stage / "nhfmu_build.json", BOOTSTRAP]
+            raw,
+            [stage / "nhfmu", stage / "nhfmu_build.json", BOOTSTRAP]
             + ([] if core is None else [core]),
-            canGetAndSetFMUstate=True,
-            canSerializeFMUstate=True,
+            tmp,
         )
         # rewrite the archive: completed modelDescription, nhfmu's binary for pythonfmu's, the
         # documentation
@@ -345,6 +401,8 @@ def build_model_fmu(
                 ),
             )
             dst.writestr(DOCUMENTATION, page)
+            dst.close()  # complete on disk, checked before it replaces the old archive
+            check_built_fmu(part, target)
     return target
 
 

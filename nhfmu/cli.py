@@ -357,8 +357,9 @@ def _add_paper_commands(sub) -> None:
         type=_number,
         default=None,
         metavar="P",
-        help="search every equilibrium with reaction |p| <= P [N] (skate default: twice the "
-        "load on the block; the skate's equilibria are infinitely many, ever more wound)",
+        help="search every equilibrium with reaction |p| <= P [N] (skate default: those with "
+        "|p| <= twice the load on the block, and those with every hinge within half a turn; the "
+        "skate's equilibria are infinitely many, ever more wound)",
     )
     eq.add_argument(
         "--max-hinge-rotation",

@@ -19,24 +19,27 @@ equilibrium.
   -P l sin(beta0), with a root near every zero of the cosine once |theta| > |P| l |sin beta0| / k
   — infinitely many equilibria, wound ever further under an ever larger reaction (and the same
   holds for every N). So the skate's search has a range, stated with its result
-  (``SearchRange``): a bound on the reaction (by default twice the load on the block, a reaction
-  inclined by at most 60 degrees to the guide; for an unloaded block, hinges up to half a turn)
-  or on the hinge rotations, each giving the other through the rows above (the last one reads
-  k_N d_N = -p l_N sin(beta0)).
+  (``SearchRange``): a bound on the reaction or on the hinge rotations, each giving the other
+  through the rows above (the last one reads k_N d_N = -p l_N sin(beta0)). By default two ranges
+  are searched: every hinge turned by at most half a turn (the unwound configurations: every
+  equilibrium Fig. 7 draws), and reactions up to twice the load on the block (a reaction inclined
+  by at most 60 degrees to the guide, however wound; none for an unloaded block).
 
-The skate's curve is followed in phi where P != 0 (windows |cos phi| >= |P| / max_reaction, between
-the poles of p), and in p along the lines cos(phi) = 0 where P = 0 (an unloaded block: the straight
-column, and wound columns whose reaction is perpendicular to the guide). The step is adapted so that
-no sine argument phi - theta_j (and for the phi scan neither phi nor log p) moves by more than a
-turn / ``SAMPLES_PER_TURN`` between samples; each sign change of h is refined by Brent's method and
-polished by Newton's method on the full system (the column's own a(q) and G), which must then hold
-to rounding. Roots closer together than a step (a pair about to merge at a fold) can be missed.
+The skate's curve is followed where P != 0 in u = tan(phi - n pi) (windows |cos phi| >= |P| /
+max_reaction, between the poles of p; p = +-P sqrt(1 + u^2) moves at most by |P| per unit u, where
+in phi it moved by p^2 / |P|), and in p along the lines cos(phi) = 0 where P = 0 (an unloaded
+block: the straight column, and wound columns whose reaction is perpendicular to the guide). The
+step is adapted so that no sine argument phi - theta_j (nor phi and log p themselves) moves by
+more than a turn / ``SAMPLES_PER_TURN`` between samples; each sign change of h is refined by
+Brent's method and polished by Newton's method on the full system (the column's own a(q) and G),
+which must then hold to rounding. Roots closer together than a step (a pair about to merge at a
+fold) can be missed.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.optimize import brentq
@@ -49,8 +52,10 @@ from .stability import linear_model
 
 #: samples per turn of the fastest sine argument in the skate's scan (``equilibria``)
 SAMPLES_PER_TURN = 256
-#: the skate's default range: reactions up to this multiple of the load on the block
+#: the skate's default range: reactions up to this multiple of the load on the block, and (besides)
+#: every hinge turned by at most half a turn (the unwound configurations, which Fig. 7 draws)
 DEFAULT_REACTION_RATIO = 2.0
+DEFAULT_MAX_HINGE_ROTATION = math.pi
 #: samples of one scan window before it is refined, and the most it may take
 _FIRST_SAMPLES = 65
 MAX_SAMPLES = 4_000_000
@@ -96,7 +101,8 @@ class SearchRange:
     ``hinge_bounds`` are the bounds the search used hinge by hinge (the skate's, from the
     reaction's bound where that is tighter) and ``phi`` the range of the reaction's direction
     theta_N + beta0 scanned; ``unique``: the equilibrium is unique (violin bow; skate at
-    beta0 = 0), nothing is scanned."""
+    beta0 = 0), nothing is scanned. ``also``: a second range searched besides this one (the
+    default's half-turn box), None for one range."""
 
     constraint: str
     max_reaction: float
@@ -104,17 +110,28 @@ class SearchRange:
     hinge_bounds: tuple[float, ...]
     phi: tuple[float, float]
     unique: bool
+    also: SearchRange | None = None
+
+    @property
+    def parts(self) -> tuple[SearchRange, ...]:
+        """The ranges searched, each one box of bounds."""
+        return (self,) if self.also is None else (self, *self.also.parts)
 
     def contains(self, e: Equilibrium) -> bool:
         """Whether an equilibrium lies in the range (to rounding)."""
         d = np.abs(np.diff(np.concatenate([[0.0], e.q[:-1]])))
         slack = 1.0 + 1e-12
-        return bool(
-            abs(e.p) <= self.max_reaction * slack and np.all(d <= self.max_hinge_rotation * slack)
+        inside = abs(e.p) <= self.max_reaction * slack and np.all(
+            d <= self.max_hinge_rotation * slack
         )
+        return bool(inside or (self.also is not None and self.also.contains(e)))
 
     def describe(self) -> str:
         """The range in words, as ``nhfmu equilibria`` prints it."""
+        if self.also is not None:
+            first = replace(self, also=None).describe()
+            second = self.also.describe().removeprefix("every equilibrium ")
+            return f"{first}; and every one {second}"
         limits = []
         if math.isfinite(self.max_reaction):
             limits.append(f"reaction |p| <= {self.max_reaction:.6g}")
@@ -142,6 +159,7 @@ class SearchRange:
             "hinge_bounds": [finite(b) for b in self.hinge_bounds],
             "phi": [float(v) for v in self.phi],
             "unique": self.unique,
+            "also": None if self.also is None else self.also.as_dict(),
         }
 
 
@@ -173,13 +191,19 @@ def search_range(
     N = params.N
     if params.constraint == "violin" or beta0 == 0.0:
         return SearchRange(params.constraint, p_max, d_max, (d_max,) * N, (beta0, beta0), True)
-    k, l = np.asarray(params.k), np.asarray(params.l)
     if max_reaction is None and max_hinge_rotation is None:
+        half_turn = _box(params, beta0, math.inf, DEFAULT_MAX_HINGE_ROTATION)
         P = block_load(params, X)
-        if P != 0.0:
-            p_max = DEFAULT_REACTION_RATIO * abs(P)
-        else:  # an unloaded block sets no scale for the reaction: the hinges up to half a turn
-            d_max = math.pi
+        if P == 0.0:  # an unloaded block sets no scale for the reaction
+            return half_turn
+        loaded = _box(params, beta0, DEFAULT_REACTION_RATIO * abs(P), math.inf)
+        return replace(loaded, also=half_turn)
+    return _box(params, beta0, p_max, d_max)
+
+
+def _box(params: Parameters, beta0: float, p_max: float, d_max: float) -> SearchRange:
+    """The skate's range of the bounds |p| <= p_max, every |d_i| <= d_max."""
+    k, l = np.asarray(params.k), np.asarray(params.l)
     # the last hinge's row, k_N d_N = -p l_N sin(beta0): a hinge bound bounds the reaction
     p_max = min(p_max, k[-1] * d_max / (l[-1] * abs(math.sin(beta0))))
     reach = np.cumsum(l[::-1])[::-1]  # L_i = sum_{j >= i} l_j
@@ -216,19 +240,28 @@ def _curves(P: float, rng: SearchRange):
     lo, hi = rng.phi
     p_max = rng.max_reaction
     pieces = []
-    if P != 0.0:  # along phi, between the poles of p
+    if P != 0.0:  # between the poles of p, along u = tan(phi - n pi)
         if p_max < abs(P):
             return pieces
         half = math.acos(abs(P) / p_max)  # |cos phi| >= |P| / p_max around every multiple of pi
 
-        def along_phi(s):
-            p, tan = P / np.cos(s), np.tan(s)
-            return s, p, 1.0, p * tan, np.maximum(1.0, np.abs(tan))
+        def along_u(n):
+            # p = P / cos(phi) = (-1)^n P sqrt(1 + u^2): dp/du is bounded by |P| (in phi it grows
+            # as p^2 / P towards the poles, and so did the samples a scan in phi needs)
+            sign = -1.0 if n % 2 else 1.0
+
+            def point(u):
+                root = np.sqrt(1.0 + u * u)
+                p = sign * P * root
+                own = np.maximum(1.0, np.abs(u)) / (1.0 + u * u)  # of phi and log p
+                return n * math.pi + np.arctan(u), p, 1.0 / (1.0 + u * u), sign * P * u / root, own
+
+            return point
 
         for n in range(math.ceil((lo - half) / math.pi), math.floor((hi + half) / math.pi) + 1):
             a, b = max(lo, n * math.pi - half), min(hi, n * math.pi + half)
             if a < b:
-                pieces.append((a, b, along_phi))
+                pieces.append((math.tan(a - n * math.pi), math.tan(b - n * math.pi), along_u(n)))
     elif p_max > 0.0:  # along p on the lines cos(phi) = 0
 
         def along_p(phi):
@@ -335,7 +368,8 @@ def equilibria(
 
     The violin bow's equilibrium is unique and returned at any winding unless a bound given
     excludes it. The skate's are infinitely many (ever more wound): with neither bound given,
-    those with |p| <= ``DEFAULT_REACTION_RATIO`` |P| are searched (P the load on the block).
+    those with every hinge rotation <= ``DEFAULT_MAX_HINGE_ROTATION`` (half a turn) and those with
+    |p| <= ``DEFAULT_REACTION_RATIO`` |P| are searched (P the load on the block).
 
     ``beta0`` (default ``params.beta0``) may be +-pi/2 here (a static problem): for the skate the
     equilibria then have a_X = -sin(theta_N) != 0 under load, and their stability is defined; for
@@ -359,7 +393,8 @@ def equilibria(
     else:
         candidates = []
     if not rng.unique:
-        candidates += _skate_roots(params, beta0, P, rng, int(samples_per_turn))
+        for part in rng.parts:
+            candidates += _skate_roots(params, beta0, P, part, int(samples_per_turn))
     found: list[StaticEquilibrium] = []
     for theta, p in candidates:
         q, p, res = _polish(column, theta, p, X)
@@ -374,10 +409,15 @@ def equilibria(
             stable = bool(np.max(lam.real) <= 1e-10 * max(1.0, float(np.max(np.abs(lam)))))
         found.append(StaticEquilibrium(q, p, lam, stable))
     K = column.hinge_stiffness
-    return sorted(found, key=lambda e: float(e.theta @ K @ e.theta))
+
+    def order(e):  # energies equal to 10 digits (mirror pairs): the larger reaction first
+        return float(f"{float(e.theta @ K @ e.theta):.10g}"), -e.p
+
+    return sorted(found, key=order)
 
 
 __all__ = [
+    "DEFAULT_MAX_HINGE_ROTATION",
     "DEFAULT_REACTION_RATIO",
     "SAMPLES_PER_TURN",
     "SearchRange",

@@ -239,10 +239,10 @@ def test_one_bar_skate_against_its_scalar_equation():
     np.testing.assert_allclose(sorted(e.theta[0] for e in found), sorted(roots), atol=1e-10)
     for e in found:
         assert e.p == pytest.approx(-k * e.theta[0] / (l * math.sin(beta0)), rel=1e-10)
-    # the default range: reactions up to twice the load
-    assert [e.p for e in equilibria(params, 0.0, beta0)] == [
-        e.p for e in found if abs(e.p) <= 2 * P
-    ]
+    # the default ranges: reactions up to twice the load, and the hinge within half a turn
+    default = [e.p for e in equilibria(params, 0.0, beta0)]
+    expected = [e.p for e in found if abs(e.p) <= 2 * P or abs(e.theta[0]) <= math.pi]
+    np.testing.assert_allclose(default, expected, rtol=1e-12)
 
 
 def test_the_scan_is_converged():

@@ -55,6 +55,16 @@ class BuildError(NhfmuError, RuntimeError):
     """An FMU could not be built (e.g. its C binary does not compile)."""
 
 
+class OutputGridError(NhfmuError, ValueError):
+    """A run's result grid would not fit the memory budget (``nhfmu.fmu.hosting.host
+    .check_output_grid``); the message (one line) names its rows, columns, bytes, the budget and the
+    parameters that made it."""
+
+    def __init__(self, message: str, rows: int, columns: int, nbytes: int, budget: int):
+        self.rows, self.columns, self.nbytes, self.budget = rows, columns, nbytes, budget
+        super().__init__(message)
+
+
 class FmuEnvironmentError(NhfmuError, ImportError):
     """The Python running an FMU lacks what the FMU imports; the message (one line) names every
     missing module, the Python the FMU needs and the fix."""
@@ -87,6 +97,7 @@ __all__ = [
     "NonFiniteStateError",
     "ControlDesignError",
     "BuildError",
+    "OutputGridError",
     "FmuEnvironmentError",
     "FmuError",
     "InvalidFmuError",

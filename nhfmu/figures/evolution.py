@@ -167,6 +167,16 @@ def animate(
     if Path(out).suffix.lower() != ".gif":  # before the minute of work, not after
         raise ParameterError("out", str(out), "a file name ending in .gif")
     dt = frame_step / 5
+    from ..fmu.hosting.host import check_output_grid
+
+    # the integration's samples (t, theta, omega, X) and the tip's path
+    check_output_grid(
+        duration,
+        dt,
+        2 * params.N + 4,
+        what="the animation's samples",
+        names=("duration", "frame_step / 5"),
+    )
     t = np.arange(0.0, duration + 0.5 * dt, dt)
     try:
         run = integrate(params, t[-1], t_eval=t)

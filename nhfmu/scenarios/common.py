@@ -139,8 +139,11 @@ def simulate(
     'time'."""
     import fmpy
 
-    from ..fmu.hosting.host import unzipped
+    from ..fmu.hosting.host import check_fmpy_grid, unzipped
 
+    check_fmpy_grid(
+        fmu_path, {"stop_time": stop_time, "output_interval": step, "output": list(outputs)}
+    )
     bar = progress_bar(stop_time, desc, progress)
     last = [0.0]
 

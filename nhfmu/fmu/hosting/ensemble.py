@@ -18,22 +18,29 @@ import numpy as np
 
 from ...analysis.sweep import dask_client, is_address, map_in_processes
 from ...errors import ParameterError
-from .host import model_description, unzipped
+from .host import check_fmpy_grid, model_description, unzipped
+from .host import memory_budget as memory_budget_of
 
 
-def simulate(fmu, start_values: dict | None = None, **options) -> dict[str, np.ndarray]:
+def simulate(
+    fmu, start_values: dict | None = None, memory_budget: float | None = None, **options
+) -> dict[str, np.ndarray]:
     """``fmpy.simulate_fmu`` of ``fmu`` (a path) from this process's extracted copy and model
-    description; the result as {variable: array} (picklable)."""
+    description; the result as {variable: array} (picklable). A result grid (``stop_time`` /
+    ``output_interval`` rows of time and the outputs) over ``memory_budget``
+    (``host.memory_budget``: 2 GiB by default) is refused before the run: fmpy itself would fill
+    the memory (``OutputGridError``)."""
     import fmpy
 
     options.setdefault("model_description", model_description(fmu))
+    check_fmpy_grid(fmu, options, budget=memory_budget)
     res = fmpy.simulate_fmu(unzipped(fmu), start_values=dict(start_values or {}), **options)
     return {name: np.array(res[name]) for name in res.dtype.names}
 
 
 def _simulate(job):
-    fmu, start_values, options = job
-    return simulate(fmu, start_values, **options)
+    fmu, start_values, budget, options = job
+    return simulate(fmu, start_values, budget, **options)
 
 
 def simulate_fmu_cases(
@@ -42,13 +49,17 @@ def simulate_fmu_cases(
     max_workers: int | None = None,
     scheduler: str = "distributed",
     client=None,
+    memory_budget: float | None = None,
     **options,
 ) -> list[dict[str, np.ndarray]]:
     """``simulate(fmu, s, **options)`` for each s, in order: on a dask.distributed cluster
     ("distributed": a LocalCluster of ``max_workers`` processes, default one per core; a scheduler
     address ``tcp://HOST:PORT``; or ``client``, a Client or an address), or over a process pool
-    ("processes"). The FMU file must be readable by the workers at the same path."""
-    jobs = [(str(Path(fmu).resolve()), dict(s), options) for s in start_values]
+    ("processes"). The FMU file must be readable by the workers at the same path. The results of
+    all runs, gathered here, must fit ``memory_budget`` (checked before any run starts)."""
+    check_fmpy_grid(fmu, options, runs=len(start_values), budget=memory_budget)
+    budget = memory_budget_of(memory_budget)  # the workers' environment may differ
+    jobs = [(str(Path(fmu).resolve()), dict(s), budget, options) for s in start_values]
     if client is not None or scheduler == "distributed" or is_address(scheduler):
         cluster = client if client is not None else (scheduler if is_address(scheduler) else None)
         with dask_client(cluster, max_workers) as dask:

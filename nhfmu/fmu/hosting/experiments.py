@@ -18,7 +18,7 @@ from ...errors import LinearizationError
 from ...linear.statespace import linearization
 from ...physics.model import x_is_cyclic
 from ...physics.parameters import Parameters
-from .host import ColumnInstance
+from .host import ColumnInstance, check_output_grid
 
 
 def fmu_jacobian(
@@ -162,12 +162,23 @@ def cosimulate(
     theta0=0.0,
     omega0=0.01,
     rtol: float = 1e-10,
+    memory_budget: float | None = None,
 ) -> LoopRun:
     """Co-simulate the nonlinear FMU (a ``ColumnInstance`` or a path) from theta(0) = theta0,
     thetadot(0) = omega0 over [0, t_end] with communication step h. With ``K`` (the gain of an
     ``LQRDesign`` on the states [theta, omega] of the straight column) the loop is closed: at each
     communication point the controller reads the FMU's outputs theta[i], omega[i] and writes
-    ``input`` = -K (x - x_eq) for the next step; without K the loop is open (input 0)."""
+    ``input`` = -K (x - x_eq) for the next step; without K the loop is open (input 0). A result
+    grid over ``memory_budget`` (``host.memory_budget``: 2 GiB by default) is refused before the
+    run (``OutputGridError``)."""
+    check_output_grid(
+        t_end,
+        h,
+        2 * params.N + 4,  # t, theta, omega, X, p, u
+        budget=memory_budget,
+        what="cosimulate's result",
+        names=("t_end", "h"),
+    )
     own = not isinstance(fmu, ColumnInstance)
     runner = ColumnInstance(fmu, params, rtol=rtol) if own else fmu
     try:

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import atexit
 import ctypes
+import math
+import os
 import shutil
 import tempfile
 import zipfile
@@ -26,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import FmuError, InvalidFmuError
+from ...errors import FmuError, InvalidFmuError, OutputGridError, ParameterError
 from ...physics.parameters import Parameters
 
 _STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
@@ -51,6 +53,111 @@ def _file_key(fmu_path) -> tuple:
     path = Path(fmu_path).resolve()
     stat = path.stat()
     return str(path), stat.st_mtime_ns, stat.st_size
+
+
+#: the memory a run's result grid may take (bytes) unless the call or the environment variable
+#: NHFMU_MEMORY_BUDGET (bytes, e.g. 8e9) says otherwise
+DEFAULT_MEMORY_BUDGET = 2 * 2**30
+#: fmpy's recorder holds each row as a tuple of Python floats (a list slot, a tuple header, a float
+#: object and a pointer per value) and then copies the rows into a NumPy array: bytes per row
+FMPY_ROW_BYTES, FMPY_VALUE_BYTES = 48, 40
+
+
+def memory_budget(budget: float | None = None) -> int:
+    """The memory budget in bytes: ``budget``, else NHFMU_MEMORY_BUDGET, else
+    ``DEFAULT_MEMORY_BUDGET``."""
+    source = "memory_budget"
+    if budget is None:
+        text = os.environ.get("NHFMU_MEMORY_BUDGET")
+        if text is None:
+            return DEFAULT_MEMORY_BUDGET
+        source = "NHFMU_MEMORY_BUDGET"
+        try:
+            budget = float(text)
+        except ValueError:
+            raise ParameterError(source, text, "a number of bytes > 0, e.g. 8e9") from None
+    try:
+        value = float(budget)
+    except (TypeError, ValueError):
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise ParameterError(source, budget, "a number of bytes > 0, e.g. 8e9")
+    return int(value)
+
+
+def check_output_grid(
+    stop_time: float,
+    output_interval: float,
+    columns: int,
+    start_time: float = 0.0,
+    runs: int = 1,
+    bytes_per_row: float | None = None,
+    budget: float | None = None,
+    what: str = "the result",
+    names: tuple[str, str] = ("stop_time", "output_interval"),
+) -> int:
+    """The rows of a result sampled every ``output_interval`` over [start_time, stop_time] with
+    ``columns`` columns (``runs`` of them), or ``OutputGridError`` before the run when the grid
+    would not fit ``memory_budget(budget)``: one line naming rows, columns, bytes, the budget and
+    the parameters (``names``: what the caller calls stop_time and output_interval).
+    ``bytes_per_row`` defaults to 8 bytes a value (a float64 array)."""
+    span = float(stop_time) - float(start_time)
+    interval = float(output_interval)
+    if not (math.isfinite(span) and span >= 0):
+        raise ParameterError(names[0], stop_time, f"a finite number >= the start {start_time}")
+    if not (math.isfinite(interval) and interval > 0):
+        raise ParameterError(names[1], output_interval, "a finite number > 0")
+    rows = math.floor(span / interval + 1e-9) + 1  # the last sample within rounding of the end
+    per_row = 8.0 * columns if bytes_per_row is None else float(bytes_per_row)
+    nbytes = int(rows * per_row * runs)
+    limit = memory_budget(budget)
+    if nbytes > limit:
+        times = f" x {runs} runs" if runs != 1 else ""
+        raise OutputGridError(
+            f"{what} would take {nbytes:,} bytes ({nbytes / 2**30:.3g} GiB: {rows:,} rows x "
+            f"{columns} columns{times}, {names[0]} = {stop_time:g} s, {names[1]} = "
+            f"{output_interval:g} s), over the memory budget of {limit:,} bytes "
+            f"({limit / 2**30:.3g} GiB): raise {names[1]}, shorten {names[0]}, or raise the "
+            "budget (memory_budget=, NHFMU_MEMORY_BUDGET)",
+            rows,
+            columns,
+            nbytes,
+            limit,
+        )
+    return rows
+
+
+def check_fmpy_grid(fmu_path, options: Mapping, runs: int = 1, budget=None) -> None:
+    """``check_output_grid`` for ``fmpy.simulate_fmu(fmu_path, **options)``: time and the
+    recorded outputs (``output``, or every output variable) at every ``output_interval`` in fmpy's
+    recorder (``FMPY_ROW_BYTES`` + ``FMPY_VALUE_BYTES`` a value). Without an ``output_interval``
+    fmpy picks one of at most 1000 rows: nothing to check."""
+    interval = options.get("output_interval")
+    if interval is None:
+        return
+    md = options.get("model_description") or model_description(fmu_path)
+    stop = options.get("stop_time")
+    if stop is None:
+        experiment = md.defaultExperiment
+        stop = experiment.stopTime if experiment is not None and experiment.stopTime else 1.0
+    start = options.get("start_time") or 0.0
+    output = options.get("output")
+    count = (
+        len(output)
+        if output is not None
+        else sum(v.causality == "output" for v in md.modelVariables)
+    )
+    columns = 1 + count
+    check_output_grid(
+        float(stop),
+        float(interval),
+        columns,
+        start_time=float(start),
+        runs=runs,
+        bytes_per_row=FMPY_ROW_BYTES + FMPY_VALUE_BYTES * columns,
+        budget=budget,
+        what="fmpy's result" if runs == 1 else "fmpy's results",
+    )
 
 
 def check_fmu(fmu_path) -> None:
@@ -370,9 +477,13 @@ class ColumnInstance(FmuInstance):
 __all__ = [
     "ColumnInstance",
     "FmuInstance",
+    "DEFAULT_MEMORY_BUDGET",
+    "check_fmpy_grid",
     "check_fmu",
+    "check_output_grid",
     "check_runnable_fmu",
     "model_description",
+    "memory_budget",
     "set_values",
     "unzipped",
 ]

@@ -202,3 +202,22 @@ def test_ten_bar_lyapunov_coefficient_by_simulation():
     assert radial_growth(params, hopf, 0.025, 600.0) == pytest.approx(
         -2 * hopf.omega * hopf.lyapunov, rel=1e-2
     )
+
+
+def test_twenty_one_bar_lyapunov_coefficient_by_simulation():
+    """N = 21 (defaults, beta0 = 0: l1 is the cubic term alone): subcritical, l1 = +0.0537 at
+    F_cr = 0.2641 with w0 = 0.0916 (a period of 68.6 s), checked as at N = 10 from r0 = 0.025, over
+    eight whole periods (549 s; about 12 s CPU, N = 30 over ten periods took six minutes): measured
+    -1.8e-3 relative. The error is the fit's, not the normal form's: it falls with the periods
+    fitted (four: -1.1e-2, as the oscillating parts of |<p, x>| and the decaying non-critical modes
+    average out) and hardly moves with r0 (0.0125: -2.8e-3; an O(r0^2) bias would fall fourfold);
+    the integration (rtol 1e-10) adds nothing near it. Hence 1e-2, five times the measured error;
+    the sign of l1 flipped for N > 20 (which passed the suite before) is off by 2, the wrong
+    type."""
+    params = default_parameters(21)
+    hopf = hopf_point(params)
+    slope = radial_growth(params, hopf, 0.025, 8 * 2 * np.pi / hopf.omega)
+    assert slope == pytest.approx(-2 * hopf.omega * hopf.lyapunov, rel=1e-2)
+    # the type from the simulation: 1/r^2 falling, the amplitude grows at F_cr (subcritical)
+    assert hopf.trusted and hopf.kind == ("subcritical" if slope < 0 else "supercritical")
+    assert hopf.lyapunov == pytest.approx(0.0537, abs=5e-4)

@@ -102,7 +102,8 @@ class SearchRange:
     reaction's bound where that is tighter) and ``phi`` the range of the reaction's direction
     theta_N + beta0 scanned; ``unique``: the equilibrium is unique (violin bow; skate at
     beta0 = 0), nothing is scanned. ``also``: a second range searched besides this one (the
-    default's half-turn box), None for one range."""
+    default's half-turn box), None for one range; ``skipped``: why the default's half-turn box was
+    not searched (its hinges wind too fast with the reaction to sample), None if it was."""
 
     constraint: str
     max_reaction: float
@@ -111,6 +112,7 @@ class SearchRange:
     phi: tuple[float, float]
     unique: bool
     also: SearchRange | None = None
+    skipped: str | None = None
 
     @property
     def parts(self) -> tuple[SearchRange, ...]:
@@ -128,6 +130,8 @@ class SearchRange:
 
     def describe(self) -> str:
         """The range in words, as ``nhfmu equilibria`` prints it."""
+        if self.skipped is not None:
+            return f"{replace(self, skipped=None).describe()}; not searched: {self.skipped}"
         if self.also is not None:
             first = replace(self, also=None).describe()
             second = self.also.describe().removeprefix("every equilibrium ")
@@ -160,6 +164,7 @@ class SearchRange:
             "phi": [float(v) for v in self.phi],
             "unique": self.unique,
             "also": None if self.also is None else self.also.as_dict(),
+            "skipped": self.skipped,
         }
 
 
@@ -197,6 +202,12 @@ def search_range(
         if P == 0.0:  # an unloaded block sets no scale for the reaction
             return half_turn
         loaded = _box(params, beta0, DEFAULT_REACTION_RATIO * abs(P), math.inf)
+        if _samples_needed(params, beta0, P, half_turn) > MAX_SAMPLES / 4:
+            return replace(
+                loaded,
+                skipped="every hinge within half a turn (its hinges wind too fast with the "
+                "reaction to sample; give --max-hinge-rotation or --max-reaction to try a range)",
+            )
         return replace(loaded, also=half_turn)
     return _box(params, beta0, p_max, d_max)
 
@@ -210,6 +221,20 @@ def _box(params: Parameters, beta0: float, p_max: float, d_max: float) -> Search
     hinges = tuple(float(min(d_max, p_max * L / ki)) for L, ki in zip(reach, k, strict=True))
     span = sum(hinges)
     return SearchRange(params.constraint, p_max, d_max, hinges, (beta0 - span, beta0 + span), False)
+
+
+def _samples_needed(params: Parameters, beta0: float, P: float, rng: SearchRange) -> float:
+    """An estimate of the most samples one window of ``rng`` needs at ``SAMPLES_PER_TURN`` (the
+    rates on a grid of 257 points; the scan refines where they are fast)."""
+    step, most = 2 * math.pi / SAMPLES_PER_TURN, 0.0
+    for s0, s1, point in _curves(P, rng):
+        s = np.linspace(s0, s1, 257)
+        phi, p, dphi, dp, own = point(s)
+        _, _, rate = _skate_shot(params, beta0, phi, p, dphi, dp)
+        rate = np.maximum(rate, own)
+        need = np.sum(np.ceil(np.maximum(rate[:-1], rate[1:]) * np.diff(s) / step))
+        most = max(most, float(need) if np.isfinite(need) else math.inf)
+    return most
 
 
 def _skate_shot(params: Parameters, beta0: float, phi, p, dphi, dp):

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from nhfmu.analysis.equilibrium_set import equilibria, search_range
+from nhfmu.errors import EquilibriumError
 from nhfmu.physics.parameters import default_parameters
 
 #: Fig. 7 (N = 7 uniform bars, k_i = k, skate, spring loading, X = 0): K L Delta / k, beta0, the
@@ -67,3 +68,23 @@ def test_the_command_says_it_searched_both_ranges():
     assert "searched: every equilibrium with reaction |p| <= 3 (so hinge rotations up to" in first
     assert "; and every one with reaction |p| <= 21.9911 and every hinge rotation " in first
     assert "|theta_i - theta_i-1| <= pi (so hinge rotations up to [3.142, " in first
+
+
+def test_a_half_turn_box_too_fast_to_sample_is_left_out_and_said_so():
+    """N = 5 under its headline dead load at beta0 = 0.01: the half-turn box reaches reactions of
+    k_N pi / (l_N sin beta0) = 1571 N, where the hinges wind faster than 4e6 samples can follow
+    (asked for explicitly it is refused); the default then searches the reactions up to twice the
+    load alone, as before, and says what it left out."""
+    params = default_parameters(5)
+    with pytest.raises(EquilibriumError, match="narrow it with max_reaction"):
+        equilibria(params, 0.0, 0.01, max_hinge_rotation=math.pi)
+    searched = search_range(params, 0.0, 0.01)
+    assert searched.also is None and searched.skipped.startswith("every hinge within half a turn")
+    assert searched.describe().endswith(
+        "; not searched: every hinge within half a turn (its hinges wind too fast with the "
+        "reaction to sample; give --max-hinge-rotation or --max-reaction to try a range)"
+    )
+    found = equilibria(params, 0.0, 0.01)
+    alone = equilibria(params, 0.0, 0.01, max_reaction=2 * params.F)
+    assert len(found) == len(alone) >= 1
+    np.testing.assert_array_equal([e.q for e in found], [e.q for e in alone])

@@ -54,6 +54,9 @@ CAUCHY_RADIUS = 0.1
 TRUST_RTOL = 1e-8
 #: l1 is the sum of three terms; it is no verdict where it is below this fraction of them
 CANCELLATION_RTOL = 1e-6
+#: a real eigenvalue nearer the imaginary axis than the refined critical pair by this much (1/s):
+#: no Hopf point
+NEARER_MARGIN = 1e-3
 
 Field = Callable[[np.ndarray], np.ndarray]
 
@@ -288,7 +291,14 @@ def _caveat(pencil, triplet, kappa, lam_all, terms: LyapunovTerms) -> str:
 def hopf_point(params: Parameters, F_cr: float | None = None) -> HopfPoint | None:
     """The Hopf analysis at the flutter load (dead loading where X is cyclic), or None where it
     does not apply (spring loading, no flutter, or no damping: the paper excludes Hopf there; or
-    the eigenvalue nearest the imaginary axis at ``F_cr`` is real)."""
+    a real eigenvalue is nearer the imaginary axis at ``F_cr`` than the critical pair, refined on
+    the pencil, by more than NEARER_MARGIN).
+
+    The verdict does not depend on the machine's rounding where the digits do: where the critical
+    eigenvalue's condition number times eps exceeds TRUST_RTOL (kappa ~ 1e8 and above, e.g.
+    Fig. 13's xi-tilde with c_i = 421.7 alone: kappa 9.5e7), the result is a HopfPoint with
+    ``trusted`` False and the caveat "ill-conditioned", ``kind`` "not trusted": its crossing speed
+    and l1 are no verdict, however they came out on this machine."""
     if not x_is_cyclic(params):  # f on [theta, thetadot] is exact only then
         return None
     if F_cr is None:
@@ -306,11 +316,18 @@ def hopf_point(params: Parameters, F_cr: float | None = None) -> HopfPoint | Non
         straight_spectrum(at).copy() if at.beta0 == 0.0 else linear_model(at, eq).eigenvalues()
     )
     pencil = theta_pencil(column, eq.q, eq.p)
-    guess = lam_all[np.argmin(np.abs(lam_all.real) - 1e-3 * (lam_all.imag > 0))]
-    triplet = pencil.refine(complex(guess.real, abs(guess.imag)))
+    pairs = lam_all[lam_all.imag > 0]
+    if pairs.size == 0:
+        return None
+    # the pair nearest the axis, refined on the pencil: the dense eigenvalues carry few digits
+    # where they are ill-conditioned (at kappa ~ 1e8 the pair moved from 1.09i to 1.76i between
+    # machines, and a real eigenvalue seemed nearer the axis than it on one of them)
+    triplet = pencil.refine(complex(pairs[np.argmin(np.abs(pairs.real))]))
     lam_c, x, z = triplet.value, triplet.right, triplet.left
     w0 = float(lam_c.imag)
-    if not w0 > 0.0:  # the eigenvalue nearest the axis is real: no pair crosses, no Hopf point
+    reals = lam_all[lam_all.imag == 0].real
+    nearer = reals.size and np.abs(reals).min() < abs(lam_c.real) - NEARER_MARGIN
+    if not w0 > 0.0 or nearer:  # a real eigenvalue nearest the axis: no pair crosses there
         return None
     # the crossing speed: first-order perturbation of the eigenvalue along the branch
     dM, dC, dK = _branch_derivative(column, eq.q, F_cr, pencil)
@@ -357,6 +374,7 @@ __all__ = [
     "CAUCHY_RADIUS",
     "HopfPoint",
     "LyapunovTerms",
+    "NEARER_MARGIN",
     "bilinear",
     "directional_derivatives",
     "first_lyapunov",

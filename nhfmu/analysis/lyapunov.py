@@ -49,15 +49,18 @@ def single_damping_case(xi, constraint: str, source: str, value: float) -> Param
 
 def lyapunov_coefficient(xi, constraint: str, source: str, value: float) -> float:
     """l1 at the flutter load with ``source`` = ``value`` alone; NaN where the Hopf theorem does
-    not apply there (no flutter load, or another eigenvalue not in the left half-plane)."""
+    not apply there (no flutter load, or another eigenvalue not in the left half-plane) or where
+    ``hopf_point`` gives no verdict (not trusted: e.g. an ill-conditioned critical eigenvalue)."""
     c = single_damping(source, value)
     F_cr = float(closed_forms.flutter_load(xi, c))
     if not math.isfinite(F_cr):
         return math.nan
     hopf = hopf_point(from_dimensionless(xi, c, N=2, constraint=constraint), F_cr)
-    if hopf is None:
+    if hopf is None or not hopf.trusted:
         return math.nan
-    others = np.sort(hopf.eigenvalues.real)[:-2]  # all but the critical pair
+    # all but the critical pair: the two eigenvalues nearest +-i w0
+    pair = np.minimum(*(np.abs(hopf.eigenvalues - s * 1j * hopf.omega) for s in (1, -1)))
+    others = hopf.eigenvalues.real[np.argsort(pair)[2:]]
     return hopf.lyapunov if np.all(others < 0) else math.nan
 
 

@@ -62,10 +62,11 @@ def ensure_fmu(
 ) -> Path:
     """The path of ``NonholonomicColumn_N{N}.fmu`` (kind 'column', the pythonfmu FMU),
     ``NonholonomicColumnNative_N{N}.fmu`` ('native') or ``NonholonomicDriven_N{N}.fmu`` ('driven')
-    in ``folder`` (default ``FMU_DIR``), built when missing, older than the sources or not a
-    valid FMU (truncated, corrupt)."""
+    in ``folder`` (default ``FMU_DIR``), built when missing, older than the sources, built with
+    other compiler flags (``host_flags``) or not a valid FMU (truncated, corrupt)."""
     from ..errors import InvalidFmuError
     from ..fmu.core.build import MODEL_NAME as NATIVE_NAME
+    from ..fmu.core.build import host_flags
     from ..fmu.hosting.host import check_fmu
     from ..fmu.native.build import build_native_fmu
     from ..fmu.python import build
@@ -78,8 +79,13 @@ def ensure_fmu(
     }
     name, make = builders[kind]
     path = folder / f"{name}_N{N}.fmu"
+    # the host compiler's extra flags (NHFMU_SANITIZE, NHFMU_EXTRA_CFLAGS) it was built with, beside
+    # it: an FMU built with other flags is rebuilt (no file: none)
+    stamp = path.with_name(path.name + ".flags")
+    flags = " ".join(host_flags())
+    built_with = stamp.read_text() if stamp.exists() else ""
     note = ""
-    if path.exists() and path.stat().st_mtime >= _sources_mtime():
+    if path.exists() and path.stat().st_mtime >= _sources_mtime() and built_with == flags:
         try:
             check_fmu(path)
             return path
@@ -87,7 +93,12 @@ def ensure_fmu(
             note = f" (not a valid FMU: {exc.reason})"
     if not quiet:
         print(f"building {path}{note} ...", flush=True)
-    return make()
+    built = make()
+    if flags:
+        stamp.write_text(flags)
+    else:
+        stamp.unlink(missing_ok=True)
+    return built
 
 
 def fmu_start_values(params, **extra) -> dict:

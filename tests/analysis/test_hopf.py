@@ -11,6 +11,8 @@ from nhfmu.analysis.hopf import first_lyapunov, hopf_point
 from nhfmu.physics.dynamics import integrate
 from nhfmu.physics.parameters import default_parameters, from_dimensionless
 
+from .. import tolerances
+
 
 @pytest.fixture(scope="module", params=["skate", "violin"])
 def hopf(request):
@@ -179,15 +181,21 @@ def test_first_lyapunov_of_a_textbook_system():
     assert l1 == pytest.approx(2 * (cubic + quadratic) / w, rel=1e-9)
 
 
-def test_no_hopf_point_where_the_eigenvalue_nearest_the_axis_is_real():
+def test_an_ill_conditioned_critical_pair_gets_no_verdict_on_any_machine():
     """xi-tilde, skate, c_i = 421.7 alone (a point of Fig. 13's full grid): at the closed form's
-    F_cr = 5.99e5 the eigenvalue nearest the axis is real (-1.2e-3; the pair is at +8e-3 +- 1.76i):
-    no Hopf point and l1 NaN in the scan (l1 divided by w0 = 0 before: ZeroDivisionError)."""
+    F_cr = 5.99e5 the critical eigenvalue's condition number is ~1e8, so that its dense
+    eigenvalues carry about no digit (the pair came out at -9e-4 +- 1.09i on one machine, at
+    +8e-3 +- 1.76i on another, where a real eigenvalue at -1.2e-3 then seemed nearest the axis and
+    no Hopf point was found). What hopf_point promises there holds on every machine: the pair
+    refined on the pencil, with the caveat and no verdict; l1 NaN in the scan (no verdict)."""
     import math
 
+    from nhfmu.analysis.hopf import TRUST_RTOL
     from nhfmu.analysis.lyapunov import XI_TILDE, lyapunov_coefficient, single_damping_case
 
     value = 421.6965034285822
     F_cr = float(cf.flutter_load(XI_TILDE, [0.0, 0.0, value, 0.0]))
-    assert hopf_point(single_damping_case(XI_TILDE, "skate", "ci", value), F_cr) is None
+    hopf = hopf_point(single_damping_case(XI_TILDE, "skate", "ci", value), F_cr)
+    assert hopf is not None and hopf.condition * tolerances.EPS > TRUST_RTOL
+    assert not hopf.trusted and "ill-conditioned" in hopf.caveat and hopf.kind == "not trusted"
     assert math.isnan(lyapunov_coefficient(XI_TILDE, "skate", "ci", value))

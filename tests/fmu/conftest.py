@@ -10,7 +10,7 @@ from pathlib import Path
 import fmpy
 import pytest
 
-from nhfmu.fmu.core.build import sanitize_flags, sanitizing
+from nhfmu.fmu.core.build import host_flags, sanitizing
 from nhfmu.fmu.model_description import fmi_headers
 
 C_HOST_SOURCE = Path(__file__).resolve().parent / "c_host" / "fmu_host.c"
@@ -74,10 +74,11 @@ def native_builds(tmp_path_factory):
 
 def compile_c_host(source, target, optimization="-O2"):
     """A C host of the suite compiled from ``source`` (with the sanitizers under NHFMU_SANITIZE: a
-    host that loads an ASan library must be one, and then its leaks are checked)."""
+    host that loads an ASan library must be one, and then its leaks are checked; and
+    NHFMU_EXTRA_CFLAGS last, as the FMUs)."""
     gcc = shutil.which("gcc") or shutil.which("cc")
     subprocess.run(
-        [gcc, optimization, "-g", "-Wall", *sanitize_flags(), f"-I{fmi_headers()}", str(source)]
+        [gcc, optimization, "-g", "-Wall", f"-I{fmi_headers()}", str(source), *host_flags()]
         + ["-o", str(target), "-ldl", "-lm"],
         check=True,
     )

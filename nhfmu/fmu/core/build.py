@@ -14,6 +14,7 @@ against ``nhfmu.physics.model.Column``.
 from __future__ import annotations
 
 import os
+import shlex
 import shutil
 import subprocess
 from pathlib import Path
@@ -71,6 +72,23 @@ def sanitizing() -> bool:
 def sanitize_flags() -> tuple[str, ...]:
     """The sanitizer flags of a build with the host's compiler: SANITIZE_FLAGS or none."""
     return SANITIZE_FLAGS if sanitizing() else ()
+
+
+#: the environment variable whose flags every build with the host's compiler appends last (after
+#: CFLAGS and the sanitizers': they win), e.g. "-mfma -ffp-contract=fast" for CI's second
+#: floating-point path (docs/reliability.md); a cross-compiler's builds never take them
+EXTRA_CFLAGS_VARIABLE = "NHFMU_EXTRA_CFLAGS"
+
+
+def extra_cflags() -> tuple[str, ...]:
+    """The flags NHFMU_EXTRA_CFLAGS holds (split as a shell would), or none."""
+    return tuple(shlex.split(os.environ.get(EXTRA_CFLAGS_VARIABLE, "")))
+
+
+def host_flags() -> tuple[str, ...]:
+    """What a build with the host's compiler adds after its own flags: ``sanitize_flags()``, then
+    ``extra_cflags()``."""
+    return sanitize_flags() + extra_cflags()
 
 
 def identifier(N: int) -> str:
@@ -341,16 +359,17 @@ def compile_library(
     the sources compile clean with -Wall -Wextra -pedantic). ``command``: the compiler's command
     line (default the system's ``compiler()``; a cross-compiler's: nhfmu.fmu.native.platforms),
     ``link_flags`` the target's, ``env`` the compiler's environment. The host's compiler builds
-    with the sanitizers when NHFMU_SANITIZE is set (``sanitize_flags``); a cross-compiler never."""
+    with the sanitizers when NHFMU_SANITIZE is set and appends NHFMU_EXTRA_CFLAGS last
+    (``host_flags``); a cross-compiler never."""
     cmd = [
         *(command or [compiler()]),
         *CFLAGS,
         "-Werror",
         "-shared",
-        *(() if command else sanitize_flags()),
         *extra_flags,
         f"-I{sources_dir}",
         *(str(sources_dir / unit) for unit in units),
+        *(() if command else host_flags()),
         "-o",
         str(target),
         *link_flags,
@@ -380,6 +399,7 @@ __all__ = [
     "CFLAGS",
     "CORE_DIR",
     "CORE_SOURCES",
+    "EXTRA_CFLAGS_VARIABLE",
     "SANITIZE_FLAGS",
     "SANITIZE_VARIABLE",
     "build_core_library",
@@ -387,7 +407,9 @@ __all__ = [
     "compile_library",
     "compiler",
     "core_files",
+    "extra_cflags",
     "generated_sources",
+    "host_flags",
     "identifier",
     "variable_table_source",
     "sanitize_flags",

@@ -40,7 +40,7 @@ from xml.etree import ElementTree as ET
 from ...errors import BuildError
 from ...physics.parameters import SPECS
 from ..atomic import atomic_path
-from ..core.build import build_core_library, sanitize_flags
+from ..core.build import build_core_library, host_flags
 from ..documentation import (
     DOCUMENTATION,
     column_page,
@@ -134,7 +134,7 @@ def compile_shim(out: Path, libpython: str | None) -> bool:
         f'-DNHFMU_LIBPYTHON="{libpython}"',
         f'-DNHFMU_PYTHONHOME="{home}"',
         f'-DNHFMU_PYTHON_VERSION="{sys.version_info[0]}.{sys.version_info[1]}"',
-        *sanitize_flags(),
+        *host_flags(),
         str(SHIM_SOURCE),
         "-o",
         str(out),

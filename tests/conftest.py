@@ -1,4 +1,5 @@
-"""Session fixtures: each FMU is built once per test session (about 2 s each), into one folder.
+"""Session fixtures: each FMU is built once per test session (about 2 s each), into one folder,
+however many pytest-xdist workers run the session (``shared``).
 
 ``fmu_path``: NonholonomicColumn_N2.fmu (stepping on its compiled core), ``fmu_python_stepper``:
 the same built without it (the Python stepper); ``fmu_dir``: the folder holding the three FMUs the
@@ -8,7 +9,9 @@ in it (``figure_problems``)."""
 
 from __future__ import annotations
 
+import fcntl
 import os
+import pickle
 import re
 
 import pytest
@@ -24,68 +27,102 @@ import nhfmu.fmu.python.build  # noqa: E402, F401
 import nhfmu.scenarios.common  # noqa: E402, F401
 
 
-@pytest.fixture(scope="session")
-def _fmu_folder(tmp_path_factory):
-    return tmp_path_factory.mktemp("fmus")
+def shared(tmp_path_factory, name: str, make):
+    """``make(folder)``, once per test session however many xdist workers ask for it: the first
+    makes it in ``folder`` (under the session's temporary directory, which the workers' own
+    directories share) holding a file lock, the others wait for the lock and unpickle its result.
+    A ``make`` that raised leaves no result: the next asking worker tries again (and fails alike).
+    The result must be picklable and not changed by its users (copy files before changing them)."""
+    root = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        root = root.parent  # pytest-N/ of pytest-N/popen-gw0/: the session's
+    folder = root / f"shared-{name}"
+    with open(root / f"shared-{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file is closed
+        result = folder / "result.pickle"
+        if result.exists():
+            return pickle.loads(result.read_bytes())
+        folder.mkdir(exist_ok=True)
+        value = make(folder)
+        result.write_bytes(pickle.dumps(value))
+        return value
 
 
-def _build(folder, kind, N):
+def _build(tmp_path_factory, kind, N):
     from nhfmu.fmu.python.build import build_driven_fmu, build_fmu
 
-    if kind == "python stepper":  # a folder of its own: the same file name
-        return build_fmu(N=N, out=folder / "python_stepper", compiled_core=False)
-    return (build_fmu if kind == "column" else build_driven_fmu)(N=N, out=folder)
+    def make(folder):
+        if kind == "python stepper":
+            return build_fmu(N=N, out=folder, compiled_core=False)
+        return (build_fmu if kind == "column" else build_driven_fmu)(N=N, out=folder)
+
+    return shared(tmp_path_factory, f"{kind.replace(' ', '_')}_N{N}", make)
 
 
 @pytest.fixture(scope="session")
-def fmu_path(_fmu_folder):
+def fmu_path(tmp_path_factory):
     """The NonholonomicColumn FMU for N = 2."""
-    return _build(_fmu_folder, "column", 2)
+    return _build(tmp_path_factory, "column", 2)
 
 
 @pytest.fixture(scope="session")
-def fmu_column_n3(_fmu_folder):
-    return _build(_fmu_folder, "column", 3)
+def fmu_column_n3(tmp_path_factory):
+    return _build(tmp_path_factory, "column", 3)
 
 
 @pytest.fixture(scope="session")
-def fmu_python_stepper(_fmu_folder):
+def fmu_python_stepper(tmp_path_factory):
     """NonholonomicColumn_N2.fmu built without its compiled core (as without a C compiler): the
     Python stepper."""
-    return _build(_fmu_folder, "python stepper", 2)
+    return _build(tmp_path_factory, "python stepper", 2)
 
 
 @pytest.fixture(scope="session")
-def fmu_python_stepper_n3(_fmu_folder):
-    return _build(_fmu_folder, "python stepper", 3)
+def fmu_python_stepper_n3(tmp_path_factory):
+    return _build(tmp_path_factory, "python stepper", 3)
 
 
 @pytest.fixture(scope="session")
-def fmu_driven(_fmu_folder):
+def fmu_driven(tmp_path_factory):
     """The NonholonomicDriven FMU for N = 2."""
-    return _build(_fmu_folder, "driven", 2)
+    return _build(tmp_path_factory, "driven", 2)
 
 
 @pytest.fixture(scope="session")
-def fmu_dir(_fmu_folder, fmu_path, fmu_column_n3, fmu_driven):
-    """The folder of the three FMUs the co-simulation scenarios use."""
-    return _fmu_folder
+def fmu_dir(tmp_path_factory, fmu_path, fmu_column_n3, fmu_driven):
+    """The folder of the three FMUs the co-simulation scenarios use (copies: the scenarios look
+    for them by name in one folder)."""
+    import shutil
+
+    def make(folder):
+        for fmu in (fmu_path, fmu_column_n3, fmu_driven):
+            shutil.copy2(fmu, folder / fmu.name)
+        return folder
+
+    return shared(tmp_path_factory, "fmu_dir", make)
 
 
 @pytest.fixture(scope="session")
-def reference_100():
+def reference_100(tmp_path_factory):
     """theta, X, omega at 100 s of the default case, both constraints (keyed by their FMU codes
     1, 2), DOP853 at rtol 1e-12."""
     from nhfmu.physics.dynamics import integrate
     from nhfmu.physics.parameters import default_parameters
 
-    out = {}
-    for code, name in ((1, "skate"), (2, "violin")):
-        tr = integrate(
-            default_parameters(2, constraint=name), 100.0, rtol=1e-12, atol=1e-14, t_eval=[100.0]
-        )
-        out[code] = tr.y[-1]
-    return out
+    def make(folder):
+        out = {}
+        for code, name in ((1, "skate"), (2, "violin")):
+            tr = integrate(
+                default_parameters(2, constraint=name),
+                100.0,
+                rtol=1e-12,
+                atol=1e-14,
+                t_eval=[100.0],
+            )
+            out[code] = tr.y[-1]
+        return out
+
+    return shared(tmp_path_factory, "reference_100", make)
 
 
 # --- what the figures show a reader ---------------------------------------------------------------

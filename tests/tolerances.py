@@ -54,10 +54,28 @@ def implementations(scale, rtol: float, horizon: float = 0.0, period: float = ma
     return 2.0 * integration(scale, rtol, horizon, period)
 
 
+def period(t, x) -> float:
+    """The mean period of the upward crossings of x through its mean over samples ``(t, x)``
+    (linearly interpolated), for the phase part of ``integration``; the whole span when x
+    crosses fewer than twice (no cycle: the bound then grows no more than by its factor 2)."""
+    t, x = np.asarray(t, dtype=float), np.asarray(x, dtype=float) - np.mean(x)
+    k = np.flatnonzero((x[:-1] < 0.0) & (x[1:] >= 0.0))
+    crossings = t[k] - x[k] * (t[k + 1] - t[k]) / (x[k + 1] - x[k])
+    return float(np.diff(crossings).mean()) if len(crossings) > 2 else float(t[-1] - t[0])
+
+
 def eigenvalue(norm: float, condition: float = 1.0) -> float:
     """|lambda_a - lambda_b| of one eigenvalue of relative condition number ``condition`` of a
     matrix (pencil) of norm ``norm``, from two machines' backward-stable solvers."""
     return SAFETY * EPS * condition * norm
 
 
-__all__ = ["EPS", "SAFETY", "eigenvalue", "implementations", "integration", "rounding"]
+__all__ = [
+    "EPS",
+    "SAFETY",
+    "eigenvalue",
+    "implementations",
+    "integration",
+    "period",
+    "rounding",
+]

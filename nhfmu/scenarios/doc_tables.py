@@ -55,6 +55,20 @@ def _percent_range(ratios) -> str:
 #: the scenarios whose full runs the co-simulation table reports (nhfmu.scenarios.<name>.run)
 SCENARIOS = ("limit_cycles", "spring_decay", "misaligned_violin", "hopf_ramp", "locomotion")
 
+#: what the pages print as bounds, not digits: the integration errors, whose last digits belong
+#: to one machine (its rounding parts the FMUs' step sequences at their rtol 1e-8, the
+#: quadratures of the ledgers sum them): the driven columns' X against the free column's, copy
+#: A's actuator torques (zero but for those errors), and the ledgers' closures (relative to their
+#: largest term). ``bounded`` lists each run's value with its bound; the table test asserts each
+#: below its bound, at least a factor of 2 under it where measured (2026: 9.4e-8, 5e-4, 1.7e-9,
+#: 4.7e-7 at most on two machines).
+BOUNDS = {
+    "X_error": 1e-6,
+    "torque_max": 1e-3,
+    "free_ledger_closure": 1e-8,
+    "driven_ledger_closure": 1e-6,
+}
+
 
 def cosim_rows(s: dict) -> str:
     """The rows of the co-simulation table (docs/cosimulation.md) for the full runs of the scenarios
@@ -63,7 +77,7 @@ def cosim_rows(s: dict) -> str:
     lc, sd, mv, hr, lo = (s[k] for k in SCENARIOS)
     sk, vi = lc["skate"], lc["violin"]
     perfect, imperfect = mv["perfect"], mv["imperfect"]
-    A, B = lo["A (same column)"], lo["B (other column)"]
+    B = lo["B (other column)"]
     tip = max(sk["tip_speed_ratio"], vi["tip_speed_ratio"])
     near = hr["near_range"]
     rows = [
@@ -100,17 +114,17 @@ def cosim_rows(s: dict) -> str:
         f"{near[0]:.1f}–{near[1]:.1f} N |",
         "| `cosim/locomotion.py` | Sec. 7, Eq. (96) | the free column coupled to two "
         "`NonholonomicDriven_N2` FMUs in one fmpy master loop (below): the driven columns' X "
-        f"equals the free column's to {_sci(max(A['X_error'], B['X_error']))} m over "
+        f"equals the free column's to below {_sci(BOUNDS['X_error'], 1)} m over "
         f"{lo['stop']:g} s, a copy (A) and a column with other masses, stiffnesses, damping and a "
         f"dead load of {_num(B['F'], 'g')} N opposing the motion (B); same mean velocity; the "
-        "reaction differs (B) or coincides (A, whose actuator torques vanish to "
-        f"{_sci(A['torque_max'], 1)} N m); B's actuators supply {B['actuator_work']:.0f} J |",
+        "reaction differs (B) or coincides (A, whose actuator torques vanish to below "
+        f"{_sci(BOUNDS['torque_max'], 1)} N m); B's actuators supply {B['actuator_work']:.0f} J |",
     ]
     return "\n".join(rows) + "\n"
 
 
-def ledger_sentence(s: dict) -> str:
-    """The energy-ledger claim (docs/cosimulation.md), from the same full runs as ``cosim_rows``."""
+def _ledgers(s: dict) -> tuple[list, list]:
+    """(the free column's ledger closures with what each run is, the driven columns')."""
     lc, sd, mv, hr, lo = (s[k] for k in SCENARIOS)
     free = [
         (lc["skate"]["ledger_closure"], "skate cycle"),
@@ -120,14 +134,41 @@ def ledger_sentence(s: dict) -> str:
         (mv["imperfect"]["ledger_closure"], "β₀ = π/100"),
         (hr["ledger_closure"], "ramp"),
     ]
-    driven = [lo["A (same column)"]["ledger_closure"], lo["B (other column)"]["ledger_closure"]]
+    driven = [
+        (lo["A (same column)"]["ledger_closure"], "A"),
+        (lo["B (other column)"]["ledger_closure"], "B"),
+    ]
+    return free, driven
+
+
+def bounded(s: dict) -> list[tuple[str, float, float]]:
+    """(what, the run's value, the bound the page prints) of every number ``BOUNDS`` covers."""
+    lo = s["locomotion"]
+    A, B = lo["A (same column)"], lo["B (other column)"]
+    free, driven = _ledgers(s)
+    return (
+        [
+            ("X error of A", A["X_error"], BOUNDS["X_error"]),
+            ("X error of B", B["X_error"], BOUNDS["X_error"]),
+            ("A's actuator torques", A["torque_max"], BOUNDS["torque_max"]),
+        ]
+        + [(f"ledger: {w}", v, BOUNDS["free_ledger_closure"]) for v, w in free]
+        + [(f"ledger: driven {w}", v, BOUNDS["driven_ledger_closure"]) for v, w in driven]
+    )
+
+
+def ledger_sentence(s: dict) -> str:
+    """The energy-ledger claim (docs/cosimulation.md), for the same full runs as ``cosim_rows``
+    (``bounded`` holds their values)."""
+    free, driven = _ledgers(s)
     return (
         "Every script also plots the **energy ledger** E_kin, E_pot, E_diss, W_in and checks that\n"
         "E_kin + E_pot + E_diss − W_in stays constant, relative to the largest term: for the free "
-        "column to "
-        + ", ".join(f"{_sci(v)} ({what})" for v, what in free)
-        + " (with the work of the load change −∫X dF where F is ramped); for the driven columns "
-        f"to {_sci(driven[0])} (A) and {_sci(driven[1])} (B) (their W_in is the actuators' work)."
+        f"column to below {_sci(BOUNDS['free_ledger_closure'], 1)} ("
+        + ", ".join(what for _, what in free)
+        + "; with the work of the load change −∫X dF where F is ramped); for the driven columns "
+        f"to below {_sci(BOUNDS['driven_ledger_closure'], 1)} (A and B; their W_in is the "
+        "actuators' work)."
     )
 
 
@@ -154,9 +195,11 @@ def beck_sentence() -> str:
 
 
 __all__ = [
+    "BOUNDS",
     "SCENARIOS",
     "beck_limits",
     "beck_sentence",
+    "bounded",
     "cosim_rows",
     "default_loads_table",
     "ledger_sentence",

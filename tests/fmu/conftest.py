@@ -1,5 +1,6 @@
 """Fixtures of the FMU tests: the C test host (tests/fmu/c_host/fmu_host.c) compiled once per
-session, and how to call it."""
+session, and how to call it; the native FMUs several modules use, built once per session
+(``shared``: however many xdist workers ask)."""
 
 from __future__ import annotations
 
@@ -12,6 +13,8 @@ import pytest
 
 from nhfmu.fmu.core.build import host_flags, sanitizing
 from nhfmu.fmu.model_description import fmi_headers
+
+from ..conftest import shared
 
 C_HOST_SOURCE = Path(__file__).resolve().parent / "c_host" / "fmu_host.c"
 
@@ -64,12 +67,14 @@ def native_builds(tmp_path_factory):
     from nhfmu.fmu.native.controller import build_controller_fmu
     from nhfmu.linear.control import lqr_design
 
-    folder = tmp_path_factory.mktemp("native_builds")
-    return {
-        2: build_native_fmu(2, folder),
-        3: build_native_fmu(2, folder, fmi=3),
-        "controller": build_controller_fmu(lqr_design(), folder),
-    }
+    def make(folder):
+        return {
+            2: build_native_fmu(2, folder),
+            3: build_native_fmu(2, folder, fmi=3),
+            "controller": build_controller_fmu(lqr_design(), folder),
+        }
+
+    return shared(tmp_path_factory, "native_builds", make)
 
 
 def compile_c_host(source, target, optimization="-O2"):
@@ -91,7 +96,11 @@ def c_host(tmp_path_factory):
     gcc = shutil.which("gcc") or shutil.which("cc")
     if gcc is None or not (fmi_headers() / "fmi2Functions.h").exists():
         pytest.skip("no C compiler or FMI headers")
-    return compile_c_host(C_HOST_SOURCE, tmp_path_factory.mktemp("c_host") / "fmu_host")
+    return shared(
+        tmp_path_factory,
+        "c_host",
+        lambda folder: compile_c_host(C_HOST_SOURCE, folder / "fmu_host"),
+    )
 
 
 def c_host_command(host, folder, fmu, stop, step, outputs, options=(), settings=None):
@@ -115,6 +124,8 @@ def loop_components(tmp_path_factory):
     from nhfmu.fmu.native.controller import build_controller_fmu
     from nhfmu.linear.control import lqr_design
 
-    folder = tmp_path_factory.mktemp("loop_components")
-    design = lqr_design()
-    return design, build_native_fmu(2, folder), build_controller_fmu(design, folder)
+    def make(folder):
+        design = lqr_design()
+        return design, build_native_fmu(2, folder), build_controller_fmu(design, folder)
+
+    return shared(tmp_path_factory, "loop_components", make)

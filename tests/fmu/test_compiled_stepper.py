@@ -3,10 +3,12 @@ resources and driven through ctypes (``nhfmu.fmu.stepping.compiled_stepper``), a
 stepper (``nhfmu.fmu.stepping.stepper``) of a build without a C compiler.
 
 Which path an FMU takes (the build, the log, a fallback), then the two paths against each other:
-every output at every communication point within 1e-8 (the tolerance rtol) of that output's
-largest magnitude over the run (measured: up to 1e-9), the constraint residual at rounding level on
-both, the same restart messages, refusals and failures with the same statuses and messages; each
-path's FMU states continue bit for bit, and a state of the other path is refused with fmi2Error.
+every output at every communication point within the error model's bound for two implementations
+of one integrator at the default rtol 1e-8 (``tolerances.implementations``: 2e-7 of that output's
+largest magnitude, growing with the periods of the limit cycle run; measured: up to 1e-9), the
+constraint residual at rounding level on both, the same restart messages, refusals and failures
+with the same statuses and messages; each path's FMU states continue bit for bit, and a state of
+the other path is refused with fmi2Error.
 
 The two paths' right-hand sides are independent computations (the C core's O(N) recursion, the
 Python stepper's dense null-space solve), equal to rounding, and so are the step sizes the step
@@ -32,11 +34,13 @@ from nhfmu.fmu.hosting.host import FmuInstance
 from nhfmu.fmu.python.build import build_fmu
 from nhfmu.fmu.stepping.compiled_stepper import CompiledSimulation, load_core
 from nhfmu.fmu.stepping.stepper import Simulation
+from nhfmu.fmu.variables import START
 from nhfmu.physics.parameters import default_parameters
 
-#: agreement of the two paths: relative to each output's largest magnitude over the run (the
-#: default rtol: see the module docstring)
-PATH_RTOL = 1e-8
+from .. import tolerances
+
+#: the FMUs' default rtol, at which the two paths step (see the module docstring)
+RTOL = START["rtol"].default
 
 
 def build_config(fmu) -> dict:
@@ -61,19 +65,26 @@ def run(fmu, start=None, n=1000, h=0.01, schedule=None):
     return names, np.array(rows), inst.messages
 
 
-def assert_paths_agree(compiled, python):
+def assert_paths_agree(compiled, python, h=0.01):
+    """The compiled core's run against the Python stepper's (``run``'s results at steps of h): the
+    constraint held to rounding, every other output within ``tolerances.implementations`` of the
+    other path at the default rtol, relative to its largest magnitude over the run, its phase part
+    growing with the periods of the motion (theta[1]'s) run; the same restarts."""
     names, a, log_a = compiled
     assert names == python[0]
     b, log_b = python[1], python[2]
     assert a.shape == b.shape
+    t = h * np.arange(1, len(b) + 1)
     residual = names.index("constraint_residual")
-    assert a[:, residual].max() < 1e-15 and b[:, residual].max() < 1e-15
+    # a(q) . qdot of 2N + 1 terms, each at most |omega| or |Xdot| times a bar's length (L = 1 m)
+    rates = [j for j, n in enumerate(names) if n.startswith("omega[") or n == "Xdot"]
+    bound = tolerances.rounding(b[:, rates], operations=len(rates) + 1)
+    assert a[:, residual].max() <= bound and b[:, residual].max() <= bound
     others = [j for j in range(len(names)) if j != residual]
-    scale = np.abs(b[:, others]).max(axis=0)
-    difference = np.abs(a[:, others] - b[:, others]).max(axis=0)
-    assert np.all(difference <= PATH_RTOL * scale), dict(
-        zip([names[j] for j in others], difference / np.where(scale > 0, scale, 1.0), strict=True)
-    )
+    cycle = tolerances.period(t, b[:, names.index("theta[1]")])
+    for j in others:
+        allowed = tolerances.implementations(b[:, j], RTOL, t, cycle)
+        assert np.all(np.abs(a[:, j] - b[:, j]) <= allowed), names[j]
     restarts = lambda log: [m for _, _, m in log if "restarted" in m]  # noqa: E731
     assert restarts(log_a) == restarts(log_b)
     return restarts(log_a)
@@ -133,12 +144,13 @@ def test_a_core_that_cannot_be_loaded_falls_back_to_python_with_a_warning(
 # --- the two paths against each other -----------------------------------------------------------
 @pytest.mark.parametrize("constraint", [1, 2])
 def test_headline_case_agrees_on_both_paths(fmu_path, fmu_python_stepper, constraint):
-    """0 -> 100 s at 0.01 s, every output (measured: 1e-9 of its range; theta(100) 6e-10)."""
+    """0 -> 100 s at 0.01 s, every output, on the limit cycle (measured: 1e-9 of its range;
+    theta(100) 6e-10; the error model's bound at 100 s: 6e-6)."""
     start = {"constraint": constraint}
     compiled = run(fmu_path, start, n=10000)
     python = run(fmu_python_stepper, start, n=10000)
     assert_paths_agree(compiled, python)
-    assert np.abs(compiled[1][-1, :2] - python[1][-1, :2]).max() < 1e-8
+    assert np.abs(python[1][-1000:, 0]).max() > 0.1  # on the limit cycle, not at rest
 
 
 @pytest.mark.parametrize("constraint", [1, 2])

@@ -21,6 +21,10 @@ def test_beck_limits():
 
 
 def test_cosimulation_table_and_ledger(full_runs):
-    """The co-simulation table's rows and the ledger's claim, rendered from the full runs."""
+    """The co-simulation table's rows and the ledger's claim, rendered from the full runs; the
+    integration errors they print as bounds (``doc_tables.BOUNDS``: their digits are one
+    machine's) hold for these runs."""
     assert doc_tables.cosim_rows(full_runs) in page("cosimulation.md")
     assert doc_tables.ledger_sentence(full_runs) in page("cosimulation.md")
+    beyond = [(what, v, bound) for what, v, bound in doc_tables.bounded(full_runs) if not v < bound]
+    assert not beyond, beyond

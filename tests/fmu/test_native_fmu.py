@@ -44,6 +44,7 @@ from nhfmu.physics.model import Column
 from nhfmu.physics.parameters import Parameters, default_parameters
 
 from .. import tolerances
+from ..conftest import shared
 from .conftest import NOT_UNDER_SANITIZERS, compile_c_host
 
 BARS = range(1, 9)
@@ -363,12 +364,23 @@ def native_fmus(tmp_path_factory, native_builds):
 
 
 @pytest.fixture(scope="session")
-def native(request, native_fmus, tmp_path_factory):
+def native(request, native_fmus):
     """The N = 2 FMU; parametrized indirectly (``BY_BOTH_COMPILERS``), also its twin whose
     binary zig's cross-compiler built for this machine (x86_64-linux-gnu.2.17)."""
     if getattr(request, "param", "system") == "system":
         return native_fmus[2]
-    return build_native_fmu(2, tmp_path_factory.mktemp("zig_native"), host_compiler="zig")
+    return request.getfixturevalue("zig_native_fmu")
+
+
+@pytest.fixture(scope="session")
+def zig_native_fmu(tmp_path_factory):
+    """The N = 2 FMU whose binary zig's cross-compiler built for this machine, once a session
+    (a zig build: 12 to 19 s)."""
+    return shared(
+        tmp_path_factory,
+        "zig_native",
+        lambda folder: build_native_fmu(2, folder, host_compiler="zig"),
+    )
 
 
 #: a test run on the system compiler's binary and on zig's: the cross toolchain passes it too

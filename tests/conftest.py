@@ -48,6 +48,27 @@ def shared(tmp_path_factory, name: str, make):
         return value
 
 
+#: the modules that cost the most CPU (--durations, one process), handed out first: pytest-xdist's
+#: loadfile gives each worker the next module in collection order as it finishes one, so that with
+#: these first the workers end on short modules and together, not one idling while the other runs
+#: the wheel's installation or the figures last
+COSTLY_FIRST = (
+    "tests/test_package.py",
+    "tests/figures/test_figures.py",
+    "tests/fmu/test_native_fmu.py",
+    "tests/test_docs.py",
+    "tests/fmu/test_platforms.py",
+    "tests/scenarios/test_scenarios.py",
+    "tests/analysis/test_lyapunov.py",
+)
+
+
+def pytest_collection_modifyitems(config, items):
+    rank = {name: k for k, name in enumerate(COSTLY_FIRST)}
+    root = config.rootpath
+    items.sort(key=lambda item: rank.get(item.path.relative_to(root).as_posix(), len(rank)))
+
+
 def _build(tmp_path_factory, kind, N):
     from nhfmu.fmu.python.build import build_driven_fmu, build_fmu
 

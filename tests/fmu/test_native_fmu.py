@@ -670,8 +670,14 @@ def test_three_random_bars(native_fmus, fmu_column_n3, constraint, loading):
         fmpy.simulate_fmu(str(fmu), stop_time=100.0, output_interval=0.01, start_values=start)
         for fmu in (native_fmus[3], fmu_column_n3)
     ]
+    # the same C (native, and the pythonfmu FMU's compiled core) built twice: as two
+    # implementations whose roundings may differ (another compiler's inlining or contraction)
+    t = cs[1]["time"]
+    cycle = tolerances.period(t, cs[1]["theta[1]"])
     for name in names:
-        assert abs(cs[0][name][-1] - cs[1][name][-1]) < 1e-7, name
+        scale = max(1.0, np.abs(cs[1][name]).max())
+        bound = tolerances.implementations(scale, START["rtol"].default, t[-1], cycle)
+        assert abs(cs[0][name][-1] - cs[1][name][-1]) <= bound, name
     assert np.abs(cs[0]["theta[1]"]).max() > 1e-2 and cs[0]["W_in"][-1] != 0.0
     tight = dict(start, rtol=1e-12)
     reference = fmpy.simulate_fmu(
@@ -1430,8 +1436,14 @@ def test_builds_from_its_sources_through_fmpy(native, tmp_path):
     assert library.exists() and _exported(library) == _fmi2_functions()
     rebuilt = fmpy.simulate_fmu(str(unzip), stop_time=20.0, output_interval=0.01)
     shipped = fmpy.simulate_fmu(str(native), stop_time=20.0, output_interval=0.01)
+    # fmpy's build takes its own flags (NHFMU_EXTRA_CFLAGS not among them): the same C compiled
+    # otherwise, two implementations of one integrator at the default rtol
+    t = shipped["time"]
+    cycle = tolerances.period(t, shipped["theta[1]"])
     for name in STATE_OUTPUTS + ("p",):
-        assert np.abs(rebuilt[name] - shipped[name]).max() < 1e-10, name
+        scale = max(1.0, np.abs(shipped[name]).max())
+        bound = tolerances.implementations(scale, START["rtol"].default, t, cycle)
+        assert np.all(np.abs(rebuilt[name] - shipped[name]) <= bound), name
     me = fmpy.simulate_fmu(str(unzip), fmi_type="ModelExchange", stop_time=5.0, output_interval=0.1)
     assert np.all(np.isfinite(me["theta[1]"]))
 

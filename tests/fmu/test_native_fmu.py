@@ -162,11 +162,12 @@ def random_case(N: int, constraint: str, loading: str, beta0: float, seed) -> Pa
     )
 
 
-def _close(got, ref, rel=1e-12):
-    """|got - ref| <= rel max|ref| (an exact zero where the reference vanishes, as the skate's Xdot
-    for N = 1 and beta0 = 0: a_1 = l_1 sin(beta0) = 0)"""
+def _close(got, ref, rel=1e-12, terms=0.0):
+    """|got - ref| <= rel max(max|ref|, terms): ``terms`` the size of the terms a quantity sums
+    where it can vanish by cancellation (the skate's Xdot for N = 1 and beta0 = 0: a_1 = l_1
+    sin(beta0) = 0 in exact arithmetic, ~1e-20 where the C's FMAs keep the products' low bits)"""
     got, ref = np.asarray(got), np.asarray(ref)
-    assert np.abs(got - ref).max() <= rel * np.abs(ref).max(), (got, ref)
+    assert np.abs(got - ref).max() <= rel * max(np.abs(ref).max(), terms), (got, ref)
 
 
 CASES = [
@@ -208,9 +209,12 @@ def test_c_physics_matches_column(cores, N, constraint, loading, beta0):
             _close(M, column.inertia.matrix(q[:N]))
             lib.column_constraint_vector_real(cc, _ptr(q), _ptr(out))
             _close(out, column.constraint_vector(q))
+            # the sums' terms: a bar's length times a rate (Xdot), times a rate squared (a-dot)
+            terms = sum(params.l) * np.abs(qdot).max()
             _close(
                 lib.column_constraint_rate_real(cc, _ptr(q), _ptr(qdot)),
                 qdot @ column.constraint_gradient(q) @ qdot,
+                terms=terms * np.abs(qdot).max(),
             )
             lib.column_damping_force_real(cc, _ptr(q), _ptr(qdot), _ptr(out))
             _close(out, column.damping.matrix(q[:N]) @ qdot)
@@ -218,7 +222,7 @@ def test_c_physics_matches_column(cores, N, constraint, loading, beta0):
             _close(out, column.lagrange_rhs(q, qdot, Q))
             xd = np.zeros(1)
             assert lib.column_block_velocity_real(cc, _ptr(q), _ptr(omega), _ptr(xd), None) == 0
-            _close(xd, [Xd])
+            _close(xd, [Xd], terms=terms)
             p = np.zeros(1)
             assert (
                 lib.column_accelerations_real(
@@ -263,7 +267,11 @@ def test_c_physics_matches_column(cores, N, constraint, loading, beta0):
                 if base == "constraint_residual":
                     assert abs(outputs[position]) < 1e-14
                 else:
-                    _close(outputs[position : position + width], np.atleast_1d(expected[base]))
+                    _close(
+                        outputs[position : position + width],
+                        np.atleast_1d(expected[base]),
+                        terms=terms if base == "Xdot" else 0.0,
+                    )
                 position += width
             # no inputs: exactly no input power
             assert (

@@ -1065,15 +1065,25 @@ def test_bad_input_is_refused_as_the_pythonfmu_fmu_refuses_it(native, fmu_path, 
 @BY_BOTH_COMPILERS
 def test_failing_step_stops_fmpy_with_finite_results(native):
     """F = 1e300 overflows the state: fmi2Discard, the FMU reports terminated, fmpy stops there and
-    every output it recorded is finite; the state stays at the last communication point."""
-    res = fmpy.simulate_fmu(
-        str(native),
-        stop_time=5.0,
-        output_interval=0.01,
-        logger=lambda *a: None,
-        start_values={"F": 1e300},
-    )
-    assert len(res) <= 2 and all(np.all(np.isfinite(res[n])) for n in res.dtype.names)
+    every output it recorded is finite; the state stays at the last communication point. From the
+    start, whether the integrator's first step size comes out tiny (then the step discards) or
+    underflows to 0 (then initialization is refused, fmi2Error with the reason) is decided in the
+    last bits of products near the overflow: C contracted into FMAs (aarch64's compilers by
+    default, CI's second pass) takes the second way; either is a clear refusal."""
+    messages = []
+    try:
+        res = fmpy.simulate_fmu(
+            str(native),
+            stop_time=5.0,
+            output_interval=0.01,
+            logger=lambda *a: messages.append(a[-1].decode()),
+            start_values={"F": 1e300},
+        )
+    except FMICallException as exc:
+        assert exc.function == "fmi2ExitInitializationMode", exc
+        assert any("initialization refused: initial step size" in m for m in messages), messages
+    else:
+        assert len(res) <= 2 and all(np.all(np.isfinite(res[n])) for n in res.dtype.names)
     inst = Instance(native).initialize()
     inst.step(0.01, 10)
     before = inst.get(*NAMES)

@@ -48,17 +48,24 @@ def shared(tmp_path_factory, name: str, make):
         return value
 
 
-#: the modules that cost the most CPU (--durations, one process), handed out first: pytest-xdist's
-#: loadfile gives each worker the next module in collection order as it finishes one, so that with
-#: these first the workers end on short modules and together, not one idling while the other runs
-#: the wheel's installation or the figures last
+#: the modules that cost the most CPU (--durations and /usr/bin/time, one process each), costliest
+#: first: pytest-xdist's loadfile (with --no-loadscope-reorder, pyproject.toml) hands out modules
+#: in collection order as workers finish them, so that the workers end on short modules and
+#: together, instead of one idling while the other installs the wheel or draws the figures last.
+#: test_doc_tables.py stays in its place after these: by then test_scenarios.py's worker has made
+#: the full runs they share (``shared``), and no worker waits for them.
 COSTLY_FIRST = (
+    "tests/fmu/test_native_fmu.py",
     "tests/test_package.py",
     "tests/figures/test_figures.py",
-    "tests/fmu/test_native_fmu.py",
-    "tests/test_docs.py",
-    "tests/fmu/test_platforms.py",
     "tests/scenarios/test_scenarios.py",
+    "tests/physics/test_model.py",
+    "tests/analysis/test_sweep.py",
+    "tests/fmu/test_platforms.py",
+    "tests/analysis/test_hopf.py",
+    "tests/test_docs.py",
+    "tests/analysis/test_stability.py",
+    "tests/analysis/test_equilibria.py",
     "tests/analysis/test_lyapunov.py",
 )
 

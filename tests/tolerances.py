@@ -64,6 +64,15 @@ def period(t, x) -> float:
     return float(np.diff(crossings).mean()) if len(crossings) > 2 else float(t[-1] - t[0])
 
 
+def contracted() -> bool:
+    """Whether the host's C builds may contract a*b + c into fused multiply-adds
+    (NHFMU_EXTRA_CFLAGS asks for it: CI's second floating-point path). gcc at -std=c99 does not,
+    so where C code cancels two equal products exactly, only such builds keep a rounding error."""
+    from nhfmu.fmu.core.build import extra_cflags
+
+    return any(f in ("-ffp-contract=fast", "-ffp-contract=on") for f in extra_cflags())
+
+
 def eigenvalue(norm: float, condition: float = 1.0) -> float:
     """|lambda_a - lambda_b| of one eigenvalue of relative condition number ``condition`` of a
     matrix (pencil) of norm ``norm``, from two machines' backward-stable solvers."""
@@ -73,6 +82,7 @@ def eigenvalue(norm: float, condition: float = 1.0) -> float:
 __all__ = [
     "EPS",
     "SAFETY",
+    "contracted",
     "eigenvalue",
     "implementations",
     "integration",

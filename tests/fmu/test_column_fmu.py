@@ -27,6 +27,8 @@ from nhfmu.fmu.variables import fmu_variables
 from nhfmu.physics.dynamics import integrate
 from nhfmu.physics.parameters import PARAMETER_SPECS, default_parameters
 
+from .. import tolerances
+
 
 def steps(inst, h, n, record=None):
     """n communication steps of size h; the Real variables ``record`` after each (a list of
@@ -241,7 +243,10 @@ def test_defaults_of_1_to_6_bars_run_the_default_experiment(fmu_path, fmu_column
         assert r["t_end"] == pytest.approx(200.0) and r["finite"], (N, r)
         assert 1e-3 < r["max_theta"] < 1.0 and abs(r["X_end"]) < 10.0, (N, r)
         assert r["residual"] < 1e-12, (N, r)
-    assert results[1]["X_end"] == 0.0 and results[1]["late"] < 0.1 * results[1]["early"]
+    # N = 1 at beta0 = 0: a_1 = l_1 sin(beta0) = 0, the block does not move; up to the rounding of
+    # Xdot's terms, which C contracted into FMAs keeps (~1e-20 a step), over the run's 20,000 steps
+    assert abs(results[1]["X_end"]) <= tolerances.rounding(1.0, operations=20_000)
+    assert results[1]["late"] < 0.1 * results[1]["early"]
     assert results[2]["late"] == pytest.approx(results[2]["early"], rel=0.1)
     for N in (3, 4, 5, 6):
         assert results[N]["late"] > 1.3 * results[N]["early"], (N, results[N])
@@ -541,15 +546,22 @@ def test_integrator_failure_discards_and_terminates(fmu_path):
     assert inst.fmu.getRealStatus(2) == pytest.approx(0.1)  # fmi2LastSuccessfulTime
     inst.close()
     # fmpy.simulate_fmu stops at the failure (fmi2Terminated) and returns what it has: no hang, no
-    # NaN
-    res = fmpy.simulate_fmu(
-        str(fmu_path),
-        stop_time=5.0,
-        output_interval=0.01,
-        logger=lambda *a: None,
-        start_values={"F": 1e300},
-    )
-    assert len(res) <= 2 and np.all(np.isfinite(res["theta[1]"]))
+    # NaN; or, where the first step size underflows to 0 (C contracted into FMAs decides it in
+    # the last bits of products near the overflow), initialization is refused with the reason
+    messages = []
+    try:
+        res = fmpy.simulate_fmu(
+            str(fmu_path),
+            stop_time=5.0,
+            output_interval=0.01,
+            logger=lambda *a: messages.append(a[-1].decode()),
+            start_values={"F": 1e300},
+        )
+    except FMICallException as exc:
+        assert exc.function == "fmi2ExitInitializationMode", exc
+        assert any("initial step size" in m for m in messages), messages
+    else:
+        assert len(res) <= 2 and np.all(np.isfinite(res["theta[1]"]))
 
 
 def test_singular_start_refused(fmu_path):

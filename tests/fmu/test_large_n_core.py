@@ -25,6 +25,8 @@ from nhfmu.linear.statespace import input_matrix
 from nhfmu.physics.model import Column
 from nhfmu.physics.parameters import Parameters, default_parameters
 
+from .. import tolerances
+
 BARS = (13, 20, 50)
 
 
@@ -240,7 +242,8 @@ def test_recursion_solves_the_dense_equations_to_rounding(cores, N, uniform):
                 dz, out = core.evaluate(handle, z)
                 q, qdot = z[: N + 1], np.append(z[N + 1 : 2 * N + 1], dz[N])
                 error = backward_error(column, q, qdot, dz[N + 1 : 2 * N + 1], out[2 * N + 2], Q)
-                assert error < 1e-14
+                # a row's sums have N terms or so (measured: 1.4e-14 at N = 20 with FMAs)
+                assert error <= tolerances.rounding(1.0, operations=N)
         finally:
             core.lib.nh_column_free(handle)
 
@@ -258,7 +261,11 @@ def test_a_load_the_constraint_holds_never_enters_the_accelerations(cores):
         results.append(cores[N].evaluate(handle, z))
         cores[N].lib.nh_column_free(handle)
     (dz_80, out_80), (dz_huge, out_huge) = results
-    assert np.array_equal(dz_80[: 2 * N + 1], dz_huge[: 2 * N + 1])
+    if tolerances.contracted():  # a*b - c*d as fma(a, b, -c*d): F's terms cancel to rounding only
+        F_terms = tolerances.rounding(1e300, operations=N)
+        assert np.abs(dz_80[: 2 * N + 1] - dz_huge[: 2 * N + 1]).max() <= F_terms
+    else:
+        assert np.array_equal(dz_80[: 2 * N + 1], dz_huge[: 2 * N + 1])
     assert out_huge[2 * N + 2] == pytest.approx(1e300 / np.cos(0.3), rel=1e-15)
     assert np.isfinite(out_80[2 * N + 2])
 

@@ -122,9 +122,13 @@ def fmu_dir(tmp_path_factory, fmu_path, fmu_column_n3, fmu_driven):
     for them by name in one folder)."""
     import shutil
 
+    from nhfmu.fmu.core.build import host_flags
+
     def make(folder):
         for fmu in (fmu_path, fmu_column_n3, fmu_driven):
             shutil.copy2(fmu, folder / fmu.name)
+            if host_flags():  # built with them: ensure_fmu keeps them (its stamp)
+                (folder / f"{fmu.name}.flags").write_text(" ".join(host_flags()))
         return folder
 
     return shared(tmp_path_factory, "fmu_dir", make)

@@ -124,8 +124,9 @@ def loop_components(tmp_path_factory):
     from nhfmu.fmu.native.controller import build_controller_fmu
     from nhfmu.linear.control import lqr_design
 
-    def make(folder):
-        design = lqr_design()
-        return design, build_native_fmu(2, folder), build_controller_fmu(design, folder)
+    design = lqr_design()  # each worker's own (it holds lambdas: no pickle), the same numbers
 
-    return shared(tmp_path_factory, "loop_components", make)
+    def make(folder):
+        return build_native_fmu(2, folder), build_controller_fmu(design, folder)
+
+    return (design, *shared(tmp_path_factory, "loop_components", make))

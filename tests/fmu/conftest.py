@@ -1,5 +1,6 @@
 """Fixtures of the FMU tests: the C test host (tests/fmu/c_host/fmu_host.c) compiled once per
-session, and how to call it."""
+session, and how to call it; the native FMUs several modules use, built once per session
+(``shared``: however many xdist workers ask)."""
 
 from __future__ import annotations
 
@@ -10,8 +11,10 @@ from pathlib import Path
 import fmpy
 import pytest
 
-from nhfmu.fmu.core.build import sanitize_flags, sanitizing
+from nhfmu.fmu.core.build import host_flags, sanitizing
 from nhfmu.fmu.model_description import fmi_headers
+
+from ..conftest import shared
 
 C_HOST_SOURCE = Path(__file__).resolve().parent / "c_host" / "fmu_host.c"
 
@@ -64,20 +67,23 @@ def native_builds(tmp_path_factory):
     from nhfmu.fmu.native.controller import build_controller_fmu
     from nhfmu.linear.control import lqr_design
 
-    folder = tmp_path_factory.mktemp("native_builds")
-    return {
-        2: build_native_fmu(2, folder),
-        3: build_native_fmu(2, folder, fmi=3),
-        "controller": build_controller_fmu(lqr_design(), folder),
-    }
+    def make(folder):
+        return {
+            2: build_native_fmu(2, folder),
+            3: build_native_fmu(2, folder, fmi=3),
+            "controller": build_controller_fmu(lqr_design(), folder),
+        }
+
+    return shared(tmp_path_factory, "native_builds", make)
 
 
 def compile_c_host(source, target, optimization="-O2"):
     """A C host of the suite compiled from ``source`` (with the sanitizers under NHFMU_SANITIZE: a
-    host that loads an ASan library must be one, and then its leaks are checked)."""
+    host that loads an ASan library must be one, and then its leaks are checked; and
+    NHFMU_EXTRA_CFLAGS last, as the FMUs)."""
     gcc = shutil.which("gcc") or shutil.which("cc")
     subprocess.run(
-        [gcc, optimization, "-g", "-Wall", *sanitize_flags(), f"-I{fmi_headers()}", str(source)]
+        [gcc, optimization, "-g", "-Wall", f"-I{fmi_headers()}", str(source), *host_flags()]
         + ["-o", str(target), "-ldl", "-lm"],
         check=True,
     )
@@ -90,7 +96,11 @@ def c_host(tmp_path_factory):
     gcc = shutil.which("gcc") or shutil.which("cc")
     if gcc is None or not (fmi_headers() / "fmi2Functions.h").exists():
         pytest.skip("no C compiler or FMI headers")
-    return compile_c_host(C_HOST_SOURCE, tmp_path_factory.mktemp("c_host") / "fmu_host")
+    return shared(
+        tmp_path_factory,
+        "c_host",
+        lambda folder: compile_c_host(C_HOST_SOURCE, folder / "fmu_host"),
+    )
 
 
 def c_host_command(host, folder, fmu, stop, step, outputs, options=(), settings=None):
@@ -114,6 +124,9 @@ def loop_components(tmp_path_factory):
     from nhfmu.fmu.native.controller import build_controller_fmu
     from nhfmu.linear.control import lqr_design
 
-    folder = tmp_path_factory.mktemp("loop_components")
-    design = lqr_design()
-    return design, build_native_fmu(2, folder), build_controller_fmu(design, folder)
+    design = lqr_design()  # each worker's own (it holds lambdas: no pickle), the same numbers
+
+    def make(folder):
+        return build_native_fmu(2, folder), build_controller_fmu(design, folder)
+
+    return (design, *shared(tmp_path_factory, "loop_components", make))

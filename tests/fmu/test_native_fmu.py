@@ -38,11 +38,13 @@ from nhfmu.fmu.core.build import build_core_library, sanitizing
 from nhfmu.fmu.model_description import fmi_headers
 from nhfmu.fmu.native.build import build_native_fmu, dependencies
 from nhfmu.fmu.stepping.stepper import MAX_STEPS
-from nhfmu.fmu.variables import OUTPUTS, fmu_variables, state_names
+from nhfmu.fmu.variables import OUTPUTS, START, fmu_variables, state_names
 from nhfmu.linear.statespace import linearization
 from nhfmu.physics.model import Column
 from nhfmu.physics.parameters import Parameters, default_parameters
 
+from .. import tolerances
+from ..conftest import shared
 from .conftest import NOT_UNDER_SANITIZERS, compile_c_host
 
 BARS = range(1, 9)
@@ -160,11 +162,12 @@ def random_case(N: int, constraint: str, loading: str, beta0: float, seed) -> Pa
     )
 
 
-def _close(got, ref, rel=1e-12):
-    """|got - ref| <= rel max|ref| (an exact zero where the reference vanishes, as the skate's Xdot
-    for N = 1 and beta0 = 0: a_1 = l_1 sin(beta0) = 0)"""
+def _close(got, ref, rel=1e-12, terms=0.0):
+    """|got - ref| <= rel max(max|ref|, terms): ``terms`` the size of the terms a quantity sums
+    where it can vanish by cancellation (the skate's Xdot for N = 1 and beta0 = 0: a_1 = l_1
+    sin(beta0) = 0 in exact arithmetic, ~1e-20 where the C's FMAs keep the products' low bits)"""
     got, ref = np.asarray(got), np.asarray(ref)
-    assert np.abs(got - ref).max() <= rel * np.abs(ref).max(), (got, ref)
+    assert np.abs(got - ref).max() <= rel * max(np.abs(ref).max(), terms), (got, ref)
 
 
 CASES = [
@@ -206,9 +209,12 @@ def test_c_physics_matches_column(cores, N, constraint, loading, beta0):
             _close(M, column.inertia.matrix(q[:N]))
             lib.column_constraint_vector_real(cc, _ptr(q), _ptr(out))
             _close(out, column.constraint_vector(q))
+            # the sums' terms: a bar's length times a rate (Xdot), times a rate squared (a-dot)
+            terms = sum(params.l) * np.abs(qdot).max()
             _close(
                 lib.column_constraint_rate_real(cc, _ptr(q), _ptr(qdot)),
                 qdot @ column.constraint_gradient(q) @ qdot,
+                terms=terms * np.abs(qdot).max(),
             )
             lib.column_damping_force_real(cc, _ptr(q), _ptr(qdot), _ptr(out))
             _close(out, column.damping.matrix(q[:N]) @ qdot)
@@ -216,7 +222,7 @@ def test_c_physics_matches_column(cores, N, constraint, loading, beta0):
             _close(out, column.lagrange_rhs(q, qdot, Q))
             xd = np.zeros(1)
             assert lib.column_block_velocity_real(cc, _ptr(q), _ptr(omega), _ptr(xd), None) == 0
-            _close(xd, [Xd])
+            _close(xd, [Xd], terms=terms)
             p = np.zeros(1)
             assert (
                 lib.column_accelerations_real(
@@ -261,7 +267,11 @@ def test_c_physics_matches_column(cores, N, constraint, loading, beta0):
                 if base == "constraint_residual":
                     assert abs(outputs[position]) < 1e-14
                 else:
-                    _close(outputs[position : position + width], np.atleast_1d(expected[base]))
+                    _close(
+                        outputs[position : position + width],
+                        np.atleast_1d(expected[base]),
+                        terms=terms if base == "Xdot" else 0.0,
+                    )
                 position += width
             # no inputs: exactly no input power
             assert (
@@ -362,12 +372,23 @@ def native_fmus(tmp_path_factory, native_builds):
 
 
 @pytest.fixture(scope="session")
-def native(request, native_fmus, tmp_path_factory):
+def native(request, native_fmus):
     """The N = 2 FMU; parametrized indirectly (``BY_BOTH_COMPILERS``), also its twin whose
     binary zig's cross-compiler built for this machine (x86_64-linux-gnu.2.17)."""
     if getattr(request, "param", "system") == "system":
         return native_fmus[2]
-    return build_native_fmu(2, tmp_path_factory.mktemp("zig_native"), host_compiler="zig")
+    return request.getfixturevalue("zig_native_fmu")
+
+
+@pytest.fixture(scope="session")
+def zig_native_fmu(tmp_path_factory):
+    """The N = 2 FMU whose binary zig's cross-compiler built for this machine, once a session
+    (a zig build: 12 to 19 s)."""
+    return shared(
+        tmp_path_factory,
+        "zig_native",
+        lambda folder: build_native_fmu(2, folder, host_compiler="zig"),
+    )
 
 
 #: a test run on the system compiler's binary and on zig's: the cross toolchain passes it too
@@ -570,12 +591,22 @@ STATE_OUTPUTS = ("theta[1]", "theta[2]", "X", "omega[1]", "omega[2]")
 CODES = {"skate": 1, "violin": 2, "dead": 1, "spring": 2}
 
 
+def _upward_crossings(t, x):
+    """The times x crosses 0 upward, linearly interpolated between the samples."""
+    k = np.flatnonzero((x[:-1] < 0.0) & (x[1:] >= 0.0))
+    return t[k] - x[k] * (t[k + 1] - t[k]) / (x[k + 1] - x[k])
+
+
 @pytest.mark.parametrize("constraint", [1, 2])
 def test_co_simulation_agrees_with_the_pythonfmu_fmu(native, fmu_python_stepper, constraint):
-    """The headline case to 100 s at communication steps 0.001, 0.01 and 0.1 s: the same DOP853
-    (coefficients, step control, dense output) gives the pythonfmu FMU's theta, X, omega far below
-    the issue's 1e-7, at every communication point (its Python stepper: the independent
-    implementation; on its compiled core it runs this very C)."""
+    """The headline case to 100 s at communication steps 0.001, 0.01 and 0.1 s against the
+    pythonfmu FMU's Python stepper (the independent implementation of the same DOP853; on its
+    compiled core it runs this very C). Their roundings differ, so their step sequences part and
+    each is only within its global error at the FMU's rtol of the solution: theta, X, omega, p and
+    the energies agree at every communication point to ``tolerances.implementations``, whose phase
+    part grows with the periods of the limit cycle run; the cycle's period, which does not drift,
+    agrees after 100 s to the bound of one period."""
+    rtol = START["rtol"].default
     for dt in (0.001, 0.01, 0.1):
         runs = [
             fmpy.simulate_fmu(
@@ -587,11 +618,16 @@ def test_co_simulation_agrees_with_the_pythonfmu_fmu(native, fmu_python_stepper,
             )
             for fmu in (native, fmu_python_stepper)
         ]
+        t = runs[1]["time"]
         assert runs[0]["time"][-1] == pytest.approx(100.0) and len(runs[0]) == len(runs[1])
+        periods = [np.diff(_upward_crossings(t, r["omega[1]"]))[-10:].mean() for r in runs]
         for name in STATE_OUTPUTS + ("p", "E_kin", "E_diss"):
-            assert np.abs(runs[0][name] - runs[1][name]).max() < 1e-9 * max(
-                1.0, np.abs(runs[1][name]).max()
-            ), name
+            bound = tolerances.implementations(
+                max(1.0, np.abs(runs[1][name]).max()), rtol, t, periods[1]
+            )
+            assert np.all(np.abs(runs[0][name] - runs[1][name]) <= bound), name
+        # the crossings' linear interpolation errs alike in both runs (the same samples' times)
+        assert abs(periods[0] - periods[1]) <= tolerances.implementations(periods[1], rtol)
         assert abs(runs[0]["theta[1]"][-1]) > 0.1  # on the limit cycle, not at rest
 
 
@@ -642,8 +678,14 @@ def test_three_random_bars(native_fmus, fmu_column_n3, constraint, loading):
         fmpy.simulate_fmu(str(fmu), stop_time=100.0, output_interval=0.01, start_values=start)
         for fmu in (native_fmus[3], fmu_column_n3)
     ]
+    # the same C (native, and the pythonfmu FMU's compiled core) built twice: as two
+    # implementations whose roundings may differ (another compiler's inlining or contraction)
+    t = cs[1]["time"]
+    cycle = tolerances.period(t, cs[1]["theta[1]"])
     for name in names:
-        assert abs(cs[0][name][-1] - cs[1][name][-1]) < 1e-7, name
+        scale = max(1.0, np.abs(cs[1][name]).max())
+        bound = tolerances.implementations(scale, START["rtol"].default, t[-1], cycle)
+        assert abs(cs[0][name][-1] - cs[1][name][-1]) <= bound, name
     assert np.abs(cs[0]["theta[1]"]).max() > 1e-2 and cs[0]["W_in"][-1] != 0.0
     tight = dict(start, rtol=1e-12)
     reference = fmpy.simulate_fmu(
@@ -1023,15 +1065,25 @@ def test_bad_input_is_refused_as_the_pythonfmu_fmu_refuses_it(native, fmu_path, 
 @BY_BOTH_COMPILERS
 def test_failing_step_stops_fmpy_with_finite_results(native):
     """F = 1e300 overflows the state: fmi2Discard, the FMU reports terminated, fmpy stops there and
-    every output it recorded is finite; the state stays at the last communication point."""
-    res = fmpy.simulate_fmu(
-        str(native),
-        stop_time=5.0,
-        output_interval=0.01,
-        logger=lambda *a: None,
-        start_values={"F": 1e300},
-    )
-    assert len(res) <= 2 and all(np.all(np.isfinite(res[n])) for n in res.dtype.names)
+    every output it recorded is finite; the state stays at the last communication point. From the
+    start, whether the integrator's first step size comes out tiny (then the step discards) or
+    underflows to 0 (then initialization is refused, fmi2Error with the reason) is decided in the
+    last bits of products near the overflow: C contracted into FMAs (aarch64's compilers by
+    default, CI's second pass) takes the second way; either is a clear refusal."""
+    messages = []
+    try:
+        res = fmpy.simulate_fmu(
+            str(native),
+            stop_time=5.0,
+            output_interval=0.01,
+            logger=lambda *a: messages.append(a[-1].decode()),
+            start_values={"F": 1e300},
+        )
+    except FMICallException as exc:
+        assert exc.function == "fmi2ExitInitializationMode", exc
+        assert any("initialization refused: initial step size" in m for m in messages), messages
+    else:
+        assert len(res) <= 2 and all(np.all(np.isfinite(res[n])) for n in res.dtype.names)
     inst = Instance(native).initialize()
     inst.step(0.01, 10)
     before = inst.get(*NAMES)
@@ -1402,8 +1454,14 @@ def test_builds_from_its_sources_through_fmpy(native, tmp_path):
     assert library.exists() and _exported(library) == _fmi2_functions()
     rebuilt = fmpy.simulate_fmu(str(unzip), stop_time=20.0, output_interval=0.01)
     shipped = fmpy.simulate_fmu(str(native), stop_time=20.0, output_interval=0.01)
+    # fmpy's build takes its own flags (NHFMU_EXTRA_CFLAGS not among them): the same C compiled
+    # otherwise, two implementations of one integrator at the default rtol
+    t = shipped["time"]
+    cycle = tolerances.period(t, shipped["theta[1]"])
     for name in STATE_OUTPUTS + ("p",):
-        assert np.abs(rebuilt[name] - shipped[name]).max() < 1e-10, name
+        scale = max(1.0, np.abs(shipped[name]).max())
+        bound = tolerances.implementations(scale, START["rtol"].default, t, cycle)
+        assert np.all(np.abs(rebuilt[name] - shipped[name]) <= bound), name
     me = fmpy.simulate_fmu(str(unzip), fmi_type="ModelExchange", stop_time=5.0, output_interval=0.1)
     assert np.all(np.isfinite(me["theta[1]"]))
 

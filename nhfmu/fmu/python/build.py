@@ -46,7 +46,7 @@ from xml.etree import ElementTree as ET
 from ...errors import BuildError, InvalidFmuError
 from ...physics.parameters import SPECS
 from ..atomic import atomic_path
-from ..core.build import build_core_library, sanitize_flags
+from ..core.build import build_core_library, host_flags
 from ..documentation import (
     DOCUMENTATION,
     column_page,
@@ -141,7 +141,7 @@ def compile_shim(out: Path, libpython: str | None) -> bool:
         f'-DNHFMU_LIBPYTHON="{libpython}"',
         f'-DNHFMU_PYTHONHOME="{home}"',
         f'-DNHFMU_PYTHON_VERSION="{sys.version_info[0]}.{sys.version_info[1]}"',
-        *sanitize_flags(),
+        *host_flags(),
         str(SHIM_SOURCE),
         "-o",
         str(out),

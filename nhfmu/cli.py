@@ -220,7 +220,7 @@ def _cmd_system(args) -> int:
         if args.container:
             path = build_container(column, controller, run, out, step=args.step, **options)
         else:
-            path = build_ssp(column, controller, run, Path(out), **options)
+            path = build_ssp(column, controller, run, Path(out), step=args.step, **options)
     print(path)
     return status
 
@@ -309,7 +309,8 @@ def _add_control_commands(sub) -> None:
         type=float,
         default=0.01,
         metavar="H",
-        help="the container's communication step [s] (default 0.01)",
+        help="the communication step [s] of the container, and of OMSimulator's master in the "
+        "SSP (default 0.01)",
     )
     system.add_argument(
         "--stop-time",

@@ -158,10 +158,24 @@ def complete_model_description(
     return minidom.parseString(text).toprettyxml(indent="  ", encoding="UTF-8")
 
 
+def declare_initial_dependencies(
+    structure: ET.Element, names: Sequence[str], table: Mapping[str, Sequence[str]]
+) -> None:
+    """The ``dependencies`` of every InitialUnknown in ``structure`` (an FMI 2.0 ModelStructure;
+    ``names``: the variables in index order) from ``table`` {unknown: the knowns of Initialization
+    Mode it depends on, inputs and parameters}: without them FMI 2.0 means "on every known", and a
+    master sees an algebraic loop through outputs that depend on no input there."""
+    index = {name: i for i, name in enumerate(names, start=1)}
+    for unknown in structure.find("InitialUnknowns").findall("Unknown"):
+        knowns = table[names[int(unknown.get("index")) - 1]]
+        unknown.set("dependencies", " ".join(str(i) for i in sorted(index[k] for k in knowns)))
+
+
 __all__ = [
     "TIME_DESCRIPTION",
     "UNIT_EXPONENTS",
     "complete_model_description",
+    "declare_initial_dependencies",
     "declared_bounds",
     "declared_range",
     "fmi_headers",

@@ -583,8 +583,10 @@ class FmiSequences(RuleBasedStateMachine):
         seed_value = data.draw(st.sampled_from([1.0, -0.5, math.nan]))
         valid = (
             t.directional
-            and s.mode in ("ready", "terminated")  # FMI 2.0, 4.2.4 and 3.2.3: also terminated
-            and s.initialized
+            # FMI 2.0, 4.2.4 and 3.2.3: in Initialization Mode, and also terminated
+            and (
+                s.mode == "initialization" or (s.mode in ("ready", "terminated") and s.initialized)
+            )
             and unknown != t.unknown_vr
             and known != t.unknown_vr
             and math.isfinite(seed_value)

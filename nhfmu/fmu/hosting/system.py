@@ -32,6 +32,7 @@ import json
 import tempfile
 import uuid
 import zipfile
+from decimal import Decimal
 from pathlib import Path
 from xml.dom import minidom
 from xml.etree import ElementTree as ET
@@ -47,6 +48,11 @@ from .host import FmuInstance, model_description
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+#: OMSimulator's namespace of its vendor annotation (its schema/oms.xsd)
+OMS = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
+#: OMSimulator's fixed-step master of a weakly coupled (co-simulation) system, its default
+#: tolerance (of the algebraic loops it solves)
+OMS_MASTER, OMS_TOLERANCE = "oms-ma", 1e-4
 #: the name of the parameter set in every SSV file (ecos applies a set by this name: ``init``)
 PARAMETER_SET = "closed_loop"
 COLUMN, CONTROLLER = "column", "controller"
@@ -149,10 +155,42 @@ def _pretty(root) -> bytes:
     )
 
 
-def system_description_xml(column_fmu, controller_fmu, name: str, stop_time: float) -> bytes:
-    """SystemStructure.ssd: the two components with the connectors that the connections use."""
+def _decimal(x: float) -> str:
+    """``x`` as an xs:decimal (no exponent): the shortest digits that read back as ``x``."""
+    return format(Decimal(repr(float(x))), "f")
+
+
+def openmodelica_annotation(parent, step: float) -> None:
+    """The vendor annotation OMSimulator's own importer (``oms_importFile``, OMEdit's *Open
+    Composite Model*) needs on a system: it takes the system's type only from an
+    ``oms:SimulationInformation`` there (Model::getSystemType; without it the system is added as
+    no type and the import fails), read by the elements' qualified names exactly as written
+    (``ssd:Annotations`` / ``ssc:Annotation type="org.openmodelica"`` / ``oms:Annotations``); a
+    ``oms:FixedStepMaster`` makes it a weakly coupled system (co-simulation FMUs) stepped at
+    ``step`` by its master ``oms-ma`` (SystemWC::importFromSSD_SimulationInformation), with the
+    attributes its schema requires. SSP 1.0 allows any content in an ssc:Annotation."""
+    annotations = ET.SubElement(parent, _q(SSD, "Annotations"))
+    annotation = ET.SubElement(annotations, _q(SSC, "Annotation"), type="org.openmodelica")
+    information = ET.SubElement(
+        ET.SubElement(annotation, _q(OMS, "Annotations")), _q(OMS, "SimulationInformation")
+    )
+    ET.SubElement(
+        information,
+        _q(OMS, "FixedStepMaster"),
+        description=OMS_MASTER,
+        stepSize=_decimal(step),
+        relativeTolerance=_decimal(OMS_TOLERANCE),
+    )
+
+
+def system_description_xml(
+    column_fmu, controller_fmu, name: str, stop_time: float, step: float = 0.01
+) -> bytes:
+    """SystemStructure.ssd: the two components with the connectors that the connections use, and
+    OMSimulator's annotation of the system (its master's step ``step``)."""
     ET.register_namespace("ssd", SSD)
     ET.register_namespace("ssc", SSC)
+    ET.register_namespace("oms", OMS)
     root = ET.Element(
         _q(SSD, "SystemStructureDescription"),
         version="1.0",
@@ -195,6 +233,7 @@ def system_description_xml(column_fmu, controller_fmu, name: str, stop_time: flo
             endElement=end,
             endConnector=end_connector,
         )
+    openmodelica_annotation(system, step)
     _units_element(root, SSD, dict.fromkeys(used))
     ET.SubElement(root, _q(SSD, "DefaultExperiment"), startTime="0.0", stopTime=repr(stop_time))
     return _pretty(root)
@@ -225,10 +264,12 @@ def build_ssp(
     t_on: float = 0.0,
     stop_time: float = 60.0,
     rtol: float = RTOL,
+    step: float = 0.01,
 ) -> Path:
     """The SSP archive ``out`` of the closed loop: the two FMUs, the connections, the parameter set
     of the case ``params`` the column is run at (see ``run_parameters``), one SSV file per
-    component bound on it."""
+    component bound on it; ``step``: the communication step OMSimulator's annotation gives its
+    master (the other importers take theirs from the caller)."""
     out = Path(out).resolve()
     out.parent.mkdir(parents=True, exist_ok=True)
     fmus = {COLUMN: column_fmu, CONTROLLER: controller_fmu}
@@ -236,7 +277,7 @@ def build_ssp(
     with atomic_path(out) as part, zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as ssp:
         ssp.writestr(
             "SystemStructure.ssd",
-            system_description_xml(column_fmu, controller_fmu, name, stop_time),
+            system_description_xml(column_fmu, controller_fmu, name, stop_time, step),
         )
         for element, values in _split(run_parameters(params, t_on, rtol)).items():
             variables = _variables(fmus[element])

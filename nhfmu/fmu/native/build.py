@@ -58,6 +58,7 @@ from ..documentation import DOCUMENTATION, column_page, native_build_html, nativ
 from ..model_description import (
     TIME_DESCRIPTION,
     complete_model_description,
+    declare_initial_dependencies,
     fmi_headers,
     fmt_value,
 )
@@ -176,6 +177,29 @@ def dependencies(N: int) -> dict[str, list[str]]:
             "constraint_residual": motion,
         }
     )
+    return table
+
+
+def initial_dependencies(N: int) -> dict[str, list[str]]:
+    """What each InitialUnknown (output, state derivative) depends on in Initialization Mode,
+    among the inputs and the parameters (FMI 2.0, 2.2.8: the knowns there): a state output is its
+    start value (E_diss and W_in start at 0), der(theta[i]) is omega_start[i]; every other
+    unknown is a function of the start state, the inputs of ``dependencies`` and the physical
+    parameters. A structural superset of the pattern, which the tests check against the
+    directional derivatives and against a change of each parameter in Initialization Mode."""
+    start = {f"theta[{i}]": [f"theta_start[{i}]"] for i in range(1, N + 1)}
+    start.update({f"omega[{i}]": [f"omega_start[{i}]"] for i in range(1, N + 1)})
+    start.update({"X": ["X_start"], "E_diss": [], "W_in": []})
+    physical = [v.name for v in native_variables(N) if v.causality == "parameter"]
+    physical = [n for n in physical if n != "rtol" and not any(n in s for s in start.values())]
+    table = {}
+    for unknown, knowns in dependencies(N).items():
+        if unknown in start:
+            table[unknown] = start[unknown]
+            continue
+        at_start = [s for k in knowns for s in start.get(k, [k])]
+        physics = [] if unknown.startswith("der(theta[") else physical
+        table[unknown] = at_start + physics
     return table
 
 
@@ -309,6 +333,7 @@ def model_description(N: int, guid: str, sources: list[str]) -> bytes:
     initial = structure.find("InitialUnknowns")
     for state in state_names(N):
         ET.SubElement(initial, "Unknown", index=str(index[f"der({state})"]))
+    declare_initial_dependencies(structure, [v.name for v in variables], initial_dependencies(N))
     return pretty_xml(completed)
 
 

@@ -32,7 +32,7 @@ from ...linear.control import LQRDesign
 from ...physics.parameters import ParameterSpec
 from ..core.build import c_string, variable_table_source
 from ..documentation import DOCUMENTATION, controller_page, native_build_html
-from ..model_description import complete_model_description
+from ..model_description import complete_model_description, declare_initial_dependencies
 from ..variables import INPUTS, OUTPUTS, FmuVariable
 from .build import (
     NATIVE_DIR,
@@ -294,7 +294,23 @@ def model_description(design: LQRDesign, guid: str, sources: list[str]) -> bytes
     for unknown in completed.find("ModelStructure/Outputs"):
         # linear in the inputs with factors that are tunable parameters (the gains)
         unknown.set("dependenciesKind", " ".join("tunable" for _ in design.states))
+    declare_initial_dependencies(
+        completed.find("ModelStructure"),
+        [v.name for v in variables],
+        initial_dependencies(design),
+    )
     return pretty_xml(completed)
+
+
+def initial_dependencies(design: LQRDesign) -> dict[str, list[str]]:
+    """What each output u[j] = -K[j,:] (x - x_eq) (0 before t_on) depends on in Initialization
+    Mode: every input, its row of gains, the equilibrium and t_on."""
+    inputs = list(design.states)
+    equilibrium = [_equilibrium_name(x) for x in design.states]
+    return {
+        u: inputs + [f"K[{j},{i}]" for i in range(1, len(inputs) + 1)] + equilibrium + ["t_on"]
+        for j, u in enumerate(design.inputs, start=1)
+    }
 
 
 def build_controller_fmu(

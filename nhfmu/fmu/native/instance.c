@@ -510,18 +510,24 @@ static const char* variable_name(const Instance* c, unsigned vr)
     return vr < NUMBER_OF_VARIABLES ? model_variables[vr].name : "(no such variable)";
 }
 
-/* what both derivative functions check first: an initialized instance, its inputs in effect, as
- * many references as variables at most, finite seeds (seed[i] belongs to seeded[i]) and no
- * partial derivative with respect to time (the model is autonomous: none is declared) */
+/* what both derivative functions check first: an initialized instance or one in Initialization
+ * Mode, its inputs in effect, as many references as variables at most, finite seeds (seed[i]
+ * belongs to seeded[i]) and no partial derivative with respect to time (the model is autonomous:
+ * none is declared); then the runtime to differentiate in *rt: the instance's, or in
+ * Initialization Mode a provisional one of the current values, as the outputs are calculated
+ * there (FMI 2.0, 3.2.3 and 4.2.4; FMI 3.0, 3.2.3: a host solving an algebraic loop at
+ * initialization asks there), which the caller frees with release_runtime */
 static Status derivatives_ready(Instance* c, const char* function, size_t n_unknowns, const unsigned knowns[],
-                                size_t n_knowns, const unsigned seeded[], const double seed[], size_t n_seed)
+                                size_t n_knowns, const unsigned seeded[], const double seed[], size_t n_seed,
+                                ModelRuntime** rt)
 {
     Text text = start_message(c);
-    if (c->rt == NULL) {
+    bool initializing = c->rt == NULL && c->mode == MODE_INITIALIZATION;
+    if (c->rt == NULL && !initializing) {
         text_printf(&text, "%s: the instance is not initialized%s%s", function, c->failed[0] ? ": " : "", c->failed);
         return instance_refuse(c, STATUS_ERROR, c->message);
     }
-    if (!take_inputs(c, &text)) return instance_refuse(c, STATUS_ERROR, c->message);
+    if (!initializing && !take_inputs(c, &text)) return instance_refuse(c, STATUS_ERROR, c->message);
     if (n_unknowns > NUMBER_OF_VARIABLES || n_knowns > NUMBER_OF_VARIABLES)
         return instance_refuse_call(c, function, "more references than variables");
     for (size_t i = 0; i < n_seed; i++) {
@@ -534,36 +540,54 @@ static Status derivatives_ready(Instance* c, const char* function, size_t n_unkn
     for (size_t i = 0; i < n_knowns; i++)
         if (is_time(c, knowns[i]))
             return instance_refuse_call(c, function, "the known time is not a dependency of any unknown");
-    return STATUS_OK;
+    if (!initializing) {
+        *rt = c->rt;
+        return STATUS_OK;
+    }
+    ModelLog quiet = {NULL, NULL};
+    Text why = start_message(c);
+    text_printf(&why, "%s: the values set are refused: ", function);
+    *rt = model_start(c->values, c->t0, c->model_exchange, quiet, &why);
+    return *rt != NULL ? STATUS_OK : instance_refuse(c, STATUS_ERROR, c->message);
+}
+
+static void release_runtime(Instance* c, ModelRuntime* rt)
+{
+    if (rt != c->rt) model_free(rt);
 }
 
 Status instance_directional_derivative(Instance* c, const char* function, const unsigned unknowns[], size_t n_unknowns,
                                        const unsigned knowns[], size_t n_knowns, const double seed[],
                                        double sensitivity[])
 {
-    Status status = derivatives_ready(c, function, n_unknowns, knowns, n_knowns, knowns, seed, n_knowns);
+    ModelRuntime* rt = NULL;
+    Status status = derivatives_ready(c, function, n_unknowns, knowns, n_knowns, knowns, seed, n_knowns, &rt);
     if (status != STATUS_OK) return status;
     Text why = start_message(c);
-    if (!model_directional_derivative(c->rt, unknowns, n_unknowns, knowns, n_knowns, seed, sensitivity, function,
-                                      &why))
-        return instance_refuse(c, STATUS_ERROR, c->message);
-    return STATUS_OK;
+    bool done = model_directional_derivative(rt, unknowns, n_unknowns, knowns, n_knowns, seed, sensitivity, function,
+                                             &why);
+    release_runtime(c, rt);
+    return done ? STATUS_OK : instance_refuse(c, STATUS_ERROR, c->message);
 }
 
 Status instance_adjoint_derivative(Instance* c, const char* function, const unsigned unknowns[], size_t n_unknowns,
                                    const unsigned knowns[], size_t n_knowns, const double seed[], double sensitivity[])
 {
-    Status status = derivatives_ready(c, function, n_unknowns, knowns, n_knowns, unknowns, seed, n_unknowns);
+    ModelRuntime* rt = NULL;
+    Status status = derivatives_ready(c, function, n_unknowns, knowns, n_knowns, unknowns, seed, n_unknowns, &rt);
     if (status != STATUS_OK) return status;
     double column[NUMBER_OF_VARIABLES], one = 1.0;
     for (size_t k = 0; k < n_knowns; k++) {
         Text why = start_message(c);
-        if (!model_directional_derivative(c->rt, unknowns, n_unknowns, &knowns[k], 1, &one, column, function, &why))
+        if (!model_directional_derivative(rt, unknowns, n_unknowns, &knowns[k], 1, &one, column, function, &why)) {
+            release_runtime(c, rt);
             return instance_refuse(c, STATUS_ERROR, c->message);
+        }
         double sum = 0.0;
         for (size_t i = 0; i < n_unknowns; i++) sum += seed[i] * column[i];
         sensitivity[k] = sum;
     }
+    release_runtime(c, rt);
     return STATUS_OK;
 }
 

@@ -512,7 +512,8 @@ def native_build_html(
         "The binary under <code>binaries/</code> is compiled from <code>sources/</code>, which"
         " holds every file needed (the compilation units, listed in the modelDescription:"
         f" {escape(', '.join(sources))}). On another platform:",
-        f"<code>cc -shared -fPIC -O2 -I sources sources/*.c -o {escape(model_identifier)}.so"
+        f"<code>cc -shared -fPIC -O2 -ffp-contract=off -I sources sources/*.c -o"
+        f" {escape(model_identifier)}.so"
         f" -lm</code> (C99; define {prefix} to link it statically), or let the importing tool"
         " compile the sources (fmpy: <code>fmpy compile</code>).",
     ]

@@ -47,7 +47,18 @@ CORE_SOURCES = (
     "column_core.c",
     "model_variables.c",
 )
-CFLAGS = ("-std=c99", "-O2", "-fPIC", "-fvisibility=hidden", "-Wall", "-Wextra", "-pedantic")
+#: -ffp-contract=off: no a*b+c fused into one rounding (clang fuses by default where the target
+#: has FMA, aarch64 among them): the same sums on every platform, bit for bit
+CFLAGS = (
+    "-std=c99",
+    "-O2",
+    "-ffp-contract=off",
+    "-fPIC",
+    "-fvisibility=hidden",
+    "-Wall",
+    "-Wextra",
+    "-pedantic",
+)
 #: the environment variable that makes every build with the host's compiler (the native FMUs, the
 #: controller, the compiled core, the pythonfmu FMU's binary) an AddressSanitizer and
 #: UndefinedBehaviorSanitizer build (docs/reliability.md)

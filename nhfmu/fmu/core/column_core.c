@@ -1,6 +1,7 @@
 #include "column_core.h"
 
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -362,12 +363,13 @@ const char* nh_simulation_message(const NhSimulation* sim)
     return sim->message;
 }
 
-/* the saved scalars, then the integrator's bytes */
+/* the saved scalars, then the integrator's bytes: fixed-width fields (the same bytes on every
+ * platform, see dop853.c) */
 typedef struct {
     double parameters[NH_PARAMETERS];
     double F_in, torque[NH_N];
     double time;
-    unsigned long n_restarts;
+    uint64_t n_restarts;
 } SavedSimulation;
 
 size_t nh_simulation_state_size(void)
@@ -405,7 +407,7 @@ int nh_simulation_set_state(NhSimulation* sim, const unsigned char* bytes, size_
     }
     nh_column_set_inputs(sim->column, saved.F_in, saved.torque);
     sim->time = saved.time;
-    sim->n_restarts = saved.n_restarts;
+    sim->n_restarts = (unsigned long)saved.n_restarts;
     dop853_load(&sim->stepper, bytes + sizeof saved);
     return NH_OK;
 }

@@ -1,6 +1,7 @@
 #include "dop853.h"
 
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -257,12 +258,18 @@ void dop853_dense(const Dop853* st, double t, double* out)
     for (size_t i = 0; i < n; i++) out[i] += st->z_old[i];
 }
 
-/* the saved scalars, then z, f, z_old, F */
+/* the saved scalars, then z, f, z_old, F: fixed-width fields without implicit padding (72 bytes
+ * on every platform, little-endian on all the FMUs are built for), so that a state saved on one
+ * platform restores on another (unsigned long is 4 bytes on Windows, 8 elsewhere) */
 typedef struct {
     double rtol, atol, t, h_abs, err_old, t_old;
-    unsigned long n_steps, n_rejected;
-    int has_dense;
+    uint64_t n_steps, n_rejected;
+    int32_t has_dense, reserved;
 } Dop853Scalars;
+typedef char dop853_scalars_are_72_bytes[sizeof(Dop853Scalars) == 72 ? 1 : -1];
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ != __ORDER_LITTLE_ENDIAN__
+#error "the FMU states are little-endian"
+#endif
 
 size_t dop853_state_size(size_t n)
 {
@@ -271,8 +278,8 @@ size_t dop853_state_size(size_t n)
 
 void dop853_save(const Dop853* st, unsigned char* bytes)
 {
-    Dop853Scalars s = {st->rtol,  st->atol,    st->t,          st->h_abs,        st->err_old,
-                       st->t_old, st->n_steps, st->n_rejected, st->has_dense};
+    Dop853Scalars s = {st->rtol,    st->atol,    st->t, st->h_abs, st->err_old, st->t_old,
+                       st->n_steps, st->n_rejected, st->has_dense, 0};
     memcpy(bytes, &s, sizeof s);
     memcpy(bytes + sizeof s, st->block, (3 + DOP853_INTERPOLATOR_POWER) * st->n * sizeof(double));
 }
@@ -287,8 +294,8 @@ void dop853_load(Dop853* st, const unsigned char* bytes)
     st->h_abs = s.h_abs;
     st->err_old = s.err_old;
     st->t_old = s.t_old;
-    st->n_steps = s.n_steps;
-    st->n_rejected = s.n_rejected;
+    st->n_steps = (unsigned long)s.n_steps;
+    st->n_rejected = (unsigned long)s.n_rejected;
     st->has_dense = s.has_dense != 0;
     memcpy(st->block, bytes + sizeof s, (3 + DOP853_INTERPOLATOR_POWER) * st->n * sizeof(double));
 }

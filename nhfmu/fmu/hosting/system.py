@@ -41,7 +41,7 @@ import numpy as np
 
 from ...analysis.equilibria import equilibrium
 from ...physics.parameters import Parameters
-from ..atomic import atomic_path
+from ..atomic import archive, reproducible_description, with_contents_guid
 from ..model_description import UNIT_EXPONENTS
 from .host import FmuInstance, model_description
 
@@ -274,7 +274,7 @@ def build_ssp(
     out.parent.mkdir(parents=True, exist_ok=True)
     fmus = {COLUMN: column_fmu, CONTROLLER: controller_fmu}
     name = f"ClosedLoop_N{params.N}"
-    with atomic_path(out) as part, zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as ssp:
+    with archive(out) as ssp:
         ssp.writestr(
             "SystemStructure.ssd",
             system_description_xml(column_fmu, controller_fmu, name, stop_time, step),
@@ -493,25 +493,32 @@ CONTAINER_CAPABILITIES = {
 def _mend_container(built: Path, out: Path) -> None:
     """Copy the container ``built`` to ``out`` with its FMI 2 connections typed Float64 (what the
     runtime reads; fmpy's writer says Real) and its capabilities declared in words
-    (``CONTAINER_CAPABILITIES``; fmpy's writer leaves them to FMI's defaults)."""
-    with (
-        zipfile.ZipFile(built) as source,
-        atomic_path(out) as part,
-        zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as dest,
-    ):
+    (``CONTAINER_CAPABILITIES``; fmpy's writer leaves them to FMI's defaults); reproducibly:
+    the GUID of the contents for fmpy's random one, without the stray ``Container.zip`` (the
+    first bytes of the archive itself, which fmpy's writer packs into it)."""
+    members = {}
+    with zipfile.ZipFile(built) as source:
         for item in source.infolist():
+            if item.filename == "Container.zip":
+                continue
             data = source.read(item.filename)
             if item.filename == "modelDescription.xml":
                 root = ET.fromstring(data)
                 root.find("CoSimulation").attrib.update(CONTAINER_CAPABILITIES)
-                data = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+                guid = root.get("guid")
+                data = reproducible_description(
+                    ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+                )
             elif item.filename == "resources/container.json":
                 config = json.loads(data)
                 for connection in config["connections"]:
                     if connection["variableType"] == "Real":
                         connection["variableType"] = "Float64"
                 data = json.dumps(config, indent=2).encode()
-            dest.writestr(item, data)
+            members[item.filename] = data
+    with archive(out) as dest:
+        for name, data in with_contents_guid(members, guid, "container").items():
+            dest.writestr(name, data)
 
 
 __all__ = [

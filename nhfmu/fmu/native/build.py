@@ -35,7 +35,6 @@ import os
 import shutil
 import tempfile
 import uuid
-import zipfile
 from collections.abc import Mapping
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -44,7 +43,7 @@ from xml.etree import ElementTree as ET
 
 from ...errors import BuildError
 from ...physics.parameters import SPECS
-from ..atomic import atomic_path
+from ..atomic import archive
 from ..core.build import (
     CORE_DIR,
     CORE_SOURCES,
@@ -603,7 +602,7 @@ def write_archive(
     """The .fmu ``target``: the modelDescription, the ``binaries`` {path in the archive: file},
     every file of the folder ``sources`` as sources/, and ``extra`` {archive name: bytes} (the
     documentation)."""
-    with atomic_path(target) as part, zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as fmu:
+    with archive(target) as fmu:
         fmu.writestr("modelDescription.xml", description)
         for name, path in binaries.items():
             fmu.write(path, name)

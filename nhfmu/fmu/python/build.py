@@ -39,7 +39,7 @@ from xml.etree import ElementTree as ET
 
 from ...errors import BuildError
 from ...physics.parameters import SPECS
-from ..atomic import atomic_path
+from ..atomic import archive, reproducible_description, with_contents_guid
 from ..core.build import build_core_library, sanitize_flags
 from ..documentation import (
     DOCUMENTATION,
@@ -129,6 +129,7 @@ def compile_shim(out: Path, libpython: str | None) -> bool:
         "-shared",
         "-fPIC",
         "-O2",
+        "-ffp-contract=off",
         "-Wall",
         f"-I{headers}",
         f'-DNHFMU_LIBPYTHON="{libpython}"',
@@ -309,42 +310,44 @@ def build_model_fmu(
             canSerializeFMUstate=True,
         )
         # rewrite the archive: completed modelDescription, nhfmu's binary for pythonfmu's, the
-        # documentation
-        with (
-            zipfile.ZipFile(raw) as src,
-            atomic_path(target) as part,
-            zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as dst,
-        ):
-            for item in src.infolist():
-                if item.filename.startswith("binaries/") and not item.filename.startswith(
-                    "binaries/linux64/"
-                ):
+        # documentation; reproducibly (members by name, their times and modes fixed, the GUID
+        # of the contents where pythonfmu draws a new one)
+        members = {}
+        with zipfile.ZipFile(raw) as src:
+            for name in sorted(src.namelist()):
+                if name.startswith("binaries/") and not name.startswith("binaries/linux64/"):
                     # the FMU refers to this machine's Python: no other platform can run it
                     continue
-                data = src.read(item.filename)
-                if item.filename == "modelDescription.xml":
+                data = src.read(name)
+                if name == "modelDescription.xml":
                     data = complete_model_description(
                         data, model.variables(N), model.output_dependencies, GENERATION_TOOL
                     )
                     description = ET.fromstring(data).get("description")
-                elif have_shim and item.filename == f"binaries/linux64/{identifier}.so":
+                elif have_shim and name == f"binaries/linux64/{identifier}.so":
                     data = shim.read_bytes()  # in place of pythonfmu's binary
-                dst.writestr(item.filename, data)
-            page = model.page(
-                N,
-                model.variables(N),
-                description,
-                identifier,
-                "2.0",
-                pythonfmu_build_html(model.command.format(N=N)),
-                pythonfmu_runtime_html(
-                    model.command.format(N=N),
-                    sys.executable,
-                    config["requirements"],
-                    core is not None,
-                ),
-            )
-            dst.writestr(DOCUMENTATION, page)
+                members[name] = data
+        members[DOCUMENTATION] = model.page(
+            N,
+            model.variables(N),
+            description,
+            identifier,
+            "2.0",
+            pythonfmu_build_html(model.command.format(N=N)),
+            pythonfmu_runtime_html(
+                model.command.format(N=N),
+                sys.executable,
+                config["requirements"],
+                core is not None,
+            ),
+        )
+        description_text = reproducible_description(members["modelDescription.xml"])
+        members["modelDescription.xml"] = description_text
+        guid = ET.fromstring(description_text).get("guid")
+        members = with_contents_guid(members, guid, "pythonfmu")
+        with archive(target) as dst:
+            for name, data in members.items():
+                dst.writestr(name, data)
     return target
 
 

@@ -1,8 +1,9 @@
 """The native FMUs' binaries for every platform (issue 17), read with lief: each exports exactly
 the functions its FMI standard declares (the lists taken from the standard's headers), imports the
 operating system's C runtime only, names no path of the build, and is of its folder's machine.
-The foreign binaries cannot run here (no Wine, no emulator): they are compiled and inspected; the
-Linux x86-64 one runs (test_native_fmu runs the suite on zig's build of it too).
+Here they are compiled and inspected; the Windows and Linux aarch64 binaries are run under wine
+and qemu-user in test_foreign_platforms (macOS: inspected only), the Linux x86-64 one runs the
+suite (test_native_fmu runs it on zig's build of it too).
 
 The four FMUs (column and controller, FMI 2.0 and 3.0, ``--platforms all``) are built once per
 session; zig's cache (``~/.cache/zig`` or ``ZIG_GLOBAL_CACHE_DIR``) makes that about a minute once

@@ -76,10 +76,15 @@ def reproducible_description(text: bytes) -> bytes:
     return re.sub(pattern, b' generationDateAndTime="' + stamp + b'"', text, count=1)
 
 
-def with_contents_guid(members: Mapping[str, bytes], guid: str, kind: str) -> dict[str, bytes]:
+def with_contents_guid(
+    members: Mapping[str, bytes], guid: str | None, kind: str
+) -> dict[str, bytes]:
     """``members`` {archive name: bytes} with the GUID ``guid`` (a random one of the tool that
     wrote them: pythonfmu's, fmpy's container's) replaced wherever it occurs by one of the
-    contents, so that the same sources build the same archive and other sources another GUID."""
+    contents, so that the same sources build the same archive and other sources another GUID
+    (none to replace: ``members`` as they are)."""
+    if not guid:
+        return dict(members)
     old = guid.encode()
     digest = hashlib.sha256(kind.encode())
     for name in sorted(members):
@@ -99,8 +104,8 @@ class ReproducibleZipFile(zipfile.ZipFile):
     made it, in the order written."""
 
     def __init__(self, path: str | Path):
+        self._date_time = archive_time()  # first: a refused SOURCE_DATE_EPOCH opens no file
         super().__init__(path, "w", zipfile.ZIP_DEFLATED)
-        self._date_time = archive_time()
 
     def writestr(self, zinfo_or_arcname, data, compress_type=None, compresslevel=None):
         name = getattr(zinfo_or_arcname, "filename", zinfo_or_arcname)

@@ -219,6 +219,7 @@ def reference(fmus, hosts, tmp_path_factory):
         runs[case] = (
             _run("x86_64-linux", hosts["x86_64-linux"], library, fmus[case], None, state),
             state,
+            library,
         )
     return runs
 
@@ -230,7 +231,7 @@ def _same_bits(a, b) -> bool:
 @pytest.mark.parametrize("platform", ["aarch64-linux", "x86_64-windows"])
 @pytest.mark.parametrize("case", CASES, ids=[f"{c}-fmi{v}" for c, v in CASES])
 def test_foreign_binary_runs_as_the_x86_64_one(fmus, hosts, reference, case, platform, tmp_path):
-    x86, state = reference[case]
+    x86, state, x86_library = reference[case]
     library = _binary(fmus[case], platform, tmp_path / "binary")
     run = _run(platform, hosts[platform], library, fmus[case], state, tmp_path / "state.bin")
     # on its own: the derivatives in Initialization Mode are those after it, a restored state
@@ -242,19 +243,30 @@ def test_foreign_binary_runs_as_the_x86_64_one(fmus, hosts, reference, case, pla
     # the x86-64 state restored on this binary: its serialized form is the same everywhere
     assert (tmp_path / "state.bin").read_bytes()[:16] == state.read_bytes()[:16]
     assert len((tmp_path / "state.bin").read_bytes()) == len(state.read_bytes())
+    # and this binary's state restored on the x86-64 one
+    back = _run(
+        "x86_64-linux",
+        hosts["x86_64-linux"],
+        x86_library,
+        fmus[case],
+        tmp_path / "state.bin",
+        tmp_path / "again.bin",
+    )
     compared = {
         "R": (run["R"], x86["R"]),
         "X": (run["X"], x86["R"][MIDDLE:]),
+        "back": (back["X"], run["R"][MIDDLE:]),
         "J0": (run["J0"], x86["J0"]),
         "J1": (run["J1"], x86["J1"]),
     }
     if platform == "aarch64-linux":
+        assert (tmp_path / "state.bin").read_bytes() == state.read_bytes()
         for name, (got, expected) in compared.items():
             assert _same_bits(got, expected), name
         return
     scales = _output_scales(fmus[case], x86["R"])
     for name, (got, expected) in compared.items():
-        scale = scales if name in ("R", "X") else np.abs(expected).max()
+        scale = scales if name in ("R", "X", "back") else np.abs(expected).max()
         error = np.abs(got - expected) / np.where(scale > 0, scale, 1.0)
         assert error.max() <= WINDOWS_TOLERANCE, (name, error.max(axis=0))
 

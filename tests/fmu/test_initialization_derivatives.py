@@ -228,3 +228,19 @@ def test_controller_outputs_declare_their_jacobian_pattern(fmus, fmu_name):
     inst.close()
     for i, u in enumerate(outputs):
         assert [x for k, x in enumerate(inputs) if J[i, k] != 0.0] == declared[u]
+
+
+@pytest.mark.parametrize("fmu_name", ["column", "column-fmi3"])
+def test_values_the_initialization_would_refuse_are_refused_with_the_reason(fmus, fmu_name, capsys):
+    """In Initialization Mode a combination exitInitializationMode would refuse (d[1] > l[1]) is
+    refused by the derivatives too, with an error naming why (no derivative of an invalid
+    column); the instance lives on, and a valid value set next gives them."""
+    inst = Opened(fmus[fmu_name], "CoSimulation", {**POINTS["headline"], "d[1]": 0.75})
+    unknowns, knowns = _unknowns_and_knowns(inst)
+    with pytest.raises(Exception, match="failed with status 3"):
+        inst.jacobian(unknowns[:1], knowns[:1])
+    log = capsys.readouterr().out
+    assert "GetDirectionalDerivative: the values set are refused: " in log and "d[1]" in log
+    (inst.fmu.setFloat64 if inst.fmi3 else inst.fmu.setReal)([inst.vr["d[1]"]], [0.25])
+    assert np.isfinite(inst.jacobian(unknowns, knowns)).all()
+    inst.close()

@@ -54,16 +54,29 @@ AARCH64_SYSROOT = Path("/usr/aarch64-linux-gnu")
 REQUIRED = os.environ.get("NHFMU_FOREIGN", "") == "1"
 
 
-def _need(tool: str, available: bool):
-    if available:
-        return
-    why = (
-        f"{tool} is not installed (Debian: apt-get install wine64 qemu-user-static "
-        "libc6-arm64-cross)"
-    )
-    if REQUIRED:
-        pytest.fail(f"NHFMU_FOREIGN=1: {why}")
-    pytest.skip(why)
+#: what runs each foreign platform's binaries here, and whether it is installed
+EMULATORS = {
+    "x86_64-windows": ("wine", shutil.which("wine") is not None),
+    "aarch64-linux": (
+        "qemu-user",
+        shutil.which("qemu-aarch64-static") is not None and AARCH64_SYSROOT.is_dir(),
+    ),
+}
+MISSING = "{} is not installed (Debian: apt-get install wine64 qemu-user-static libc6-arm64-cross)"
+
+
+def _need(platform: str):
+    """Fail where CI requires the emulator (NHFMU_FOREIGN=1) and it is missing; elsewhere the
+    test was skipped before its builds (``_platform``)."""
+    tool, available = EMULATORS[platform]
+    if not available:
+        pytest.fail(f"NHFMU_FOREIGN=1: {MISSING.format(tool)}")
+
+
+def _platform(name: str):
+    tool, available = EMULATORS[name]
+    skip = pytest.mark.skipif(not available and not REQUIRED, reason=MISSING.format(tool))
+    return pytest.param(name, marks=skip)
 
 
 @pytest.fixture(scope="module")
@@ -172,14 +185,11 @@ def _run(platform, host, library, fmu, state_in, state_out):
     fmi = "3" if fmpy.read_model_description(str(fmu)).fmiVersion.startswith("3") else "2"
     paths = [library, state_in, state_out]
     if platform == "x86_64-windows":
-        _need("wine", shutil.which("wine") is not None)
+        _need(platform)
         library, state_in, state_out = (_windows_path(p) if p else "-" for p in paths)
         command = ["wine", str(host)]
     elif platform == "aarch64-linux":
-        _need(
-            "qemu-user",
-            shutil.which("qemu-aarch64-static") is not None and AARCH64_SYSROOT.is_dir(),
-        )
+        _need(platform)
         library, state_in, state_out = (str(p) if p else "-" for p in paths)
         command = ["qemu-aarch64-static", "-L", str(AARCH64_SYSROOT), str(host)]
     else:
@@ -228,7 +238,7 @@ def _same_bits(a, b) -> bool:
     return a.shape == b.shape and a.tobytes() == b.tobytes()
 
 
-@pytest.mark.parametrize("platform", ["aarch64-linux", "x86_64-windows"])
+@pytest.mark.parametrize("platform", [_platform("aarch64-linux"), _platform("x86_64-windows")])
 @pytest.mark.parametrize("case", CASES, ids=[f"{c}-fmi{v}" for c, v in CASES])
 def test_foreign_binary_runs_as_the_x86_64_one(fmus, hosts, reference, case, platform, tmp_path):
     x86, state, x86_library = reference[case]

@@ -82,6 +82,12 @@ def _cmd_analyze(args) -> int:
 
 
 def _cmd_build(args) -> int:
+    from .fmu.native.build import check_fmi_version
+    from .fmu.native.platforms import HOST, parse_platforms
+
+    check_fmi_version(args.fmi)  # an invalid value is named before a missing --native
+    if args.platforms != HOST:
+        parse_platforms(args.platforms)
     if args.native:
         from .fmu.native.build import build_native_fmu
 

@@ -129,7 +129,7 @@ def test_equilibria_beyond_one_turn_and_the_range_searched():
     output states (by default reactions up to twice the load, F = 83.9718)."""
     out = run("equilibria", "--set", "constraint=violin", "--set", "beta0=0.3")
     lines = out.stdout.splitlines()
-    assert out.returncode == 0 and lines[0].startswith("1 equilibria at X = 0 (violin")
+    assert out.returncode == 0 and lines[0].startswith("1 equilibrium at X = 0 (violin")
     assert lines[0].endswith("searched: the unique equilibrium at any winding")
     assert lines[1].startswith("  #1: theta = [-0.519510, 5.623265], reaction p = 87.8976: stable")
     out = run("equilibria", "--json", "--set", "beta0=0.3")
@@ -192,6 +192,50 @@ def test_an_unwritable_out_path_is_one_line_naming_the_option(tmp_path, capsys, 
     assert main(["figures", "--only", "11", "--fmu-dir", "column.mat/fmus"]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and "(--fmu-dir column.mat/fmus)" in lines[0], lines
+
+
+@pytest.mark.parametrize("suffix", [".npz", ".mat", ".json"])
+def test_statespace_names_the_path_it_cannot_write_in_every_format(suffix, tmp_path, capsys):
+    """A folder where the file should be: the one line names the path and --out, whatever the
+    format (scipy's savemat, given the path, said only 'Reader needs file name or open
+    file-like object')."""
+    from nhfmu.cli import main
+
+    out = tmp_path / f"x{suffix}"
+    out.mkdir()
+    assert main(["statespace", "--out", str(out)]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and f"'{out}' (--out {out})" in lines[0], lines
+
+
+@pytest.mark.parametrize(
+    "options, message",
+    [
+        (["--fmi", "4"], "--fmi 4 is invalid: allowed 2 (FMI 2.0) or 3 (FMI 3.0)"),
+        (["--platforms", "vax"], "--platforms vax is invalid: allowed host, all"),
+        (["--fmi", "3"], "--fmi and --platforms build the native FMU: add --native"),
+    ],
+)
+def test_build_names_an_invalid_value_before_a_missing_native(options, message, capsys):
+    from nhfmu.cli import main
+
+    assert main(["build", *options]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], lines
+
+
+def test_counts_agree_with_their_nouns():
+    from nhfmu._text import counted
+    from nhfmu.errors import ParameterError
+
+    assert [counted(n, "equilibrium", "equilibria") for n in (0, 1, 2)] == [
+        "0 equilibria",
+        "1 equilibrium",
+        "2 equilibria",
+    ]
+    assert counted(1, "cycle") == "1 cycle" and counted(3, "cycle") == "3 cycles"
+    with pytest.raises(ParameterError, match=r"allowed 1 value, one per bar \(N = 1\)"):
+        nhfmu.default_parameters(1).replace({"m": [1.0, 2.0]})
 
 
 def test_version_is_the_package_s():

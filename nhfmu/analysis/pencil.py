@@ -25,7 +25,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import LinAlgError, lu_factor, lu_solve
+from scipy.linalg import get_lapack_funcs, lu_solve
 from scipy.sparse.linalg import ArpackError, ArpackNoConvergence, LinearOperator, eigs
 
 #: below this size (2N of the companion) the reversed pencil is solved densely
@@ -44,10 +44,22 @@ class Eigentriplet:
     left: np.ndarray
 
 
+def _lu_of_maybe_singular(A):
+    """The LU factors (lu, piv) of lu_factor, by LAPACK's getrf itself: lu_factor warns of an
+    exactly zero pivot (LinAlgWarning), but here a singular A is expected and handled by the
+    callers, which look at the pivots (T at a converged eigenvalue, K at the divergence load)."""
+    A = np.asarray(A)
+    (getrf,) = get_lapack_funcs(("getrf",), (A,))
+    lu, piv, info = getrf(A, overwrite_a=False)
+    if info < 0:  # an illegal argument: a bug here, not a property of A
+        raise ValueError(f"getrf: argument {-info} is illegal")
+    return lu, piv
+
+
 def _singular_lu(A):
     """The LU factors of a (nearly) singular A for inverse iteration: pivots below eps ||A||
     raised to it, so that solves stay finite (the null direction then dominates)."""
-    lu, piv = lu_factor(A, check_finite=False)
+    lu, piv = _lu_of_maybe_singular(A)
     floor = np.finfo(float).eps * max(np.linalg.norm(A, 1), np.finfo(float).tiny)
     small = np.flatnonzero(np.abs(np.diag(lu)) < floor)
     lu[small, small] = floor
@@ -75,10 +87,9 @@ class QuadraticPencil:
         to rounding relative to each (complex pairs kept whole: one fewer where ``count`` would
         split one). Raises numpy.linalg.LinAlgError where K is singular."""
         n = self.n
-        try:
-            lu = lu_factor(self.K, check_finite=True)
-        except (LinAlgError, ValueError) as exc:
-            raise np.linalg.LinAlgError(str(exc)) from exc
+        if not np.all(np.isfinite(self.K)):
+            raise np.linalg.LinAlgError("K has a non-finite entry")
+        lu = _lu_of_maybe_singular(self.K)
         if np.min(np.abs(np.diag(lu[0]))) <= 1e-14 * np.max(np.abs(self.K)):
             raise np.linalg.LinAlgError("K is singular: no reversed pencil")
         if not np.any(self.C):  # lambda^2 = -s: the N x N problem nu = 1/s of K^-1 M

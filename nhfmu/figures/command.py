@@ -6,6 +6,7 @@ import json
 import time
 from pathlib import Path
 
+from .._text import counted
 from ..analysis.sweep import is_address
 from ..errors import ParameterError
 
@@ -53,8 +54,9 @@ def equilibria_command(args, overrides: dict) -> int:
     b0 = params.beta0 if beta0 is None else float(beta0)
     load = f"F = {params.F:g}" if params.loading == "dead" else f"Delta = {params.Delta:g}"
     print(
-        f"{len(found)} equilibria at X = {args.X:g} ({params.constraint}, {params.loading} "
-        f"loading, {load}, beta0 = {b0:.6g}); searched: {searched.describe()}"
+        f"{counted(len(found), 'equilibrium', 'equilibria')} at X = {args.X:g} "
+        f"({params.constraint}, {params.loading} loading, {load}, beta0 = {b0:.6g}); "
+        f"searched: {searched.describe()}"
     )
     if not searched.unique:
         print(

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._text import counted
 from ..analysis.equilibrium_set import equilibria
 from ..physics.model import hinge_matrix
 from ..physics.parameters import Parameters, default_parameters
@@ -67,8 +68,9 @@ def render(results: dict, settings: base.Settings, out: Path) -> base.Rendered:
         params, found = r["params"], r["equilibria"]
         stable = sum(bool(e.stable) for e in found)
         part.suptitle(
-            f"{label}: {len(found)} equilibria with every hinge turned by at most half a turn "
-            f"({stable} stable), sorted by elastic energy (thick: the two of least energy)",
+            f"{label}: {counted(len(found), 'equilibrium', 'equilibria')} with every hinge "
+            f"turned by at most half a turn ({stable} stable), sorted by elastic energy "
+            "(thick: the two of least energy)",
             fontsize=10,
         )
         axes = part.subplots(height, columns, squeeze=False)

@@ -101,7 +101,9 @@ def save_statespace(sys, path, params: Parameters, equilibrium: Equilibrium | No
             parameters=struct,
             parameters_json=params_json,
         )
-        savemat(path, mdict, do_compression=False, oned_as="column")
+        # an open file: given a path it cannot open, savemat raises an OSError without the path
+        with open(path, "wb") as fh:
+            savemat(fh, mdict, do_compression=False, oned_as="column")
     return path
 
 

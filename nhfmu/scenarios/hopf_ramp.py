@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._text import counted
 from . import common
 
 OUTPUTS = ["theta[1]", "theta[2]", "omega[1]", "omega[2]", "X", "E_kin", "E_pot", "E_diss", "W_in"]
@@ -165,7 +166,7 @@ def print_summary(s: dict) -> None:
             "ramp rate [N/s]": s["rate"],
             "fitted exponent of F - F_cr": s["exponent"],
             "fit range of F - F_cr [N]": f"{s['fit_range'][0]:.3f} .. {s['fit_range'][1]:.3f} "
-            f"({s['n_cycles_fitted']} cycles)",
+            f"({counted(s['n_cycles_fitted'], 'cycle')})",
             "measured / normal form (near F_cr)": "{:.4f} .. {:.4f}".format(
                 *s["amplitude_over_prediction_near"]
             ),

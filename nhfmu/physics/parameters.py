@@ -23,7 +23,6 @@ from typing import Any
 
 import numpy as np
 
-from .._text import counted
 from ..errors import ParameterError
 
 HEADLINE_K1 = 50.0
@@ -356,7 +355,8 @@ class Parameters:
             if spec.per_bar:
                 seq = tuple(np.atleast_1d(np.asarray(raw, dtype=object)).tolist())
                 if len(seq) != N:
-                    allowed = f"{counted(N, 'value')}, one per bar (N = {N})"
+                    # (the FMU's copy of nhfmu has no nhfmu._text.counted)
+                    allowed = f"{N} value{'' if N == 1 else 's'}, one per bar (N = {N})"
                     raise ParameterError(spec.name, raw, allowed)
                 values[spec.name] = tuple(
                     spec.check(v, f"{spec.name}[{i}]") for i, v in enumerate(seq, 1)

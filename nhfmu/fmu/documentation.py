@@ -30,15 +30,18 @@ from .variables import FmuVariable
 
 #: where FMI puts the documentation in the archive
 DOCUMENTATION = "documentation/index.html"
-#: the paper as its source gives it (/work/shared/paper: title, authors, affiliation; the source
-#: names no journal and no DOI)
+#: the paper as the README cites it
 PAPER = {
     "authors": "Alessandro Cazzolli, Francesco Dal Corso, Davide Bigoni",
     "title": (
         "Non-holonomic constraints inducing flutter instability in structures under "
         "conservative loadings"
     ),
-    "affiliation": "DICAM, University of Trento, via Mesiano 77, I-38123 Trento, Italy",
+    "journal": "Journal of the Mechanics and Physics of Solids",
+    "volume": "138",
+    "article": "103919",
+    "year": "2020",
+    "doi": "10.1016/j.jmps.2020.103919",
 }
 #: FMI 3.0's names of the FMI 2.0 types the variable lists use
 FMI3_TYPES = {"Real": "Float64", "Integer": "Int32"}
@@ -107,13 +110,31 @@ def _cell(text, numeric: bool = False) -> str:
     return f"<td{css}>{'' if text is None else escape(str(text))}</td>"
 
 
-def variables_table(variables: Sequence[FmuVariable], fmi_version: str) -> str:
-    """The variables in value-reference order with what the modelDescription declares (FMI 3.0:
-    first the independent variable ``time``, whose value reference follows every other)."""
-    head = ("name", "causality", "variability", "type", "unit", "min", "max", "start")
-    rows = ['<table id="variables">', "<thead><tr>"]
-    rows += [f"<th>{h}</th>" for h in head + ("description",)]
-    rows.append("</tr></thead><tbody>")
+def range_rule(v: FmuVariable) -> tuple[str | None, str | None]:
+    """The min and max cells of ``v``: the modelDescription's min and max, except that an open
+    bound is shown as the rule ('> 0'), not as the nearest float inside it that FMI's inclusive
+    min and max must declare (2.2250738585072014e-308 for '> 0')."""
+    lo, hi = declared_range(v)
+    spec = v.spec
+    if spec is not None and spec.kind == "real":
+        if spec.min_open:
+            lo = f"> {_bound(spec.minimum)}"
+        if spec.max_open:
+            hi = f"< {_bound(spec.maximum)}"
+    return lo, hi
+
+
+def _bound(x: float) -> str:
+    """A bound of a rule as people write it (0, not 0.0), every digit kept (pi/2's)."""
+    short = f"{x:g}"
+    return short if float(short) == x else fmt_value(x)
+
+
+def variable_rows(variables: Sequence[FmuVariable], fmi_version: str) -> list[str]:
+    """The table's rows, one per variable the modelDescription lists, in value-reference order
+    (FMI 3.0: first the independent variable ``time``, whose value reference follows every
+    other)."""
+    rows = []
     if fmi_version.startswith("3"):
         rows.append(
             f'<tr id="vr{len(variables)}"><td><code>time</code></td>'
@@ -122,7 +143,7 @@ def variables_table(variables: Sequence[FmuVariable], fmi_version: str) -> str:
             + "</tr>"
         )
     for vr, v in enumerate(variables):
-        lo, hi = declared_range(v)
+        lo, hi = range_rule(v)
         start = None if v.start is None else fmt_value(v.start)
         rows.append(
             f'<tr id="vr{vr}">'
@@ -137,16 +158,27 @@ def variables_table(variables: Sequence[FmuVariable], fmi_version: str) -> str:
             + _cell(v.description)
             + "</tr>"
         )
-    rows.append("</tbody></table>")
-    return "\n".join(rows)
+    return rows
+
+
+def variables_table(rows: Sequence[str]) -> str:
+    """The table of ``variable_rows``."""
+    head = ("name", "causality", "variability", "type", "unit", "min", "max", "start")
+    cells = "".join(f"<th>{h}</th>" for h in head + ("description",))
+    return "\n".join(
+        ['<table id="variables">', f"<thead><tr>{cells}</tr></thead><tbody>", *rows]
+        + ["</tbody></table>"]
+    )
 
 
 def render(page: Page) -> bytes:
     """The page as UTF-8 HTML5 (also well-formed XML: void elements closed, no named entity)."""
     paper = (
-        f"{escape(PAPER['authors'])}, <cite>{escape(PAPER['title'])}</cite> "
-        f"({escape(PAPER['affiliation'])})."
+        f"{escape(PAPER['authors'])}, <cite>{escape(PAPER['title'])}</cite>, "
+        f"<i>{escape(PAPER['journal'])}</i> {PAPER['volume']}, {PAPER['article']} "
+        f"({PAPER['year']}), doi:{escape(PAPER['doi'])}."
     )
+    rows = variable_rows(page.variables, page.fmi_version)
     stability = ["<table>"]
     for quantity, value, key in page.stability_rows:
         element_id = f' id="{key}"' if key else ""
@@ -174,8 +206,8 @@ def render(page: Page) -> bytes:
         page.figure_svg,
         f"<figcaption>{page.figure_caption}</figcaption>",
         "</figure>",
-        f"<h2>Variables ({len(page.variables)})</h2>",
-        variables_table(page.variables, page.fmi_version),
+        f"<h2>Variables ({len(rows)})</h2>",
+        variables_table(rows),
         "<h2>Building and running it</h2>",
         *(f"<p>{paragraph}</p>" for paragraph in page.build_html),
         f"<p>{page.runtime_html}</p>",
@@ -566,6 +598,8 @@ __all__ = [
     "pythonfmu_build_html",
     "pythonfmu_runtime_html",
     "render",
+    "range_rule",
     "svg_plot",
+    "variable_rows",
     "variables_table",
 ]

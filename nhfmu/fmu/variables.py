@@ -7,11 +7,15 @@ generated from them.
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 
 from ..physics.dynamics import DEFAULT_OMEGA0
-from ..physics.parameters import PARAMETER_SPECS, ParameterSpec, default_parameters
+from ..physics.parameters import (
+    PARAMETER_SPECS,
+    ParameterSpec,
+    default_parameters,
+    per_bar_text,
+)
 
 # --- the column's FMU-only parameters: initial state, solver (the physical ones: PARAMETER_SPECS)
 START_SPECS: tuple[ParameterSpec, ...] = (
@@ -89,14 +93,10 @@ INPUTS = (
     (
         "torque",
         "N.m",
-        "torque at hinge i, turning bar i against the bar before it (against the block at hinge 1)",
+        "torque at hinge i, turning bar i against bar i-1",
         True,
     ),
 )
-
-
-def _per_bar_text(text: str, i: int) -> str:
-    return re.sub(r"\bi\b", str(i), text)
 
 
 def model_variables(N: int, start_specs, inputs, outputs) -> list[FmuVariable]:
@@ -119,7 +119,7 @@ def model_variables(N: int, start_specs, inputs, outputs) -> list[FmuVariable]:
             else:
                 start = spec.default_for(N, i)
                 start = float(start) if typ == "Real" else start
-            desc = _per_bar_text(spec.description, i) if i else spec.description
+            desc = per_bar_text(spec.description, i) if i else spec.description
             out.append(
                 FmuVariable(
                     name,
@@ -145,7 +145,7 @@ def model_variables(N: int, start_specs, inputs, outputs) -> list[FmuVariable]:
                         causality,
                         "continuous",
                         unit,
-                        _per_bar_text(desc, i) if i else desc,
+                        per_bar_text(desc, i) if i else desc,
                         0.0 if causality == "input" else None,
                         None,
                         base,

@@ -194,7 +194,7 @@ PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
         "k",
         "real",
         "N.m/rad",
-        "rotational stiffness of hinge i (k[1] joins the block to bar 1)",
+        "rotational stiffness of hinge i, which joins bar i-1 to bar i",
         _default_k,
         per_bar=True,
         minimum=0.0,
@@ -302,6 +302,20 @@ PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
 SPECS: dict[str, ParameterSpec] = {spec.name: spec for spec in PARAMETER_SPECS}
 PER_BAR = tuple(spec.name for spec in PARAMETER_SPECS if spec.per_bar)
 TUNABLE = tuple(spec.name for spec in PARAMETER_SPECS if spec.tunable)
+
+#: how a description names the bar before bar i: for i = 1 that is the block
+_BAR_BEFORE = "bar i-1"
+
+
+def per_bar_text(text: str, i: int | None = None) -> str:
+    """A per-bar description for bar (or hinge) ``i``: 'i' replaced by the index and 'bar i-1'
+    by the bar before it, the block for i = 1 (hinge 1 joins the block to bar 1). Without ``i``
+    the generic text of the docs' tables, which says what 'bar i-1' is for i = 1."""
+    if i is None:
+        return text.replace(_BAR_BEFORE, f"{_BAR_BEFORE} (the block for i = 1)")
+    text = text.replace(_BAR_BEFORE, "the block" if i == 1 else f"bar {i - 1}")
+    return re.sub(r"\bi\b", str(i), text)
+
 
 _INDEXED = re.compile(r"^\s*([A-Za-z_]\w*)\s*\[\s*(\d+)\s*\]\s*$")
 
@@ -591,6 +605,7 @@ def parameters_table_markdown(N: int = 2) -> str:
             default = f"{spec.default_for(N):g}"
         rows.append(
             f"| {name} | {spec.unit} | {default} | {spec.allowed} "
-            f"| {'yes' if spec.tunable else 'no'} | {spec.description} |"
+            f"| {'yes' if spec.tunable else 'no'} | "
+            f"{per_bar_text(spec.description) if spec.per_bar else spec.description} |"
         )
     return "\n".join(rows)

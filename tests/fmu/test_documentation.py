@@ -132,6 +132,16 @@ def test_variable_table_is_the_model_descriptions(fmus, pages):
         assert len(got) == len(expected) > 0, key
         for mine, theirs in zip(got, expected, strict=True):
             start = (mine.pop("start"), theirs.pop("start"))
+            for side, sign in (("min", ">"), ("max", "<")):  # an open bound: the page's rule
+                rule = mine[side].removeprefix(f"{sign} ")
+                if rule != mine[side]:
+                    declared, bound = float(theirs[side]), float(rule)
+                    inside = declared > bound if sign == ">" else declared < bound
+                    # the nearest float inside, the smallest normal one for 0
+                    assert inside and abs(declared - bound) <= max(
+                        sys.float_info.min, 2 * abs(np.spacing(bound))
+                    ), (key, mine["name"])
+                    mine[side] = theirs[side]
             assert mine == theirs, key
             assert (start[0] == "") == (start[1] == ""), (key, mine["name"])
             if start[1]:
@@ -216,3 +226,48 @@ def test_page_of_a_column_without_critical_loads():
     texts = [t.text for t in tree.iter("{http://www.w3.org/2000/svg}text")]
     ticks = [float(t) for t in texts if re.fullmatch(r"-?[0-9.]+", t)]
     assert max(ticks) == pytest.approx(60.0)  # 1.2 x k_1 / L = 60 N, ticks every 10 or 20
+
+
+def test_the_heading_counts_the_rows_listed(pages):
+    """'Variables (n)': n is the number of rows of the table (FMI 3.0's ``time`` among them)."""
+    for key, (_, tree) in pages.items():
+        (heading,) = [h for h in tree.iter("h2") if _text(h).startswith("Variables")]
+        assert _text(heading) == f"Variables ({len(_page_rows(tree))})", key
+    assert _page_rows(pages["native FMI 3.0", 2][1])[0]["name"] == "time"
+
+
+def test_open_bounds_show_the_rule_not_the_float_inside(pages):
+    rows = {r["name"]: r for r in _page_rows(pages["native FMI 3.0", 2][1])}
+    assert rows["l[1]"]["min"] == rows["k[2]"]["min"] == "> 0"
+    assert rows["beta0"]["min"] == "> -1.5707963267948966"
+    assert rows["beta0"]["max"] == "< 1.5707963267948966"
+    assert rows["m[1]"]["min"] == "0.0" and rows["rtol"]["min"] == "1e-14"  # closed: as declared
+
+
+def test_citation_names_the_journal_and_the_doi(pages):
+    for key, (_, tree) in pages.items():
+        citation = _by_id(tree, "citation")
+        assert citation.endswith(
+            "Journal of the Mechanics and Physics of Solids 138, 103919 (2020), "
+            "doi:10.1016/j.jmps.2020.103919."
+        ), key
+
+
+@pytest.mark.parametrize("N", [1, 3])
+def test_each_index_s_description_names_its_own_bars(N):
+    """A per-bar variable's description names bar i or hinge i and at most the bar before it
+    (the block for i = 1), not another index's (k[2] said 'k[1] joins the block to bar 1')."""
+    from nhfmu.fmu.variables import driven_fmu_variables, native_variables
+
+    variables = native_variables(N) + driven_fmu_variables(N)
+    for v in variables:
+        if v.index is None:
+            continue
+        named = {int(n) for n in re.findall(r"(?:\bbar |\bhinge |\[)(\d+)", v.description)}
+        assert named and named <= {v.index - 1, v.index} - {0}, (v.name, v.description)
+    by_name = {v.name: v.description for v in native_variables(N)}
+    assert "hinge 1, which joins the block to bar 1" in by_name["k[1]"]
+    assert by_name["torque[1]"] == "torque at hinge 1, turning bar 1 against the block"
+    if N == 3:
+        assert "hinge 3, which joins bar 2 to bar 3" in by_name["k[3]"]
+        assert by_name["torque[2]"] == "torque at hinge 2, turning bar 2 against bar 1"

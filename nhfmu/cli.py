@@ -1,6 +1,6 @@
-"""The ``nhfmu`` command: analyze a case, build the FMU, export the state space, run the demo,
+"""The nhfmu command: analyze a case, build the FMU, export the state space, run the demo,
 reproduce the paper's figures, find every equilibrium at a block position, animate a motion,
-write the LQR controller as an FMU and the closed loop as an SSP."""
+write the LQR controller as an FMU and the closed loop as an SSP."""  # plain: --help prints it
 
 from __future__ import annotations
 

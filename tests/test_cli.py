@@ -326,3 +326,36 @@ def test_figures_command_writes_and_prints(tmp_path, capsys):
     assert "Fig. 8" in text and "Fig. 10" in text and "0.770566   (paper: 0.771)" in text
     assert (tmp_path / "fig10_ziegler_paradox_flutter_load_maps.png").stat().st_size > 20_000
     assert "fig08_eigenvalues_vs_load_undamped.png" in (tmp_path / "gallery.md").read_text()
+
+
+def _commands():
+    import argparse
+
+    from nhfmu.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return parser, sub.choices
+
+
+def test_the_command_line_page_lists_every_option():
+    """Each command's option table on docs/command-line.md names exactly the options argparse
+    knows for it (the build table lacked --fmi and --platforms)."""
+    page = (ROOT / "docs" / "command-line.md").read_text()
+    _, commands = _commands()
+    for name, parser in commands.items():
+        section = page.split(f"## `nhfmu {name}` —", 1)[1].split("\n## ", 1)[0]
+        table = section.split("| option | meaning |", 1)[1].split("\n\n", 1)[0]
+        listed = set()
+        for row in table.strip().splitlines()[1:]:
+            listed |= set(re.findall(r"--[A-Za-z][a-z-]*", row.split(" | ")[0]))
+        known = {o for a in parser._actions for o in a.option_strings if o.startswith("--")}
+        assert listed == known - {"--help"}, name
+
+
+def test_help_is_plain_text():
+    """--help prints docstrings and help strings as they are: no RST or Markdown markup."""
+    parser, commands = _commands()
+    for name, p in {"nhfmu": parser, **commands}.items():
+        text = p.format_help()
+        assert not re.search(r"`|\*\*|:[a-z]+:`|\[[^\]]*\]\(", text), (name, text)

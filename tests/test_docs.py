@@ -110,3 +110,79 @@ def test_relative_links_resolve(page):
 def test_the_link_check_sees_links():
     assert "docs/getting-started.md" in links(ROOT / "README.md")
     assert "figures/gallery.md" in links(ROOT / "docs" / "reproducing-the-paper.md")
+
+
+#: a dotted name of the package as prose, docstrings and comments write it
+DOTTED = re.compile(r"(?<![\w./-])nhfmu(?:\.[A-Za-z_]\w*)+")
+
+
+def _resolves(dotted: str) -> bool:
+    """The longest importable module of ``dotted``, then attributes down to its end."""
+    import importlib
+
+    parts = dotted.split(".")
+    for cut in range(len(parts), 0, -1):
+        try:
+            found = importlib.import_module(".".join(parts[:cut]))
+        except ImportError:
+            continue
+        return all((found := getattr(found, attr, None)) is not None for attr in parts[cut:])
+    return False
+
+
+def test_every_name_of_the_package_the_text_gives_exists():
+    """Docstrings, comments, the pages and the tests name modules and objects that exist (names
+    of an older layout were left: model.Column and simulation at the package's top)."""
+    sources = [*(ROOT / "nhfmu").rglob("*.py"), *(ROOT / "tests").rglob("*.py")]
+    sources += [*(ROOT / "cosim").rglob("*.py"), *PAGES]
+    missing = {
+        name: str(path.relative_to(ROOT))
+        for path in sources
+        for name in (m.rstrip(".") for m in DOTTED.findall(path.read_text()))
+        if not _resolves(name)
+    }
+    assert not missing, missing
+    old = ".".join(["nhfmu", "model", "Column"])  # not written whole: the scan would find it
+    assert not _resolves(old) and _resolves("nhfmu.physics.model.Column")
+
+
+def _caption_of(page: str, image: str) -> str:
+    """The paragraph after ``image`` on ``page`` (the italic caption)."""
+    text = (ROOT / page).read_text()
+    return text.split(f"]({image})", 1)[1].strip().split("\n\n", 1)[0]
+
+
+@pytest.mark.parametrize(
+    "page, image",
+    [
+        ("README.md", "docs/limit_cycles.png"),
+        ("docs/index.md", "limit_cycles.png"),
+        ("docs/cosimulation.md", "limit_cycles.png"),
+    ],
+)
+def test_the_two_row_limit_cycle_figure_names_what_draws_it(page, image):
+    """Skate and violin bow, two rows: the script of scenario 1 draws them; ``nhfmu demo`` runs
+    the skate only (nhfmu.scenarios.demo), so a caption that names it says so."""
+    import inspect
+
+    from nhfmu.scenarios import demo
+
+    assert 'constraints=("skate",)' in inspect.getsource(demo.run_demo)
+    caption = " ".join(_caption_of(page, image).split())
+    assert "`python cosim/limit_cycles.py`" in caption, caption
+    if "nhfmu demo" in caption:
+        assert "`nhfmu demo` draws the skate row" in caption, caption
+
+
+@pytest.mark.parametrize(
+    "page", ["docs/index.md", "docs/getting-started.md", "docs/command-line.md"]
+)
+def test_the_demo_s_difference_is_quoted_as_the_bound_it_checks(page):
+    """Not one machine's digits (4e-8 rad/s where the demo printed 7.6e-9): the bound the demo
+    itself checks, relative to each state's range."""
+    from nhfmu.scenarios.demo import AGREEMENT
+
+    text = " ".join((ROOT / page).read_text().split())
+    bound = f"{AGREEMENT:.0e}".replace("e-0", "e-")  # 1e-6, as the pages write it
+    assert f"below {bound} of each state's range" in text
+    assert not re.search(r"difference[^.|]*\de-\d+ rad/s", text)

@@ -4,8 +4,8 @@ The characteristic polynomial rho_0 W^4 + ... + rho_4 of det(MM W^2 + CC W + KK 
 from the Cayley-Hamilton identity det(A + B) = det A + det B + tr A tr B - tr(AB) for 2 x 2
 matrices (Eq. (61)), written out entry by entry. Here MM, CC are the 2 x 2 blocks of the
 dimensionless inertia and damping matrices, built by the same chain-form rule as the general-N
-model (nhfmu.model), written out for two uniform bars so that whole arrays of parameter points are
-evaluated at once.
+model (nhfmu.physics.model), written out for two uniform bars so that whole arrays of parameter
+points are evaluated at once.
 
 rho_2 and rho_3 are affine in p, so the Routh-Hurwitz flutter condition D_3 = 0 (Eq. (65))
 is a quadratic in p: the flutter load is its first positive root. Without damping D_3 vanishes

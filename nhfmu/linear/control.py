@@ -3,9 +3,10 @@
 Pure functions: parameters in, results out. (The FMU in a loop closed by these designs is
 ``nhfmu.fmu.hosting.experiments.cosimulate``; the figures are drawn by ``nhfmu.scenarios``.)
 
-* ``pole_paths``: the poles of ``nhfmu.statespace.linearize`` as the load grows (a root locus in the
-  load); ``load_crossings`` finds where they cross into the right half-plane (flutter: a complex
-  pair; divergence: a real pole), to be compared with ``nhfmu.stability.critical_loads``.
+* ``pole_paths``: the poles of ``nhfmu.linear.statespace.linearize`` as the load grows (a root
+  locus in the load); ``load_crossings`` finds where they cross into the right half-plane
+  (flutter: a complex pair; divergence: a real pole), to be compared with
+  ``nhfmu.analysis.stability.critical_loads``.
 * ``modal_table``: natural frequencies and damping ratios (``control.damp``).
 * ``pair_controllability``: controllability and observability of every input/output pair, by
   the rank of the Kalman matrices and by the modal (PBH) measures |w_k^H b| and |c v_k|.

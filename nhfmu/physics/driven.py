@@ -1,7 +1,7 @@
 """The driven column of Sec. 7 (locomotion, Eq. (96)): bar rotations imposed, the block's X free.
 
 The rotations theta(t) are prescribed (with their rates omega and accelerations alpha); what is
-left of the column of ``nhfmu.model.Column`` is its block coordinate X:
+left of the column of ``nhfmu.physics.model.Column`` is its block coordinate X:
 
 * the non-holonomic constraint a(q) . qdot = 0 gives the block velocity
   ``Xdot = -(a_theta . omega) / a_X`` (``Column.block_velocity``): a pure kinematic relation, in

@@ -2,7 +2,8 @@
 [theta, X, omega]).
 
 This is the plain, tight-tolerance path used to check everything else (the FMU, the Hopf normal
-form, the energy ledger). The co-simulation FMU uses the stateful stepper of nhfmu.simulation.
+form, the energy ledger). The FMUs step the column with their own stateful steppers
+(nhfmu.fmu.stepping, the C core).
 """
 
 from __future__ import annotations

@@ -18,7 +18,8 @@ The Lagrange equations with the reaction p as multiplier read
     M qddot + h(q, qdot) + C qdot + grad V + p a = Q_in,      a . qdot = 0,
 with h_theta_k = sum_j mu_kj sin(theta_k - theta_j) thetadot_j^2,
 h_X = -sum_j s_j cos(theta_j) thetadot_j^2.
-All functions accept complex arguments (used for exact Cauchy-integral derivatives in nhfmu.hopf).
+All functions accept complex arguments (used for exact Cauchy-integral derivatives in
+nhfmu.analysis.hopf).
 """
 
 from __future__ import annotations

@@ -4,7 +4,8 @@ The headline column ('skate', xi^ = [1/2, 15, 15, 50], c_i = 1.5) starts near re
 at F = 0.99 F_cr, and one co-simulation of the NonholonomicColumn FMU (a hand-written fmpy master
 loop: the tunable F is set between communication steps, a staircase of 0.05 s ... 0.5 s treads)
 ramps F up to 1.1 F_cr. The amplitude of each oscillation is measured against the load of its cycle
-and compared with the library's normal form (nhfmu.hopf: |z|^2 = -Re(lambda)'(F - F_cr)/(l1 w0)).
+and compared with the library's normal form (nhfmu.analysis.hopf:
+|z|^2 = -Re(lambda)'(F - F_cr)/(l1 w0)).
 
 Checks: the amplitude grows like (F - F_cr)^(1/2) (log-log slope over the tracked part of the ramp),
 its agreement with the normal-form prediction close to F_cr, and the energy ledger closure with

@@ -102,7 +102,7 @@ def test_model_description_is_complete(fmu_path):
 
 
 #: SI definitions (BIPM, The International System of Units, 9th ed., Tables 2 and 4), written here
-#: independently of nhfmu.fmu.python.build.UNIT_EXPONENTS: base units, and derived ones in base
+#: independently of nhfmu.fmu.model_description.UNIT_EXPONENTS: base units, and derived ones in base
 #: units. FMI 2.0 keeps rad as a base unit of its own.
 SI_DEFINITIONS = {
     "kg": {"kg": 1},

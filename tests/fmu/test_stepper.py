@@ -20,8 +20,8 @@ from nhfmu.physics.parameters import default_parameters
 @pytest.mark.parametrize("beta0", [0.0, 0.3])
 @pytest.mark.parametrize("inputs", [None, "random"])
 def test_generated_core_matches_column(N, constraint, loading, beta0, inputs):
-    """The FMU's right-hand side (generated code) against nhfmu.model.Column: derivatives, the
-    dissipated and input powers, p, the tip, the energies, with every damping source on."""
+    """The FMU's right-hand side (generated code) against nhfmu.physics.model.Column: derivatives,
+    the dissipated and input powers, p, the tip, the energies, with every damping source on."""
     rng = np.random.default_rng([N, len(constraint), len(loading), int(10 * beta0), inputs is None])
     p = default_parameters(
         N,

@@ -108,38 +108,62 @@ def analyze(params: Parameters, progress: bool = False) -> dict[str, Any]:
     return result
 
 
-def summary_text(result: dict[str, Any]) -> str:
-    """A readable report of ``analyze``'s result."""
+#: the unit of each load parameter a summary names
+_UNITS = {"F": "N", "Delta": "m"}
+
+#: what the summary's terms mean, for a reader who has not read the paper (``explain=True``)
+GLOSSARY = {
+    "p": "p_cr is the compressive reaction p of the end constraint at the critical point, given "
+    "with the load that produces it",
+    "p=F": "; on the straight column a dead load is carried whole, so p = F and the two numbers "
+    "are one",
+    "hopf": "At the Hopf point a complex pair of eigenvalues crosses the imaginary axis: omega0 "
+    "is the frequency of the flutter that starts there, dRe(lambda)/dF how fast the pair's growth "
+    "rate Re(lambda) rises through zero as the load grows, l1 (the first Lyapunov coefficient, "
+    "the cubic term of the normal form) what follows: l1 < 0, supercritical, a stable limit cycle "
+    "that grows from zero amplitude past the point; l1 > 0, subcritical, a jump to a large "
+    "motion",
+}
+
+
+def summary_text(result: dict[str, Any], explain: bool = False) -> str:
+    """A readable report of ``analyze``'s result; ``explain``: with a few words on what each
+    term means (GLOSSARY), as ``nhfmu demo`` prints it."""
 
     def fmt(x, digits=6):
         return "none found" if x is None else f"{x:.{digits}f}"
 
     ctrl = result["critical_control"]
+    unit = _UNITS[ctrl["name"]]
+
+    def critical(kind: str) -> str:
+        """p_cr in N with the load that produces it, or 'none found'."""
+        p, control = result[f"{kind}_load"], ctrl[kind]
+        if p is None:
+            return fmt(p)
+        at = f"   (at {ctrl['name']} = {fmt(control)} {unit})" if control is not None else ""
+        return f"{fmt(p)} N{at}"
+
     lines = [
         f"Column: N = {result['N']}, {result['constraint']} constraint, "
         f"{result['loading']} loading",
-        f"  flutter load    p_cr = {fmt(result['flutter_load'])}"
-        + (f"   ({ctrl['name']} = {fmt(ctrl['flutter'])})" if ctrl["flutter"] is not None else ""),
-        f"  divergence load p_cr = {fmt(result['divergence_load'])}"
-        + (
-            f"   ({ctrl['name']} = {fmt(ctrl['divergence'])})"
-            if ctrl["divergence"] is not None
-            else ""
-        ),
+        f"  flutter load    p_cr = {critical('flutter')}",
+        f"  divergence load p_cr = {critical('divergence')}",
     ]
     if result["buckling_load"] is not None:
-        lines.append(
-            f"  buckling (fold of the equilibria) p_cr = {fmt(result['buckling_load'])}   "
-            f"({ctrl['name']} = {fmt(ctrl['buckling'])})"
-        )
+        lines.append(f"  buckling (fold of the equilibria) p_cr = {critical('buckling')}")
+    if explain:
+        carried_whole = result["loading"] == "dead" and result["parameters"]["beta0"] == 0.0
+        lines.append(_note(GLOSSARY["p"] + (GLOSSARY["p=F"] if carried_whole else "") + "."))
     if result["equilibrium"] is None:
         lines.append(f"  equilibrium: {result.get('note')}")
     else:
         eq = ", ".join(f"{v:.6g}" for v in result["equilibrium"])
         reaction = result["reaction"] + 0.0  # + 0.0: no "-0"
-        lines.append(f"  equilibrium q = [{eq}], reaction p = {reaction:.6g}")
+        lines.append(f"  equilibrium q = [{eq}], reaction p = {reaction:.6g} N")
         eig = ", ".join(f"{re:.6g}{im:+.6g}i" for re, im in result["eigenvalues"])
-        lines.append(f"  eigenvalues at this load: {eig}")
+        case_load = result["parameters"][ctrl["name"]]
+        lines.append(f"  eigenvalues at the case's {ctrl['name']} = {case_load:g} {unit}: {eig}")
         lines.append(
             "  straight/equilibrium configuration is "
             f"{'STABLE' if result['stable'] else 'UNSTABLE'}"
@@ -152,17 +176,26 @@ def summary_text(result: dict[str, Any]) -> str:
         )
     elif hopf["trusted"]:
         lines.append(
-            f"  Hopf point at F = {hopf['F']:.6f}: omega0 = {hopf['omega']:.6f}, "
-            f"dRe(lambda)/dF = {hopf['crossing_speed']:.6g}, "
+            f"  Hopf point at F = {hopf['F']:.6f} N: omega0 = {hopf['omega']:.6f} rad/s, "
+            f"dRe(lambda)/dF = {hopf['crossing_speed']:.6g} 1/(N s), "
             f"l1 = {hopf['lyapunov']:.6g} ({hopf['type']})"
         )
     else:
         lines.append(
-            f"  Hopf point at F = {hopf['F']:.6f}: omega0 = {hopf['omega']:.6f}; "
+            f"  Hopf point at F = {hopf['F']:.6f} N: omega0 = {hopf['omega']:.6f} rad/s; "
             f"the crossing speed ({hopf['crossing_speed']:.3g}) and l1 ({hopf['lyapunov']:.3g}) "
             f"cannot be trusted, so no sub- or supercritical verdict: {hopf['caveat']}"
         )
+    if explain and hopf is not None:
+        lines.append(_note(GLOSSARY["hopf"] + "."))
     return "\n".join(lines)
 
 
-__all__ = ["PROGRESS_N", "analyze", "summary_text"]
+def _note(text: str) -> str:
+    """An explanation under the numbers: indented, wrapped, in parentheses."""
+    import textwrap
+
+    return textwrap.fill(f"({text})", width=98, initial_indent="    ", subsequent_indent="     ")
+
+
+__all__ = ["GLOSSARY", "PROGRESS_N", "analyze", "summary_text"]

@@ -198,9 +198,7 @@ def animate(
 
     path = Path(out)
     path.parent.mkdir(parents=True, exist_ok=True)
-    from tqdm import tqdm
-
-    with tqdm(total=len(frames), desc="frames", unit="frame", disable=not progress) as bar:
+    with common.terminal_bar(len(frames), "frames", "frame", progress) as bar:
         FuncAnimation(fig, frame, frames=frames, blit=False).save(
             path, writer=PillowWriter(fps=fps), progress_callback=lambda i, n: bar.update()
         )

@@ -19,9 +19,7 @@ def execute(tasks: Sequence[Task], scheduler=None, progress: bool = True) -> dic
     """{task.key: its result}: serially (``scheduler`` 'serial') or on a dask cluster (None: a
     LocalCluster on this machine's cores; an address tcp://HOST:PORT; or a Client), the longest
     tasks first, with a progress bar."""
-    from tqdm import tqdm
-
-    bar = tqdm(total=len(tasks), desc="figures", unit="task", disable=not progress)
+    bar = common.terminal_bar(len(tasks), "figures", "task", progress)
     results = {}
     try:
         if scheduler == "serial":

@@ -87,7 +87,9 @@ def ensure_fmu(
             note = f" (not a valid FMU: {exc.reason})"
     if not quiet:
         print(f"building {path}{note} ...", flush=True)
-    return make()
+    built = Path(make())
+    # the path as the folder was given (relative stays relative), as where the FMU existed
+    return path if built.resolve() == path.resolve() else built
 
 
 def fmu_start_values(params, **extra) -> dict:
@@ -110,15 +112,22 @@ def instance(fmu_path, start_values: dict, name: str = "fmu"):
     return FmuInstance(fmu_path, name=name).initialize(start_values)
 
 
-def progress_bar(total: float, desc: str, enabled: bool = True):
-    """A tqdm bar over simulated seconds (a no-op object when disabled)."""
+def terminal_bar(total, desc: str, unit: str, enabled: bool = True, **options):
+    """A tqdm bar drawn only where stderr is a terminal: its carriage returns would fill a piped
+    log (a no-op object when disabled or piped). Every progress bar of nhfmu is one of these."""
     from tqdm import tqdm
 
-    return tqdm(
-        total=round(total, 6),
-        desc=desc,
-        unit="s",
-        disable=not enabled,
+    # disable=None: tqdm's own test, off where stderr is not a terminal
+    return tqdm(total=total, desc=desc, unit=unit, disable=None if enabled else True, **options)
+
+
+def progress_bar(total: float, desc: str, enabled: bool = True):
+    """A terminal_bar over simulated seconds."""
+    return terminal_bar(
+        round(total, 6),
+        desc,
+        "s",
+        enabled,
         leave=True,
         bar_format=(
             "{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total:.0f} s [{elapsed}<{remaining}]"

@@ -70,7 +70,7 @@ def run_demo(out: str | Path = common.DEFAULT_OUT, progress: bool = True) -> int
     native = common.ensure_fmu("native", 2)
     print(f"FMUs: {fmu}, {native}")
     params, _ = limit_cycles.headline("skate")
-    print(summary_text(analyze(params)))
+    print(summary_text(analyze(params), explain=True))
     summary = limit_cycles.run(out, constraints=("skate",), progress=progress)
     limit_cycles.print_summary(summary)
     s = summary["skate"]

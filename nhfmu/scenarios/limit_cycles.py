@@ -205,6 +205,13 @@ def run(
     return summary
 
 
+#: what the ledger's closure is, under the figures of merit
+LEDGER_NOTE = (
+    "energy ledger closure: how far E_kin + E_pot + E_diss - W_in, constant for an exact motion "
+    "(the energy stored, dissipated and put in), drifts over the run, relative to its largest term"
+)
+
+
 def print_summary(summary: dict) -> None:
     """Print the figures of merit of ``run``'s result."""
     for constraint in CONSTRAINTS:
@@ -224,6 +231,7 @@ def print_summary(summary: dict) -> None:
                 "tip speed ratio min/max (corners: ~0)": s["tip_speed_ratio"],
                 "energy ledger closure": s["ledger_closure"],
             },
+            note=LEDGER_NOTE,
         )
     if "cycle_difference" in summary:
         common.report(

@@ -132,6 +132,15 @@ def test_demo_runs_the_headline_case_on_both_fmus(fmu_dir, out, monkeypatch, cap
     assert run_demo(out=out, progress=False) == 0
     text = capsys.readouterr().out
     assert "flutter load" in text and "divergence load" in text and "supercritical" in text
+    # for a reader who has not read the paper: why p_cr and F are one number, the load the
+    # eigenvalues are at, what dRe(lambda)/dF, l1 and the ledger's closure are
+    flat = " ".join(text.split())
+    assert "p_cr = 76.337970 N (at F = 76.337970 N)" in flat
+    assert "a dead load is carried whole, so p = F and the two numbers are one" in flat
+    assert "eigenvalues at the case's F = 83.9718 N:" in flat
+    assert "dRe(lambda)/dF how fast the pair's growth rate" in flat
+    assert "l1 (the first Lyapunov coefficient" in flat and "l1 < 0, supercritical" in flat
+    assert "energy ledger closure: how far E_kin + E_pot + E_diss - W_in" in flat
     assert "limit_cycles.png" in text and (out / "limit_cycles.png").exists()
     assert "pythonfmu FMU wall time" in text and "native FMU wall time" in text
     independent, wrappers = text.split("independent implementation, 0 to 60 s")[1].split(
@@ -180,3 +189,63 @@ def test_ledger_helper_detects_a_leak():
     assert common.ledger(res)["closure"] < 1e-15
     res["E_diss"] = 0.9 * t
     assert common.ledger(res)["closure"] > 0.05
+
+
+def test_summary_explains_p_equals_f_only_where_it_holds():
+    """p = F on the straight column under a dead load; the misaligned violin bow's reaction
+    differs from F, and the summary does not claim otherwise."""
+    import nhfmu
+    from nhfmu.analysis.summary import summary_text
+
+    bent = nhfmu.analyze(nhfmu.default_parameters().replace({"constraint": "violin", "beta0": 0.2}))
+    assert abs(bent["flutter_load"] - bent["critical_control"]["flutter"]) > 1.0
+    text = " ".join(summary_text(bent, explain=True).split())
+    assert "p_cr is the compressive reaction p of the end constraint" in text
+    assert "p = F" not in text
+    assert "p_cr is" not in summary_text(bent)  # nhfmu analyze: the numbers only
+
+
+def test_progress_bars_draw_only_on_a_terminal(capsys, monkeypatch):
+    """Piped (stderr not a terminal) a bar writes nothing, not a carriage return per update into
+    the log; on a terminal it draws. Every bar of nhfmu is common.terminal_bar."""
+    import io
+    import re
+    import sys
+
+    from nhfmu.figures.base import Task
+    from nhfmu.figures.gallery import execute
+
+    with common.progress_bar(3.0, "piped") as bar:
+        bar.update(3)
+    assert execute([Task("one", int), Task("two", float)], scheduler="serial") == {
+        "one": 0,
+        "two": 0.0,
+    }
+    assert capsys.readouterr().err == ""
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    terminal = Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    with common.progress_bar(3.0, "drawn") as bar:
+        bar.update(3)
+    assert "\r" in terminal.getvalue() and "drawn" in terminal.getvalue()
+    package = Path(common.__file__).resolve().parents[1]
+    users = [
+        str(f.relative_to(package))
+        for f in package.rglob("*.py")
+        if re.search(r"\btqdm\(", f.read_text())
+    ]
+    assert users == ["scenarios/common.py"]
+
+
+def test_an_fmu_path_has_one_form_built_or_found(tmp_path, monkeypatch, capsys):
+    """The folder as given (relative here), whether the FMU was just built or found: the demo's
+    'FMUs:' line mixed a built FMU's absolute path with a found one's relative path."""
+    monkeypatch.chdir(tmp_path)
+    built = common.ensure_fmu("native", 1, folder="fmus")
+    found = common.ensure_fmu("native", 1, folder="fmus")
+    assert built == found == Path("fmus") / "NonholonomicColumnNative_N1.fmu"
+    assert "building fmus/NonholonomicColumnNative_N1.fmu" in capsys.readouterr().out

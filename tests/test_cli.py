@@ -359,3 +359,46 @@ def test_help_is_plain_text():
     for name, p in {"nhfmu": parser, **commands}.items():
         text = p.format_help()
         assert not re.search(r"`|\*\*|:[a-z]+:`|\[[^\]]*\]\(", text), (name, text)
+
+
+def test_what_the_commands_write_by_default_is_not_left_untracked():
+    """The files and folders the commands write with their defaults, in a checkout's root, are
+    ignored by git (figures/ and closed_loop.ssp showed as untracked after the README's
+    commands); the committed figures of the docs stay tracked."""
+    import shutil
+
+    if shutil.which("git") is None or not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout")
+    _, commands = _commands()
+    #: a file the commands write into each default folder
+    into = {
+        "fmus": "fmus/LqrController_N2.fmu",
+        "figures": "figures/gallery.md",
+        "cosim/output": "cosim/output/limit_cycles.png",
+    }
+    defaults = {
+        action.default
+        for command in commands.values()
+        for action in command._actions
+        if "--out" in action.option_strings and action.default
+    }
+    folders = {d for d in defaults if "." not in d}
+    assert folders == set(into)
+    # system's defaults (--container: .fmu) and the README's statespace example
+    written = (defaults - folders) | set(into.values())
+    written |= {"closed_loop.ssp", "closed_loop.fmu", "column.mat"}
+    out = subprocess.run(
+        ["git", "check-ignore", "--no-index", "--verbose", "--non-matching", *sorted(written)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    unignored = [line.split("\t")[1] for line in out.stdout.splitlines() if line.startswith("::")]
+    assert not unignored, unignored
+    tracked = subprocess.run(
+        ["git", "check-ignore", "--no-index", "docs/figures/gallery.md", "docs/limit_cycles.png"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert tracked.returncode == 1 and tracked.stdout == ""  # none of them ignored

@@ -31,7 +31,7 @@ REASONS = {
     CRC_MISMATCH,
     "no NHFS magic word)",
     "too short)",
-    "no NHFMU-STATE header of version 2)",
+    "no NHFMU-STATE header of version 3)",
 }
 
 
@@ -159,3 +159,47 @@ def test_a_state_corrupted_in_memory_is_refused_by_set_state(fmus, case):
     assert advance(inst, outputs, 5) == first
     inst.fmu.freeFMUstate(state)
     inst.close()
+
+
+@pytest.mark.parametrize("fmu", ["native 2", "pythonfmu"])
+@pytest.mark.parametrize("how", ["in memory", "serialized"])
+def test_a_restored_state_keeps_terminated_and_the_last_successful_time(fmus, fmu, how):
+    """A state saved after a failing step (the FMU terminated itself at 0.1 s), restored into an
+    instance at 0.3 s, in memory or through its bytes: the instance is terminated with its last
+    successful time 0.1 s, and the next doStep is refused with fmi2Error, as the native FMU does
+    (the pythonfmu FMU's deserialized state lost both flags: fmi2Discard, 0.3 s); a state saved
+    before the failure restores a running instance."""
+    fmu_path = fmus[fmu]
+
+    def running(steps):
+        inst = Instance(fmu_path, f"{fmu} {steps}").initialize(integers={"loading": 2})
+        inst.step(H, steps)
+        return inst
+
+    def restored_into(inst, state_of, at):
+        if how == "serialized":
+            state = inst.fmu.deSerializeFMUstate(bytes(at.fmu.serializeFMUstate(state_of)))
+        else:
+            state = state_of
+        inst.fmu.setFMUstate(state)
+
+    failed = running(10)
+    healthy = failed.fmu.getFMUstate()
+    failed.set(K=1e300)
+    failed.call("doStep", failed.time, H)
+    assert failed.statuses[-1] == 2 and failed.fmu.getBooleanStatus(3)  # Discard, fmi2Terminated
+    broken = failed.fmu.getFMUstate()
+    later = running(30)
+    restored_into(later, broken, failed)
+    assert later.fmu.getBooleanStatus(3)
+    assert later.fmu.getRealStatus(2) == pytest.approx(0.1, abs=1e-12)  # fmi2LastSuccessfulTime
+    later.call("doStep", 0.1, H)
+    assert later.statuses[-1] == ERROR
+    restored_into(later, healthy, failed)
+    assert not later.fmu.getBooleanStatus(3)
+    assert later.fmu.getRealStatus(2) == pytest.approx(0.1, abs=1e-12)
+    later.time = 0.1
+    later.step(H)
+    assert later.fmu.getRealStatus(2) == pytest.approx(0.11, abs=1e-12)
+    for inst in (failed, later):
+        inst.close()

@@ -48,8 +48,8 @@ _VARIABILITY = {
     "constant": Fmi2Variability.constant,
 }
 #: the start of a serialized FMU state (fmi2SerializeFMUstate): the format's name and version
-#: (2: the CRC-32 trailer)
-STATE_MAGIC = b"NHFMU-STATE\x00\x02"
+#: (2: the CRC-32 trailer; 3: the C layer's terminated flag and last successful time)
+STATE_MAGIC = b"NHFMU-STATE\x00\x03"
 #: the bytes of the trailer of a serialized state: zlib's CRC-32 of all bytes before it
 CHECKSUM_SIZE = 4
 #: the numpy globals a pickled ndarray or dtype names (numpy 2 and 1)
@@ -541,14 +541,22 @@ class ModelSlave(Fmi2Slave):
         )
 
     @staticmethod
-    def _fmu_state_to_bytes(state):
-        data = STATE_MAGIC + pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+    def _fmu_state_to_bytes(state, terminated: bool, last_successful_time: float) -> bytes:
+        """The bytes of fmi2SerializeFMUstate: the slave's ``state`` with the C layer's flags (the
+        FMU terminated, its last successful time; resources/fmu_shim.c), which it restores from
+        them as from a state in memory."""
+        payload = {
+            "slave": state,
+            "terminated": bool(terminated),
+            "last_successful_time": float(last_successful_time),
+        }
+        data = STATE_MAGIC + pickle.dumps(payload, protocol=pickle.HIGHEST_PROTOCOL)
         return data + zlib.crc32(data).to_bytes(CHECKSUM_SIZE, "little")
 
     def _fmu_state_from_bytes(self, data):
-        """The state of ``fmi2SerializeFMUstate``'s bytes: a header, a pickle of only the classes
-        a state holds (``_StateUnpickler``), the CRC-32 of both; anything else (a flipped bit, a
-        cut) is refused with fmi2Error."""
+        """[the slave's state, terminated, last successful time] of ``_fmu_state_to_bytes``'s
+        bytes: a header, a pickle of only the classes a state holds (``_StateUnpickler``), the
+        CRC-32 of both; anything else (a flipped bit, a cut) is refused with fmi2Error (None)."""
         why = None
         if not isinstance(data, bytes) or not data.startswith(STATE_MAGIC):
             why = f"no {STATE_MAGIC[:-2].decode()} header of version {STATE_MAGIC[-1]}"
@@ -560,12 +568,19 @@ class ModelSlave(Fmi2Slave):
             if not _StateUnpickler.classes:
                 _StateUnpickler.classes = _state_classes()
             try:
-                state = _StateUnpickler(io.BytesIO(data[len(STATE_MAGIC) : -CHECKSUM_SIZE])).load()
+                pickled = io.BytesIO(data[len(STATE_MAGIC) : -CHECKSUM_SIZE])
+                payload = _StateUnpickler(pickled).load()
             except Exception as exc:  # noqa: BLE001 - any malformed pickle is a refusal
                 why = f"{type(exc).__name__}: {exc}"
             else:
-                if self._is_state(state):
-                    return state
+                if (
+                    isinstance(payload, dict)
+                    and payload.keys() == {"slave", "terminated", "last_successful_time"}
+                    and isinstance(payload["terminated"], bool)
+                    and isinstance(payload["last_successful_time"], float)
+                    and self._is_state(payload["slave"])
+                ):
+                    return [payload[k] for k in ("slave", "terminated", "last_successful_time")]
                 why = f"not a state of {self.modelName}"
         self._reject(
             f"fmi2DeSerializeFMUstate: not a serialized state of this FMU and interface ({why})"

@@ -706,11 +706,16 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate* state)
     return fmi2OK;
 }
 
-/* the bytes of a state (new reference), NULL on an exception (logged) */
+/* the bytes of a state (new reference), NULL on an exception (logged): the slave's state with
+ * this layer's flags, so that a deserialized state restores them as fmi2SetFMUstate does */
 static PyObject* state_bytes(Shim* s, ShimState* st)
 {
+    PyObject* args = py.PyTuple_New(3);
     py.Py_IncRef(st->inner);
-    return call(s, "_fmu_state_to_bytes", args1(st->inner));
+    py.PyTuple_SetItem(args, 0, st->inner);
+    py.PyTuple_SetItem(args, 1, py.PyBool_FromLong(st->terminated));
+    py.PyTuple_SetItem(args, 2, py.PyFloat_FromDouble(st->last_successful_time));
+    return call(s, "_fmu_state_to_bytes", args);
 }
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t* size)
 {
@@ -751,17 +756,20 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size
     ShimState* st = (ShimState*)calloc(1, sizeof(ShimState));
     if (st == NULL) return fmi2Error;
     BEGIN
+    /* [the slave's state, terminated, last successful time] (state_bytes), None if refused */
     PyObject* r = call(S, "_fmu_state_from_bytes", args1(py.PyBytes_FromStringAndSize(bytes, (long)size)));
     fmi2Status status = merged(S, r, fmi2OK);
     if (status > fmi2Warning) {
-        if (r) py.Py_DecRef(r);
         free(st);
     } else {
         st->magic = SHIM_STATE_MAGIC;
-        st->inner = r;
-        st->last_successful_time = S->last_successful_time;
+        st->inner = py.PyList_GetItem(r, 0);
+        py.Py_IncRef(st->inner);
+        st->terminated = py.PyObject_IsTrue(py.PyList_GetItem(r, 1));
+        st->last_successful_time = py.PyFloat_AsDouble(py.PyList_GetItem(r, 2));
         *state = (fmi2FMUstate)st;
     }
+    if (r) py.Py_DecRef(r);
     END(status)
 }
 

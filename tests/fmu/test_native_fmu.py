@@ -11,6 +11,7 @@ import contextlib
 import ctypes
 import importlib.util
 import math
+import re
 import shutil
 import subprocess
 import time
@@ -1414,6 +1415,14 @@ EXERCISES = {
     "fmi3_exercise": "FMI 3.0 column",
     "controller_exercise": "FMI 2.0 controller",
 }
+
+
+def test_the_exercisers_share_one_loader():
+    """EXPECT, LOAD and the loading of the binary live in tests/fmu/c_host/exercise.h, once."""
+    for exercise in EXERCISES:
+        text = (HERE / "c_host" / f"{exercise}.c").read_text()
+        assert '#include "exercise.h"' in text and "open_binary(argc, argv" in text, exercise
+        assert not re.search(r"dlopen\(|#define (LOAD|EXPECT)|static int failures", text), exercise
 
 
 @pytest.fixture(scope="module")

@@ -8,17 +8,12 @@
  * Build: gcc -O1 -g -I <fmpy>/c-code controller_exercise.c -o controller_exercise -ldl -lm
  * Value references are those of the controller of the N = 2 column: K[1,1..4] 0-3, t_on 8,
  * theta[1..2], omega[1..2] 9-12, torque[1] 13. */
-#include <dlfcn.h>
 #include <math.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
 
 #include "fmi2Functions.h"
+#include "exercise.h"
 
 enum { VR_K11 = 0, VR_INPUTS = 9, VR_TORQUE = 13, N_INPUTS = 4 };
-
-static int failures = 0;
 
 static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
                    fmi2String message, ...)
@@ -26,29 +21,12 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
     (void)env, (void)name, (void)status, (void)category, (void)message;
 }
 
-#define EXPECT(call, status)                                                                  \
-    do {                                                                                      \
-        fmi2Status got_ = (call);                                                             \
-        if (got_ != (status)) {                                                               \
-            fprintf(stderr, "line %d: %s gave %d, not %d\n", __LINE__, #call, got_, (status)); \
-            failures++;                                                                       \
-        }                                                                                     \
-    } while (0)
-
-#define LOAD(name) name##TYPE* name = (name##TYPE*)dlsym(lib, #name); \
-    if (!name) { fprintf(stderr, "missing %s\n", #name); return 2; }
-
 int main(int argc, char** argv)
 {
-    if (argc < 4) {
-        fprintf(stderr, "usage: %s dir modelIdentifier guid\n", argv[0]);
-        return 2;
-    }
-    char path[4096], uri[4200];
-    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", argv[1], argv[2]);
+    void* lib = open_binary(argc, argv, "linux64", "guid");
+    if (!lib) return 2;
+    char uri[4200];
     snprintf(uri, sizeof uri, "file://%s/resources", argv[1]);
-    void* lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
-    if (!lib) { fprintf(stderr, "dlopen failed: %s\n", dlerror()); return 2; }
     LOAD(fmi2Instantiate) LOAD(fmi2FreeInstance) LOAD(fmi2SetupExperiment) LOAD(fmi2EnterInitializationMode)
     LOAD(fmi2ExitInitializationMode) LOAD(fmi2DoStep) LOAD(fmi2GetReal) LOAD(fmi2SetReal) LOAD(fmi2Reset)
     LOAD(fmi2Terminate) LOAD(fmi2GetFMUstate) LOAD(fmi2SetFMUstate) LOAD(fmi2FreeFMUstate)
@@ -56,7 +34,7 @@ int main(int argc, char** argv)
     fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
     fmi2ValueReference inputs[N_INPUTS] = {VR_INPUTS, VR_INPUTS + 1, VR_INPUTS + 2, VR_INPUTS + 3};
     fmi2ValueReference gains[N_INPUTS] = {VR_K11, VR_K11 + 1, VR_K11 + 2, VR_K11 + 3}, vr = VR_TORQUE;
-    fmi2Real K[N_INPUTS], x[N_INPUTS], torque, saved_torque, value;
+    fmi2Real K[N_INPUTS], x[N_INPUTS], torque, saved_torque = NAN, value;
 
     fmi2Component c = fmi2Instantiate("controller", fmi2CoSimulation, argv[3], uri, &cb, fmi2False, fmi2True);
     if (!c) return 3;

@@ -8,46 +8,24 @@
  *
  * Build: gcc -O1 -g -I <fmpy>/c-code fmi3_exercise.c -o fmi3_exercise -ldl
  * Value references are those of the N = 2 FMU (as in native_exercise.c). */
-#include <dlfcn.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
 
 #include "fmi3Functions.h"
+#include "exercise.h"
 
 enum { VR_M1 = 2, VR_F = 18, VR_OMEGA_START1 = 23, VR_TORQUE1 = 28, VR_THETA1 = 30, VR_OMEGA1 = 32, VR_P = 36,
        N_STATES = 7 };
-
-static int failures = 0;
 
 static void logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category, fmi3String message)
 {
     (void)env, (void)status, (void)category, (void)message;
 }
 
-#define EXPECT(call, status)                                                                  \
-    do {                                                                                      \
-        fmi3Status got_ = (call);                                                             \
-        if (got_ != (status)) {                                                               \
-            fprintf(stderr, "line %d: %s gave %d, not %d\n", __LINE__, #call, got_, (status)); \
-            failures++;                                                                       \
-        }                                                                                     \
-    } while (0)
-
-#define LOAD(name) name##TYPE* name = (name##TYPE*)dlsym(lib, #name); \
-    if (!name) { fprintf(stderr, "missing %s\n", #name); return 2; }
-
 int main(int argc, char** argv)
 {
-    if (argc < 4) {
-        fprintf(stderr, "usage: %s dir modelIdentifier instantiationToken\n", argv[0]);
-        return 2;
-    }
-    char path[4096], resources[4200];
-    snprintf(path, sizeof path, "%s/binaries/x86_64-linux/%s.so", argv[1], argv[2]);
+    void* lib = open_binary(argc, argv, "x86_64-linux", "instantiationToken");
+    if (!lib) return 2;
+    char resources[4200];
     snprintf(resources, sizeof resources, "%s/resources/", argv[1]);
-    void* lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
-    if (!lib) { fprintf(stderr, "dlopen failed: %s\n", dlerror()); return 2; }
     LOAD(fmi3InstantiateCoSimulation) LOAD(fmi3InstantiateModelExchange) LOAD(fmi3FreeInstance)
     LOAD(fmi3EnterInitializationMode) LOAD(fmi3ExitInitializationMode) LOAD(fmi3DoStep) LOAD(fmi3GetFloat64)
     LOAD(fmi3SetFloat64) LOAD(fmi3Reset) LOAD(fmi3Terminate) LOAD(fmi3GetFMUState) LOAD(fmi3SetFMUState)

@@ -8,18 +8,13 @@
  *
  * Build: gcc -O1 -g -I <fmpy>/c-code native_exercise.c -o native_exercise -ldl
  * Value references are those of the N = 2 FMU. */
-#include <dlfcn.h>
 #include <math.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
 
 #include "fmi2Functions.h"
+#include "exercise.h"
 
 enum { VR_M1 = 2, VR_F = 18, VR_K = 19, VR_LOADING = 17, VR_OMEGA_START1 = 23, VR_F_IN = 27, VR_TORQUE1 = 28,
        VR_THETA1 = 30, VR_OMEGA1 = 32, VR_P = 36, VR_DER_OMEGA1 = 48, N_STATES = 7 };
-
-static int failures = 0;
 
 static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
                    fmi2String message, ...)
@@ -31,29 +26,12 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
     (void)message;
 }
 
-#define EXPECT(call, status)                                                                  \
-    do {                                                                                      \
-        fmi2Status got_ = (call);                                                             \
-        if (got_ != (status)) {                                                               \
-            fprintf(stderr, "line %d: %s gave %d, not %d\n", __LINE__, #call, got_, (status)); \
-            failures++;                                                                       \
-        }                                                                                     \
-    } while (0)
-
-#define LOAD(name) name##TYPE* name = (name##TYPE*)dlsym(lib, #name); \
-    if (!name) { fprintf(stderr, "missing %s\n", #name); return 2; }
-
 int main(int argc, char** argv)
 {
-    if (argc < 4) {
-        fprintf(stderr, "usage: %s dir modelIdentifier guid\n", argv[0]);
-        return 2;
-    }
-    char path[4096], uri[4200];
-    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", argv[1], argv[2]);
+    void* lib = open_binary(argc, argv, "linux64", "guid");
+    if (!lib) return 2;
+    char uri[4200];
     snprintf(uri, sizeof uri, "file://%s/resources", argv[1]);
-    void* lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
-    if (!lib) { fprintf(stderr, "dlopen failed: %s\n", dlerror()); return 2; }
     LOAD(fmi2Instantiate) LOAD(fmi2FreeInstance) LOAD(fmi2SetupExperiment) LOAD(fmi2EnterInitializationMode)
     LOAD(fmi2ExitInitializationMode) LOAD(fmi2DoStep) LOAD(fmi2GetReal) LOAD(fmi2SetReal) LOAD(fmi2SetInteger)
     LOAD(fmi2Reset) LOAD(fmi2Terminate) LOAD(fmi2GetFMUstate) LOAD(fmi2SetFMUstate) LOAD(fmi2FreeFMUstate)

@@ -1,7 +1,7 @@
-"""The long run of the random FMI 2.0 call sequences (tests/fmu/fmi_sequences.py): SEQUENCES
-sequences over the native column FMU (Co-Simulation and Model Exchange), the LQR controller and
-the pythonfmu FMU, each FMU in a subprocess of its own (a crash is a failure, not the end of the
-run); prints the sequences and FMI calls made per FMU and any failure.
+"""The long run of the random FMI call sequences (tests/fmu/fmi_sequences.py): SEQUENCES
+sequences over the native column FMU (FMI 2.0 and 3.0, Co-Simulation and Model Exchange), the LQR
+controller and the pythonfmu FMU, each FMU in a subprocess of its own (a crash is a failure, not
+the end of the run); prints the sequences and FMI calls made per FMU and any failure.
 
     python tests/benchmarks/fuzz_fmi.py [sequences, default 10000] [seed, default 1]
 """
@@ -25,10 +25,12 @@ SEQUENCES = Path(__file__).resolve().parents[1] / "fmu" / "fmi_sequences.py"
 
 def main(total: int = 10_000, seed: int = 1) -> int:
     folder = Path(tempfile.mkdtemp(prefix="fuzz_fmi_"))
-    native = build_native_fmu(2, folder)
+    native, native3 = build_native_fmu(2, folder), build_native_fmu(2, folder, fmi=3)
     targets = [
         ("native", native, "CoSimulation"),
         ("native", native, "ModelExchange"),
+        ("native FMI 3.0", native3, "CoSimulation"),
+        ("native FMI 3.0", native3, "ModelExchange"),
         ("controller", build_controller_fmu(lqr_design(), folder), "CoSimulation"),
         ("pythonfmu", build_fmu(N=2, out=folder), "CoSimulation"),
     ]

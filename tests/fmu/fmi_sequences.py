@@ -1,7 +1,8 @@
-"""Random sequences of FMI 2.0 calls against the FMUs (hypothesis' stateful testing): a model of
-the FMI 2.0 state machine (sec. 4.2.4 for Co-Simulation, 3.2.3 for Model Exchange) drives up to
-two interleaved instances of one FMU through every call with valid, invalid and non-finite
-arguments and checks each answer:
+"""Random sequences of FMI 2.0 or 3.0 calls against the FMUs (hypothesis' stateful testing): a
+model of the FMI state machine (FMI 2.0 sec. 4.2.4 for Co-Simulation, 3.2.3 for Model Exchange;
+FMI 3.0's, which folds fmi2SetupExperiment into fmi3EnterInitializationMode) drives up to two
+interleaved instances of one FMU through every call with valid, invalid and non-finite arguments
+and checks each answer:
 
 * the status is one the standard allows for that call in that state (a call the state machine does
   not allow there, an unknown value reference, a value out of its range: fmi2Error), never
@@ -11,10 +12,11 @@ arguments and checks each answer:
   accepted is replayed on a fresh instance, which must answer every call with the same status and
   the very same values, bit for bit.
 
-The calls go to the FMU's binary through ctypes (fmpy's FMU2Slave / FMU2Model load it and declare
-the argument types), in this process: ``run`` is meant for a subprocess (tests/fmu/
-test_fmi_sequences.py, tests/benchmarks/fuzz_fmi.py), so that a crash fails a test rather than
-killing pytest, and every call has a deadline (faulthandler ends the process with the stack).
+The calls go to the FMU's binary through ctypes (fmpy's FMU2Slave / FMU2Model, FMU3Slave /
+FMU3Model load it and declare the argument types), in this process: ``run`` is meant for a
+subprocess (tests/fmu/test_fmi_sequences.py, tests/benchmarks/fuzz_fmi.py), so that a crash fails
+a test rather than killing pytest, and every call has a deadline (faulthandler ends the process
+with the stack).
 
     python tests/fmu/fmi_sequences.py <fmu> <CoSimulation|ModelExchange> <examples> <seed>
 """
@@ -26,6 +28,8 @@ import faulthandler
 import math
 import struct
 import sys
+from pathlib import Path
+from xml.etree import ElementTree
 
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import (
@@ -37,6 +41,7 @@ from fmpy.fmi2 import (
     fmi2CallbackLoggerTYPE,
     fmi2EventInfo,
 )
+from fmpy.fmi3 import FMU3Model, FMU3Slave
 from hypothesis import HealthCheck, Phase, seed, settings
 from hypothesis import strategies as st
 from hypothesis.stateful import (
@@ -76,19 +81,26 @@ class Target:
     def __init__(self, path: str, interface: str):
         self.md = read_model_description(path)
         self.unzip = extract(path)
+        self.fmi3 = self.md.fmiVersion.startswith("3")
         self.me = interface == "ModelExchange"
         info = self.md.modelExchange if self.me else self.md.coSimulation
         if info is None:
             raise SystemExit(f"{path} has no {interface} interface")
         self.model_identifier = info.modelIdentifier
         self.directional = bool(getattr(info, "providesDirectionalDerivative", False))
-        self.variables = {v.valueReference: v for v in self.md.modelVariables}
-        self.reals = [v.valueReference for v in self.md.modelVariables if v.type == "Real"]
-        self.integers = [v.valueReference for v in self.md.modelVariables if v.type == "Integer"]
+        if self.fmi3:  # FMI 3.0 names it in the plural, which fmpy does not read
+            root = ElementTree.parse(Path(self.unzip) / "modelDescription.xml").getroot()
+            element = root.find(interface)
+            self.directional = element.get("providesDirectionalDerivatives") == "true"
+        # FMI 3.0's independent variable (time) is neither set nor got
+        variables = [v for v in self.md.modelVariables if v.causality != "independent"]
+        self.variables = {v.valueReference: v for v in variables}
+        self.reals = [v.valueReference for v in variables if v.type in ("Real", "Float64")]
+        self.integers = [v.valueReference for v in variables if v.type in ("Integer", "Int32")]
         self.nx = len(self.md.derivatives)
         self.state_vrs = [d.variable.derivative.valueReference for d in self.md.derivatives]
         self.derivative_vrs = [d.variable.valueReference for d in self.md.derivatives]
-        self.unknown_vr = max(self.variables) + 1
+        self.unknown_vr = max(v.valueReference for v in self.md.modelVariables) + 1
         # a variable of the other type (for Real, for Integer calls); None: there is none
         self.other = {False: (self.integers or [None])[0], True: self.reals[0]}
 
@@ -115,6 +127,12 @@ class Fmu:
 
     def __init__(self, target: Target, name: str):
         self.target = target
+        self.fmi3 = target.fmi3
+        self.prefix = "fmi3" if target.fmi3 else "fmi2"
+        self.messages: list[tuple[int, str]] = []
+        if target.fmi3:
+            self._instantiate3(name)
+            return
         kind = FMU2Model if target.me else FMU2Slave
         self.fmu = kind(
             guid=target.md.guid,
@@ -122,7 +140,6 @@ class Fmu:
             modelIdentifier=target.model_identifier,
             instanceName=name,
         )
-        self.messages: list[tuple[int, str]] = []
 
         def log(env, instance, status, category, message):
             self.messages.append((status, message.decode(errors="replace")))
@@ -137,18 +154,42 @@ class Fmu:
         self.fmu.instantiate(callbacks=cb, loggingOn=False)
         self.c = self.fmu.component
 
+    def _instantiate3(self, name: str):
+        target = self.target
+        kind = FMU3Model if target.me else FMU3Slave
+        self.fmu = kind(
+            guid=target.md.instantiationToken,
+            unzipDirectory=target.unzip,
+            modelIdentifier=target.model_identifier,
+            instanceName=name,
+        )
+
+        def log(env, status, category, message):
+            self.messages.append((status, message.decode(errors="replace")))
+
+        self.dll = self.fmu.dll
+        self.fmu.instantiate(loggingOn=False, logMessage=log)
+        self.c = self.fmu.component
+
     def call(self, name, *args):
-        """(status, messages of that call) of fmi2<name>(component, *args), within the deadline."""
+        """(status, messages of that call) of fmi2<name> or fmi3<name>(instance, *args), within
+        the deadline."""
         self.messages.clear()
         faulthandler.dump_traceback_later(CALL_DEADLINE, exit=True)
         try:
-            status = getattr(self.dll, "fmi2" + name)(self.c, *args)
+            status = getattr(self.dll, self.prefix + name)(self.c, *args)
         finally:
             faulthandler.cancel_dump_traceback_later()
         return status, list(self.messages)
 
+    def state_call(self, name, *args):
+        """An FMU state function by its FMI 2.0 name (FMI 3.0: fmi3GetFMUState, ...)."""
+        if self.fmi3:
+            name = name.replace("FMUstate", "FMUState").replace("DeSerialize", "Deserialize")
+        return self.call(name, *args)
+
     def free(self):
-        self.dll.fmi2FreeInstance(self.c)
+        getattr(self.dll, self.prefix + "FreeInstance")(self.c)
         self.c = None
 
 
@@ -166,7 +207,10 @@ def op_setup(f, start):
     return f.call("SetupExperiment", 0, 0.0, start, 0, 0.0), ()
 
 
-def op_enter(f):
+def op_enter(f, start):
+    """FMI 3.0: with the start time (FMI 2.0: fmi2SetupExperiment gave it)."""
+    if f.fmi3:
+        return f.call("EnterInitializationMode", 0, 0.0, start, 0, 0.0), ()
     return f.call("EnterInitializationMode"), ()
 
 
@@ -182,30 +226,45 @@ def op_reset(f):
     return f.call("Reset"), ()
 
 
+def _values(f, n):
+    """FMI 3.0's getters and setters take the number of values after them."""
+    return (n,) if f.fmi3 else ()
+
+
 def op_set_real(f, vr, value):
-    return f.call("SetReal", _vrs([vr]), 1, _reals(1, [value])), ()
+    name = "SetFloat64" if f.fmi3 else "SetReal"
+    return f.call(name, _vrs([vr]), 1, _reals(1, [value]), *_values(f, 1)), ()
 
 
 def op_set_integer(f, vr, value):
-    return f.call("SetInteger", _vrs([vr]), 1, (ctypes.c_int * 1)(value)), ()
+    name = "SetInt32" if f.fmi3 else "SetInteger"
+    return f.call(name, _vrs([vr]), 1, (ctypes.c_int * 1)(value), *_values(f, 1)), ()
 
 
 def op_get_real(f, refs):
     out = _reals(len(refs))
-    return f.call("GetReal", _vrs(refs), len(refs), out), tuple(out)
+    name = "GetFloat64" if f.fmi3 else "GetReal"
+    return f.call(name, _vrs(refs), len(refs), out, *_values(f, len(refs))), tuple(out)
 
 
 def op_get_integer(f, refs):
     out = (ctypes.c_int * len(refs))()
-    return f.call("GetInteger", _vrs(refs), len(refs), out), tuple(out)
+    name = "GetInt32" if f.fmi3 else "GetInteger"
+    return f.call(name, _vrs(refs), len(refs), out, *_values(f, len(refs))), tuple(out)
 
 
 def op_boolean_or_string(f, name, refs):
-    out = (ctypes.c_int * max(1, len(refs)))() if "Boolean" in name else (ctypes.c_char_p * 1)()
-    return f.call(name, _vrs(refs), len(refs), out), ()
+    boolean = ctypes.c_bool if f.fmi3 else ctypes.c_int
+    out = (boolean * max(1, len(refs)))() if "Boolean" in name else (ctypes.c_char_p * 1)()
+    return f.call(name, _vrs(refs), len(refs), out, *_values(f, len(refs))), ()
 
 
 def op_do_step(f, t, h):
+    if f.fmi3:  # event handling needed, terminate, early return, last successful time
+        flags = [ctypes.c_bool() for _ in range(3)]
+        last = ctypes.c_double()
+        status = f.call("DoStep", t, h, 1, *map(ctypes.byref, flags), ctypes.byref(last))
+        return status, ()
     return f.call("DoStep", t, h, 1), ()
 
 
@@ -224,7 +283,8 @@ def op_get_states(f, nx):
 
 def op_derivatives(f, nx):
     out = _reals(max(nx, 1))
-    return f.call("GetDerivatives", out, nx), tuple(out)[:nx]
+    name = "GetContinuousStateDerivatives" if f.fmi3 else "GetDerivatives"
+    return f.call(name, out, nx), tuple(out)[:nx]
 
 
 def op_enter_event(f):
@@ -236,12 +296,18 @@ def op_enter_continuous(f):
 
 
 def op_new_discrete_states(f):
+    if f.fmi3:  # update needed, terminate, nominals, values changed, next event time defined, it
+        flags = [ctypes.c_bool() for _ in range(5)]
+        next_time = ctypes.c_double()
+        refs = [*map(ctypes.byref, flags), ctypes.byref(next_time)]
+        return f.call("UpdateDiscreteStates", *refs), ()
     info = fmi2EventInfo()
     return f.call("NewDiscreteStates", ctypes.byref(info)), ()
 
 
 def op_completed_step(f):
-    enter, stop = ctypes.c_int(), ctypes.c_int()
+    flag = ctypes.c_bool if f.fmi3 else ctypes.c_int
+    enter, stop = flag(), flag()
     return f.call("CompletedIntegratorStep", 1, ctypes.byref(enter), ctypes.byref(stop)), ()
 
 
@@ -254,7 +320,9 @@ def op_directional(f, unknown, known, seed_value):
         _vrs([known]),
         1,
         _reals(1, [seed_value]),
+        *_values(f, 1),
         out,
+        *_values(f, 1),
     )
     return status, (out[0],)
 
@@ -262,21 +330,22 @@ def op_directional(f, unknown, known, seed_value):
 def op_set_state_bytes(f, data):
     """Deserialize ``data`` and set the state (the replay of fmi2SetFMUstate)."""
     state = ctypes.c_void_p()
-    status, messages = f.call("DeSerializeFMUstate", data, len(data), ctypes.byref(state))
+    blob = (ctypes.c_ubyte * len(data)).from_buffer_copy(data) if f.fmi3 else data
+    status, messages = f.state_call("DeSerializeFMUstate", blob, len(data), ctypes.byref(state))
     if status > WARNING:
         return (status, messages), ()
-    result = f.call("SetFMUstate", state)
-    f.call("FreeFMUstate", ctypes.byref(state))
+    result = f.state_call("SetFMUstate", state)
+    f.state_call("FreeFMUstate", ctypes.byref(state))
     return result, ()
 
 
 def serialize(f, state) -> tuple[int, bytes]:
     size = ctypes.c_size_t()
-    status, _ = f.call("SerializedFMUstateSize", state, ctypes.byref(size))
+    status, _ = f.state_call("SerializedFMUstateSize", state, ctypes.byref(size))
     if status > WARNING:
         return status, b""
-    data = (ctypes.c_char * size.value)()
-    status, _ = f.call("SerializeFMUstate", state, data, size.value)
+    data = ((ctypes.c_ubyte if f.fmi3 else ctypes.c_char) * size.value)()  # fmi3Byte, fmi2Byte
+    status, _ = f.state_call("SerializeFMUstate", state, data, size.value)
     return status, bytes(data)
 
 
@@ -376,6 +445,10 @@ class FmiSequences(RuleBasedStateMachine):
         s = self.slots[i]
         if s is None:
             return
+        if self.target.fmi3:  # no call: fmi3EnterInitializationMode takes the start time
+            if s.mode == "instantiated":
+                s.start = start
+            return
         ok = s.mode == "instantiated" and math.isfinite(start)
         if self.do(i, {OK} if ok else {ERROR}, op_setup, start) == OK:
             s.time = s.start = start
@@ -383,11 +456,11 @@ class FmiSequences(RuleBasedStateMachine):
     @rule(i=st.integers(0, SLOTS - 1))
     def enter_initialization(self, i):
         s = self.slots[i]
-        if (
-            s is not None
-            and self.do(i, {OK} if s.mode == "instantiated" else {ERROR}, op_enter) == OK
-        ):
-            s.mode = "initialization"
+        if s is None:
+            return
+        ok = s.mode == "instantiated" and (math.isfinite(s.start) or not self.target.fmi3)
+        if self.do(i, {OK} if ok else {ERROR}, op_enter, s.start) == OK:
+            s.mode, s.time = "initialization", s.start
 
     @rule(i=st.integers(0, SLOTS - 1))
     def exit_initialization(self, i):
@@ -429,9 +502,7 @@ class FmiSequences(RuleBasedStateMachine):
         kinds = [[r for r in refs if t.variables[r].causality == c] for c in CAUSALITIES]
         wrong = [[t.unknown_vr]] + ([[t.other[integer]]] if t.other[integer] is not None else [])
         vr = data.draw(st.sampled_from(data.draw(st.sampled_from([k for k in kinds if k] + wrong))))
-        wrong_type = vr in t.variables and t.variables[vr].type != (
-            "Integer" if integer else "Real"
-        )
+        wrong_type = vr in t.variables and (vr in t.integers) != integer
         value = self.value_for(vr, data) if vr in t.variables else 1.0
         if integer:
             value = int(max(-(2**31), min(2**31 - 1, value))) if math.isfinite(value) else -1
@@ -598,7 +669,7 @@ class FmiSequences(RuleBasedStateMachine):
         if s is None:
             return (None, None, b"")
         state = ctypes.c_void_p()
-        (status, messages), _ = s.fmu.call("GetFMUstate", ctypes.byref(state)), ()
+        (status, messages), _ = s.fmu.state_call("GetFMUstate", ctypes.byref(state)), ()
         assert status == OK, messages
         status, data = serialize(s.fmu, state)
         assert status == OK and data
@@ -643,7 +714,7 @@ class FmiSequences(RuleBasedStateMachine):
     def free_state(self, saved):
         i, state = saved[0], saved[1]
         if state is not None and self.slots[i] is not None:
-            status, messages = self.slots[i].fmu.call("FreeFMUstate", ctypes.byref(state))
+            status, messages = self.slots[i].fmu.state_call("FreeFMUstate", ctypes.byref(state))
             assert status == OK, messages
 
     def restore_model(self, s, model):
@@ -677,7 +748,7 @@ class FmiSequences(RuleBasedStateMachine):
 
 def op_set_state_pointer(f, state, data):
     """fmi2SetFMUstate of a state pointer (replayed from the state's bytes, ``data``)."""
-    return f.call("SetFMUstate", state), ()
+    return f.state_call("SetFMUstate", state), ()
 
 
 def machine_for(path: str, interface: str, examples: int, steps: int = 40, seed_value: int = 0):

@@ -1,9 +1,10 @@
-"""Random sequences of FMI 2.0 calls (tests/fmu/fmi_sequences.py: hypothesis' stateful testing,
-fixed seed) against the native column FMU (Co-Simulation and Model Exchange), the LQR controller
-FMU and the pythonfmu FMU: every status the one the FMI 2.0 state machine allows, a message with
-every error, no NaN handed out as fmi2OK, no crash, no hang, and refused calls change nothing.
+"""Random sequences of FMI calls (tests/fmu/fmi_sequences.py: hypothesis' stateful testing, fixed
+seed) against the native column FMU (FMI 2.0 and 3.0, Co-Simulation and Model Exchange), the LQR
+controller FMU and the pythonfmu FMU: every status the one the FMI state machine allows, a message
+with every error, no NaN handed out as OK, no crash, no hang, and refused calls change nothing.
 Each run is a subprocess: a crash fails the test instead of ending pytest. About 75 sequences
-(some 2000 calls) an FMU; tests/benchmarks/fuzz_fmi.py runs 10 000 and more."""
+(some 2000 calls) an FMU and interface, a few seconds each; tests/benchmarks/fuzz_fmi.py runs
+10 000 and more."""
 
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ EXAMPLES = 75
 def fmus(native_builds, fmu_path):
     return {
         "native": native_builds[2],
+        "native FMI 3.0": native_builds[3],
         "controller": native_builds["controller"],
         "pythonfmu": fmu_path,
     }
@@ -46,6 +48,8 @@ def run_sequences(fmu, interface, folder, examples=EXAMPLES, seed=20):
     [
         ("native", "CoSimulation"),
         ("native", "ModelExchange"),
+        ("native FMI 3.0", "CoSimulation"),
+        ("native FMI 3.0", "ModelExchange"),
         ("controller", "CoSimulation"),
         ("pythonfmu", "CoSimulation"),
     ],

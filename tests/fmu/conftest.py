@@ -23,15 +23,23 @@ NOT_UNDER_SANITIZERS = pytest.mark.skipif(
 
 
 #: what CI's sanitizer step runs (marker "sanitize", .ci/run): whole modules, and of the others
-#: the tests whose names contain one of the words. Every path of the C, at a fraction of the whole
-#: modules' time under ASan (their FMU builds dominate it): the C programs of every FMU with
-#: ASan's leak check (FMI 2.0 and 3.0 column, controller), the random call sequences (native CS
-#: and ME, controller, the pythonfmu FMU stepping the compiled core), corrupted states and
-#: discards (FMI 2.0 and 3.0, controller, pythonfmu), refusals and derivatives of the native FMU.
+#: the tests whose names contain one of the words. Every module that exercises the C: the C
+#: programs of every FMU with ASan's leak check (FMI 2.0 and 3.0 column, controller), the random
+#: call sequences (native FMI 2.0 and 3.0 CS and ME, controller, the pythonfmu FMU stepping the
+#: compiled core), corrupted states and discards, the FMI 3.0 FMUs, the pythonfmu FMU's C layer
+#: against a hostile host, the compiled core's stepping paths and its O(N) recursions, the
+#: controller in a loop, refusals, derivatives, trajectories and resets of the native FMU. Left
+#: out: what only builds, validates or inspects a binary, and the 200-bar builds (a minute under
+#: ASan for a path the smaller chains take).
 SANITIZED = {
     "test_fmu_states.py": None,
     "test_fmi_sequences.py": None,
     "test_discard.py": None,
+    "test_fmi3.py": None,
+    "test_fmi_robustness.py": None,
+    "test_compiled_stepper.py": None,
+    "test_large_n_core.py": ("recursion", "constraint_holds", "dual_derivatives", "energy_ledger"),
+    "test_closed_loop.py": ("minus_K", "off_before", "refuses_a_non_finite", "decays_at"),
     "test_native_fmu.py": (
         "memory_checkers",
         "bad_input",
@@ -45,6 +53,14 @@ SANITIZED = {
         "instances_are_independent",
         "directional_derivatives_equal",
         "runaway_step_from_zero_is_discarded_within_seconds[k[1] = 1e30-native]",
+        "c_physics",
+        "dual_jacobian",
+        "three_random_bars",
+        "match_differences",
+        "reset_returns",
+        "tunable_and_input",
+        "outputs_before",
+        "failing_step_stops",
     ),
 }
 

@@ -1,6 +1,6 @@
-"""The ``nhfmu`` command: analyze a case, build the FMU, export the state space, run the demo,
+"""The nhfmu command: analyze a case, build the FMU, export the state space, run the demo,
 reproduce the paper's figures, find every equilibrium at a block position, animate a motion,
-write the LQR controller as an FMU and the closed loop as an SSP."""
+write the LQR controller as an FMU and the closed loop as an SSP."""  # plain: --help prints it
 
 from __future__ import annotations
 
@@ -103,6 +103,12 @@ def _cmd_analyze(args) -> int:
 
 
 def _cmd_build(args) -> int:
+    from .fmu.native.build import check_fmi_version
+    from .fmu.native.platforms import HOST, parse_platforms
+
+    check_fmi_version(args.fmi)  # an invalid value is named before a missing --native
+    if args.platforms != HOST:
+        parse_platforms(args.platforms)
     if args.native:
         from .fmu.native.build import build_native_fmu
 

@@ -145,7 +145,7 @@ def test_equilibria_beyond_one_turn_and_the_range_searched():
     output states (by default reactions up to twice the load, F = 83.9718)."""
     out = run("equilibria", "--set", "constraint=violin", "--set", "beta0=0.3")
     lines = out.stdout.splitlines()
-    assert out.returncode == 0 and lines[0].startswith("1 equilibria at X = 0 (violin")
+    assert out.returncode == 0 and lines[0].startswith("1 equilibrium at X = 0 (violin")
     assert lines[0].endswith("searched: the unique equilibrium at any winding")
     assert lines[1].startswith("  #1: theta = [-0.519510, 5.623265], reaction p = 87.8976: stable")
     out = run("equilibria", "--json", "--set", "beta0=0.3")
@@ -208,6 +208,50 @@ def test_an_unwritable_out_path_is_one_line_naming_the_option(tmp_path, capsys, 
     assert main(["figures", "--only", "11", "--fmu-dir", "column.mat/fmus"]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and "(--fmu-dir column.mat/fmus)" in lines[0], lines
+
+
+@pytest.mark.parametrize("suffix", [".npz", ".mat", ".json"])
+def test_statespace_names_the_path_it_cannot_write_in_every_format(suffix, tmp_path, capsys):
+    """A folder where the file should be: the one line names the path and --out, whatever the
+    format (scipy's savemat, given the path, said only 'Reader needs file name or open
+    file-like object')."""
+    from nhfmu.cli import main
+
+    out = tmp_path / f"x{suffix}"
+    out.mkdir()
+    assert main(["statespace", "--out", str(out)]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and f"'{out}' (--out {out})" in lines[0], lines
+
+
+@pytest.mark.parametrize(
+    "options, message",
+    [
+        (["--fmi", "4"], "--fmi 4 is invalid: allowed 2 (FMI 2.0) or 3 (FMI 3.0)"),
+        (["--platforms", "vax"], "--platforms vax is invalid: allowed host, all"),
+        (["--fmi", "3"], "--fmi and --platforms build the native FMU: add --native"),
+    ],
+)
+def test_build_names_an_invalid_value_before_a_missing_native(options, message, capsys):
+    from nhfmu.cli import main
+
+    assert main(["build", *options]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], lines
+
+
+def test_counts_agree_with_their_nouns():
+    from nhfmu._text import counted
+    from nhfmu.errors import ParameterError
+
+    assert [counted(n, "equilibrium", "equilibria") for n in (0, 1, 2)] == [
+        "0 equilibria",
+        "1 equilibrium",
+        "2 equilibria",
+    ]
+    assert counted(1, "cycle") == "1 cycle" and counted(3, "cycle") == "3 cycles"
+    with pytest.raises(ParameterError, match=r"allowed 1 value, one per bar \(N = 1\)"):
+        nhfmu.default_parameters(1).replace({"m": [1.0, 2.0]})
 
 
 def test_version_is_the_package_s():
@@ -298,3 +342,79 @@ def test_figures_command_writes_and_prints(tmp_path, capsys):
     assert "Fig. 8" in text and "Fig. 10" in text and "0.770566   (paper: 0.771)" in text
     assert (tmp_path / "fig10_ziegler_paradox_flutter_load_maps.png").stat().st_size > 20_000
     assert "fig08_eigenvalues_vs_load_undamped.png" in (tmp_path / "gallery.md").read_text()
+
+
+def _commands():
+    import argparse
+
+    from nhfmu.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return parser, sub.choices
+
+
+def test_the_command_line_page_lists_every_option():
+    """Each command's option table on docs/command-line.md names exactly the options argparse
+    knows for it (the build table lacked --fmi and --platforms)."""
+    page = (ROOT / "docs" / "command-line.md").read_text()
+    _, commands = _commands()
+    for name, parser in commands.items():
+        section = page.split(f"## `nhfmu {name}` —", 1)[1].split("\n## ", 1)[0]
+        table = section.split("| option | meaning |", 1)[1].split("\n\n", 1)[0]
+        listed = set()
+        for row in table.strip().splitlines()[1:]:
+            listed |= set(re.findall(r"--[A-Za-z][a-z-]*", row.split(" | ")[0]))
+        known = {o for a in parser._actions for o in a.option_strings if o.startswith("--")}
+        assert listed == known - {"--help"}, name
+
+
+def test_help_is_plain_text():
+    """--help prints docstrings and help strings as they are: no RST or Markdown markup."""
+    parser, commands = _commands()
+    for name, p in {"nhfmu": parser, **commands}.items():
+        text = p.format_help()
+        assert not re.search(r"`|\*\*|:[a-z]+:`|\[[^\]]*\]\(", text), (name, text)
+
+
+def test_what_the_commands_write_by_default_is_not_left_untracked():
+    """The files and folders the commands write with their defaults, in a checkout's root, are
+    ignored by git (figures/ and closed_loop.ssp showed as untracked after the README's
+    commands); the committed figures of the docs stay tracked."""
+    import shutil
+
+    if shutil.which("git") is None or not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout")
+    _, commands = _commands()
+    #: a file the commands write into each default folder
+    into = {
+        "fmus": "fmus/LqrController_N2.fmu",
+        "figures": "figures/gallery.md",
+        "cosim/output": "cosim/output/limit_cycles.png",
+    }
+    defaults = {
+        action.default
+        for command in commands.values()
+        for action in command._actions
+        if "--out" in action.option_strings and action.default
+    }
+    folders = {d for d in defaults if "." not in d}
+    assert folders == set(into)
+    # system's defaults (--container: .fmu) and the README's statespace example
+    written = (defaults - folders) | set(into.values())
+    written |= {"closed_loop.ssp", "closed_loop.fmu", "column.mat"}
+    out = subprocess.run(
+        ["git", "check-ignore", "--no-index", "--verbose", "--non-matching", *sorted(written)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    unignored = [line.split("\t")[1] for line in out.stdout.splitlines() if line.startswith("::")]
+    assert not unignored, unignored
+    tracked = subprocess.run(
+        ["git", "check-ignore", "--no-index", "docs/figures/gallery.md", "docs/limit_cycles.png"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert tracked.returncode == 1 and tracked.stdout == ""  # none of them ignored

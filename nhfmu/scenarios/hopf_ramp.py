@@ -4,7 +4,8 @@ The headline column ('skate', xi^ = [1/2, 15, 15, 50], c_i = 1.5) starts near re
 at F = 0.99 F_cr, and one co-simulation of the NonholonomicColumn FMU (a hand-written fmpy master
 loop: the tunable F is set between communication steps, a staircase of 0.05 s ... 0.5 s treads)
 ramps F up to 1.1 F_cr. The amplitude of each oscillation is measured against the load of its cycle
-and compared with the library's normal form (nhfmu.hopf: |z|^2 = -Re(lambda)'(F - F_cr)/(l1 w0)).
+and compared with the library's normal form (nhfmu.analysis.hopf:
+|z|^2 = -Re(lambda)'(F - F_cr)/(l1 w0)).
 
 Checks: the amplitude grows like (F - F_cr)^(1/2) (log-log slope over the tracked part of the ramp),
 its agreement with the normal-form prediction close to F_cr, and the energy ledger closure with
@@ -17,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._text import counted
 from . import common
 
 OUTPUTS = ["theta[1]", "theta[2]", "omega[1]", "omega[2]", "X", "E_kin", "E_pot", "E_diss", "W_in"]
@@ -165,7 +167,7 @@ def print_summary(s: dict) -> None:
             "ramp rate [N/s]": s["rate"],
             "fitted exponent of F - F_cr": s["exponent"],
             "fit range of F - F_cr [N]": f"{s['fit_range'][0]:.3f} .. {s['fit_range'][1]:.3f} "
-            f"({s['n_cycles_fitted']} cycles)",
+            f"({counted(s['n_cycles_fitted'], 'cycle')})",
             "measured / normal form (near F_cr)": "{:.4f} .. {:.4f}".format(
                 *s["amplitude_over_prediction_near"]
             ),

@@ -244,8 +244,9 @@ def test_do_step_before_initialization_is_an_error(fmu_path):
 
 # --- 6. bad value references and types -----------------------------------------------------------
 def test_bad_value_references_and_types_are_errors(column):
-    assert get_real(column, 45)[0] == ERROR
-    assert last(column) == "fmi2GetReal: no variable has the value reference 45"
+    unused = max(column.vr.values()) + 1  # the first value reference no variable has
+    assert get_real(column, unused)[0] == ERROR
+    assert last(column) == f"fmi2GetReal: no variable has the value reference {unused}"
     assert set_real(column, 2**32 - 1, 1.0) == ERROR
     assert last(column) == "fmi2SetReal: no variable has the value reference 4294967295"
     assert get_real(column, column.vr["constraint"])[0] == ERROR

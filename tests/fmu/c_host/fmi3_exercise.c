@@ -12,7 +12,7 @@
 #include "fmi3Functions.h"
 #include "exercise.h"
 
-enum { VR_M1 = 2, VR_F = 18, VR_OMEGA_START1 = 23, VR_TORQUE1 = 28, VR_THETA1 = 30, VR_OMEGA1 = 32, VR_P = 36,
+enum { VR_M1 = 2, VR_F = 20, VR_OMEGA_START1 = 25, VR_TORQUE1 = 30, VR_THETA1 = 32, VR_OMEGA1 = 34, VR_P = 38,
        N_STATES = 7 };
 
 static void logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category, fmi3String message)

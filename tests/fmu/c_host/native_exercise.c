@@ -13,8 +13,8 @@
 #include "fmi2Functions.h"
 #include "exercise.h"
 
-enum { VR_M1 = 2, VR_F = 18, VR_K = 19, VR_LOADING = 17, VR_OMEGA_START1 = 23, VR_F_IN = 27, VR_TORQUE1 = 28,
-       VR_THETA1 = 30, VR_OMEGA1 = 32, VR_P = 36, VR_DER_OMEGA1 = 48, N_STATES = 7 };
+enum { VR_M1 = 2, VR_F = 20, VR_K = 21, VR_LOADING = 19, VR_OMEGA_START1 = 25, VR_F_IN = 29, VR_TORQUE1 = 30,
+       VR_THETA1 = 32, VR_OMEGA1 = 34, VR_P = 38, VR_DER_OMEGA1 = 50, N_STATES = 7 };
 
 static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
                    fmi2String message, ...)

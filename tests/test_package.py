@@ -18,14 +18,15 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 PACKAGE = REPO / "nhfmu"
 
-#: what each layer may import of nhfmu (besides itself): one direction, physics at the bottom
+#: what each layer may import of nhfmu (besides itself): one direction, physics at the bottom;
+#: ``_text`` (wording helpers) only from the layers an FMU never carries
 ALLOWED = {
     "physics": {"errors", "physics"},
     "analysis": {"errors", "physics", "analysis"},
     "linear": {"errors", "physics", "analysis", "linear"},
     "fmu": {"errors", "physics", "analysis", "linear", "fmu"},
-    "scenarios": {"errors", "physics", "analysis", "linear", "fmu", "scenarios"},
-    "figures": {"errors", "physics", "analysis", "linear", "fmu", "scenarios", "figures"},
+    "scenarios": {"errors", "_text", "physics", "analysis", "linear", "fmu", "scenarios"},
+    "figures": {"errors", "_text", "physics", "analysis", "linear", "fmu", "scenarios", "figures"},
 }
 #: the modules an FMU carries and runs (nhfmu.fmu.python.build.RUNTIME_PARTS): physics and each
 #: other only

@@ -87,6 +87,40 @@ def _build(tmp_path_factory, kind, N):
     return shared(tmp_path_factory, f"{kind.replace(' ', '_')}_N{N}", make)
 
 
+#: fmpy's own logger, kept alive for the session: what fmpy's logger proxy is pointed back at
+_FMPY_LOGGER = []
+
+
+def restore_fmpy_logger_proxy():
+    """fmpy formats FMU messages in a native proxy (fmpy/logging) with ONE global slot for the
+    Python logger it forwards to; every ``addLoggerProxy`` sets it (``fmpy.simulate_fmu(...,
+    logger=f)`` does), and the slot keeps pointing at ``f`` after Python has freed it. The next FMU
+    that logs through fmpy's default callbacks then calls freed memory: a segfault (seen in the
+    suite, in a later module's refused directional derivative). This points the slot at fmpy's
+    own printLogMessage again, kept alive here (tests/fmu/test_fmpy_logger_proxy.py)."""
+    import sys
+
+    if "fmpy.fmi2" not in sys.modules:
+        return
+    from ctypes import byref
+
+    from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, printLogMessage
+    from fmpy.logging import addLoggerProxy
+
+    if not _FMPY_LOGGER:
+        _FMPY_LOGGER[:] = [fmi2CallbackFunctions(), fmi2CallbackLoggerTYPE(printLogMessage)]
+    callbacks, logger = _FMPY_LOGGER
+    callbacks.logger = logger  # addLoggerProxy puts its proxy here and ``logger`` in the slot
+    addLoggerProxy(byref(callbacks))
+
+
+@pytest.fixture(autouse=True)
+def fmpy_logger_proxy_restored():
+    """After every test, fmpy's logger proxy forwards to a logger that lives (above)."""
+    yield
+    restore_fmpy_logger_proxy()
+
+
 @pytest.fixture(scope="session")
 def fmu_path(tmp_path_factory):
     """The NonholonomicColumn FMU for N = 2."""

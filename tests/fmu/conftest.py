@@ -146,3 +146,30 @@ def loop_components(tmp_path_factory):
         return build_native_fmu(2, folder), build_controller_fmu(design, folder)
 
     return (design, *shared(tmp_path_factory, "loop_components", make))
+
+
+def assert_huge_load_from_the_start_is_refused(fmu, refusal):
+    """fmpy.simulate_fmu of ``fmu`` from F = 1e300 (valid but absurd: the state overflows) stops at
+    a clear refusal and returns nothing non-finite: the first step discards (fmpy stops there with
+    at most two rows, all finite) or, where the integrator's first step size underflows to 0
+    (decided in the last bits of products near the overflow: C contracted into FMAs takes this
+    way), exitInitializationMode is refused with a message containing ``refusal``."""
+    import fmpy
+    import numpy as np
+    from fmpy.fmi1 import FMICallException
+
+    messages = []
+    try:
+        res = fmpy.simulate_fmu(
+            str(fmu),
+            stop_time=5.0,
+            output_interval=0.01,
+            logger=lambda *a: messages.append(a[-1].decode()),
+            start_values={"F": 1e300},
+        )
+    except FMICallException as exc:
+        assert exc.function == "fmi2ExitInitializationMode", exc
+        assert any(refusal in m for m in messages), messages
+    else:
+        assert len(res) <= 2 and all(np.all(np.isfinite(res[n])) for n in res.dtype.names)
+

@@ -28,6 +28,7 @@ from nhfmu.physics.dynamics import integrate
 from nhfmu.physics.parameters import PARAMETER_SPECS, default_parameters
 
 from .. import tolerances
+from .conftest import assert_huge_load_from_the_start_is_refused
 
 
 def steps(inst, h, n, record=None):
@@ -546,22 +547,8 @@ def test_integrator_failure_discards_and_terminates(fmu_path):
     assert inst.fmu.getRealStatus(2) == pytest.approx(0.1)  # fmi2LastSuccessfulTime
     inst.close()
     # fmpy.simulate_fmu stops at the failure (fmi2Terminated) and returns what it has: no hang, no
-    # NaN; or, where the first step size underflows to 0 (C contracted into FMAs decides it in
-    # the last bits of products near the overflow), initialization is refused with the reason
-    messages = []
-    try:
-        res = fmpy.simulate_fmu(
-            str(fmu_path),
-            stop_time=5.0,
-            output_interval=0.01,
-            logger=lambda *a: messages.append(a[-1].decode()),
-            start_values={"F": 1e300},
-        )
-    except FMICallException as exc:
-        assert exc.function == "fmi2ExitInitializationMode", exc
-        assert any("initial step size" in m for m in messages), messages
-    else:
-        assert len(res) <= 2 and np.all(np.isfinite(res["theta[1]"]))
+    # NaN (or initialization is refused with the reason)
+    assert_huge_load_from_the_start_is_refused(fmu_path, "initial step size")
 
 
 def test_singular_start_refused(fmu_path):

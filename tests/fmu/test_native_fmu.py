@@ -46,7 +46,11 @@ from nhfmu.physics.parameters import Parameters, default_parameters
 
 from .. import tolerances
 from ..conftest import shared
-from .conftest import NOT_UNDER_SANITIZERS, compile_c_host
+from .conftest import (
+    NOT_UNDER_SANITIZERS,
+    assert_huge_load_from_the_start_is_refused,
+    compile_c_host,
+)
 
 BARS = range(1, 9)
 HERE = Path(__file__).resolve().parent
@@ -1071,20 +1075,7 @@ def test_failing_step_stops_fmpy_with_finite_results(native):
     underflows to 0 (then initialization is refused, fmi2Error with the reason) is decided in the
     last bits of products near the overflow: C contracted into FMAs (aarch64's compilers by
     default, CI's second pass) takes the second way; either is a clear refusal."""
-    messages = []
-    try:
-        res = fmpy.simulate_fmu(
-            str(native),
-            stop_time=5.0,
-            output_interval=0.01,
-            logger=lambda *a: messages.append(a[-1].decode()),
-            start_values={"F": 1e300},
-        )
-    except FMICallException as exc:
-        assert exc.function == "fmi2ExitInitializationMode", exc
-        assert any("initialization refused: initial step size" in m for m in messages), messages
-    else:
-        assert len(res) <= 2 and all(np.all(np.isfinite(res[n])) for n in res.dtype.names)
+    assert_huge_load_from_the_start_is_refused(native, "initialization refused: initial step size")
     inst = Instance(native).initialize()
     inst.step(0.01, 10)
     before = inst.get(*NAMES)

@@ -30,7 +30,12 @@ ALLOWED = {
 }
 #: the modules an FMU carries and runs (nhfmu.fmu.python.build.RUNTIME_PARTS): physics and each
 #: other only
-FMU_RUNTIME = ("nhfmu.fmu.variables", "nhfmu.fmu.stepping", "nhfmu.fmu.python.slave")
+FMU_RUNTIME = (
+    "nhfmu.fmu.variables",
+    "nhfmu.fmu.core.integrator",
+    "nhfmu.fmu.stepping",
+    "nhfmu.fmu.python.slave",
+)
 FMU_TOOLING = ("fmpy", "pythonfmu")
 
 

@@ -36,9 +36,9 @@ from fmpy.fmi2 import (
 
 from nhfmu.errors import ParameterError
 from nhfmu.fmu.core.build import build_core_library, sanitizing
+from nhfmu.fmu.core.integrator import MAX_STEPS
 from nhfmu.fmu.model_description import fmi_headers
 from nhfmu.fmu.native.build import build_native_fmu, dependencies
-from nhfmu.fmu.stepping.stepper import MAX_STEPS
 from nhfmu.fmu.variables import OUTPUTS, START, fmu_variables, state_names
 from nhfmu.linear.statespace import linearization
 from nhfmu.physics.model import Column

@@ -69,6 +69,8 @@ RUNTIME_PARTS = (
     "physics",
     "fmu/__init__.py",
     "fmu/variables.py",
+    "fmu/core/__init__.py",
+    "fmu/core/integrator.py",
     "fmu/stepping",
     "fmu/python/__init__.py",
     "fmu/python/slave.py",

@@ -10,7 +10,7 @@ Python ``Simulation``. Both integrators take the same steps up to rounding; thei
 to the tolerance (the C core's O(N) recursion and the Python stepper's dense solve are independent
 computations of the right-hand side). Their FMU states differ: a state saved by one loads only
 into the other kind of stepper's FMU with a refusal
-(``nhfmu.fmu.stepping.stepper.foreign_state_message``).
+(``nhfmu.fmu.stepping.restarts.foreign_state_message``).
 
 The messages (refusals, failures, restarts) are the Python stepper's: the core's own texts match
 them (checked side by side by the tests) and the restart lines are written here with the
@@ -29,7 +29,7 @@ from ...errors import SimulationError
 from ...physics.dynamics import DEFAULT_OMEGA0
 from ...physics.parameters import Parameters, with_tunables
 from ..variables import OUTPUTS
-from .stepper import (
+from .restarts import (
     foreign_state_message,
     inputs_change,
     new_inputs,

@@ -21,21 +21,29 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
-from ...errors import NonFiniteStateError, ParameterError, SimulationError, SingularConstraintError
+from ...errors import NonFiniteStateError, SimulationError, SingularConstraintError
 from ...physics.dynamics import DEFAULT_OMEGA0
 from ...physics.model import Column
 from ...physics.parameters import Parameters, with_tunables
+from ..core.integrator import (
+    ATOL_RATIO,
+    ERR_EXP,
+    ERR_OLD_FLOOR,
+    MAX_FACTOR,
+    MAX_STEPS,
+    MIN_FACTOR,
+    PI_ALPHA,
+    PI_BETA,
+    SAFETY,
+)
 from .codegen import FastColumn, compile_core, overflow_error
-
-#: absolute tolerance = ATOL_RATIO * rtol (the same ratio as nhfmu.physics.dynamics.integrate's
-#: defaults)
-ATOL_RATIO = 1e-2
-
-#: the most integrator steps one advance takes before it fails (also the C core's NH_MAX_STEPS,
-#: written from this): a bound on the time one communication step takes (a stiff but valid case
-#: such as ci = 1e12 would otherwise take hours): ~3 s in this stepper (~150 us a step), ~0.03 s
-#: in the C core; the default case takes steps of ~0.2 s, so one advance still covers ~4000 s
-MAX_STEPS = 20_000
+from .restarts import (
+    foreign_state_message,
+    inputs_change,
+    new_inputs,
+    parameters_change,
+    restart_message,
+)
 
 #: what Python float arithmetic raises in the generated core on an overflowed (or infinite) state
 _FLOAT_FAILURES = (ValueError, OverflowError, ZeroDivisionError)
@@ -49,65 +57,9 @@ _C = _dop.C[:_NS]
 _E3, _E5, _D = _dop.E3, _dop.E5, _dop.D
 _A_EXTRA = _dop.A[_NS + 1 :]
 _C_EXTRA = _dop.C[_NS + 1 :]
-#: the step-size control (also the C core's, written into its dop853_coefficients.h): scipy's
-#: safety factor and bounds; after a rejected step the error exponent 1/8 of the order-7 estimator
-#: alone; after an accepted one Gustafsson's PI control h_new = h SAFETY err^-PI_ALPHA
-#: err_old^PI_BETA (alpha = 0.7/8, beta = 0.4/8; Hairer, Norsett & Wanner II, IV.2), err_old the
-#: last accepted step's error (at least ERR_OLD_FLOOR, also where the integrator starts). The steps
-#: of a large column are limited by DOP853's stability on the imaginary axis, where the plain
-#: control overshoots: about a quarter of its steps are rejected, with the PI control a few %
-SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0
-ERR_EXP = -1.0 / 8.0
-PI_ALPHA, PI_BETA = 0.7 / 8.0, 0.4 / 8.0
-ERR_OLD_FLOOR = 1e-4
 assert _dop.INTERPOLATOR_POWER == 7  # the dense output's Horner form (Simulation._dense)
 _A_ROWS = [(_A[s, :s].copy(), float(_C[s])) for s in range(1, _NS)]
 _X_ROWS = [(_A_EXTRA[i, : _NS + 1 + i].copy(), float(_C_EXTRA[i])) for i in range(len(_C_EXTRA))]
-
-
-def new_inputs(current: tuple, F_in: float, torque) -> tuple | None:
-    """The inputs (F_in, torque) as floats, None where they equal ``current`` (no restart);
-    ParameterError where one is not finite."""
-    torque = tuple(float(v) for v in torque)
-    new = (float(F_in), torque)
-    if new == current:
-        return None
-    if not all(math.isfinite(v) for v in (new[0],) + torque):
-        raise ParameterError("F_in/torque", new, "finite input values")
-    return new
-
-
-def inputs_change(old: tuple, new: tuple) -> str:
-    """Why the integrator restarts when the inputs (F_in, torque) go from ``old`` to ``new``."""
-    return (
-        f"inputs changed from F_in = {old[0]:g}, torque = {list(old[1])} "
-        f"to F_in = {new[0]:g}, torque = {list(new[1])}"
-    )
-
-
-def parameters_change(old: Parameters, new: Parameters) -> str:
-    """Why the integrator restarts when tunable parameters go from ``old`` to ``new``."""
-    before = old.flat()
-    diff = ", ".join(
-        f"{k} = {before[k]:g} -> {v:g}"
-        for k, v in new.flat().items()
-        if isinstance(v, float) and v != before[k]
-    )
-    return f"tunable parameters changed: {diff}"
-
-
-def foreign_state_message(state, stepper) -> str:
-    """The refusal of an FMU state that another kind of stepper saved (the Python stepper and the
-    compiled core keep different states)."""
-    return (
-        f"the FMU state was saved by {getattr(state, 'engine', type(state).__name__)}; this "
-        f"instance steps with {stepper.engine} and cannot load it (a state loads only into an FMU "
-        "stepping as the one that saved it)"
-    )
-
-
-def restart_message(time: float, reason: str) -> str:
-    return f"integrator restarted at t = {time:.9g} s ({reason})"
 
 
 @dataclass

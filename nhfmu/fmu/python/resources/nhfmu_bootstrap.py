@@ -37,6 +37,8 @@ PACKAGE_MODULES = (
     "physics.dynamics",
     "physics.driven",
     "fmu.variables",
+    "fmu.core.integrator",
+    "fmu.stepping.restarts",
     "fmu.stepping.codegen",
     "fmu.stepping.stepper",
     "fmu.stepping.compiled_stepper",

@@ -1,5 +1,6 @@
 """nhfmu: the non-holonomic visco-elastic column (Cazzolli, Dal Corso & Bigoni) for general N,
-its linear stability and Hopf analysis, FMI 2.0 FMUs of it and a state-space export.
+its linear stability and Hopf analysis, FMUs of it (FMI 2.0 and 3.0, co-simulation and model
+exchange) and a state-space export.
 
 The layers, each importing only those before it:
 

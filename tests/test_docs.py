@@ -131,9 +131,11 @@ def _resolves(dotted: str) -> bool:
 
 
 def test_every_name_of_the_package_the_text_gives_exists():
-    """Docstrings, comments, the pages and the tests name modules and objects that exist (names
-    of an older layout were left: model.Column and simulation at the package's top)."""
+    """Docstrings, comments (also the C sources'), the pages and the tests name modules and
+    objects that exist (names of an older layout were left: model.Column and simulation at the
+    package's top)."""
     sources = [*(ROOT / "nhfmu").rglob("*.py"), *(ROOT / "tests").rglob("*.py")]
+    sources += [p for ext in ("*.c", "*.h", "*.inc") for p in (ROOT / "nhfmu").rglob(ext)]
     sources += [*(ROOT / "cosim").rglob("*.py"), *PAGES]
     missing = {
         name: str(path.relative_to(ROOT))

@@ -1,5 +1,6 @@
 """What every figure is made of: its tasks (pure computations, mapped over a dask cluster), and
-its rendering (the PNG, the CSV of its data, its headline numbers beside the paper's)."""
+its rendering (the PNG, the CSV of its data, its headline numbers beside the paper's). It draws
+with ``nhfmu.scenarios.plotting``'s ``figure`` and ``save``, as the scenarios do."""
 
 from __future__ import annotations
 
@@ -9,6 +10,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from ..scenarios.plotting import blank, close, figure, save
 
 
 @dataclass(frozen=True)
@@ -138,38 +141,6 @@ def write_table(path: Path, header: Sequence[str], rows: Sequence[Sequence[Any]]
         writer = csv.writer(fh)
         writer.writerow(header)
         writer.writerows([cell(v) for v in row] for row in rows)
-    return path
-
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def figure(nrows=1, ncols=1, **kw):
-    """(fig, axes) of a grid of subplots (off-screen, constrained layout)."""
-    return _pyplot().subplots(nrows, ncols, **{"layout": "constrained", **kw})
-
-
-def blank(**kw):
-    """An empty figure (off-screen, constrained layout), to lay out with gridspecs or
-    subfigures."""
-    return _pyplot().figure(**{"layout": "constrained", **kw})
-
-
-def close(fig) -> None:
-    """Release a figure without writing it."""
-    _pyplot().close(fig)
-
-
-def save(fig, path: Path, dpi: int = 100) -> Path:
-    """Write a figure (tight bounding box) and release it."""
-    fig.savefig(path, dpi=dpi, bbox_inches="tight")
-    close(fig)
     return path
 
 

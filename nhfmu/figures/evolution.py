@@ -15,7 +15,9 @@ import numpy as np
 from ..errors import ParameterError, SimulationError
 from ..physics.dynamics import integrate
 from ..physics.parameters import Parameters
-from ..scenarios import common, limit_cycles
+from ..scenarios import limit_cycles
+from ..scenarios.measurements import mean_velocities, return_map
+from ..scenarios.progress import terminal_bar
 from . import base, draw
 
 SNAPSHOTS = "abcdef"
@@ -34,13 +36,13 @@ def motion(params: Parameters, t_end: float, dt: float = 0.02) -> dict:
     xL = run.X + np.cos(run.theta) @ l
     yL = np.sin(run.theta) @ l
     states = np.column_stack([run.theta, run.omega])
-    cycle = common.return_map(run.t, states, run.omega[:, 0], last=5)
+    cycle = return_map(run.t, states, run.omega[:, 0], last=5)
     if "period" not in cycle:
         raise SimulationError(
             f"no limit cycle within {t_end:g} s: the motion does not return on thetadot_1 = 0"
         )
     on_cycle = run.t >= cycle["times"][-2]
-    velocity = common.mean_velocities(run.t, run.X, cycle["times"])[-5:]
+    velocity = mean_velocities(run.t, run.X, cycle["times"])[-5:]
     speed = np.hypot(np.gradient(xL, run.t), np.gradient(yL, run.t))[on_cycle]
     return {
         "params": params,
@@ -208,7 +210,7 @@ def animate(
 
     path = Path(out)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with common.terminal_bar(len(frames), "frames", "frame", progress) as bar:
+    with terminal_bar(len(frames), "frames", "frame", progress) as bar:
         FuncAnimation(fig, frame, frames=frames, blit=False).save(
             path, writer=PillowWriter(fps=fps), progress_callback=lambda i, n: bar.update()
         )

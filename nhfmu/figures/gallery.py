@@ -10,7 +10,8 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 from ..analysis.sweep import dask_client
-from ..scenarios import common
+from ..scenarios import fmus
+from ..scenarios.progress import terminal_bar
 from .base import Rendered, Settings, Task
 from .registry import select
 
@@ -19,7 +20,7 @@ def execute(tasks: Sequence[Task], scheduler=None, progress: bool = True) -> dic
     """{task.key: its result}: serially (``scheduler`` 'serial') or on a dask cluster (None: a
     LocalCluster on this machine's cores; an address tcp://HOST:PORT; or a Client), the longest
     tasks first, with a progress bar."""
-    bar = common.terminal_bar(len(tasks), "figures", "task", progress)
+    bar = terminal_bar(len(tasks), "figures", "task", progress)
     results = {}
     try:
         if scheduler == "serial":
@@ -55,9 +56,9 @@ def run_figures(
     figures = select(only)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    fmu_folder = Path(fmu_dir if fmu_dir is not None else common.FMU_DIR).resolve()
+    fmu_folder = Path(fmu_dir if fmu_dir is not None else fmus.FMU_DIR).resolve()
     for N in sorted({N for fig in figures for N in fig.fmus}):  # built here, not in the workers
-        common.ensure_fmu("column", N, fmu_folder, quiet=not progress)
+        fmus.ensure_fmu("column", N, fmu_folder, quiet=not progress)
     settings = Settings(quick=quick, fmu_dir=str(fmu_folder))
     tasks = {fig.number: fig.tasks(settings) for fig in figures}
     results = execute([t for group in tasks.values() for t in group], scheduler, progress)

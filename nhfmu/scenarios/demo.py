@@ -15,11 +15,13 @@ not of the physics).
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
 import numpy as np
 
-from . import common, limit_cycles
+from . import limit_cycles, runner
+from .output_files import DEFAULT_OUT
+from .report import block
+from .scenario import Scenario
 
 #: the trajectories compared: the states
 STATES = ("theta[1]", "theta[2]", "omega[1]", "omega[2]", "X")
@@ -55,75 +57,112 @@ def library_run(params, times) -> dict:
     return {"time": np.asarray(times), "X": run.X, **states}
 
 
-def _window(res: dict, stop: float) -> dict:
+def window(res: dict, stop: float) -> dict:
     keep = res["time"] <= stop + 1e-9
     return {n: np.asarray(res[n])[keep] for n in ("time", *STATES)}
 
 
-def run_demo(out: str | Path = common.DEFAULT_OUT, progress: bool = True) -> int:
-    """Run the demo; returns the exit code (0 when every check of the limit cycle holds and the
-    FMU agrees with the library's integration and with the native FMU)."""
+def runs(session) -> dict:
+    """The headline case ('skate', 300 s) on the pythonfmu FMU and on the native FMU."""
+    stop = 300.0
+    return {
+        "skate": limit_cycles.fmu_run("skate", stop),
+        "native": limit_cycles.fmu_run("skate", stop, kind="native"),
+    }
+
+
+def measure(runs, session) -> dict:
+    """The limit cycle's figures of merit (as ``limit_cycles``), the stability summary, the
+    pythonfmu FMU against the library's integration and against the native FMU."""
     from ..analysis.summary import analyze, summary_text
 
-    start = time.perf_counter()
-    fmu = common.ensure_fmu("column", 2)
-    native = common.ensure_fmu("native", 2)
-    print(f"FMUs: {fmu}, {native}")
     params, _ = limit_cycles.headline("skate")
-    print(summary_text(analyze(params), explain=True))
-    summary = limit_cycles.run(out, constraints=("skate",), progress=progress)
-    limit_cycles.print_summary(summary)
+    summary = limit_cycles.measure({"skate": runs["skate"]}, session)
     s = summary["skate"]
-    ok = (
+    cycle_ok = (
         s["return_residual"] < 1e-4
         and s["mean_velocity_spread"] < 1e-4
         and s["ledger_closure"] < 1e-6
     )
-    print(f"  data: {Path(out) / 'limit_cycles_skate.csv'}")
-    case = summary["cases"]["skate"]
-    fmu_run = _window(case["res"], COMPARED_SECONDS)
+    fmu_run = window(runs["skate"], COMPARED_SECONDS)
     clock = time.perf_counter()
     library = library_run(params, fmu_run["time"])
     library_wall = time.perf_counter() - clock
     against_library = largest_difference(fmu_run, library)
-    worst = against_library["largest_difference_of"]
-    common.report(
-        f"the pythonfmu FMU against an independent implementation, 0 to {COMPARED_SECONDS:g} s",
-        {
-            f"largest difference ({worst}) [{UNITS[worst.split('[')[0]]}]": against_library[
-                "largest_difference"
-            ],
-            "relative to that state's range": against_library["relative"],
-            "library wall time [s]": library_wall,
-        },
-        note="theta, omega and X every 0.01 s of the FMU (its compiled C core, DOP853 in C) "
-        "against the library's integration of the equations of motion (nhfmu.physics.dynamics: "
-        "the equations in Python from the energies, scipy's DOP853 at rtol 1e-10)",
+    wrappers = largest_difference(runs["skate"], runs["native"])
+    return dict(
+        summary,
+        stability=summary_text(analyze(params), explain=True),
+        against_library=against_library,
+        library_wall_time=library_wall,
+        wrappers=wrappers,
+        ok=cycle_ok
+        and against_library["relative"] < AGREEMENT
+        and wrappers["relative"] < AGREEMENT,
     )
-    stop = case["res"]["time"][-1]
-    native_case = limit_cycles.run_case("skate", stop, progress=progress, kind="native")
-    wrappers = largest_difference(case["res"], native_case["res"])
-    common.report(
-        f"the same case on the native FMU ({stop:g} s)",
-        {
-            "pythonfmu FMU wall time [s]": case["wall_time"],
-            "native FMU wall time [s]": native_case["wall_time"],
-            "largest difference of the two FMUs": wrappers["largest_difference"],
-        },
-        note="both FMUs step the same compiled C core, so they agree by construction: this "
-        "checks the two FMU wrappers, not the physics",
-    )
-    ok = ok and against_library["relative"] < AGREEMENT and wrappers["relative"] < AGREEMENT
-    print(
-        f"\nlimit cycle checks {'passed' if ok else 'FAILED'}; "
-        f"demo wall time {time.perf_counter() - start:.1f} s"
-    )
-    return 0 if ok else 1
+
+
+def report(s: dict, session) -> list[str]:
+    """The FMUs, the stability summary, the limit cycle, the two comparisons, the verdict."""
+    against_library, worst = s["against_library"], s["against_library"]["largest_difference_of"]
+    stop = s["cases"]["skate"]["res"]["time"][-1]
+    return [
+        f"FMUs: {session.fmus['skate']}, {session.fmus['native']}",
+        s["stability"],
+        *runner.summary_lines(limit_cycles.SCENARIO, s),
+        f"  data: {session.out / 'limit_cycles_skate.csv'}",
+        block(
+            f"the pythonfmu FMU against an independent implementation, 0 to {COMPARED_SECONDS:g} s",
+            {
+                f"largest difference ({worst}) [{UNITS[worst.split('[')[0]]}]": against_library[
+                    "largest_difference"
+                ],
+                "relative to that state's range": against_library["relative"],
+                "library wall time [s]": s["library_wall_time"],
+            },
+            note="theta, omega and X every 0.01 s of the FMU (its compiled C core, DOP853 in C) "
+            "against the library's integration of the equations of motion (nhfmu.physics.dynamics: "
+            "the equations in Python from the energies, scipy's DOP853 at rtol 1e-10)",
+        ),
+        block(
+            f"the same case on the native FMU ({stop:g} s)",
+            {
+                "pythonfmu FMU wall time [s]": session.wall_times["skate"],
+                "native FMU wall time [s]": session.wall_times["native"],
+                "largest difference of the two FMUs": s["wrappers"]["largest_difference"],
+            },
+            note="both FMUs step the same compiled C core, so they agree by construction: this "
+            "checks the two FMU wrappers, not the physics",
+        ),
+        f"\nlimit cycle checks {'passed' if s['ok'] else 'FAILED'}; "
+        f"demo wall time {time.perf_counter() - session.started:.1f} s",
+    ]
+
+
+SCENARIO = Scenario(
+    "demo",
+    __doc__,
+    measure,
+    report,
+    runs=runs,
+    tables=lambda runs, s: limit_cycles.tables({"skate": runs["skate"]}, s),
+    plots=limit_cycles.PLOTS,
+    options=(),
+    lists_figures=False,
+    exit_code=lambda s: 0 if s["ok"] else 1,
+)
+
+
+def run_demo(out=DEFAULT_OUT, progress: bool = True) -> int:
+    """Run the demo; returns the exit code (0 when every check of the limit cycle holds and the
+    FMU agrees with the library's integration and with the native FMU)."""
+    return runner.run_and_report(SCENARIO, out, progress=progress)
 
 
 __all__ = [
     "AGREEMENT",
     "COMPARED_SECONDS",
+    "SCENARIO",
     "STATES",
     "largest_difference",
     "library_run",

@@ -203,4 +203,4 @@ __all__ = [
     "cosim_rows",
     "default_loads_table",
     "ledger_sentence",
-    ]
+]

@@ -21,7 +21,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import common
+from . import runner
+from .fmus import ensure_fmu, fmu_start_values, instance
+from .headline import KICK, flutter_control, headline_params
+from .measurements import ledger, mean_velocities, return_map, velocity_figures
+from .plotting import decorate, ledger_plot
+from .progress import progress_bar
+from .report import block
+from .scenario import Plot, Scenario
 
 FREE_OUT = [
     "theta[1]",
@@ -51,25 +58,26 @@ OTHER = {
     "ce": 0.2,
     "F": -100.0,
 }
+#: the communication step of the master loop [s]
+STEP = 0.02
+COLUMN_COLORS = ("tab:orange", "tab:green")
 
 
 def cases():
     """(the free column, {name: driven column parameters}) of the scenario."""
-    base = common.headline_params()
-    free = base.replace(F=1.1 * common.flutter_control(base))
+    base = headline_params()
+    free = base.replace(F=1.1 * flutter_control(base))
     return free, {"A (same column)": free, "B (other column)": free.replace(OTHER)}
 
 
 def couple(stop: float, step: float, fmu_dir=None, progress: bool = True) -> dict:
     """The master loop over ``stop`` seconds at communication step ``step``: {column: outputs}."""
     free_params, driven_params = cases()
-    free_fmu = common.ensure_fmu("column", 2, fmu_dir)
-    driven_fmu = common.ensure_fmu("driven", 2, fmu_dir)
-    free = common.instance(
-        free_fmu, common.fmu_start_values(free_params, **common.KICK), name="free"
-    )
+    free_fmu = ensure_fmu("column", 2, fmu_dir)
+    driven_fmu = ensure_fmu("driven", 2, fmu_dir)
+    free = instance(free_fmu, fmu_start_values(free_params, **KICK), name="free")
     driven = {
-        name: common.instance(driven_fmu, common.fmu_start_values(p), name=name)
+        name: instance(driven_fmu, fmu_start_values(p), name=name)
         for name, p in driven_params.items()
     }
     couple_out = ["theta[1]", "theta[2]", "omega[1]", "omega[2]"]
@@ -77,11 +85,10 @@ def couple(stop: float, step: float, fmu_dir=None, progress: bool = True) -> dic
     n = int(round(stop / step))
     rows = {"free": np.empty((n + 1, len(FREE_OUT)))}
     rows.update({name: np.empty((n + 1, len(DRIVEN_OUT))) for name in driven})
-    bar = common.progress_bar(stop, "free + 2 driven FMUs", progress)
+    bar = progress_bar(stop, "free + 2 driven FMUs", progress)
     try:
         for k in range(n + 1):
-            y = free.get(FREE_OUT)
-            rows["free"][k] = y
+            rows["free"][k] = free.get(FREE_OUT)
             u = free.get(couple_out)
             for name, s in driven.items():  # the connection theta -> theta_in, omega -> omega_in
                 s.set(dict(zip(in_names, u, strict=False)))
@@ -105,178 +112,171 @@ def couple(stop: float, step: float, fmu_dir=None, progress: bool = True) -> dic
     return {"res": res, "free_params": free_params, "driven_params": driven_params}
 
 
-def run(
-    out=None, short: bool = False, fmu_dir=None, progress: bool = True, plots: bool = True
-) -> dict:
-    """Run the scenario through its FMU(s) (built into ``fmu_dir``, default fmus/, when missing or
-    stale); write CSV (and with ``plots`` PNG) files to ``out`` (default cosim/output);
-    ``short``: the tests' shorter run. Returns the figures of merit (see print_summary)."""
-    out = common.out_dir(out)
-    stop = 100.0 if short else 300.0
-    step = 0.02
-    run_ = couple(stop, step, fmu_dir, progress)
-    res = run_["res"]
+def simulate(session) -> dict:
+    """The coupled run, 300 s (short: 100 s)."""
+    stop = 100.0 if session.short else 300.0
+    return dict(couple(stop, STEP, session.fmu_dir, session.progress), stop=stop)
+
+
+def measure(runs, session) -> dict:
+    """Each driven column against the free one: X, Xdot, mean velocity, reaction, torques,
+    ledger."""
+    res = runs["res"]
     free = res["free"]
     t = free["time"]
     states = np.column_stack([free[c] for c in FREE_OUT[:4]])
-    rm = common.return_map(t, states, free["omega[1]"], last=3)
-    summary = {"step": step, "stop": stop, "free_return_residual": rm["residual"]}
-    names = [n for n in res if n != "free"]
-    for name in names:
+    rm = return_map(t, states, free["omega[1]"], last=3)
+    cycle = t >= rm["times"][-4]
+    summary = {"step": STEP, "stop": runs["stop"], "free_return_residual": rm["residual"]}
+    for name in runs["driven_params"]:
         r = res[name]
-        v = common.mean_velocities(t, r["X"], rm["times"])[-3:]
-        cyc = t >= rm["times"][-4]
         summary[name] = {
             "X_error": float(np.max(np.abs(r["X"] - free["X"]))),
             "Xdot_error": float(np.max(np.abs(r["Xdot"] - free["Xdot"]))),
-            **common.velocity_figures(v),
-            "p_mean_cycle": float(np.mean(r["p"][cyc])),
-            "p_difference": float(np.max(np.abs(r["p"][cyc] - free["p"][cyc]))),
+            **velocity_figures(mean_velocities(t, r["X"], rm["times"])[-3:]),
+            "p_mean_cycle": float(np.mean(r["p"][cycle])),
+            "p_difference": float(np.max(np.abs(r["p"][cycle] - free["p"][cycle]))),
             "torque_max": float(
-                np.max(np.abs(np.column_stack([r["torque[1]"], r["torque[2]"]])[cyc]))
+                np.max(np.abs(np.column_stack([r["torque[1]"], r["torque[2]"]])[cycle]))
             ),
-            "ledger_closure": common.ledger(r)["closure"],
+            "ledger_closure": ledger(r)["closure"],
             "actuator_work": float(r["W_in"][-1]),
-            "F": float(run_["driven_params"][name].F),
+            "F": float(runs["driven_params"][name].F),
         }
-    v_free = common.mean_velocities(t, free["X"], rm["times"])[-3:]
     summary["free"] = {
-        "mean_velocity": float(np.mean(v_free)),
-        "p_mean_cycle": float(np.mean(free["p"][t >= rm["times"][-4]])),
-        "ledger_closure": common.ledger(free)["closure"],
-        "F": float(run_["free_params"].F),
+        "mean_velocity": float(np.mean(mean_velocities(t, free["X"], rm["times"])[-3:])),
+        "p_mean_cycle": float(np.mean(free["p"][cycle])),
+        "ledger_closure": ledger(free)["closure"],
+        "F": float(runs["free_params"].F),
     }
-    cols = {"time": t}
-    cols.update({f"free_{c}": free[c] for c in FREE_OUT})
-    for name, tag in zip(names, ("A", "B"), strict=False):
-        cols.update({f"driven{tag}_{c}": res[name][c] for c in DRIVEN_OUT})
-    common.write_csv(out / "locomotion.csv", cols)
-    figures = []
-    if plots:
-        colors = {names[0]: "tab:orange", names[1]: "tab:green"}
-        fig, axes = common.figure(2, 2, figsize=(14, 8.5))
-        ax = axes[0, 0]
-        ax.plot(t, free["X"], "k", lw=2.5, label=f"free column (F = {summary['free']['F']:.2f} N)")
-        for name in names:
-            ax.plot(
-                t,
-                res[name]["X"],
-                "--",
-                color=colors[name],
-                lw=1.3,
-                label=f"driven {name}, F = {summary[name]['F']:.0f} N "
-                f"(max |dX| = {summary[name]['X_error']:.1e} m)",
-            )
-        common.decorate(
-            ax,
-            "time t [s]",
-            "block position X [m]",
-            r"$\chi(\tau)$: the driven columns move exactly like the free one",
-            dict(fontsize=8),
-        )
-        ax = axes[0, 1]
-        for name in names:
-            ax.semilogy(
-                t[1:],
-                np.abs(res[name]["X"] - free["X"])[1:] + 1e-16,
-                color=colors[name],
-                lw=0.8,
-                label=f"driven {name}",
-            )
-        common.decorate(
-            ax,
-            "time t [s]",
-            r"$|X_{driven} - X_{free}|$ [m]",
-            f"agreement of X (communication step {step} s; A and B coincide)",
-            dict(fontsize=8),
-        )
-        window = t >= rm["times"][-4]
-        ax = axes[1, 0]
-        ax.plot(t[window], free["p"][window], "k", lw=2, label="free column")
-        for name in names:
-            ax.plot(
-                t[window],
-                res[name]["p"][window],
-                "--",
-                color=colors[name],
-                lw=1.3,
-                label=f"driven {name}",
-            )
-        common.decorate(
-            ax,
-            "time t [s]",
-            "reaction p [N]",
-            "reaction of the constraint on the limit cycle (last 3 periods)",
-            dict(fontsize=8),
-        )
-        ax = axes[1, 1]
-        for name in names:
-            for j, ls in ((1, "-"), (2, ":")):
-                ax.plot(
-                    t[window],
-                    res[name][f"torque[{j}]"][window],
-                    ls,
-                    color=colors[name],
-                    lw=1.2,
-                    label=f"driven {name}: torque[{j}]",
-                )
-        common.decorate(
-            ax,
-            "time t [s]",
-            "actuator torque [N m]",
-            "torques that impose the rotations (A needs none)",
-            dict(fontsize=8),
-        )
-        figures.append(common.save(fig, out / "locomotion.png", grid=axes.flat))
-        figures.append(
-            common.ledger_figure(
-                out / "locomotion_energy.png",
-                [(t, free, "energy ledger, free column")]
-                + [
-                    (t, res[name], f"energy ledger, driven {name}\n($W_{{in}}$: actuators)")
-                    for name in names
-                ],
-                figsize=(17, 4.5),
-            )
-        )
-    summary["figures"] = [str(f) for f in figures]
+    summary["cycle"] = cycle
     summary["res"] = res
     return summary
 
 
-def print_summary(s: dict) -> None:
-    """Print the figures of merit of ``run``'s result."""
-    common.report(
-        f"locomotion: free column -> 2 driven FMUs ({s['stop']:g} s, step {s['step']} s)",
-        {
-            "free: return-map residual": s["free_return_residual"],
-            "free: mean velocity [m/s]": s["free"]["mean_velocity"],
-            "free: mean reaction p on the cycle [N]": s["free"]["p_mean_cycle"],
-            "free: energy ledger closure": s["free"]["ledger_closure"],
-        },
+def driven_names(s) -> list[str]:
+    return [n for n in s["res"] if n != "free"]
+
+
+def tables(runs, s) -> dict:
+    free = s["res"]["free"]
+    cols = {"time": free["time"]}
+    cols.update({f"free_{c}": free[c] for c in FREE_OUT})
+    for name, tag in zip(driven_names(s), ("A", "B"), strict=False):
+        cols.update({f"driven{tag}_{c}": s["res"][name][c] for c in DRIVEN_OUT})
+    return {"locomotion.csv": cols}
+
+
+def draw(axes, runs, s) -> None:
+    """X of all three, the driven columns' error in X, the reactions and torques on the cycle."""
+    res, names, window = s["res"], driven_names(s), s["cycle"]
+    free, t = res["free"], res["free"]["time"]
+    colors = dict(zip(names, COLUMN_COLORS, strict=False))
+    ax = axes[0, 0]
+    ax.plot(t, free["X"], "k", lw=2.5, label=f"free column (F = {s['free']['F']:.2f} N)")
+    for name in names:
+        label = f"driven {name}, F = {s[name]['F']:.0f} N (max |dX| = {s[name]['X_error']:.1e} m)"
+        ax.plot(t, res[name]["X"], "--", color=colors[name], lw=1.3, label=label)
+    decorate(
+        ax,
+        "time t [s]",
+        "block position X [m]",
+        r"$\chi(\tau)$: the driven columns move exactly like the free one",
+        dict(fontsize=8),
     )
-    for name in s:
-        if not name.startswith(("A ", "B ")):
-            continue
-        r = s[name]
-        common.report(
-            f"driven {name}, dead load F = {r['F']:g} N",
+    ax = axes[0, 1]
+    for name in names:
+        error = np.abs(res[name]["X"] - free["X"])[1:] + 1e-16
+        ax.semilogy(t[1:], error, color=colors[name], lw=0.8, label=f"driven {name}")
+    decorate(
+        ax,
+        "time t [s]",
+        r"$|X_{driven} - X_{free}|$ [m]",
+        f"agreement of X (communication step {s['step']} s; A and B coincide)",
+        dict(fontsize=8),
+    )
+    ax = axes[1, 0]
+    ax.plot(t[window], free["p"][window], "k", lw=2, label="free column")
+    for name in names:
+        p = res[name]["p"][window]
+        ax.plot(t[window], p, "--", color=colors[name], lw=1.3, label=f"driven {name}")
+    decorate(
+        ax,
+        "time t [s]",
+        "reaction p [N]",
+        "reaction of the constraint on the limit cycle (last 3 periods)",
+        dict(fontsize=8),
+    )
+    ax = axes[1, 1]
+    for name in names:
+        for j, ls in ((1, "-"), (2, ":")):
+            torque = res[name][f"torque[{j}]"][window]
+            label = f"driven {name}: torque[{j}]"
+            ax.plot(t[window], torque, ls, color=colors[name], lw=1.2, label=label)
+    decorate(
+        ax,
+        "time t [s]",
+        "actuator torque [N m]",
+        "torques that impose the rotations (A needs none)",
+        dict(fontsize=8),
+    )
+
+
+def report(s: dict, session=None) -> list[str]:
+    lines = [
+        block(
+            f"locomotion: free column -> 2 driven FMUs ({s['stop']:g} s, step {s['step']} s)",
             {
-                "max |X - X_free| [m]": r["X_error"],
-                "max |Xdot - Xdot_free| [m/s]": r["Xdot_error"],
-                "mean velocity [m/s]": r["mean_velocity"],
-                "its relative spread (last 3 periods)": r["mean_velocity_spread"],
-                "mean reaction p on the cycle [N]": r["p_mean_cycle"],
-                "max |p - p_free| on the cycle [N]": r["p_difference"],
-                "max actuator torque on the cycle [N m]": r["torque_max"],
-                "work of the actuators [J]": r["actuator_work"],
-                "energy ledger closure": r["ledger_closure"],
+                "free: return-map residual": s["free_return_residual"],
+                "free: mean velocity [m/s]": s["free"]["mean_velocity"],
+                "free: mean reaction p on the cycle [N]": s["free"]["p_mean_cycle"],
+                "free: energy ledger closure": s["free"]["ledger_closure"],
             },
         )
-    common.report_figures(s)
+    ]
+    for name in driven_names(s):
+        r = s[name]
+        lines.append(
+            block(
+                f"driven {name}, dead load F = {r['F']:g} N",
+                {
+                    "max |X - X_free| [m]": r["X_error"],
+                    "max |Xdot - Xdot_free| [m/s]": r["Xdot_error"],
+                    "mean velocity [m/s]": r["mean_velocity"],
+                    "its relative spread (last 3 periods)": r["mean_velocity_spread"],
+                    "mean reaction p on the cycle [N]": r["p_mean_cycle"],
+                    "max |p - p_free| on the cycle [N]": r["p_difference"],
+                    "max actuator torque on the cycle [N m]": r["torque_max"],
+                    "work of the actuators [J]": r["actuator_work"],
+                    "energy ledger closure": r["ledger_closure"],
+                },
+            )
+        )
+    return lines
 
 
-main = common.script(run, print_summary, __doc__)
+PLOTS = (
+    Plot("locomotion.png", draw, {"nrows": 2, "ncols": 2, "figsize": (14, 8.5)}),
+    ledger_plot(
+        "locomotion_energy.png",
+        lambda s: (
+            [(s["res"]["free"]["time"], s["res"]["free"], "energy ledger, free column")]
+            + [
+                (
+                    s["res"][n]["time"],
+                    s["res"][n],
+                    f"energy ledger, driven {n}\n($W_{{in}}$: actuators)",
+                )
+                for n in driven_names(s)
+            ]
+        ),
+        figsize=(17, 4.5),
+    ),
+)
+SCENARIO = Scenario(
+    "locomotion", __doc__, measure, report, simulate=simulate, tables=tables, plots=PLOTS
+)
+run, print_summary, main = runner.entry_points(SCENARIO)
 
 
-__all__ = ["cases", "couple", "main", "print_summary", "run"]
+__all__ = ["SCENARIO", "cases", "couple", "main", "print_summary", "run"]

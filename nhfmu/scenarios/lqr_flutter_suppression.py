@@ -18,9 +18,6 @@ Writes summary JSON and figures to the output folder (git-ignored).
 
 from __future__ import annotations
 
-import argparse
-import json
-import time
 from pathlib import Path
 
 import numpy as np
@@ -37,9 +34,13 @@ from ..linear.control import (
 )
 from ..linear.statespace import linearize
 from ..physics.parameters import default_parameters, from_dimensionless
-from . import common
+from . import runner
+from .fmus import ensure_fmu
+from .scenario import Option, Plot, Scenario
 
 XI_HAT = (0.5, 15.0, 15.0, 50.0)
+#: the loads the pole paths are drawn over [N], and how many
+LOAD_MAX, LOADS = 130.0, 261
 
 
 def poincare(t, x, X=None, j=1):
@@ -79,164 +80,51 @@ def limit_cycle(t, x, t_from):
     }
 
 
-def plot_pole_paths(paths: dict, path, critical: dict | None = None):
-    """Real and imaginary parts of the poles against the reaction p (the paper's eigenvalue-vs-load
-    figures), one column per entry of ``paths`` ({label: PolePaths}); ``critical`` adds vertical
-    lines ({label: [(name, p), ...]}). Writes ``path`` and returns it."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(
-        2, len(paths), figsize=(5.2 * len(paths), 6.4), sharex="col", squeeze=False
-    )
-    for col, (label, pp) in enumerate(paths.items()):
-        ax_re, ax_im = axes[0, col], axes[1, col]
-        for j in range(pp.poles.shape[1]):
-            ax_re.plot(pp.reactions, pp.poles[:, j].real, lw=1.4)
-            ax_im.plot(pp.reactions, pp.poles[:, j].imag, lw=1.4)
-        for ax in (ax_re, ax_im):
-            ax.axhline(0.0, color="k", lw=0.6)
-            for name, p in (critical or {}).get(label, []):
-                if p is not None:
-                    ax.axvline(p, color="grey", ls="--", lw=0.8)
-                    if ax is ax_re:
-                        ax.annotate(
-                            f"{name}\n{p:.4f}",
-                            (p, ax_re.get_ylim()[1]),
-                            fontsize=7,
-                            ha="right",
-                            va="top",
-                            rotation=90,
-                        )
-        ax_re.set_title(label)
-        ax_re.set_ylabel("Re $\\lambda$ [1/s]")
-        ax_im.set_ylabel("Im $\\lambda$ [rad/s]")
-        ax_im.set_xlabel("reaction $p$ [N]")
-        ax_re.grid(alpha=0.3)
-        ax_im.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
-
-
-def pole_path_figure(out: Path, load_max: float = 130.0, n: int = 261):
-    """Draw the pole paths (undamped and c_i = 1.5) into ``out``; returns (path, the crossings
-    against the library's critical loads)."""
-    paths, critical, numbers = {}, {}, {}
+def pole_path_runs() -> dict:
+    """The pole paths (undamped and c_i = 1.5) and their crossings against the library's critical
+    loads: {label: (PolePaths, [(name, p), ...])} and the numbers."""
+    paths, numbers = {}, {}
     for label, ci in (("undamped ($c_i$ = 0)", 0.0), ("$c_i$ = 1.5", 1.5)):
         params = from_dimensionless(XI_HAT, (0.0, 0.0, ci, 0.0), N=2)
-        pp = pole_paths(params, np.linspace(0.0, load_max, n))
         ref = critical_loads(params)
-        cross = load_crossings(params, load_max)
-        paths[label] = pp
-        critical[label] = [("flutter", ref.flutter), ("divergence", ref.divergence)]
+        cross = load_crossings(params, LOAD_MAX)
+        pp = pole_paths(params, np.linspace(0.0, LOAD_MAX, LOADS))
+        paths[label] = (pp, [("flutter", ref.flutter), ("divergence", ref.divergence)])
         numbers[f"ci={ci}"] = {
             "flutter_library": ref.flutter,
             "flutter_statespace": cross.flutter_p,
             "divergence_library": ref.divergence,
             "divergence_statespace": cross.divergence_p,
         }
-    path = plot_pole_paths(paths, out / "pole_paths.png", critical)
-    return path, numbers
+    return {"paths": paths, "numbers": numbers}
 
 
-def time_history_figure(out: Path, closed, opened, design, h):
-    """Draw the closed- and open-loop runs (time histories, phase portraits, the decay) into
-    ``out``."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(3, 1, figsize=(8, 8.5), sharex=True)
-    for i, ax in enumerate(axes[:2]):
-        ax.plot(opened.t, opened.x[:, i], color="tab:red", lw=0.9, label="open loop")
-        ax.plot(closed.t, closed.x[:, i], color="tab:blue", lw=1.2, label="LQR closed loop")
-        ax.set_ylabel(f"$\\theta_{i + 1}$ [rad]")
-        ax.grid(alpha=0.3)
-    axes[0].legend(loc="upper right")
-    axes[0].set_title(f"F = 1.5 F_cr = {design.params.F:.4f} N, skate, $c_i$ = 1.5, h = {h} s")
-    axes[2].plot(closed.t, closed.u, color="tab:blue")
-    axes[2].set_ylabel("torque[1] [N m]")
-    axes[2].set_xlabel("t [s]")
-    axes[2].grid(alpha=0.3)
-    axes[0].set_xlim(0, closed.t[-1])
-    fig.tight_layout()
-    fig.savefig(out / "lqr_time_histories.png", dpi=130)
-    plt.close(fig)
-
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
-    for i in range(2):
-        axes[i].plot(opened.x[:, i], opened.x[:, i + 2], color="tab:red", lw=0.5, label="open loop")
-        axes[i].plot(
-            closed.x[:, i], closed.x[:, i + 2], color="tab:blue", lw=1.2, label="closed loop"
-        )
-        axes[i].set_xlabel(f"$\\theta_{i + 1}$")
-        axes[i].set_ylabel(f"$\\dot\\theta_{i + 1}$")
-        axes[i].grid(alpha=0.3)
-    axes[0].legend()
-    axes[2].semilogy(closed.t, closed.norm, color="tab:blue", label="|x| closed loop (FMU)")
-    sigma = design.sampled_poles(h).real.max()
-    anchor = closed.norm[-1] * np.exp(sigma * (closed.t - closed.t[-1]))
-    axes[2].semilogy(
-        closed.t, anchor, "k--", lw=0.8, label=f"slowest closed-loop pole: exp({sigma:.4f} t)"
-    )
-    axes[2].set_xlabel("t [s]")
-    axes[2].legend()
-    axes[2].grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(out / "lqr_phase_and_decay.png", dpi=130)
-    plt.close(fig)
+def simulate(session) -> dict:
+    """The design at 1.5 F_cr, the closed and the open loop on the FMU (and, with the figures,
+    the pole paths)."""
+    o = session.options
+    fmu_path = Path(o["fmu"]) if o.get("fmu") else ensure_fmu("column", 2)
+    design = lqr_design(default_parameters(), load_factor=1.5, alpha=o["alpha"])
+    with ColumnInstance(fmu_path, design.params, rtol=1e-10) as column:
+        closed = cosimulate(column, design.params, o["t_closed"], o["h"], K=design.K)
+        opened = cosimulate(column, design.params, o["t_open"], o["h"])
+    runs = {"design": design, "closed": closed, "open": opened}
+    return dict(runs, pole_paths=pole_path_runs()) if session.plots else runs
 
 
-def main(argv=None) -> int:
-    """The script: design, co-simulate, report, draw (``argv``: the command line); returns 0."""
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--out", default="cosim/output")
-    ap.add_argument(
-        "--fmu", default=None, help="an existing NonholonomicColumn_N2.fmu (default: build one)"
-    )
-    ap.add_argument("--h", type=float, default=0.01, help="communication step [s]")
-    ap.add_argument("--t-closed", type=float, default=60.0)
-    ap.add_argument("--t-open", type=float, default=300.0)
-    ap.add_argument(
-        "--alpha", type=float, default=0.0, help="prescribed degree of stability of the LQR"
-    )
-    ap.add_argument("--no-figures", action="store_true")
-    args = ap.parse_args(argv)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    t_start = time.time()
-
-    if args.fmu:
-        fmu_path = Path(args.fmu)
-    else:
-        fmu_path = common.ensure_fmu("column", 2)
-    base = default_parameters()
-    F_cr = flutter_load(base)
-    design = lqr_design(base, load_factor=1.5, alpha=args.alpha)
-    params = design.params
-    sys_open = linearize(params)
-    h = args.h
-
-    with ColumnInstance(fmu_path, params, rtol=1e-10) as runner:
-        closed = cosimulate(runner, params, args.t_closed, h, K=design.K)
-        opened = cosimulate(runner, params, args.t_open, h)
-
+def measure(runs, session) -> dict:
+    """The case, the design, the decay on the FMU against the poles, the open-loop cycle."""
+    o, design, closed, opened = session.options, runs["design"], runs["closed"], runs["open"]
+    params, h, t_closed, t_open = design.params, o["h"], o["t_closed"], o["t_open"]
+    F_cr = flutter_load(default_parameters())
     # decay: the slowest closed-loop mode dominates once the others have died out
     sampled = design.sampled_poles(h)
     slow, second = sorted(-sampled.real)[:2]
-    t_from = min(args.t_closed / 2, 8.0 / (second - slow))
+    t_from = min(t_closed / 2, 8.0 / (second - slow))
     floor = 1e-9 * closed.norm[0] * 1e2
     usable = closed.t[closed.norm > floor]
-    t_to = float(min(args.t_closed, usable[-1] if len(usable) else args.t_closed))
+    t_to = float(min(t_closed, usable[-1] if len(usable) else t_closed))
     rate = decay_rate(closed.t, closed.norm, t_from, t_to)
-    cycle = limit_cycle(opened.t, opened.x, t_from=args.t_open / 2)
-    controllability = pair_controllability(sys_open)
-
     summary = {
         "case": {
             "F": params.F,
@@ -262,11 +150,11 @@ def main(argv=None) -> int:
         },
         "controllability_torque1": {
             y: {"controllable": t.controllable, "observable": t.observable}
-            for (u, y), t in controllability.items()
+            for (u, y), t in pair_controllability(linearize(params)).items()
             if u == "torque[1]"
         },
         "closed_loop": {
-            "t_end": args.t_closed,
+            "t_end": t_closed,
             "max_abs_torque": float(np.abs(closed.u).max()),
             "t_of_max_torque": float(closed.t[np.argmax(np.abs(closed.u))]),
             "norm_start": float(closed.norm[0]),
@@ -279,70 +167,165 @@ def main(argv=None) -> int:
             "decay_rate_relative_error_vs_sampled": abs(rate / sampled.real.max() - 1),
         },
         "open_loop": {
-            "t_end": args.t_open,
+            "t_end": t_open,
             "max_abs_state": np.abs(opened.x).max(axis=0).tolist(),
-            "limit_cycle": cycle,
+            "limit_cycle": limit_cycle(opened.t, opened.x, t_from=t_open / 2),
             "mean_block_speed_second_half": float(
-                (opened.X[-1] - opened.X[len(opened.X) // 2]) / (args.t_open / 2)
+                (opened.X[-1] - opened.X[len(opened.X) // 2]) / (t_open / 2)
             ),
         },
     }
-    if not args.no_figures:
-        path, numbers = pole_path_figure(out)
-        summary["pole_paths"] = numbers
-        time_history_figure(out, closed, opened, design, h)
-    summary["wall_time_s"] = time.time() - t_start
-    (out / "lqr_summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+    if "pole_paths" in runs:
+        summary["pole_paths"] = runs["pole_paths"]["numbers"]
+    return summary
 
-    c = summary["closed_loop"]
-    print(
-        f"F = {params.F:.6f} N = 1.5 F_cr (F_cr = {F_cr:.6f}); "
-        f"open-loop poles {np.round(design.open_poles, 5)}"
+
+def draw_pole_paths(axes, runs, s) -> None:
+    """Real and imaginary parts of the poles against the reaction p (the paper's eigenvalue-vs-load
+    figures), one column per case, the library's critical loads as vertical lines."""
+    for col, (label, (pp, critical)) in enumerate(runs["pole_paths"]["paths"].items()):
+        ax_re, ax_im = axes[0, col], axes[1, col]
+        for j in range(pp.poles.shape[1]):
+            ax_re.plot(pp.reactions, pp.poles[:, j].real, lw=1.4)
+            ax_im.plot(pp.reactions, pp.poles[:, j].imag, lw=1.4)
+        for ax in (ax_re, ax_im):
+            ax.axhline(0.0, color="k", lw=0.6)
+            for name, p in critical:
+                if p is not None:
+                    ax.axvline(p, color="grey", ls="--", lw=0.8)
+                    if ax is ax_re:
+                        ax.annotate(
+                            f"{name}\n{p:.4f}",
+                            (p, ax_re.get_ylim()[1]),
+                            fontsize=7,
+                            ha="right",
+                            va="top",
+                            rotation=90,
+                        )
+        ax_re.set_title(label)
+        ax_re.set_ylabel("Re $\\lambda$ [1/s]")
+        ax_im.set_ylabel("Im $\\lambda$ [rad/s]")
+        ax_im.set_xlabel("reaction $p$ [N]")
+
+
+def draw_time_histories(axes, runs, s) -> None:
+    """The closed- and open-loop rotations and the torque."""
+    closed, opened, design = runs["closed"], runs["open"], runs["design"]
+    for i, ax in enumerate(axes[:2]):
+        ax.plot(opened.t, opened.x[:, i], color="tab:red", lw=0.9, label="open loop")
+        ax.plot(closed.t, closed.x[:, i], color="tab:blue", lw=1.2, label="LQR closed loop")
+        ax.set_ylabel(f"$\\theta_{i + 1}$ [rad]")
+    axes[0].legend(loc="upper right")
+    h = s["case"]["h"]
+    axes[0].set_title(f"F = 1.5 F_cr = {design.params.F:.4f} N, skate, $c_i$ = 1.5, h = {h} s")
+    axes[2].plot(closed.t, closed.u, color="tab:blue")
+    axes[2].set_ylabel("torque[1] [N m]")
+    axes[2].set_xlabel("t [s]")
+    axes[0].set_xlim(0, closed.t[-1])
+
+
+def draw_phase_and_decay(axes, runs, s) -> None:
+    """Both phase portraits, and the decay of |x| against the slowest sampled pole."""
+    closed, opened, design = runs["closed"], runs["open"], runs["design"]
+    for i in range(2):
+        axes[i].plot(opened.x[:, i], opened.x[:, i + 2], color="tab:red", lw=0.5, label="open loop")
+        axes[i].plot(
+            closed.x[:, i], closed.x[:, i + 2], color="tab:blue", lw=1.2, label="closed loop"
+        )
+        axes[i].set_xlabel(f"$\\theta_{i + 1}$")
+        axes[i].set_ylabel(f"$\\dot\\theta_{i + 1}$")
+    axes[0].legend()
+    axes[2].semilogy(closed.t, closed.norm, color="tab:blue", label="|x| closed loop (FMU)")
+    sigma = design.sampled_poles(s["case"]["h"]).real.max()
+    anchor = closed.norm[-1] * np.exp(sigma * (closed.t - closed.t[-1]))
+    axes[2].semilogy(
+        closed.t, anchor, "k--", lw=0.8, label=f"slowest closed-loop pole: exp({sigma:.4f} t)"
     )
-    print(f"LQR gains { ({k: round(v, 4) for k, v in design.gains.items()}) }")
-    print(
-        f"closed-loop poles {np.round(design.closed_poles, 5)} "
-        f"(sampled at h = {h}: {np.round(sampled, 5)})"
-    )
-    print(
+    axes[2].set_xlabel("t [s]")
+    axes[2].legend()
+
+
+def report(s: dict, session) -> list[str]:
+    """The lines the script prints."""
+    c, lqr, case = s["closed_loop"], s["lqr"], s["case"]
+    open_poles = np.array([complex(p) for p in s["open_loop_poles"]])
+    poles = np.array([complex(p) for p in lqr["closed_loop_poles"]])
+    sampled = np.array([complex(p) for p in lqr["closed_loop_poles_sampled_h"]])
+    t_from, t_to = c["decay_window"]
+    lines = [
+        f"F = {case['F']:.6f} N = 1.5 F_cr (F_cr = {case['F_cr']:.6f}); "
+        f"open-loop poles {np.round(open_poles, 5)}",
+        f"LQR gains { ({k: round(v, 4) for k, v in lqr['gains'].items()}) }",
+        f"closed-loop poles {np.round(poles, 5)} "
+        f"(sampled at h = {case['h']}: {np.round(sampled, 5)})",
         f"closed loop on the FMU: |x| {c['norm_start']:.3g} -> {c['norm_end']:.3g} "
-        f"in {args.t_closed:g} s, "
-        f"largest torque {c['max_abs_torque']:.4f} N m at t = {c['t_of_max_torque']:.2f} s"
-    )
-    print(
-        f"decay rate observed {rate:.6f} 1/s over [{t_from:.1f}, {t_to:.1f}] s "
+        f"in {c['t_end']:g} s, "
+        f"largest torque {c['max_abs_torque']:.4f} N m at t = {c['t_of_max_torque']:.2f} s",
+        f"decay rate observed {c['decay_rate_observed']:.6f} 1/s over [{t_from:.1f}, {t_to:.1f}] s "
         "vs slowest closed-loop pole "
-        f"{design.closed_poles.real.max():.6f} (sampled {sampled.real.max():.6f}; "
-        f"relative difference {c['decay_rate_relative_error_vs_sampled']:.2e})"
-    )
+        f"{c['slowest_pole_real_continuous']:.6f} (sampled {c['slowest_pole_real_sampled']:.6f}; "
+        f"relative difference {c['decay_rate_relative_error_vs_sampled']:.2e})",
+    ]
+    cycle = s["open_loop"]["limit_cycle"]
     if cycle:
-        print(
+        lines.append(
             f"open loop: limit cycle, period {cycle['period']:.4f} s, section spread "
             f"{cycle['section_return_spread']:.2e}, "
             f"max |theta| {np.round(cycle['max_abs_state_on_cycle'][:2], 4)}"
         )
     else:
-        print("open loop: no limit cycle detected")
-    if "pole_paths" in summary:
-        for key, v in summary["pole_paths"].items():
-            print(
-                f"pole paths {key}: flutter {v['flutter_statespace']:.8f} "
-                f"(library {v['flutter_library']:.8f}), "
-                f"divergence {v['divergence_statespace']:.8f} "
-                f"(library {v['divergence_library']:.8f})"
-            )
-    print(
-        f"written to {out}/ "
-        f"(lqr_summary.json{'' if args.no_figures else ', pole_paths.png, lqr_*.png'})"
-    )
-    return 0
+        lines.append("open loop: no limit cycle detected")
+    for key, v in s.get("pole_paths", {}).items():
+        lines.append(
+            f"pole paths {key}: flutter {v['flutter_statespace']:.8f} "
+            f"(library {v['flutter_library']:.8f}), "
+            f"divergence {v['divergence_statespace']:.8f} "
+            f"(library {v['divergence_library']:.8f})"
+        )
+    figures = ", pole_paths.png, lqr_*.png" if session is None or session.plots else ""
+    out = session.out if session is not None else "cosim/output"
+    lines.append(f"written to {out}/ (lqr_summary.json{figures})")
+    return lines
 
 
-__all__ = [
-    "limit_cycle",
-    "main",
-    "plot_pole_paths",
-    "poincare",
-    "pole_path_figure",
-    "time_history_figure",
-]
+SCENARIO = Scenario(
+    "lqr_flutter_suppression",
+    __doc__,
+    measure,
+    report,
+    simulate=simulate,
+    plots=(
+        Plot(
+            "pole_paths.png",
+            draw_pole_paths,
+            {"nrows": 2, "ncols": 2, "figsize": (10.4, 6.4), "sharex": "col", "squeeze": False},
+        ),
+        Plot(
+            "lqr_time_histories.png",
+            draw_time_histories,
+            {"nrows": 3, "figsize": (8, 8.5), "sharex": True},
+        ),
+        Plot("lqr_phase_and_decay.png", draw_phase_and_decay, {"ncols": 3, "figsize": (14, 4.2)}),
+    ),
+    options=(
+        Option("--out", {"default": "cosim/output"}),
+        Option(
+            "--fmu",
+            {"default": None, "help": "an existing NonholonomicColumn_N2.fmu (default: build one)"},
+        ),
+        Option("--h", {"type": float, "default": 0.01, "help": "communication step [s]"}),
+        Option("--t-closed", {"type": float, "default": 60.0}),
+        Option("--t-open", {"type": float, "default": 300.0}),
+        Option(
+            "--alpha",
+            {"type": float, "default": 0.0, "help": "prescribed degree of stability of the LQR"},
+        ),
+        Option("--no-figures", {"action": "store_false", "dest": "plots"}),
+    ),
+    lists_figures=False,
+    summary_file="lqr_summary.json",
+)
+run, print_summary, main = runner.entry_points(SCENARIO)
+
+
+__all__ = ["SCENARIO", "limit_cycle", "main", "poincare", "pole_path_runs", "run"]

@@ -24,7 +24,14 @@ import math
 
 import numpy as np
 
-from . import common
+from . import runner
+from .fmus import fmu_start_values
+from .headline import KICK, flutter_control, headline_params
+from .measurements import cycle_amplitudes, ledger, section_points
+from .output_files import run_columns
+from .plotting import decorate, plot_ledger, twin_legend
+from .report import block
+from .scenario import OUT, FmuRun, Option, Plot, Scenario, short_option
 
 OUTPUTS = [
     "theta[1]",
@@ -43,11 +50,15 @@ PAPER_EQUILIBRIUM = (-0.050282, 0.701512)
 PAPER_FLUTTER = 78.276
 BETA0 = math.pi / 100
 F = 80.0
+#: when the cycles are measured from [s]
+T_SETTLE = 60.0
+#: the block positions where the frozen-X growth rate is computed [m]
+X_GRID = np.linspace(0.0, 0.45, 19)
 
 
 def cases():
     """(the misaligned case beta0 = pi/100, the perfect one), violin bow at F = 80 N."""
-    base = common.headline_params(constraint="violin", F=F)
+    base = headline_params(constraint="violin", F=F)
     return base.replace(beta0=BETA0), base
 
 
@@ -73,11 +84,11 @@ def reflection_distance(cycle: np.ndarray, centre: np.ndarray) -> float:
     return float(d.max() / np.max(np.ptp(cycle, axis=0)))
 
 
-def measure(res, t_settle: float) -> dict:
+def measure_cycle(res, t_settle: float) -> dict:
     """The cycle's figures (return map, centre, amplitudes) of a run ``res`` after ``t_settle``."""
     t = res["time"]
     states = np.column_stack([res[n] for n in OUTPUTS[:4]])
-    times, pts = common.section_points(t, states, res["omega[1]"])
+    times, pts = section_points(t, states, res["omega[1]"])
     keep = times >= t_settle
     times, pts = times[keep], pts[keep]
     size = float(np.max(np.ptp(states[t >= t_settle], axis=0)))
@@ -95,54 +106,52 @@ def measure(res, t_settle: float) -> dict:
         "centers": 0.5 * (hi + lo),
         "symmetry": reflection_distance(states[tail], 0.5 * (hi + lo)),
         "cycle": tail,
-        "ledger": common.ledger(res),
+        "ledger": ledger(res),
     }
 
 
-def run(
-    out=None,
-    short: bool = False,
-    long: bool = False,
-    fmu_dir=None,
-    progress: bool = True,
-    plots: bool = True,
-) -> dict:
-    """Run the scenario through its FMU(s) (built into ``fmu_dir``, default fmus/, when missing or
-    stale); write CSV (and with ``plots`` PNG) files to ``out`` (default cosim/output);
-    ``short``: the tests' shorter run. Returns the figures of merit (see print_summary).
-    ``long``: 1500 s, until the cycle dies."""
+def runs(session) -> dict:
+    """The imperfect column from its equilibrium, the perfect one from straight: 300 s (short:
+    120 s, long: 1500 s)."""
     from ..analysis.equilibria import equilibrium
 
-    out = common.out_dir(out)
     imperfect, perfect = cases()
-    eq = equilibrium(imperfect)
-    flutter = common.flutter_control(imperfect)
-    stop = 120.0 if short else (1500.0 if long else 300.0)
-    fmu = common.ensure_fmu("column", 2, fmu_dir)
-    runs = {}
-    for name, params, theta0 in (
-        ("imperfect", imperfect, eq.q[:2]),
-        ("perfect", perfect, [0.0, 0.0]),
-    ):
-        start = common.fmu_start_values(params, **dict(common.KICK, theta_start=theta0))
-        runs[name] = common.simulate(
-            fmu, stop, start, OUTPUTS, desc=f"violin bow, {name}", progress=progress
+    stop = 120.0 if session.short else (1500.0 if session.options.get("long") else 300.0)
+    return {
+        name: FmuRun(
+            "column",
+            2,
+            fmu_start_values(params, **dict(KICK, theta_start=theta0)),
+            OUTPUTS,
+            stop,
+            f"violin bow, {name}",
         )
-    t_settle = 60.0
-    m = {name: measure(res, t_settle) for name, res in runs.items()}
-    X_grid = np.linspace(0.0, 0.45, 19)
-    growth = frozen_growth(imperfect, X_grid)
+        for name, params, theta0 in (
+            ("imperfect", imperfect, equilibrium(imperfect).q[:2]),
+            ("perfect", perfect, [0.0, 0.0]),
+        )
+    }
+
+
+def measure(runs, session) -> dict:
+    """The equilibrium and its flutter load, both cycles, the slow drift and X*."""
+    from ..analysis.equilibria import equilibrium
+
+    imperfect = cases()[0]
+    eq = equilibrium(imperfect)
+    flutter = flutter_control(imperfect)
+    m = {name: measure_cycle(res, T_SETTLE) for name, res in runs.items()}
+    growth = frozen_growth(imperfect, X_GRID)
     k = int(np.nonzero(np.diff(np.sign(growth)))[0][0])
     X_star = float(
-        X_grid[k] - growth[k] * (X_grid[k + 1] - X_grid[k]) / (growth[k + 1] - growth[k])
+        X_GRID[k] - growth[k] * (X_GRID[k + 1] - X_GRID[k]) / (growth[k + 1] - growth[k])
     )
-    tm, amp = common.cycle_amplitudes(
-        runs["imperfect"]["time"], runs["imperfect"]["theta[2]"], runs["imperfect"]["omega[1]"]
-    )
-    tp, ampp = common.cycle_amplitudes(
-        runs["perfect"]["time"], runs["perfect"]["theta[2]"], runs["perfect"]["omega[1]"]
-    )
-    settled = tm >= t_settle
+    amplitudes = {
+        name: cycle_amplitudes(res["time"], res["theta[2]"], res["omega[1]"])
+        for name, res in runs.items()
+    }
+    tm, amp = amplitudes["imperfect"]
+    settled = tm >= T_SETTLE
     drift = float(np.mean(np.diff(np.log(amp[settled])))) if settled.sum() > 2 else float("nan")
     summary = {
         "equilibrium": [float(v) for v in eq.q[:2]],
@@ -164,146 +173,151 @@ def run(
             "symmetry": mm["symmetry"],
             "ledger_closure": mm["ledger"]["closure"],
         }
-    for name, res in runs.items():
-        common.write_outputs(out / f"misaligned_violin_{name}.csv", res, OUTPUTS)
-    figures = []
-    if plots:
-        fig, axes = common.figure(2, 3, figsize=(16, 9))
-        ax = axes[0, 0]
-        from ..physics.model import Column
-
-        col = Column(imperfect)
-        th = eq.q[:2]
-        xs = np.concatenate([[0.0], np.cumsum(col.l * np.cos(th))])
-        ys = np.concatenate([[0.0], np.cumsum(col.l * np.sin(th))])
-        ax.plot(xs, ys, "-o", color="tab:green", lw=3, label="equilibrium, $\\beta_0 = \\pi/100$")
-        ax.plot([0, 1], [0, 0], "--o", color="tab:blue", lw=1.5, label="perfect, $\\beta_0 = 0$")
-        ax.set_aspect("equal")
-        ax.set_ylim(-0.35, 0.6)
-        common.decorate(
-            ax,
-            "x [m]",
-            "y [m]",
-            f"non-trivial equilibrium at F = {F:g} N:\n"
-            f"$\\theta_1$ = {th[0]:.6f}, $\\theta_2$ = {th[1]:.6f} rad",
-            dict(fontsize=8, loc="lower left"),
-        )
-        for j in (0, 1):
-            ax = axes[0, 1 + j]
-            for name, color in (("perfect", "tab:blue"), ("imperfect", "tab:green")):
-                res, mm = runs[name], m[name]
-                window = res["time"] <= t_settle + 120.0
-                ax.plot(
-                    res[f"theta[{j + 1}]"][window],
-                    res[f"omega[{j + 1}]"][window],
-                    color=color,
-                    lw=0.5,
-                    alpha=0.5,
-                )
-                first_cycle = (res["time"] >= mm["times"][0]) & (res["time"] <= mm["times"][1])
-                ax.plot(
-                    res[f"theta[{j + 1}]"][first_cycle],
-                    res[f"omega[{j + 1}]"][first_cycle],
-                    color=color,
-                    lw=2,
-                    label=f"{name}: cycle at t = {mm['times'][0]:.0f} s",
-                )
-            common.decorate(
-                ax,
-                rf"$\theta_{j + 1}$ [rad]",
-                rf"$\dot\theta_{j + 1}$ [rad/s]",
-                rf"phase portrait of bar {j + 1} (first {t_settle + 120:.0f} s)",
-                dict(fontsize=8),
-            )
-        ax = axes[1, 0]
-        ax.plot(tp, ampp, color="tab:blue", label=r"perfect: half peak-to-peak of $\theta_2$")
-        ax.plot(tm, amp, color="tab:green", label=r"imperfect: half peak-to-peak of $\theta_2$")
-        common.decorate(ax, "time t [s]", "amplitude [rad]", "cycle amplitude per period")
-        ax2 = ax.twinx()
-        ax2.plot(
-            runs["imperfect"]["time"],
-            runs["imperfect"]["X"],
-            "k:",
-            lw=1,
-            label="imperfect: block X",
-        )
-        ax2.axhline(
-            X_star, color="k", lw=0.8, ls="--", label=f"X* = {X_star:.3f} m (frozen-X growth = 0)"
-        )
-        ax2.set_ylabel("block X [m]")
-        common.twin_legend(ax, ax2, fontsize=7, loc="lower right")
-        ax = axes[1, 1]
-        ax.plot(X_grid, growth, "o-", color="tab:green")
-        ax.axhline(0.0, color="k", lw=0.8)
-        ax.axvline(X_star, color="k", lw=0.8, ls="--")
-        common.decorate(
-            ax,
-            "block position X (frozen) [m]",
-            r"max Re $\lambda$ at the equilibrium [1/s]",
-            "the fixed bow: growth rate of the equilibrium vs X",
-        )
-        common.plot_ledger(
-            axes[1, 2],
-            runs["imperfect"]["time"],
-            runs["imperfect"],
-            "energy ledger, misaligned violin bow",
-        )
-        figures.append(common.save(fig, out / "misaligned_violin.png", grid=axes.flat))
-    summary["figures"] = [str(f) for f in figures]
-    summary["runs"] = runs
+    summary.update(cycles=m, growth=growth, cycle_amplitudes=amplitudes, runs=runs)
     return summary
 
 
-def print_summary(s: dict) -> None:
-    """Print the figures of merit of ``run``'s result."""
-    common.report(
-        f"misaligned violin bow, beta0 = pi/100, F = {F:g} N (Fig. 14)",
-        {
-            "equilibrium theta1, theta2 [rad]": ", ".join(f"{v:.6f}" for v in s["equilibrium"]),
-            "  max deviation from the paper's": s["equilibrium_error"],
-            "flutter load of this solution [N]": s["flutter_load"],
-            "  relative to the paper's 78.276": s["flutter_vs_paper"],
-        },
+def tables(runs, s) -> dict:
+    return {
+        f"misaligned_violin_{name}.csv": run_columns(res, OUTPUTS) for name, res in runs.items()
+    }
+
+
+def draw(axes, runs, s) -> None:
+    """The equilibrium, both phase portraits, the amplitude and the block, the frozen-X growth
+    rate, the ledger."""
+    from ..physics.model import Column
+
+    imperfect = cases()[0]
+    col = Column(imperfect)
+    th = s["equilibrium"]
+    xs = np.concatenate([[0.0], np.cumsum(col.l * np.cos(th))])
+    ys = np.concatenate([[0.0], np.cumsum(col.l * np.sin(th))])
+    ax = axes[0, 0]
+    ax.plot(xs, ys, "-o", color="tab:green", lw=3, label="equilibrium, $\\beta_0 = \\pi/100$")
+    ax.plot([0, 1], [0, 0], "--o", color="tab:blue", lw=1.5, label="perfect, $\\beta_0 = 0$")
+    ax.set_aspect("equal")
+    ax.set_ylim(-0.35, 0.6)
+    decorate(
+        ax,
+        "x [m]",
+        "y [m]",
+        f"non-trivial equilibrium at F = {F:g} N:\n"
+        f"$\\theta_1$ = {th[0]:.6f}, $\\theta_2$ = {th[1]:.6f} rad",
+        dict(fontsize=8, loc="lower left"),
     )
-    for name in ("perfect", "imperfect"):
-        r = s[name]
-        common.report(
-            f"{name} system",
+    for j in (0, 1):
+        ax = axes[0, 1 + j]
+        for name, color in (("perfect", "tab:blue"), ("imperfect", "tab:green")):
+            res, times = runs[name], s["cycles"][name]["times"]
+            theta, omega = res[f"theta[{j + 1}]"], res[f"omega[{j + 1}]"]
+            window = res["time"] <= T_SETTLE + 120.0
+            ax.plot(theta[window], omega[window], color=color, lw=0.5, alpha=0.5)
+            first_cycle = (res["time"] >= times[0]) & (res["time"] <= times[1])
+            label = f"{name}: cycle at t = {times[0]:.0f} s"
+            ax.plot(theta[first_cycle], omega[first_cycle], color=color, lw=2, label=label)
+        decorate(
+            ax,
+            rf"$\theta_{j + 1}$ [rad]",
+            rf"$\dot\theta_{j + 1}$ [rad/s]",
+            rf"phase portrait of bar {j + 1} (first {T_SETTLE + 120:.0f} s)",
+            dict(fontsize=8),
+        )
+    ax = axes[1, 0]
+    (tp, ampp), (tm, amp) = s["cycle_amplitudes"]["perfect"], s["cycle_amplitudes"]["imperfect"]
+    ax.plot(tp, ampp, color="tab:blue", label=r"perfect: half peak-to-peak of $\theta_2$")
+    ax.plot(tm, amp, color="tab:green", label=r"imperfect: half peak-to-peak of $\theta_2$")
+    decorate(ax, "time t [s]", "amplitude [rad]", "cycle amplitude per period")
+    ax2 = ax.twinx()
+    bent = runs["imperfect"]
+    ax2.plot(bent["time"], bent["X"], "k:", lw=1, label="imperfect: block X")
+    X_star = s["X_star"]
+    label = f"X* = {X_star:.3f} m (frozen-X growth = 0)"
+    ax2.axhline(X_star, color="k", lw=0.8, ls="--", label=label)
+    ax2.set_ylabel("block X [m]")
+    twin_legend(ax, ax2, fontsize=7, loc="lower right")
+    ax = axes[1, 1]
+    ax.plot(X_GRID, s["growth"], "o-", color="tab:green")
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.axvline(X_star, color="k", lw=0.8, ls="--")
+    decorate(
+        ax,
+        "block position X (frozen) [m]",
+        r"max Re $\lambda$ at the equilibrium [1/s]",
+        "the fixed bow: growth rate of the equilibrium vs X",
+    )
+    plot_ledger(axes[1, 2], bent["time"], bent, "energy ledger, misaligned violin bow")
+
+
+def report(s: dict, session=None) -> list[str]:
+    lines = [
+        block(
+            f"misaligned violin bow, beta0 = pi/100, F = {F:g} N (Fig. 14)",
             {
-                "period [s]": r["period"],
-                "return-map residual (last 5)": r["return_residual"],
-                "second-difference residual (drift removed)": r["detrended_residual"],
-                "half peak-to-peak theta1, theta2 [rad]": ", ".join(
-                    f"{a:.4f}" for a in r["amplitudes"][:2]
-                ),
-                "cycle centre theta1, theta2 [rad]": ", ".join(
-                    f"{a:.4f}" for a in r["centers"][:2]
-                ),
-                "asymmetry (distance to its point reflection)": r["symmetry"],
-                "energy ledger closure": r["ledger_closure"],
+                "equilibrium theta1, theta2 [rad]": ", ".join(f"{v:.6f}" for v in s["equilibrium"]),
+                "  max deviation from the paper's": s["equilibrium_error"],
+                "flutter load of this solution [N]": s["flutter_load"],
+                "  relative to the paper's 78.276": s["flutter_vs_paper"],
             },
         )
-    common.report(
-        "slow drift of the imperfect cycle (the bow is fixed in space)",
-        {
-            "d ln(amplitude) per period": s["amplitude_drift_per_period"],
-            "X at the end [m]": s["X_end"],
-            "X* where the frozen-X growth rate vanishes [m]": s["X_star"],
-        },
+    ]
+    for name in ("perfect", "imperfect"):
+        r = s[name]
+        lines.append(
+            block(
+                f"{name} system",
+                {
+                    "period [s]": r["period"],
+                    "return-map residual (last 5)": r["return_residual"],
+                    "second-difference residual (drift removed)": r["detrended_residual"],
+                    "half peak-to-peak theta1, theta2 [rad]": ", ".join(
+                        f"{a:.4f}" for a in r["amplitudes"][:2]
+                    ),
+                    "cycle centre theta1, theta2 [rad]": ", ".join(
+                        f"{a:.4f}" for a in r["centers"][:2]
+                    ),
+                    "asymmetry (distance to its point reflection)": r["symmetry"],
+                    "energy ledger closure": r["ledger_closure"],
+                },
+            )
+        )
+    lines.append(
+        block(
+            "slow drift of the imperfect cycle (the bow is fixed in space)",
+            {
+                "d ln(amplitude) per period": s["amplitude_drift_per_period"],
+                "X at the end [m]": s["X_end"],
+                "X* where the frozen-X growth rate vanishes [m]": s["X_star"],
+            },
+        )
     )
-    common.report_figures(s)
+    return lines
 
 
-main = common.script(
-    run, print_summary, __doc__, long_help="1500 s: the cycle dies as X approaches X*"
+LONG = Option(
+    "--long",
+    {"action": "store_true", "help": "1500 s: the cycle dies as X approaches X*"},
+    exclusive=True,
 )
+SCENARIO = Scenario(
+    "misaligned_violin",
+    __doc__,
+    measure,
+    report,
+    runs=runs,
+    tables=tables,
+    plots=(Plot("misaligned_violin.png", draw, {"nrows": 2, "ncols": 3, "figsize": (16, 9)}),),
+    options=(OUT, short_option(), LONG),
+)
+run, print_summary, main = runner.entry_points(SCENARIO)
 
 
 __all__ = [
+    "SCENARIO",
     "cases",
     "frozen_growth",
     "main",
-    "measure",
+    "measure_cycle",
     "print_summary",
     "reflection_distance",
     "run",

@@ -24,7 +24,7 @@ import nhfmu.fmu.core.build  # noqa: E402, F401
 import nhfmu.fmu.hosting.ensemble  # noqa: E402, F401
 import nhfmu.fmu.native.build  # noqa: E402, F401
 import nhfmu.fmu.python.build  # noqa: E402, F401
-import nhfmu.scenarios.common  # noqa: E402, F401
+import nhfmu.scenarios.runner  # noqa: E402, F401
 
 
 def shared(tmp_path_factory, name: str, make):

@@ -23,17 +23,17 @@ from ..fmu.native.build import build_native_fmu
 from ..fmu.native.controller import build_controller_fmu
 from ..linear.control import lqr_design
 from . import runner
+from .headline import STATES
 from .lqr_flutter_suppression import limit_cycle
 from .scenario import Option, Plot, Scenario
 
-STATES = ["theta[1]", "theta[2]", "omega[1]", "omega[2]"]
 FIGURE = "closed_loop_system.png"
 #: the communication step [s], how long the closed and the open loop run [s], when the controller
 #: is switched on [s]
 H, T_CLOSED, T_OPEN, T_ON = 0.01, 60.0, 150.0, 0.015
 
 
-def simulate(session) -> dict:
+def master(session) -> dict:
     """The closed and the open loop of the SSP: {"design", "closed", "open": fmpy's result}."""
     design = lqr_design()
     with tempfile.TemporaryDirectory(prefix="nhfmu_closed_loop_") as tmp:
@@ -132,7 +132,7 @@ SCENARIO = Scenario(
     __doc__,
     measure,
     report,
-    simulate=simulate,
+    master=master,
     plots=(Plot(FIGURE, draw, {"ncols": 3, "figsize": (15, 4.2)}),),
     options=(Option("--out", {"default": "docs", "help": "where the figure goes (default docs)"}),),
     lists_figures=False,

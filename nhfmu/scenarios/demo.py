@@ -156,7 +156,7 @@ SCENARIO = Scenario(
 def run_demo(out=DEFAULT_OUT, progress: bool = True) -> int:
     """Run the demo; returns the exit code (0 when every check of the limit cycle holds and the
     FMU agrees with the library's integration and with the native FMU)."""
-    return runner.run_and_report(SCENARIO, out, progress=progress)
+    return runner.run_and_report(SCENARIO, out=out, progress=progress)
 
 
 __all__ = [

@@ -3,6 +3,8 @@ the initial state of the scenarios that start near rest."""
 
 from __future__ import annotations
 
+#: the state of the double pendulum, as the FMUs name it
+STATES = ["theta[1]", "theta[2]", "omega[1]", "omega[2]"]
 #: the initial state of the scenarios that start near rest: straight, thetadot_i(0) = 0.01
 KICK = {"theta_start": [0, 0], "omega_start": [0.01, 0.01]}
 
@@ -22,4 +24,4 @@ def flutter_control(params) -> float:
     return critical_loads(params, divergence=False).flutter_control
 
 
-__all__ = ["KICK", "flutter_control", "headline_params"]
+__all__ = ["KICK", "STATES", "flutter_control", "headline_params"]

@@ -21,15 +21,15 @@ import numpy as np
 from .._text import counted
 from . import runner
 from .fmus import ensure_fmu, fmu_start_values, instance
-from .headline import KICK, headline_params
-from .measurements import cycle_amplitudes, ledger
+from .headline import KICK, STATES, headline_params
+from .measurements import LEDGER, cycle_amplitudes, ledger
 from .output_files import run_columns
 from .plotting import decorate, plot_ledger
 from .progress import progress_bar
 from .report import block
 from .scenario import OUT, Plot, Scenario, short_option
 
-OUTPUTS = ["theta[1]", "theta[2]", "omega[1]", "omega[2]", "X", "E_kin", "E_pot", "E_diss", "W_in"]
+OUTPUTS = [*STATES, "X", *LEDGER]
 
 
 def ramp_run(fmu, params, F_cr, rate, F_start, F_end, step=0.02, tread=0.5, progress=True) -> dict:
@@ -62,7 +62,7 @@ def ramp_run(fmu, params, F_cr, rate, F_start, F_end, step=0.02, tread=0.5, prog
     return res
 
 
-def simulate(session) -> dict:
+def master(session) -> dict:
     """The ramp from 0.99 F_cr to 1.1 F_cr at 0.01 N/s (short: 0.04 N/s), with the Hopf point."""
     from ..analysis.hopf import hopf_point
 
@@ -189,7 +189,7 @@ SCENARIO = Scenario(
     __doc__,
     measure,
     report,
-    simulate=simulate,
+    master=master,
     tables=tables,
     plots=(Plot("hopf_ramp.png", draw, {"ncols": 3, "figsize": (17, 5)}, {"which": "both"}),),
     options=(OUT, short_option("faster ramp (as the tests)")),

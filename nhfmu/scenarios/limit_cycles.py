@@ -16,28 +16,14 @@ import numpy as np
 
 from . import runner
 from .fmus import fmu_start_values
-from .headline import KICK, flutter_control, headline_params
-from .measurements import ledger, mean_velocities, return_map, velocity_figures
+from .headline import KICK, STATES, flutter_control, headline_params
+from .measurements import LEDGER, ledger, mean_velocities, return_map, velocity_figures
 from .output_files import run_columns
 from .plotting import COLORS, decorate, ledger_plot
 from .report import block
 from .scenario import FmuRun, Plot, Scenario, Session
 
-OUTPUTS = [
-    "theta[1]",
-    "theta[2]",
-    "omega[1]",
-    "omega[2]",
-    "X",
-    "Xdot",
-    "p",
-    "xL",
-    "yL",
-    "E_kin",
-    "E_pot",
-    "E_diss",
-    "W_in",
-]
+OUTPUTS = [*STATES, "X", "Xdot", "p", "xL", "yL", *LEDGER]
 CONSTRAINTS = ("skate", "violin")
 LABEL = {"skate": "'skate'", "violin": "'violin bow'"}
 #: what the ledger's closure is, under the figures of merit
@@ -72,7 +58,7 @@ def measure_case(constraint: str, res: dict, wall_time: float) -> dict:
     """The run of one constraint, its wall time and its measured cycle."""
     params, F_cr = headline(constraint)
     t = res["time"]
-    states = np.column_stack([res[n] for n in OUTPUTS[:4]])
+    states = np.column_stack([res[n] for n in STATES])
     rm = return_map(t, states, res["omega[1]"], last=5)
     v = mean_velocities(t, res["X"], rm["times"])
     tail = t >= rm["times"][-2]

@@ -23,27 +23,15 @@ import numpy as np
 
 from . import runner
 from .fmus import ensure_fmu, fmu_start_values, instance
-from .headline import KICK, flutter_control, headline_params
-from .measurements import ledger, mean_velocities, return_map, velocity_figures
+from .headline import KICK, STATES, flutter_control, headline_params
+from .measurements import LEDGER, ledger, mean_velocities, return_map, velocity_figures
 from .plotting import decorate, ledger_plot
 from .progress import progress_bar
 from .report import block
 from .scenario import Plot, Scenario
 
-FREE_OUT = [
-    "theta[1]",
-    "theta[2]",
-    "omega[1]",
-    "omega[2]",
-    "X",
-    "Xdot",
-    "p",
-    "E_kin",
-    "E_pot",
-    "E_diss",
-    "W_in",
-]
-DRIVEN_OUT = ["X", "Xdot", "p", "torque[1]", "torque[2]", "E_kin", "E_pot", "E_diss", "W_in"]
+FREE_OUT = [*STATES, "X", "Xdot", "p", *LEDGER]
+DRIVEN_OUT = ["X", "Xdot", "p", "torque[1]", "torque[2]", *LEDGER]
 #: driven column B: other masses, stiffnesses, damping, block mass, and a dead load that opposes
 #: the motion
 OTHER = {
@@ -80,8 +68,7 @@ def couple(stop: float, step: float, fmu_dir=None, progress: bool = True) -> dic
         name: instance(driven_fmu, fmu_start_values(p), name=name)
         for name, p in driven_params.items()
     }
-    couple_out = ["theta[1]", "theta[2]", "omega[1]", "omega[2]"]
-    in_names = ["theta_in[1]", "theta_in[2]", "omega_in[1]", "omega_in[2]"]
+    in_names = [name.replace("[", "_in[") for name in STATES]
     n = int(round(stop / step))
     rows = {"free": np.empty((n + 1, len(FREE_OUT)))}
     rows.update({name: np.empty((n + 1, len(DRIVEN_OUT))) for name in driven})
@@ -89,7 +76,7 @@ def couple(stop: float, step: float, fmu_dir=None, progress: bool = True) -> dic
     try:
         for k in range(n + 1):
             rows["free"][k] = free.get(FREE_OUT)
-            u = free.get(couple_out)
+            u = free.get(STATES)
             for name, s in driven.items():  # the connection theta -> theta_in, omega -> omega_in
                 s.set(dict(zip(in_names, u, strict=False)))
                 rows[name][k] = s.get(DRIVEN_OUT)
@@ -112,7 +99,7 @@ def couple(stop: float, step: float, fmu_dir=None, progress: bool = True) -> dic
     return {"res": res, "free_params": free_params, "driven_params": driven_params}
 
 
-def simulate(session) -> dict:
+def master(session) -> dict:
     """The coupled run, 300 s (short: 100 s)."""
     stop = 100.0 if session.short else 300.0
     return dict(couple(stop, STEP, session.fmu_dir, session.progress), stop=stop)
@@ -124,7 +111,7 @@ def measure(runs, session) -> dict:
     res = runs["res"]
     free = res["free"]
     t = free["time"]
-    states = np.column_stack([free[c] for c in FREE_OUT[:4]])
+    states = np.column_stack([free[c] for c in STATES])
     rm = return_map(t, states, free["omega[1]"], last=3)
     cycle = t >= rm["times"][-4]
     summary = {"step": STEP, "stop": runs["stop"], "free_return_residual": rm["residual"]}
@@ -274,7 +261,7 @@ PLOTS = (
     ),
 )
 SCENARIO = Scenario(
-    "locomotion", __doc__, measure, report, simulate=simulate, tables=tables, plots=PLOTS
+    "locomotion", __doc__, measure, report, master=master, tables=tables, plots=PLOTS
 )
 run, print_summary, main = runner.entry_points(SCENARIO)
 

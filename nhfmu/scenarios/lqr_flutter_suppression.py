@@ -99,7 +99,7 @@ def pole_path_runs() -> dict:
     return {"paths": paths, "numbers": numbers}
 
 
-def simulate(session) -> dict:
+def master(session) -> dict:
     """The design at 1.5 F_cr, the closed and the open loop on the FMU (and, with the figures,
     the pole paths)."""
     o = session.options
@@ -293,7 +293,7 @@ SCENARIO = Scenario(
     __doc__,
     measure,
     report,
-    simulate=simulate,
+    master=master,
     plots=(
         Plot(
             "pole_paths.png",

@@ -5,6 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
+#: the terms of the energy ledger, as the FMUs name them
+LEDGER = ["E_kin", "E_pot", "E_diss", "W_in"]
+
 
 def upward_crossings(t, x, level: float = 0.0) -> np.ndarray:
     """Times where x crosses ``level`` upwards (linear interpolation)."""
@@ -73,7 +76,7 @@ def ledger(res: dict, extra_work=None) -> dict:
     balance = res["E_kin"] + res["E_pot"] + res["E_diss"] - res["W_in"]
     if extra_work is not None:
         balance = balance - extra_work
-    scale = max(np.max(np.abs(res[k])) for k in ("E_kin", "E_pot", "E_diss", "W_in"))
+    scale = max(np.max(np.abs(res[k])) for k in LEDGER)
     drift = balance - balance[0]
     return {
         "balance": balance,
@@ -84,6 +87,7 @@ def ledger(res: dict, extra_work=None) -> dict:
 
 
 __all__ = [
+    "LEDGER",
     "cycle_amplitudes",
     "ledger",
     "mean_velocities",

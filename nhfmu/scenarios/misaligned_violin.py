@@ -26,26 +26,14 @@ import numpy as np
 
 from . import runner
 from .fmus import fmu_start_values
-from .headline import KICK, flutter_control, headline_params
-from .measurements import cycle_amplitudes, ledger, section_points
+from .headline import KICK, STATES, flutter_control, headline_params
+from .measurements import LEDGER, cycle_amplitudes, ledger, section_points
 from .output_files import run_columns
 from .plotting import decorate, plot_ledger, twin_legend
 from .report import block
 from .scenario import OUT, FmuRun, Option, Plot, Scenario, short_option
 
-OUTPUTS = [
-    "theta[1]",
-    "theta[2]",
-    "omega[1]",
-    "omega[2]",
-    "X",
-    "xL",
-    "yL",
-    "E_kin",
-    "E_pot",
-    "E_diss",
-    "W_in",
-]
+OUTPUTS = [*STATES, "X", "xL", "yL", *LEDGER]
 PAPER_EQUILIBRIUM = (-0.050282, 0.701512)
 PAPER_FLUTTER = 78.276
 BETA0 = math.pi / 100
@@ -87,7 +75,7 @@ def reflection_distance(cycle: np.ndarray, centre: np.ndarray) -> float:
 def measure_cycle(res, t_settle: float) -> dict:
     """The cycle's figures (return map, centre, amplitudes) of a run ``res`` after ``t_settle``."""
     t = res["time"]
-    states = np.column_stack([res[n] for n in OUTPUTS[:4]])
+    states = np.column_stack([res[n] for n in STATES])
     times, pts = section_points(t, states, res["omega[1]"])
     keep = times >= t_settle
     times, pts = times[keep], pts[keep]

@@ -1,5 +1,5 @@
 """The one runner of the scenarios: a ``Scenario`` record simulated (its fmpy runs or its own
-master loop), measured, written (CSV, and JSON where it keeps one), drawn and reported, and its
+master), measured, written (CSV, and JSON where it keeps one), drawn and reported, and its
 command line. Each scenario module exposes ``run``, ``print_summary`` and ``main`` as this
 module's functions bound to its record (``entry_points``)."""
 
@@ -50,7 +50,7 @@ def draw(plot: Plot, runs, summary: dict, session: Session):
     return plotting.save(fig, session.out / plot.file)
 
 
-def run(
+def run_session(
     scenario: Scenario,
     out=None,
     short: bool = False,
@@ -58,24 +58,21 @@ def run(
     progress: bool = True,
     plots: bool = True,
     **options,
-) -> dict:
+):
     """Run ``scenario`` through its FMU(s) (built into ``fmu_dir``, default fmus/, when missing
     or stale); write its CSV (and with ``plots`` PNG) files to ``out`` (default cosim/output);
-    ``short``: the tests' shorter run; ``options``: the scenario's own. Returns the summary, its
-    figures of merit, with 'figures' (the PNGs' paths)."""
-    return run_session(scenario, out, short, fmu_dir, progress, plots, **options)[0]
-
-
-def run_session(scenario: Scenario, out, short, fmu_dir, progress, plots, **options):
-    """``run``'s (summary, the Session it ran in)."""
+    ``short``: the tests' shorter run; ``options``: the scenario's own (their defaults: its command
+    line's). Returns (the summary, its figures of merit with 'figures', the PNGs' paths; the
+    Session it ran in)."""
     started = time.perf_counter()
     own = {k: v for k, v in vars(parser(scenario).parse_args([])).items() if k not in COMMON}
-    options = {**own, **options}  # the command line's defaults of the scenario's own options
-    session = Session(out_dir(out), short, fmu_dir, progress, plots, options, started=started)
+    session = Session(
+        out_dir(out), short, fmu_dir, progress, plots, {**own, **options}, started=started
+    )
     if scenario.runs is not None:
         runs = simulate_runs(scenario.runs(session), session)
     else:
-        runs = scenario.simulate(session)
+        runs = scenario.master(session)
     summary = scenario.measure(runs, session)
     for file, columns in scenario.tables(runs, summary).items():
         write_csv(session.out / file, columns)
@@ -85,6 +82,11 @@ def run_session(scenario: Scenario, out, short, fmu_dir, progress, plots, **opti
         (session.out / scenario.summary_file).write_text(json.dumps(kept, indent=1) + "\n")
     summary["figures"] = [str(f) for f in figures]
     return summary, session
+
+
+def run(scenario: Scenario, out=None, **keywords) -> dict:
+    """The summary of ``run_session(scenario, out, **keywords)``."""
+    return run_session(scenario, out, **keywords)[0]
 
 
 def summary_lines(scenario: Scenario, summary: dict, session: Session | None = None) -> list[str]:
@@ -113,17 +115,9 @@ def parser(scenario: Scenario) -> argparse.ArgumentParser:
     return parser
 
 
-def run_and_report(
-    scenario: Scenario,
-    out=None,
-    short: bool = False,
-    fmu_dir=None,
-    progress: bool = True,
-    plots: bool = True,
-    **options,
-) -> int:
-    """``run``, then print the summary; returns the scenario's exit code."""
-    summary, session = run_session(scenario, out, short, fmu_dir, progress, plots, **options)
+def run_and_report(scenario: Scenario, out=None, **keywords) -> int:
+    """``run_session``, then print the summary; returns the scenario's exit code."""
+    summary, session = run_session(scenario, out, **keywords)
     print_summary(scenario, summary, session)
     return scenario.exit_code(summary)
 

@@ -70,6 +70,7 @@ OUT = Option("--out", {"default": None, "help": "output folder (default cosim/ou
 
 
 def short_option(help: str = "shorter run (as the tests)") -> Option:
+    """``--short`` (exclusive with a ``--long``), with its ``help``."""
     return Option("--short", {"action": "store_true", "help": help}, exclusive=True)
 
 
@@ -81,20 +82,21 @@ def _nothing(*args) -> dict:
 class Scenario:
     """A scenario as data.
 
-    ``doc``: its description (the command line prints the first paragraph). The runs: ``runs``
-    (fmpy runs the runner makes, {name: FmuRun}) or ``simulate`` (the scenario's own master loop,
-    {name: result}), both functions of the ``Session``. ``measure(runs, session)``: the summary, the
-    figures of merit. ``tables(runs, summary)``: {CSV file: {column: values}}. ``plots``: its
-    figures. ``report(summary, session)``: the lines it prints (the figures' paths follow when
-    ``lists_figures``). ``summary_file``: a JSON file of the summary (with the wall time).
-    ``exit_code(summary)``: what ``main`` returns."""
+    ``doc``: its description (the command line prints the first paragraph). Its runs: ``runs``
+    (the fmpy runs the runner makes, {name: FmuRun}) or ``master`` (its own master: a loop over
+    FMU instances, fmpy's SSP master; {name: result}), both functions of the ``Session``.
+    ``measure(runs, session)``: the summary, the figures of merit. ``tables(runs, summary)``:
+    {CSV file: {column: values}}. ``plots``: its figures. ``report(summary, session)``: the lines
+    it prints (the figures' paths follow when ``lists_figures``). ``options``: its command line.
+    ``summary_file``: a JSON file of the summary (with the wall time). ``exit_code(summary)``: what
+    ``main`` returns."""
 
     name: str
     doc: str
     measure: Callable[[Mapping, Session], dict]
     report: Callable[[dict, Session], list[str]]
     runs: Callable[[Session], Mapping[str, FmuRun]] | None = None
-    simulate: Callable[[Session], Mapping] | None = None
+    master: Callable[[Session], Mapping] | None = None
     tables: Callable[[Mapping, dict], Mapping[str, Mapping]] = _nothing
     plots: tuple[Plot, ...] = ()
     options: tuple[Option, ...] = (OUT, short_option())

@@ -18,7 +18,7 @@ import numpy as np
 
 from . import runner
 from .fmus import fmu_start_values
-from .measurements import ledger
+from .measurements import LEDGER, ledger
 from .output_files import run_columns
 from .plotting import decorate, plot_ledger, twin_legend
 from .report import block
@@ -28,7 +28,7 @@ N = 3
 OUTPUTS = (
     [f"theta[{i}]" for i in range(1, N + 1)]
     + [f"omega[{i}]" for i in range(1, N + 1)]
-    + ["X", "p", "xL", "yL", "E_kin", "E_pot", "E_diss", "W_in"]
+    + ["X", "p", "xL", "yL", *LEDGER]
 )
 
 

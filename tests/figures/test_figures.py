@@ -238,7 +238,7 @@ def test_the_animation_names_its_axes(tmp_path, drawn_figures):
 def test_no_csv_writes_minus_zero(quick, tmp_path):
     """-0.0 (a product with a zero, a negated zero) is written 0."""
     from nhfmu.figures.base import write_table
-    from nhfmu.scenarios.common import write_csv
+    from nhfmu.scenarios.output_files import write_csv
 
     table = write_table(tmp_path / "t.csv", ["a", "b"], [[-0.0, -1e-300], [np.float64(-0.0), 1.0]])
     assert table.read_text().splitlines()[1:] == ["0,-1e-300", "0,1"]

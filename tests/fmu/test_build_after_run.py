@@ -17,7 +17,7 @@ import pytest
 from nhfmu.errors import BuildError, InvalidFmuError
 from nhfmu.fmu.hosting import host
 from nhfmu.fmu.python import build as python_build
-from nhfmu.scenarios import common
+from nhfmu.scenarios import fmus
 
 #: run in a fresh interpreter: an FMU simulated first (pythonfmu then comes from its resources),
 #: then the builds of the issue (the column for N = 3, the driven column through ensure_fmu), each
@@ -29,7 +29,7 @@ first, out = sys.argv[1], sys.argv[2]
 fmpy.simulate_fmu(first, stop_time=0.05, output_interval=0.01)
 found = {"pythonfmu_after_the_run": sys.modules["pythonfmu"].__file__}
 from nhfmu.fmu.python.build import build_fmu
-from nhfmu.scenarios.common import ensure_fmu
+from nhfmu.scenarios.fmus import ensure_fmu
 for built in (build_fmu(N=3, out=out), ensure_fmu("driven", N=2, folder=out, quiet=True)):
     with zipfile.ZipFile(built) as z:
         binaries = sorted(n for n in z.namelist() if n.startswith("binaries/"))
@@ -122,7 +122,7 @@ def test_ensure_fmu_rebuilds_an_fmu_without_its_binary(fmu_path, tmp_path, capsy
     """An FMU left by the old build (no binary, newer than the sources) is rebuilt, not used."""
     path = tmp_path / fmu_path.name
     _without_binaries(fmu_path, path)
-    assert common.ensure_fmu("column", N=2, folder=tmp_path) == path
+    assert fmus.ensure_fmu("column", N=2, folder=tmp_path) == path
     assert capsys.readouterr().out.startswith(
         f"building {path} (not a valid FMU: no binary for this platform "
         "(binaries/linux64/NonholonomicColumn_N2.so missing)) ..."

@@ -11,7 +11,7 @@ import pytest
 
 from nhfmu.fmu.core import build as core_build
 from nhfmu.fmu.python import build as python_build
-from nhfmu.scenarios import common
+from nhfmu.scenarios import fmus
 
 EXTRA = "-mfma -ffp-contract=fast"
 
@@ -68,11 +68,11 @@ def test_ensure_fmu_rebuilds_an_fmu_built_with_other_flags(fmu_path, tmp_path, m
     monkeypatch.setattr(python_build, "build_model_fmu", build_model_fmu)
     monkeypatch.delenv(core_build.SANITIZE_VARIABLE, raising=False)
     monkeypatch.delenv(core_build.EXTRA_CFLAGS_VARIABLE, raising=False)
-    common.ensure_fmu("column", 2, folder, quiet=True)
-    common.ensure_fmu("column", 2, folder, quiet=True)  # kept
+    fmus.ensure_fmu("column", 2, folder, quiet=True)
+    fmus.ensure_fmu("column", 2, folder, quiet=True)  # kept
     monkeypatch.setenv(core_build.EXTRA_CFLAGS_VARIABLE, EXTRA)
-    common.ensure_fmu("column", 2, folder, quiet=True)  # rebuilt with the flags
-    common.ensure_fmu("column", 2, folder, quiet=True)  # kept
+    fmus.ensure_fmu("column", 2, folder, quiet=True)  # rebuilt with the flags
+    fmus.ensure_fmu("column", 2, folder, quiet=True)  # kept
     monkeypatch.delenv(core_build.EXTRA_CFLAGS_VARIABLE)
-    common.ensure_fmu("column", 2, folder, quiet=True)  # rebuilt without them
+    fmus.ensure_fmu("column", 2, folder, quiet=True)  # rebuilt without them
     assert builds == [(), ("-mfma", "-ffp-contract=fast"), ()]

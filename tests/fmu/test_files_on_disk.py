@@ -19,7 +19,7 @@ from nhfmu.fmu.hosting import host, system
 from nhfmu.fmu.native import build as native_build
 from nhfmu.fmu.python import build as python_build
 from nhfmu.physics.parameters import default_parameters
-from nhfmu.scenarios import common
+from nhfmu.scenarios import fmus
 
 
 @pytest.fixture
@@ -87,10 +87,10 @@ def test_ensure_fmu_rebuilds_a_corrupt_fmu(fmu_path, tmp_path, capsys):
     folder.mkdir()
     corrupt = folder / fmu_path.name
     corrupt.write_bytes(fmu_path.read_bytes()[:1000])
-    path = common.ensure_fmu("column", 2, folder)
+    path = fmus.ensure_fmu("column", 2, folder)
     assert path == corrupt.resolve() and "not a valid FMU" in capsys.readouterr().out
     host.check_fmu(path)
-    assert common.ensure_fmu("column", 2, folder) == corrupt  # and then kept
+    assert fmus.ensure_fmu("column", 2, folder) == corrupt  # and then kept
     assert capsys.readouterr().out == ""
 
 

@@ -17,7 +17,7 @@ from nhfmu.errors import NhfmuError, OutputGridError, ParameterError
 from nhfmu.fmu.hosting import ensemble, host
 from nhfmu.fmu.hosting.experiments import cosimulate
 from nhfmu.physics.parameters import default_parameters
-from nhfmu.scenarios import common
+from nhfmu.scenarios import fmus
 
 
 def output_count(fmu_path) -> int:
@@ -88,7 +88,7 @@ def test_cosimulate_and_the_scenarios_refuse_before_the_fmu_opens(fmu_path):
     assert info.value.nbytes == (10**13 + 1) * 8 * 8
     assert "t_end = 1e+06 s, h = 1e-07 s" in str(info.value)
     with pytest.raises(OutputGridError, match="4 columns, stop_time = 1e\\+06 s"):
-        common.simulate(fmu_path, 1e6, {}, ["theta[1]", "theta[2]", "X"], step=1e-7, progress=False)
+        fmus.fmpy_run(fmu_path, 1e6, {}, ["theta[1]", "theta[2]", "X"], step=1e-7, progress=False)
 
 
 def test_the_command_refuses_in_one_line(tmp_path):

@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nhfmu.scenarios import common
+from nhfmu.scenarios import fmus, progress
+from nhfmu.scenarios.measurements import ledger
 
 
 @pytest.fixture
@@ -128,7 +129,7 @@ def test_scenario5_locomotion_two_fmus(full_runs):
 def test_demo_runs_the_headline_case_on_both_fmus(fmu_dir, out, monkeypatch, capsys):
     from nhfmu.scenarios.demo import run_demo
 
-    monkeypatch.setattr(common, "FMU_DIR", fmu_dir)
+    monkeypatch.setattr(fmus, "FMU_DIR", fmu_dir)
     assert run_demo(out=out, progress=False) == 0
     text = capsys.readouterr().out
     assert "flutter load" in text and "divergence load" in text and "supercritical" in text
@@ -186,9 +187,9 @@ def test_every_scenario_plot_names_its_quantities_and_units(full_runs, drawn_fig
 def test_ledger_helper_detects_a_leak():
     t = np.linspace(0, 1, 11)
     res = {"E_kin": np.zeros(11), "E_pot": -t, "E_diss": t, "W_in": np.zeros(11)}
-    assert common.ledger(res)["closure"] < 1e-15
+    assert ledger(res)["closure"] < 1e-15
     res["E_diss"] = 0.9 * t
-    assert common.ledger(res)["closure"] > 0.05
+    assert ledger(res)["closure"] > 0.05
 
 
 def test_summary_explains_p_equals_f_only_where_it_holds():
@@ -207,7 +208,7 @@ def test_summary_explains_p_equals_f_only_where_it_holds():
 
 def test_progress_bars_draw_only_on_a_terminal(capsys, monkeypatch):
     """Piped (stderr not a terminal) a bar writes nothing, not a carriage return per update into
-    the log; on a terminal it draws. Every bar of nhfmu is common.terminal_bar."""
+    the log; on a terminal it draws. Every bar of nhfmu is progress.terminal_bar."""
     import io
     import re
     import sys
@@ -215,7 +216,7 @@ def test_progress_bars_draw_only_on_a_terminal(capsys, monkeypatch):
     from nhfmu.figures.base import Task
     from nhfmu.figures.gallery import execute
 
-    with common.progress_bar(3.0, "piped") as bar:
+    with progress.progress_bar(3.0, "piped") as bar:
         bar.update(3)
     assert execute([Task("one", int), Task("two", float)], scheduler="serial") == {
         "one": 0,
@@ -229,23 +230,23 @@ def test_progress_bars_draw_only_on_a_terminal(capsys, monkeypatch):
 
     terminal = Terminal()
     monkeypatch.setattr(sys, "stderr", terminal)
-    with common.progress_bar(3.0, "drawn") as bar:
+    with progress.progress_bar(3.0, "drawn") as bar:
         bar.update(3)
     assert "\r" in terminal.getvalue() and "drawn" in terminal.getvalue()
-    package = Path(common.__file__).resolve().parents[1]
+    package = Path(progress.__file__).resolve().parents[1]
     users = [
         str(f.relative_to(package))
         for f in package.rglob("*.py")
         if re.search(r"\btqdm\(", f.read_text())
     ]
-    assert users == ["scenarios/common.py"]
+    assert users == ["scenarios/progress.py"]
 
 
 def test_an_fmu_path_has_one_form_built_or_found(tmp_path, monkeypatch, capsys):
     """The folder as given (relative here), whether the FMU was just built or found: the demo's
     'FMUs:' line mixed a built FMU's absolute path with a found one's relative path."""
     monkeypatch.chdir(tmp_path)
-    built = common.ensure_fmu("native", 1, folder="fmus")
-    found = common.ensure_fmu("native", 1, folder="fmus")
+    built = fmus.ensure_fmu("native", 1, folder="fmus")
+    found = fmus.ensure_fmu("native", 1, folder="fmus")
     assert built == found == Path("fmus") / "NonholonomicColumnNative_N1.fmu"
     assert "building fmus/NonholonomicColumnNative_N1.fmu" in capsys.readouterr().out

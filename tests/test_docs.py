@@ -163,11 +163,11 @@ def _caption_of(page: str, image: str) -> str:
 def test_the_two_row_limit_cycle_figure_names_what_draws_it(page, image):
     """Skate and violin bow, two rows: the script of scenario 1 draws them; ``nhfmu demo`` runs
     the skate only (nhfmu.scenarios.demo), so a caption that names it says so."""
-    import inspect
-
     from nhfmu.scenarios import demo
+    from nhfmu.scenarios.scenario import Session
 
-    assert 'constraints=("skate",)' in inspect.getsource(demo.run_demo)
+    # every FMU run of the demo is the skate's (the pythonfmu and the native FMU)
+    assert {run.desc for run in demo.runs(Session(out=None)).values()} == {"limit cycle, skate"}
     caption = " ".join(_caption_of(page, image).split())
     assert "`python cosim/limit_cycles.py`" in caption, caption
     if "nhfmu demo" in caption:

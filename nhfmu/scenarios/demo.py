@@ -71,11 +71,19 @@ def runs(session) -> dict:
     }
 
 
-def measure(runs, session) -> dict:
-    """The limit cycle's figures of merit (as ``limit_cycles``), the stability summary, the
-    pythonfmu FMU against the library's integration and against the native FMU."""
+def preface(session) -> list[str]:
+    """The FMUs, and the stability summary of the case."""
     from ..analysis.summary import analyze, summary_text
 
+    return [
+        f"FMUs: {session.fmus['skate']}, {session.fmus['native']}",
+        summary_text(analyze(limit_cycles.headline("skate")[0]), explain=True),
+    ]
+
+
+def measure(runs, session) -> dict:
+    """The limit cycle's figures of merit (as ``limit_cycles``), the pythonfmu FMU against the
+    library's integration and against the native FMU."""
     params, _ = limit_cycles.headline("skate")
     summary = limit_cycles.measure({"skate": runs["skate"]}, session)
     s = summary["skate"]
@@ -92,7 +100,6 @@ def measure(runs, session) -> dict:
     wrappers = largest_difference(runs["skate"], runs["native"])
     return dict(
         summary,
-        stability=summary_text(analyze(params), explain=True),
         against_library=against_library,
         library_wall_time=library_wall,
         wrappers=wrappers,
@@ -103,12 +110,10 @@ def measure(runs, session) -> dict:
 
 
 def report(s: dict, session) -> list[str]:
-    """The FMUs, the stability summary, the limit cycle, the two comparisons, the verdict."""
+    """The limit cycle, the two comparisons, the verdict."""
     against_library, worst = s["against_library"], s["against_library"]["largest_difference_of"]
     stop = s["cases"]["skate"]["res"]["time"][-1]
     return [
-        f"FMUs: {session.fmus['skate']}, {session.fmus['native']}",
-        s["stability"],
         *runner.summary_lines(limit_cycles.SCENARIO, s),
         f"  data: {session.out / 'limit_cycles_skate.csv'}",
         block(
@@ -149,6 +154,7 @@ SCENARIO = Scenario(
     plots=limit_cycles.PLOTS,
     options=(),
     lists_figures=False,
+    preface=preface,
     exit_code=lambda s: 0 if s["ok"] else 1,
 )
 

@@ -16,14 +16,20 @@ from .report import figure_lines
 from .scenario import FmuRun, Plot, Scenario, Session
 
 #: the keywords of ``run`` itself; the command line's other options are the scenario's own
-COMMON = ("out", "short", "fmu_dir", "progress", "plots")
+COMMON = ("out", "short", "fmu_dir", "progress", "plots", "printing")
+
+
+def find_fmus(runs: dict[str, FmuRun], session: Session) -> None:
+    """The FMUs of the fmpy runs {name: FmuRun} not yet in ``session.fmus``, found or built."""
+    for name, r in runs.items():
+        if name not in session.fmus:
+            session.fmus[name] = fmus.ensure_fmu(r.kind, r.N, session.fmu_dir)
 
 
 def simulate_runs(runs: dict[str, FmuRun], session: Session) -> dict:
     """The fmpy runs {name: FmuRun}, their FMUs found (or built) first: {name: {output: array}};
     the FMUs' paths and the runs' wall times go to ``session``."""
-    for name, r in runs.items():
-        session.fmus[name] = fmus.ensure_fmu(r.kind, r.N, session.fmu_dir)
+    find_fmus(runs, session)
     results = {}
     for name, r in runs.items():
         start = time.perf_counter()
@@ -57,22 +63,24 @@ def run_session(
     fmu_dir=None,
     progress: bool = True,
     plots: bool = True,
+    printing: bool = False,
     **options,
 ):
     """Run ``scenario`` through its FMU(s) (built into ``fmu_dir``, default fmus/, when missing
     or stale); write its CSV (and with ``plots`` PNG) files to ``out`` (default cosim/output);
-    ``short``: the tests' shorter run; ``options``: the scenario's own (their defaults: its command
-    line's). Returns (the summary, its figures of merit with 'figures', the PNGs' paths; the
-    Session it ran in)."""
+    ``short``: the tests' shorter run; ``printing``: print its preface once its FMUs are found;
+    ``options``: the scenario's own (their defaults: its command line's). Returns (the summary,
+    its figures of merit with 'figures', the PNGs' paths; the Session it ran in)."""
     started = time.perf_counter()
     own = {k: v for k, v in vars(parser(scenario).parse_args([])).items() if k not in COMMON}
     session = Session(
         out_dir(out), short, fmu_dir, progress, plots, {**own, **options}, started=started
     )
-    if scenario.runs is not None:
-        runs = simulate_runs(scenario.runs(session), session)
-    else:
-        runs = scenario.master(session)
+    planned = scenario.runs(session) if scenario.runs is not None else None
+    find_fmus(planned or {}, session)
+    for line in scenario.preface(session) if printing and scenario.preface else ():
+        print(line)
+    runs = simulate_runs(planned, session) if planned is not None else scenario.master(session)
     summary = scenario.measure(runs, session)
     for file, columns in scenario.tables(runs, summary).items():
         write_csv(session.out / file, columns)
@@ -117,7 +125,7 @@ def parser(scenario: Scenario) -> argparse.ArgumentParser:
 
 def run_and_report(scenario: Scenario, out=None, **keywords) -> int:
     """``run_session``, then print the summary; returns the scenario's exit code."""
-    summary, session = run_session(scenario, out, **keywords)
+    summary, session = run_session(scenario, out, printing=True, **keywords)
     print_summary(scenario, summary, session)
     return scenario.exit_code(summary)
 
@@ -136,6 +144,7 @@ __all__ = [
     "COMMON",
     "draw",
     "entry_points",
+    "find_fmus",
     "main",
     "parser",
     "print_summary",

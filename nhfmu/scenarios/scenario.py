@@ -87,7 +87,8 @@ class Scenario:
     FMU instances, fmpy's SSP master; {name: result}), both functions of the ``Session``.
     ``measure(runs, session)``: the summary, the figures of merit. ``tables(runs, summary)``:
     {CSV file: {column: values}}. ``plots``: its figures. ``report(summary, session)``: the lines
-    it prints (the figures' paths follow when ``lists_figures``). ``options``: its command line.
+    it prints (the figures' paths follow when ``lists_figures``); ``preface(session)``: the lines
+    it prints before its runs, once their FMUs are found. ``options``: its command line.
     ``summary_file``: a JSON file of the summary (with the wall time). ``exit_code(summary)``: what
     ``main`` returns."""
 
@@ -101,6 +102,7 @@ class Scenario:
     plots: tuple[Plot, ...] = ()
     options: tuple[Option, ...] = (OUT, short_option())
     lists_figures: bool = True
+    preface: Callable[[Session], list[str]] | None = None
     summary_file: str | None = None
     exit_code: Callable[[dict], int] = lambda summary: 0
 

@@ -1,8 +1,9 @@
 """Session fixtures: each FMU is built once per test session (about 2 s each), into one folder,
 however many pytest-xdist workers run the session (``shared``).
 
-``fmu_path``: NonholonomicColumn_N2.fmu (stepping on its compiled core), ``fmu_python_stepper``:
-the same built without it (the Python stepper); ``fmu_dir``: the folder holding the three FMUs the
+``fmu_path``: NonholonomicColumn_N2.fmu (stepping on its compiled core),
+``fmu_reference_stepper``: the same built without it (stepping the reference ``nhfmu.physics``
+through scipy); ``fmu_dir``: the folder holding the three FMUs the
 co-simulation scenarios use (the column for N = 2 and 3, the driven column for N = 2).
 ``drawn_figures``: every matplotlib figure saved in the session, with what a reader cannot read
 in it (``figure_problems``)."""
@@ -80,7 +81,7 @@ def _build(tmp_path_factory, kind, N):
     from nhfmu.fmu.python.build import build_driven_fmu, build_fmu
 
     def make(folder):
-        if kind == "python stepper":
+        if kind == "reference stepper":
             return build_fmu(N=N, out=folder, compiled_core=False)
         return (build_fmu if kind == "column" else build_driven_fmu)(N=N, out=folder)
 
@@ -133,15 +134,16 @@ def fmu_column_n3(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
-def fmu_python_stepper(tmp_path_factory):
-    """NonholonomicColumn_N2.fmu built without its compiled core (as without a C compiler): the
-    Python stepper."""
-    return _build(tmp_path_factory, "python stepper", 2)
+def fmu_reference_stepper(tmp_path_factory):
+    """NonholonomicColumn_N2.fmu built without its compiled core (as without a C compiler): it
+    steps the reference ``nhfmu.physics`` through scipy
+    (``nhfmu.fmu.stepping.reference_stepper``)."""
+    return _build(tmp_path_factory, "reference stepper", 2)
 
 
 @pytest.fixture(scope="session")
-def fmu_python_stepper_n3(tmp_path_factory):
-    return _build(tmp_path_factory, "python stepper", 3)
+def fmu_reference_stepper_n3(tmp_path_factory):
+    return _build(tmp_path_factory, "reference stepper", 3)
 
 
 @pytest.fixture(scope="session")

@@ -35,6 +35,9 @@ FMU_RUNTIME = (
     "nhfmu.fmu.core.integrator",
     "nhfmu.fmu.stepping",
     "nhfmu.fmu.python.slave",
+    "nhfmu.fmu.python.fmu_state",
+    "nhfmu.fmu.python.lifecycle",
+    "nhfmu.fmu.python.variable_access",
 )
 FMU_TOOLING = ("fmpy", "pythonfmu")
 

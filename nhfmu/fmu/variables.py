@@ -230,7 +230,7 @@ DERIVATIVE_UNITS = {"rad": "rad/s", "m": "m/s", "rad/s": "rad/s2", "J": "W"}
 
 def state_names(N: int) -> list[str]:
     """The continuous states in the order of the integration state
-    z = [theta, X, omega, E_diss, W_in] (nhfmu.fmu.stepping.stepper): outputs of the FMU, so a host
+    z = [theta, X, omega, E_diss, W_in] (nhfmu.fmu.stepping): outputs of the FMU, so a host
     reads them by name."""
     bars = range(1, N + 1)
     return (

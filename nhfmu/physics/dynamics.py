@@ -2,8 +2,9 @@
 [theta, X, omega]).
 
 This is the plain, tight-tolerance path used to check everything else (the FMU, the Hopf normal
-form, the energy ledger). The FMUs step the column with their own stateful steppers
-(nhfmu.fmu.stepping, the C core).
+form, the energy ledger). The FMUs step the column on the C core (``nhfmu.fmu.stepping``); a
+pythonfmu FMU built without a C compiler steps these equations (``ledger_derivative``) through
+scipy's DOP853 (``nhfmu.fmu.stepping.reference_stepper``).
 """
 
 from __future__ import annotations
@@ -58,6 +59,18 @@ class Trajectory:
         return self.y[:, self.params.N + 1 :]
 
 
+def ledger_derivative(column: Column, z, Q_in=None) -> np.ndarray:
+    """d/dt of z = [theta, X, omega, E_diss, W_in]: the state's derivative with the dissipated
+    power and the power of the generalized input ``Q_in`` (None: no input), for the energy
+    ledger."""
+    N = column.N
+    y = z[: 2 * N + 1]
+    dy = column.state_derivative(y, Q_in)
+    qdot = dy[: N + 1]
+    power_in = Q_in @ qdot if Q_in is not None else 0.0
+    return np.concatenate([dy, [column.dissipation_power(y[: N + 1], qdot), power_in]])
+
+
 def integrate(
     params: Parameters,
     t_end: float,
@@ -77,12 +90,8 @@ def integrate(
     y0 = initial_state(params) if y0 is None else np.asarray(y0, dtype=float)
 
     def rhs(t, z):
-        y = z[: 2 * N + 1]
         Q = column.generalized_input(*inputs(t)) if inputs is not None else None
-        dy = column.state_derivative(y, Q)
-        qdot = dy[: N + 1]
-        power_in = Q @ qdot if Q is not None else 0.0
-        return np.concatenate([dy, [column.dissipation_power(y[: N + 1], qdot), power_in]])
+        return ledger_derivative(column, z, Q)
 
     sol = solve_ivp(
         rhs,
@@ -99,4 +108,4 @@ def integrate(
     return Trajectory(params, sol.t, z[:, : 2 * N + 1], z[:, 2 * N + 1], z[:, 2 * N + 2])
 
 
-__all__ = ["DEFAULT_OMEGA0", "Trajectory", "initial_state", "integrate"]
+__all__ = ["DEFAULT_OMEGA0", "Trajectory", "initial_state", "integrate", "ledger_derivative"]

@@ -1,27 +1,27 @@
-"""The column FMU's two stepping paths (issue 12): the native core compiled into the FMU's
-resources and driven through ctypes (``nhfmu.fmu.stepping.compiled_stepper``), and the Python
-stepper (``nhfmu.fmu.stepping.stepper``) of a build without a C compiler.
+"""The column FMU's two stepping paths (issue 12, 26): the native core compiled into the FMU's
+resources and driven through ctypes (``nhfmu.fmu.stepping.compiled_stepper``), and the reference
+``nhfmu.physics`` through scipy's DOP853 (``nhfmu.fmu.stepping.reference_stepper``) of a build
+without a C compiler.
 
 Which path an FMU takes (the build, the log, a fallback), then the two paths against each other:
 every output at every communication point within the error model's bound for two implementations
 of one integrator at the default rtol 1e-8 (``tolerances.implementations``: 2e-7 of that output's
-largest magnitude, growing with the periods of the limit cycle run; measured: up to 1e-9), the
+largest magnitude, growing with the periods of the limit cycle run; measured: up to 4e-8), the
 constraint residual at rounding level on both, the same restart messages, refusals and failures
 with the same statuses and messages; each path's FMU states continue bit for bit, and a state of
 the other path is refused with fmi2Error.
 
-The two paths' right-hand sides are independent computations (the C core's O(N) recursion, the
-Python stepper's dense null-space solve), equal to rounding, and so are the step sizes the step
-control picks from their error estimates: the same steps up to rounding. But the PI control
-follows the error estimates of small steps too, so the two time grids drift apart by rounding;
-where a step of one path ends just short of a communication time and the other's just past it,
-one takes a step more, and from there they agree to the integration tolerance, not to rounding.
+The two paths share nothing but the equations: the C core's O(N) recursions against the
+reference's bordered solve, the core's PI step-size control running freely across communication
+points against scipy's plain control landing on each of them. Each is within its own global error
+of the solution, so they agree to the integration tolerance, not to rounding.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import re
 import shutil
 import zipfile
 
@@ -33,7 +33,7 @@ from nhfmu.fmu.core.build import build_core_library
 from nhfmu.fmu.hosting.host import FmuInstance
 from nhfmu.fmu.python.build import build_fmu
 from nhfmu.fmu.stepping.compiled_stepper import CompiledSimulation, load_core
-from nhfmu.fmu.stepping.stepper import Simulation
+from nhfmu.fmu.stepping.reference_stepper import ENGINE, ReferenceSimulation
 from nhfmu.fmu.variables import START
 from nhfmu.physics.parameters import default_parameters
 
@@ -65,14 +65,14 @@ def run(fmu, start=None, n=1000, h=0.01, schedule=None):
     return names, np.array(rows), inst.messages
 
 
-def assert_paths_agree(compiled, python, h=0.01):
-    """The compiled core's run against the Python stepper's (``run``'s results at steps of h): the
+def assert_paths_agree(compiled, reference, h=0.01):
+    """The compiled core's run against the reference's (``run``'s results at steps of h): the
     constraint held to rounding, every other output within ``tolerances.implementations`` of the
     other path at the default rtol, relative to its largest magnitude over the run, its phase part
     growing with the periods of the motion (theta[1]'s) run; the same restarts."""
     names, a, log_a = compiled
-    assert names == python[0]
-    b, log_b = python[1], python[2]
+    assert names == reference[0]
+    b, log_b = reference[1], reference[2]
     assert a.shape == b.shape
     t = h * np.arange(1, len(b) + 1)
     residual = names.index("constraint_residual")
@@ -98,34 +98,36 @@ def stepping_line(fmu) -> str:
 
 
 def test_the_build_puts_the_compiled_core_into_the_fmu_and_the_fmu_steps_it(
-    fmu_path, fmu_python_stepper
+    fmu_path, fmu_reference_stepper
 ):
     config = build_config(fmu_path)
     assert config["core_library"] == "libnhfmu_core_N2.so"
     with zipfile.ZipFile(fmu_path) as z:
         assert "resources/libnhfmu_core_N2.so" in z.namelist()
     assert stepping_line(fmu_path).endswith("stepping with the compiled core)")
-    assert build_config(fmu_python_stepper)["core_library"] is None
-    with zipfile.ZipFile(fmu_python_stepper) as z:
+    assert build_config(fmu_reference_stepper)["core_library"] is None
+    with zipfile.ZipFile(fmu_reference_stepper) as z:
         assert not any("libnhfmu_core" in name for name in z.namelist())
-    assert stepping_line(fmu_python_stepper).endswith("stepping with the Python stepper)")
+    assert stepping_line(fmu_reference_stepper).endswith(f"stepping with {ENGINE})")
 
 
-def test_without_a_compiler_the_fmu_steps_in_python(fmu_python_stepper, tmp_path, monkeypatch):
+def test_without_a_compiler_the_fmu_steps_the_reference(
+    fmu_reference_stepper, tmp_path, monkeypatch
+):
     """No gcc or cc at build time: neither nhfmu's binary nor the core, pythonfmu's binary over the
-    Python stepper, the same results as the Python stepper behind nhfmu's binary, bit for bit."""
+    reference, the same results as the reference behind nhfmu's binary, bit for bit."""
     monkeypatch.setattr(shutil, "which", lambda name: None)
     fmu = build_fmu(2, tmp_path)
     monkeypatch.undo()
     config = build_config(fmu)
     assert config["core_library"] is None and config["status_layer"] is False
     names, values, log = run(fmu, n=300)
-    assert np.array_equal(values, run(fmu_python_stepper, n=300)[1])
+    assert np.array_equal(values, run(fmu_reference_stepper, n=300)[1])
     assert np.all(np.isfinite(values))
 
 
-def test_a_core_that_cannot_be_loaded_falls_back_to_python_with_a_warning(
-    fmu_path, fmu_python_stepper, tmp_path
+def test_a_core_that_cannot_be_loaded_falls_back_to_the_reference_with_a_warning(
+    fmu_path, fmu_reference_stepper, tmp_path
 ):
     broken = tmp_path / "NonholonomicColumn_N2.fmu"
     with zipfile.ZipFile(fmu_path) as src, zipfile.ZipFile(broken, "w") as dst:
@@ -137,28 +139,29 @@ def test_a_core_that_cannot_be_loaded_falls_back_to_python_with_a_warning(
     names, values, log = run(broken, n=300)
     warnings = [m for status, _, m in log if status == 1]
     assert len(warnings) == 1 and "the compiled core" in warnings[0]
-    assert "cannot be loaded" in warnings[0] and "stepping with the Python stepper" in warnings[0]
-    assert np.array_equal(values, run(fmu_python_stepper, n=300)[1])
+    assert "cannot be loaded" in warnings[0] and f"stepping with {ENGINE}" in warnings[0]
+    assert np.array_equal(values, run(fmu_reference_stepper, n=300)[1])
 
 
 # --- the two paths against each other -----------------------------------------------------------
 @pytest.mark.parametrize("constraint", [1, 2])
-def test_headline_case_agrees_on_both_paths(fmu_path, fmu_python_stepper, constraint):
-    """0 -> 100 s at 0.01 s, every output, on the limit cycle (measured: 1e-9 of its range;
-    theta(100) 6e-10; the error model's bound at 100 s: 6e-6)."""
+def test_headline_case_agrees_on_both_paths(fmu_path, fmu_reference_stepper, constraint):
+    """0 -> 100 s at 0.1 s, every output, on the limit cycle (measured: 4e-8 of its range; the
+    error model's bound at 100 s: 6e-6). Communication steps of 0.1 s, half the core's step on the
+    cycle: the reference lands on each (so at 0.01 s it would take ten times the steps)."""
     start = {"constraint": constraint}
-    compiled = run(fmu_path, start, n=10000)
-    python = run(fmu_python_stepper, start, n=10000)
-    assert_paths_agree(compiled, python)
-    assert np.abs(python[1][-1000:, 0]).max() > 0.1  # on the limit cycle, not at rest
+    compiled = run(fmu_path, start, n=1000, h=0.1)
+    reference = run(fmu_reference_stepper, start, n=1000, h=0.1)
+    assert_paths_agree(compiled, reference, h=0.1)
+    assert np.abs(reference[1][-100:, 0]).max() > 0.1  # on the limit cycle, not at rest
 
 
 @pytest.mark.parametrize("constraint", [1, 2])
 def test_three_bars_spring_misaligned_inputs_and_tunables_agree(
-    fmu_column_n3, fmu_python_stepper_n3, constraint
+    fmu_column_n3, fmu_reference_stepper_n3, constraint
 ):
     """N = 3, spring loading, beta0 = 0.2, rotary inertias on two bars, inputs switched on and
-    off, tunables changed mid-run: the same values (measured: 3e-10 of their ranges) and the same
+    off, tunables changed mid-run: the same values (measured: 3e-8 of their ranges) and the same
     restarts."""
     start = {
         "J[1]": 0.01,
@@ -171,13 +174,14 @@ def test_three_bars_spring_misaligned_inputs_and_tunables_agree(
         "omega_start[1]": 0.05,
     }
     schedule = {
-        500: {"torque[2]": 0.3, "F_in": 0.5},
-        1000: {"K": 45.0, "ce": 1.0, "crL": 0.2},
-        1500: {"torque[2]": 0.0},
+        100: {"torque[2]": 0.3, "F_in": 0.5},
+        200: {"K": 45.0, "ce": 1.0, "crL": 0.2},
+        300: {"torque[2]": 0.0},
     }
     restarts = assert_paths_agree(
-        run(fmu_column_n3, start, n=2000, schedule=schedule),
-        run(fmu_python_stepper_n3, start, n=2000, schedule=schedule),
+        run(fmu_column_n3, start, n=400, h=0.05, schedule=schedule),
+        run(fmu_reference_stepper_n3, start, n=400, h=0.05, schedule=schedule),
+        h=0.05,
     )
     assert len(restarts) == 3 and "K = 40 -> 45" in restarts[1]
 
@@ -214,18 +218,33 @@ def refusals(fmu, start, steps=0, mid_run=None):
     ],
 )
 def test_refusals_and_failures_are_the_same_on_both_paths(
-    fmu_path, fmu_python_stepper, start, steps, mid_run
+    fmu_path, fmu_reference_stepper, start, steps, mid_run
 ):
+    """The same calls fail with the same statuses and messages, but for two things each path says
+    in its own words: the size of a step that underflowed (each integrator's own step sequence)
+    and why a constraint is singular (the reference: ``nhfmu.physics.model.check_constraint``)."""
     compiled = refusals(fmu_path, start, steps, mid_run)
     assert compiled[0] and compiled[1]  # something was refused, with a message
-    assert compiled == refusals(fmu_python_stepper, start, steps, mid_run)
+    assert own_words(compiled) == own_words(refusals(fmu_reference_stepper, start, steps, mid_run))
+
+
+def own_words(result):
+    """``refusals``' result with the step size of an underflow and the explanation of a singular
+    constraint replaced by placeholders."""
+    failures, messages = result
+    underflow = re.compile(r"step size \S+( \S+)? s underflow")
+    singular = re.compile(r"(cannot be solved for Xdot: a_X = \S+) \((theta_N [^()]*)\)")
+    return failures, [
+        (status, singular.sub(r"\1 (...)", underflow.sub("step size ... s underflow", message)))
+        for status, message in messages
+    ]
 
 
 # --- FMU states -----------------------------------------------------------------------------------
-def test_each_path_continues_its_own_states_bit_for_bit(fmu_python_stepper):
+def test_each_path_continues_its_own_states_bit_for_bit(fmu_reference_stepper):
     """(The compiled path's: tests/fmu/test_column_fmu.py, whose fmu_path steps the core.)"""
     names = ["theta[1]", "omega[2]", "p", "E_diss"]
-    with FmuInstance(fmu_python_stepper) as inst:
+    with FmuInstance(fmu_reference_stepper) as inst:
         inst.initialize({"F": 80.0})
         for _ in range(200):
             inst.step(0.01)
@@ -236,14 +255,14 @@ def test_each_path_continues_its_own_states_bit_for_bit(fmu_python_stepper):
         assert [inst.step(0.013) or inst.get(names).tolist() for _ in range(100)] == first
 
 
-@pytest.mark.parametrize("direction", ["python to compiled", "compiled to python"])
+@pytest.mark.parametrize("direction", ["reference to compiled", "compiled to reference"])
 def test_a_state_of_the_other_path_is_refused_and_changes_nothing(
-    fmu_path, fmu_python_stepper, direction
+    fmu_path, fmu_reference_stepper, direction
 ):
     source, target = (
-        (fmu_python_stepper, fmu_path)
-        if direction == "python to compiled"
-        else (fmu_path, fmu_python_stepper)
+        (fmu_reference_stepper, fmu_path)
+        if direction == "reference to compiled"
+        else (fmu_path, fmu_reference_stepper)
     )
     with FmuInstance(source) as a:
         a.initialize()
@@ -260,9 +279,9 @@ def test_a_state_of_the_other_path_is_refused_and_changes_nothing(
             b.set_state((state, 1.0))
         assert refused.value.status == 3  # fmi2Error
         saver, loader = (
-            ("the Python stepper", "the compiled core")
-            if direction == "python to compiled"
-            else ("the compiled core", "the Python stepper")
+            (ENGINE, "the compiled core")
+            if direction == "reference to compiled"
+            else ("the compiled core", ENGINE)
         )
         assert f"the FMU state was saved by {saver}; this instance steps with {loader}" in str(
             refused.value
@@ -284,31 +303,54 @@ def core_n2(core_path):
     return load_core(str(core_path), 2)
 
 
-def test_compiled_simulation_takes_the_python_steppers_steps(core_n2):
+def test_compiled_simulation_agrees_with_the_reference_through_restarts(core_n2):
+    """Both steppers through a tunable change and an input switched on at 10 s, to 20 s: the
+    state within ``tolerances.implementations`` of each component's scale (measured: 2e-9), the
+    same restarts; each path takes its own steps (the core runs freely, the reference lands on
+    every communication point)."""
     params = default_parameters(2, constraint="violin", beta0=0.1, F=80.0)
-    compiled, python = CompiledSimulation(core_n2, params), Simulation(params)
-    for k in range(1, 2001):
-        if k == 1000:
-            for sim in (compiled, python):
+    compiled, reference = CompiledSimulation(core_n2, params), ReferenceSimulation(params)
+    for k in range(1, 201):
+        if k == 100:
+            for sim in (compiled, reference):
                 sim.set_parameters({"F": 75.0})
                 sim.set_inputs(0.2, [0.1, -0.1])
-        compiled.advance(0.01 * k)
-        python.advance(0.01 * k)
-    assert compiled.counters == (python.n_steps, python.n_rejected, python.n_restarts)
-    assert python.n_restarts == 2 and python.n_steps > 50
-    assert np.allclose(compiled.state_vector(), python.state_vector(), rtol=1e-11, atol=1e-13)
-    assert compiled.time == python.time == 20.0
+        compiled.advance(0.1 * k)
+        reference.advance(0.1 * k)
+    assert compiled.counters[2] == reference.counters[2] == 2
+    assert reference.counters[0] >= 200 > compiled.counters[0] > 50
+    a, b = np.array(compiled.state_vector()), np.array(reference.state_vector())
+    for i in range(a.size):
+        assert abs(a[i] - b[i]) <= tolerances.implementations(max(1.0, abs(b[i])), RTOL, 20.0)
+    assert compiled.time == reference.time == 20.0
+
+
+def test_compiled_simulation_runs_freely_across_communication_points(core_n2, reference_100):
+    """The core's integrator does not restart at a communication point: 100 s at steps of 0.001,
+    0.01 and 0.1 s end on the same state but for the sampling (the dense output's rounding), each
+    within the integration bound of the tight reference."""
+    for code, name in ((1, "skate"), (2, "violin")):
+        ends = []
+        for dt in (0.001, 0.01, 0.1):
+            sim = CompiledSimulation(core_n2, default_parameters(2, constraint=name))
+            for i in range(1, int(round(100 / dt)) + 1):
+                sim.advance(i * dt)
+            ends.append(np.array(sim.state_vector()[:5]))
+        for end in ends:
+            bound = tolerances.integration(np.abs(reference_100[code]).max(), RTOL, 100.0, 3.6)
+            assert np.abs(end - reference_100[code]).max() <= bound
+        assert np.abs(ends[0] - ends[2]).max() <= tolerances.rounding(np.abs(ends[2]), 100)
 
 
 def test_compiled_simulation_refuses_another_n_and_another_steppers_state(core_n2):
     with pytest.raises(SimulationError, match="is for N = 2, not 3"):
         CompiledSimulation(core_n2, default_parameters(3))
-    python = Simulation(default_parameters(2))
+    reference = ReferenceSimulation(default_parameters(2))
     compiled = CompiledSimulation(core_n2, default_parameters(2))
-    with pytest.raises(SimulationError, match="saved by the Python stepper"):
-        compiled.set_state(python.get_state())
+    with pytest.raises(SimulationError, match=re.escape(f"saved by {ENGINE}")):
+        compiled.set_state(reference.get_state())
     with pytest.raises(SimulationError, match="saved by the compiled core"):
-        python.set_state(compiled.get_state())
+        reference.set_state(compiled.get_state())
 
 
 def test_each_distinct_core_is_loaded_once_per_process(core_path, core_n2, tmp_path):

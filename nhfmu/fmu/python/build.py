@@ -14,7 +14,8 @@ does it for any ``FmuModel``:
   generation tool;
 * for the column, with a C compiler available, the native FMU's core (``nhfmu/fmu/native/``, the
   same C sources) compiled into ``resources/libnhfmu_core_N{N}.so``: the slave steps it through
-  ctypes (``nhfmu.fmu.stepping.compiled_stepper``); without a compiler it steps in Python;
+  ctypes (``nhfmu.fmu.stepping.compiled_stepper``); without a compiler it steps the reference
+  ``nhfmu.physics`` through scipy (``nhfmu.fmu.stepping.reference_stepper``);
 * with gcc available, nhfmu's own binary (``resources/fmu_shim.c``) in place of pythonfmu's: the
   FMI functions in C over the Python slave. It loads libpython in a non-Python host (no LD_PRELOAD
   needed), starts the interpreter without ever finalizing it (no crash at exit), imports the slave
@@ -74,6 +75,9 @@ RUNTIME_PARTS = (
     "fmu/stepping",
     "fmu/python/__init__.py",
     "fmu/python/slave.py",
+    "fmu/python/fmu_state.py",
+    "fmu/python/lifecycle.py",
+    "fmu/python/variable_access.py",
 )
 GENERATION_TOOL = "nhfmu.fmu.python.build (pythonfmu 0.7 + modelDescription post-processing)"
 
@@ -159,7 +163,7 @@ def compile_shim(out: Path, libpython: str | None) -> bool:
 
 def compile_core_library(N: int, folder: Path) -> Path | None:
     """The native FMU's core for N bars compiled into ``folder`` (the library the compiled stepper
-    loads); None without a C compiler (the FMU then steps in Python)."""
+    loads); None without a C compiler (the FMU then steps the reference through scipy)."""
     if shutil.which("gcc") is None and shutil.which("cc") is None:
         return None
     try:
@@ -282,7 +286,8 @@ class FmuModel:
     #: feedthrough)
     output_dependencies: Mapping[str, tuple[str, ...]] | None = None
     #: its slave steps the native FMU's core compiled into the resources when the build can
-    #: compile it (``nhfmu.fmu.stepping.compiled_stepper``), else its Python stepper
+    #: compile it (``nhfmu.fmu.stepping.compiled_stepper``), else the reference through scipy
+    #: (``nhfmu.fmu.stepping.reference_stepper``)
     steps_compiled_core: bool = False
     #: its documentation page (``nhfmu.fmu.documentation``): (N, variables, description, model
     #: identifier, FMI version, build words, run-time words) -> the page's bytes
@@ -414,7 +419,8 @@ def build_model_fmu(
 
 def build_fmu(N: int = 2, out: str | Path = "fmus", compiled_core: bool = True) -> Path:
     """Build ``{out}/NonholonomicColumn_N{N}.fmu`` and return its path: stepping on the compiled
-    core where a C compiler is found, else (or with ``compiled_core=False``) in Python."""
+    core where a C compiler is found, else (or with ``compiled_core=False``) on the reference
+    ``nhfmu.physics`` through scipy."""
     return build_model_fmu(COLUMN, N, out, compiled_core)
 
 

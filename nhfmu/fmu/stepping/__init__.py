@@ -1,4 +1,5 @@
-"""The column's time integration inside the FMUs: the Python stepper on generated code
-(``stepper``, ``codegen``), the same stepper on the compiled C core through ctypes
-(``compiled_stepper``) and the driven column's stepper (``driven_stepper``). An FMU carries this
-room and imports only ``nhfmu.physics`` and ``nhfmu.errors`` from it."""
+"""The column's time integration inside the FMUs: the compiled C core through ctypes
+(``compiled_stepper``), the reference ``nhfmu.physics`` through scipy where an FMU has no core
+(``reference_stepper``), the driven column's stepper (``driven_stepper``) and the words every path
+logs (``restarts``). An FMU carries this room and imports only ``nhfmu.physics`` and
+``nhfmu.errors`` from it."""

@@ -1,20 +1,18 @@
-"""The column FMU's stepper on the compiled core: the interface of
-``nhfmu.fmu.stepping.stepper.Simulation`` with the work done by the native FMU's C core
+"""The column FMU's stepper on the compiled core: the native FMU's C core
 (``nhfmu/fmu/core/column_core.[ch]``: the same sources, so one physics and one DOP853) through
 ctypes: one call per communication step to advance, one per output request to fill the output
 buffer.
 
 ``nhfmu.fmu.python.build`` compiles the core into the FMU's resources (``libnhfmu_core_N{N}.so``)
-when a C compiler is there and names it in ``nhfmu_build.json``; without one the FMU steps the
-Python ``Simulation``. Both integrators take the same steps up to rounding; their results agree
-to the tolerance (the C core's O(N) recursion and the Python stepper's dense solve are independent
-computations of the right-hand side). Their FMU states differ: a state saved by one loads only
-into the other kind of stepper's FMU with a refusal
-(``nhfmu.fmu.stepping.restarts.foreign_state_message``).
+when a C compiler is there and names it in ``nhfmu_build.json``; without one (or where the library
+does not load) the FMU steps the reference ``nhfmu.physics`` through scipy
+(``nhfmu.fmu.stepping.reference_stepper.ReferenceSimulation``, the same interface). The two agree
+to the integration tolerance; their FMU states differ: a state saved by one loads only into the
+other kind of stepper's FMU with a refusal (``nhfmu.fmu.stepping.restarts.foreign_state_message``).
 
-The messages (refusals, failures, restarts) are the Python stepper's: the core's own texts match
-them (checked side by side by the tests) and the restart lines are written here with the
-Python stepper's functions.
+The messages (refusals, failures, restarts) are the core's own texts, which match those of the
+other paths (``nhfmu.fmu.stepping.restarts``; checked side by side by the tests); the restart lines
+are written here with those functions.
 """
 
 from __future__ import annotations
@@ -101,7 +99,9 @@ class CompiledState:
 
 
 class CompiledSimulation:
-    """``nhfmu.fmu.stepping.stepper.Simulation`` on the compiled core (see the module docstring)."""
+    """The column advanced over communication steps on the compiled core (see the module
+    docstring): ``advance``, ``outputs_flat``, ``set_inputs`` / ``set_parameters``,
+    ``get_state`` / ``set_state``."""
 
     engine = "the compiled core"
 

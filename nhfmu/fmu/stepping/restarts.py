@@ -41,8 +41,8 @@ def parameters_change(old: Parameters, new: Parameters) -> str:
 
 
 def foreign_state_message(state, stepper) -> str:
-    """The refusal of an FMU state that another kind of stepper saved (the Python stepper and the
-    compiled core keep different states)."""
+    """The refusal of an FMU state that another kind of stepper saved (the compiled core and the
+    reference keep different states)."""
     return (
         f"the FMU state was saved by {getattr(state, 'engine', type(state).__name__)}; this "
         f"instance steps with {stepper.engine} and cannot load it (a state loads only into an FMU "

@@ -39,10 +39,12 @@ PACKAGE_MODULES = (
     "fmu.variables",
     "fmu.core.integrator",
     "fmu.stepping.restarts",
-    "fmu.stepping.codegen",
-    "fmu.stepping.stepper",
+    "fmu.stepping.reference_stepper",
     "fmu.stepping.compiled_stepper",
     "fmu.stepping.driven_stepper",
+    "fmu.python.fmu_state",
+    "fmu.python.lifecycle",
+    "fmu.python.variable_access",
     "fmu.python.slave",
 )
 

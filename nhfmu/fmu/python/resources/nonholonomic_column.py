@@ -4,7 +4,8 @@
 The variables come from ``nhfmu.fmu.variables.fmu_variables`` (itself built on
 ``nhfmu.physics.parameters.PARAMETER_SPECS``). Stepping is the compiled core
 (``nhfmu.fmu.stepping.compiled_stepper.CompiledSimulation``) when the build put one into the
-resources, else the Python ``nhfmu.fmu.stepping.stepper.Simulation``. The number of bars N, the
+resources and it loads, else the reference ``nhfmu.physics`` through scipy
+(``nhfmu.fmu.stepping.reference_stepper.ReferenceSimulation``). The number of bars N, the
 core's file and the environment of the building machine are read from ``nhfmu_build.json``, which
 ``nhfmu.fmu.python.build.build_fmu`` puts into the FMU's resources next to this file,
 ``nhfmu_bootstrap.py`` and a copy of the ``nhfmu`` package's runtime part.
@@ -17,7 +18,7 @@ from pythonfmu.enums import Fmi2Status
 
 # the FMU's own copy of nhfmu, under the private name the build gave it (never the host's nhfmu)
 _compiled = nhfmu_bootstrap.runtime_module(__file__, "fmu.stepping.compiled_stepper")
-_sim = nhfmu_bootstrap.runtime_module(__file__, "fmu.stepping.stepper")
+_reference = nhfmu_bootstrap.runtime_module(__file__, "fmu.stepping.reference_stepper")
 _var = nhfmu_bootstrap.runtime_module(__file__, "fmu.variables")
 ModelSlave = nhfmu_bootstrap.runtime_module(__file__, "fmu.python.slave").ModelSlave
 
@@ -35,7 +36,7 @@ class NonholonomicColumn(ModelSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.core = None  # the compiled core, None: the Python stepper
+        self.core = None  # the compiled core, None: the reference through scipy
         name = self.build_config.get("core_library")
         if name:
             path = os.path.join(self.resources or "", name)
@@ -44,13 +45,13 @@ class NonholonomicColumn(ModelSlave):
             except OSError as exc:
                 self.log(
                     f"the compiled core {path} cannot be loaded ({exc}): stepping with "
-                    f"{_sim.Simulation.engine}",
+                    f"{_reference.ENGINE}",
                     Fmi2Status.warning,
                 )
 
     def _stepper(self, params, **kwargs):
         if self.core is None:
-            return _sim.Simulation(params, log=self.stepper_log, **kwargs)
+            return _reference.ReferenceSimulation(params, log=self.stepper_log, **kwargs)
         return _compiled.CompiledSimulation(self.core, params, log=self.stepper_log, **kwargs)
 
     def make_stepper(self, params, t0):

@@ -6,7 +6,7 @@ the fastest of ``--repeat`` runs, the FMUs' runs alternating (the machine is sha
      all of them, against an empty pythonfmu FMU with the same outputs stepped the same number of
      times, recording the same (the floor of any pythonfmu FMU under fmpy): goal FMU / floor
      <= 1.5 for both;
-  2. the same FMU built without its compiled core (the Python stepper, what a build without a C
+  2. the same FMU built without its compiled core (the reference stepper, what a build without a C
      compiler gives), for comparison;
   3. the cost per communication step as N grows (N = 2, 5, 10, 20, the default case of each N,
      all outputs recorded, 0 -> ``--n-stop`` s) on both paths, with the floor (the Python
@@ -173,11 +173,11 @@ def main(argv=None):
     rows = (
         ("FMU (compiled core)", "fmu"),
         ("empty pythonfmu FMU (the floor)", "empty"),
-        ("FMU, Python stepper", "python"),
+        ("FMU, reference stepper", "python"),
     )
     for label, kind in rows:
         print(f"  {label:36s}  {headline[kind, 'two']:8.2f} s    {headline[kind, 'all']:8.2f} s")
-    for label, kind in (("FMU / floor", "fmu"), ("Python stepper / floor", "python")):
+    for label, kind in (("FMU / floor", "fmu"), ("reference stepper / floor", "python")):
         two = headline[kind, "two"] / headline["empty", "two"]
         every = headline[kind, "all"] / headline["empty", "all"]
         print(f"  {label:36s}  {two:8.2f}      {every:8.2f}      (goal for the FMU <= 1.5)")
@@ -185,7 +185,7 @@ def main(argv=None):
         f"cost per communication step, all outputs recorded, 0 -> {args.n_stop:g} s "
         f"({n_sweep} steps), the default case of each N:"
     )
-    print("    N   FMU (compiled core)   Python stepper   floor    FMU / floor")
+    print("    N   FMU (compiled core)   reference stepper   floor    FMU / floor")
     for N, best in sweep.items():
         us = {k: 1e6 * v for k, v in best.items()}
         print(

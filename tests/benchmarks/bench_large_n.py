@@ -26,7 +26,12 @@ Prints, measured in one run (on a machine that may be busy: compare the ratios, 
    defaults against the uniform rod (J[i] = m l^2 / 12): steps and rejected steps (the core's),
    the top frequency |lambda|max and h |lambda|max, the fastest decay rate of the spectrum, CPU s
    per simulated second (goal for the rod at N = 100: <= 1); the rod's steps against rtol at
-   N = 100 (about 10 minutes, most of it the point masses of N = 100).
+   N = 100 (about 10 minutes, most of it the point masses of N = 100);
+7. ``reference``: the pythonfmu FMU's two stepping paths, the compiled core and the reference
+   without it (``nhfmu.fmu.stepping.reference_stepper``): CPU seconds per simulated second of the
+   stepper advancing and giving every output at each communication point (what the slave asks of
+   it), N = 2 and 10, communication steps 0.01 and 0.1 s, the steps each takes and their ratio
+   (about a minute).
 """
 
 from __future__ import annotations
@@ -47,7 +52,7 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 EVAL_TIMER = HERE / "eval_timer.c"
-PARTS = ("identity", "target", "rhs", "sweep", "cost", "builds", "rod")
+PARTS = ("identity", "target", "rhs", "sweep", "cost", "builds", "rod", "reference")
 #: simulated seconds of each N in the cost table (about 5 to 20 s of CPU each at most)
 SPANS = {2: 10.0, 5: 10.0, 10: 10.0, 20: 10.0, 50: 2.0, 100: 0.5, 200: 0.1}
 DT = 0.01
@@ -172,7 +177,6 @@ def identity_digests(folder: str) -> str:
     from nhfmu.fmu.native.build import build_native_fmu
     from nhfmu.fmu.python.build import build_fmu
     from nhfmu.fmu.stepping.compiled_stepper import CompiledSimulation, load_core
-    from nhfmu.fmu.stepping.stepper import Simulation
     from nhfmu.linear.statespace import linearize
     from nhfmu.physics.dynamics import integrate
     from nhfmu.physics.model import Column
@@ -198,9 +202,12 @@ def identity_digests(folder: str) -> str:
             eigenvalues(params).view(float), loads.flutter, loads.divergence or 0.0
         )
         out[f"N{N} statespace"] = _bits(*(getattr(linearize(params), m) for m in "ABCD"))
-        python = Simulation(params)
-        python.advance(1.0)
-        out[f"N{N} Python stepper"] = _bits(python.outputs_flat())
+        if importlib.util.find_spec("nhfmu.fmu.stepping.reference_stepper") is not None:
+            from nhfmu.fmu.stepping.reference_stepper import ReferenceSimulation
+
+            reference = ReferenceSimulation(params)
+            reference.advance(1.0)
+            out[f"N{N} reference stepper"] = _bits(reference.outputs_flat(), reference.counters)
         compiled = CompiledSimulation(load_core(str(build_core_library(N, folder)), N), params)
         compiled.advance(2.0)
         out[f"N{N} compiled core"] = _bits(compiled.outputs_flat(), compiled.counters)
@@ -231,9 +238,10 @@ def identity(tmp: Path, baseline: Path) -> None:
         for package, label in ((baseline, "old"), (None, "new"))
     ]
     print("0. J = 0 against the baseline, bit for bit (sha256 of every value's bytes)")
-    for key, old in digests[0].items():
-        new = digests[1][key]
-        print(f"   {key:26s} {'identical' if new == old else 'DIFFERENT'} ({new})", flush=True)
+    for key in {**digests[0], **digests[1]}:
+        old, new = digests[0].get(key), digests[1].get(key)
+        verdict = "identical" if new == old else "DIFFERENT" if old and new else "in one only"
+        print(f"   {key:26s} {verdict} ({new or old})", flush=True)
 
 
 # --- 2. the right-hand side -----------------------------------------------------------------------
@@ -483,6 +491,35 @@ def builds(tmp: Path) -> None:
             print(f"   N = {N:4d} {label:9s}  {wall:6.1f} s wall  {cpu:6.1f} s CPU", flush=True)
 
 
+# --- 7. the reference stepper against the compiled core -----------------------------------------
+def reference_cost(tmp: Path) -> None:
+    from nhfmu.fmu.core.build import build_core_library
+    from nhfmu.fmu.stepping.compiled_stepper import CompiledSimulation, load_core
+    from nhfmu.fmu.stepping.reference_stepper import ReferenceSimulation
+    from nhfmu.physics.parameters import default_parameters
+
+    print("7. the pythonfmu FMU's stepping paths: CPU ms per simulated second (advance + outputs)")
+    print("    N    dt   span   compiled core (steps)   reference (steps)   reference / compiled")
+    for N in (2, 10):
+        core = load_core(str(build_core_library(N, tmp / f"reference_core_{N}")), N)
+        params = default_parameters(N)
+        for dt in (0.01, 0.1):
+            span = 10.0
+            row = []
+            for sim in (CompiledSimulation(core, params), ReferenceSimulation(params)):
+                began = time.process_time()
+                for k in range(1, int(round(span / dt)) + 1):
+                    sim.advance(k * dt)
+                    sim.outputs_flat()
+                row.append(((time.process_time() - began) / span, sim.counters[0]))
+            (c, c_steps), (r, r_steps) = row
+            print(
+                f"  {N:3d}  {dt:4.2f}  {span:4.0f}   {1e3 * c:9.3g} ({c_steps:6d})      "
+                f"{1e3 * r:9.4g} ({r_steps:6d})   {r / c:8.0f}",
+                flush=True,
+            )
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -514,6 +551,8 @@ def main(argv=None):
             builds(tmp)
         if "rod" in args.parts:
             rod(tmp)
+        if "reference" in args.parts:
+            reference_cost(tmp)
 
 
 if __name__ == "__main__":

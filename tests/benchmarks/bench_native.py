@@ -223,7 +223,7 @@ def main(argv=None):
         print(f"headline case, 0 -> {args.stop:g} s, communication step {args.dt:g} s ({n} steps)")
         hosted = {
             "native": native,
-            "pythonfmu, Python stepper": python_fmu,
+            "pythonfmu, reference stepper": python_fmu,
             "pythonfmu, compiled core": compiled_core_fmu,
             "empty": empty,
         }
@@ -244,11 +244,11 @@ def main(argv=None):
         for key, (wall, cpu) in best.items():
             print(f"  {key:36s}  {wall:8.3f}  {cpu:9.3f}")
         python_stepper, compiled_core = (
-            "C host, pythonfmu, Python stepper",
+            "C host, pythonfmu, reference stepper",
             "C host, pythonfmu, compiled core",
         )
         for label, a, b, goal in (
-            ("C host: native / pythonfmu (Python stepper)", "C host, native", python_stepper, 0.05),
+            ("C host: native / pythonfmu (reference)", "C host, native", python_stepper, 0.05),
             ("C host: native / pythonfmu (compiled core)", "C host, native", compiled_core, None),
             ("fmpy: native / empty C FMU", "fmpy, native", "fmpy, empty", 1.3),
         ):

@@ -4,11 +4,12 @@
 The default case N = 2, 0 -> ``--stop`` s at 0.01 s, each layer timed on its own in this process
 (the fastest of ``--repeat`` runs) and the cost of a layer taken as the difference to the one
 below it, in microseconds per communication step, for the FMU on its compiled core, the same FMU
-built without it (the Python stepper) and the empty pythonfmu FMU (the floor):
+built without it (the reference ``nhfmu.physics`` through scipy, over ``--reference-stop`` s: it
+is some hundred times slower) and the empty pythonfmu FMU (the floor):
 
   stepper      the stepper alone: advance (its integrator steps), the outputs at the point;
-               for the Python stepper split into the right-hand sides of the integrator's stages,
-               the rest of the integrator (numpy), the dense output, the output evaluation
+               for the reference split into the right-hand sides of the integrator's stages and
+               the rest of scipy's DOP853
   slave        + the slave's do_step and get_real (ModelSlave, the FMI plumbing in Python)
   FMI calls    + nhfmu's C layer (fmu_shim.c) and fmpy's ctypes wrappers (FMU2Slave.doStep,
                getReal)
@@ -37,14 +38,15 @@ def best(run, repeat):
 def stepper_costs(kind: str, core, T: float, dt: float, repeat: int) -> dict[str, float]:
     """Seconds of the stepper's parts over the run."""
     from nhfmu.fmu.stepping.compiled_stepper import CompiledSimulation
-    from nhfmu.fmu.stepping.stepper import Simulation
+    from nhfmu.fmu.stepping.reference_stepper import ReferenceSimulation
+    from nhfmu.physics.dynamics import ledger_derivative
     from nhfmu.physics.parameters import default_parameters
 
     params = default_parameters(2)
     n = int(round(T / dt))
     make = (
-        (lambda: Simulation(params))
-        if kind == "python"
+        (lambda: ReferenceSimulation(params))
+        if kind == "reference"
         else (lambda: CompiledSimulation(core, params))
     )
 
@@ -64,34 +66,22 @@ def stepper_costs(kind: str, core, T: float, dt: float, repeat: int) -> dict[str
         return time.perf_counter() - t0
 
     costs = {"advance": best(advance_only, repeat), "outputs": best(outputs_only, repeat)}
-    if kind == "python":
+    if kind == "reference":
         sim = make()
-        calls = [0]
-        core_fn = sim._core
-
-        def counted(z, Q, want_p):
-            calls[0] += 1
-            return core_fn(z, Q, want_p)
-
-        sim._core = counted
         for k in range(1, n + 1):
             sim.advance(k * dt)
-        z = sim.z.tolist()
+        calls = sim._solver.nfev
+        z = sim.z
 
-        def evaluations(want, count):
-            def run():
-                t0 = time.perf_counter()
-                for _ in range(count):
-                    core_fn(z, None, want)
-                return time.perf_counter() - t0
+        def evaluations():
+            t0 = time.perf_counter()
+            for _ in range(calls):
+                ledger_derivative(sim.column, z)
+            return time.perf_counter() - t0
 
-            return best(run, repeat)
-
-        costs["  stage right-hand sides"] = evaluations(False, calls[0])
-        costs["  integrator rest (numpy)"] = costs["advance"] - costs["  stage right-hand sides"]
-        costs["  output evaluation"] = evaluations(2, n)
-        costs["  dense output and glue"] = costs["outputs"] - costs["  output evaluation"]
-        costs["right-hand sides per point"] = calls[0]
+        costs["  stage right-hand sides"] = best(evaluations, repeat)
+        costs["  integrator rest (scipy)"] = costs["advance"] - costs["  stage right-hand sides"]
+        costs["right-hand sides per point"] = calls
     return costs
 
 
@@ -151,6 +141,7 @@ def main(argv=None):
     ap.add_argument("--stop", type=float, default=1000.0)
     ap.add_argument("--dt", type=float, default=0.01)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--reference-stop", type=float, default=10.0, help="the reference's span")
     args = ap.parse_args(argv)
     import fmpy
 
@@ -158,21 +149,23 @@ def main(argv=None):
     from nhfmu.fmu.python.build import build_fmu
     from nhfmu.fmu.stepping.compiled_stepper import load_core
 
-    T, dt = args.stop, args.dt
-    n = int(round(T / dt))
-    us = 1e6 / n
+    dt = args.dt
+    spans = {"compiled": args.stop, "reference": args.reference_stop, "empty": args.stop}
     with tempfile.TemporaryDirectory(prefix="nhfmu_profile_") as tmp:
         tmp = Path(tmp)
         fmus = {
             "compiled": build_fmu(2, tmp / "compiled"),
-            "python": build_fmu(2, tmp / "python", compiled_core=False),
+            "reference": build_fmu(2, tmp / "reference", compiled_core=False),
             "empty": build_empty_fmu(tmp / "empty", 2),
         }
         folders = {k: Path(unzipped(f)) / "resources" for k, f in fmus.items()}
         core = load_core(str(folders["compiled"] / "libnhfmu_core_N2.so"), 2)
         recorded = {"two": TWO_OUTPUTS, "all": output_names(2)}
         stepper = {}
-        for kind in ("compiled", "python"):
+        for kind in ("compiled", "reference"):
+            T = spans[kind]
+            n = int(round(T / dt))
+            us = 1e6 / n
             costs = stepper_costs(kind, core, T, dt, args.repeat)
             stepper[kind] = costs["advance"] + costs["outputs"]
             print(f"{kind} stepper alone, us per communication step:")
@@ -180,7 +173,10 @@ def main(argv=None):
                 print(f"  {part:28s} {value / n if 'per' in part else value * us:8.2f}")
         for names in recorded.values():
             print(f"recording {len(names)} outputs, us per communication step (each layer's own)")
-            for kind in ("compiled", "python", "empty"):
+            for kind in ("compiled", "reference", "empty"):
+                T = spans[kind]
+                n = int(round(T / dt))
+                us = 1e6 / n
                 md = fmpy.read_model_description(str(fmus[kind]))
                 vr = {v.name: v.valueReference for v in md.modelVariables}
                 vrs = [vr[name] for name in names]

@@ -22,7 +22,6 @@ from nhfmu.errors import FmuError
 from nhfmu.fmu.hosting.host import FmuInstance
 from nhfmu.fmu.model_description import UNIT_EXPONENTS
 from nhfmu.fmu.python.build import variables_table_markdown
-from nhfmu.fmu.stepping.stepper import Simulation
 from nhfmu.fmu.variables import fmu_variables
 from nhfmu.physics.dynamics import integrate
 from nhfmu.physics.parameters import PARAMETER_SPECS, default_parameters
@@ -54,7 +53,7 @@ def test_model_description_is_complete(fmu_path):
         root = ET.fromstring(z.read("modelDescription.xml"))
         names = z.namelist()
     assert (
-        "resources/nhfmu/fmu/stepping/stepper.py" in names
+        "resources/nhfmu/fmu/stepping/compiled_stepper.py" in names
         and "resources/nhfmu/physics/parameters.py" in names
     )
     assert (
@@ -748,16 +747,6 @@ def test_state_carries_its_tolerances(fmu_path):
     assert first != tight  # the tolerances do matter
     for inst in (a, b, reference):
         inst.close()
-    # the library: StepperState holds rtol and atol
-    loose = Simulation(default_parameters(2), rtol=1e-6)
-    loose.advance(1.5)
-    snap = loose.get_state()
-    loose.advance(4.0)
-    other = Simulation(default_parameters(2), rtol=1e-10)
-    other.set_state(snap)
-    assert (other.rtol, other.atol) == (1e-6, 1e-8)
-    other.advance(4.0)
-    assert np.array_equal(other.state_vector(), loose.state_vector())
 
 
 def test_fmu_carries_only_the_package_sources(fmu_path, tmp_path):
@@ -774,7 +763,7 @@ def test_fmu_carries_only_the_package_sources(fmu_path, tmp_path):
         )
     assert copied == sorted(p.as_posix() for p in runtime_sources())
     assert copied and all(n.endswith(".py") and "__pycache__" not in n for n in copied)
-    assert "fmu/stepping/stepper.py" in copied and "fmu/python/slave.py" in copied
+    assert "fmu/stepping/reference_stepper.py" in copied and "fmu/python/slave.py" in copied
     assert "physics/model.py" in copied
     assert not any(
         n.startswith(("analysis/", "linear/", "scenarios/", "fmu/hosting/", "fmu/native/"))

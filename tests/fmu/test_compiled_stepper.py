@@ -6,7 +6,7 @@ without a C compiler.
 Which path an FMU takes (the build, the log, a fallback), then the two paths against each other:
 every output at every communication point within the error model's bound for two implementations
 of one integrator at the default rtol 1e-8 (``tolerances.implementations``: 2e-7 of that output's
-largest magnitude, growing with the periods of the limit cycle run; measured: up to 4e-8), the
+largest magnitude, growing with the periods of the limit cycle run; measured: up to 5e-8), the
 constraint residual at rounding level on both, the same restart messages, refusals and failures
 with the same statuses and messages; each path's FMU states continue bit for bit, and a state of
 the other path is refused with fmi2Error.
@@ -146,7 +146,7 @@ def test_a_core_that_cannot_be_loaded_falls_back_to_the_reference_with_a_warning
 # --- the two paths against each other -----------------------------------------------------------
 @pytest.mark.parametrize("constraint", [1, 2])
 def test_headline_case_agrees_on_both_paths(fmu_path, fmu_reference_stepper, constraint):
-    """0 -> 100 s at 0.1 s, every output, on the limit cycle (measured: 4e-8 of its range; the
+    """0 -> 100 s at 0.1 s, every output, on the limit cycle (measured: 3e-8 of its range; the
     error model's bound at 100 s: 6e-6). Communication steps of 0.1 s, half the core's step on the
     cycle: the reference lands on each (so at 0.01 s it would take ten times the steps)."""
     start = {"constraint": constraint}
@@ -161,7 +161,7 @@ def test_three_bars_spring_misaligned_inputs_and_tunables_agree(
     fmu_column_n3, fmu_reference_stepper_n3, constraint
 ):
     """N = 3, spring loading, beta0 = 0.2, rotary inertias on two bars, inputs switched on and
-    off, tunables changed mid-run: the same values (measured: 3e-8 of their ranges) and the same
+    off, tunables changed mid-run: the same values (measured: 5e-8 of their ranges) and the same
     restarts."""
     start = {
         "J[1]": 0.01,
@@ -305,7 +305,7 @@ def core_n2(core_path):
 
 def test_compiled_simulation_agrees_with_the_reference_through_restarts(core_n2):
     """Both steppers through a tunable change and an input switched on at 10 s, to 20 s: the
-    state within ``tolerances.implementations`` of each component's scale (measured: 2e-9), the
+    state within ``tolerances.implementations`` of each component's scale (measured: 3e-10), the
     same restarts; each path takes its own steps (the core runs freely, the reference lands on
     every communication point)."""
     params = default_parameters(2, constraint="violin", beta0=0.1, F=80.0)

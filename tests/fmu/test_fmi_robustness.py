@@ -69,10 +69,10 @@ def no_fatal(inst):
     assert not any(status == FATAL for status, _, _ in inst.messages), inst.text()
 
 
-@pytest.fixture(params=["compiled core", "python stepper"])
-def column(request, fmu_path, fmu_python_stepper):
+@pytest.fixture(params=["compiled core", "reference stepper"])
+def column(request, fmu_path, fmu_reference_stepper):
     """An initialized instance of the column FMU on either stepping path."""
-    path = fmu_path if request.param == "compiled core" else fmu_python_stepper
+    path = fmu_path if request.param == "compiled core" else fmu_reference_stepper
     inst = FmuInstance(path, logging=True).initialize()
     yield inst
     inst.close()
@@ -112,7 +112,7 @@ def test_serialized_state_round_trip_under_the_private_package_name(column):
     """The classes of a state are those of the FMU's own copy of nhfmu (``_nhfmu_<digest>``)."""
     column.step(0.05)
     blob = column.fmu.serializeFMUstate(column.fmu.getFMUstate())
-    assert b"_nhfmu_" in blob and (b"StepperState" in blob or b"CompiledState" in blob)
+    assert b"_nhfmu_" in blob and (b"ReferenceState" in blob or b"CompiledState" in blob)
     column.step(0.05)
     first = column.get(["theta[1]", "X"]).tolist()
     state = column.fmu.deSerializeFMUstate(blob)
@@ -190,8 +190,8 @@ def test_non_finite_experiment_times_are_refused(fmu_path, which, value):
 
 
 # --- 4. non-finite outputs -----------------------------------------------------------------------
-def test_overflowing_output_is_a_discard_naming_it(fmu_path, fmu_python_stepper):
-    for path in (fmu_path, fmu_python_stepper):
+def test_overflowing_output_is_a_discard_naming_it(fmu_path, fmu_reference_stepper):
+    for path in (fmu_path, fmu_reference_stepper):
         inst = FmuInstance(path, logging=True).initialize({"X_start": 1e308})
         inst.step(0.01)
         outputs = [v.valueReference for v in inst.md.modelVariables if v.causality == "output"]

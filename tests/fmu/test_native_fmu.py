@@ -36,11 +36,12 @@ from fmpy.fmi2 import (
 
 from nhfmu.errors import ParameterError
 from nhfmu.fmu.core.build import build_core_library, sanitizing
-from nhfmu.fmu.core.integrator import MAX_STEPS
+from nhfmu.fmu.core.integrator import ATOL_RATIO, MAX_STEPS
 from nhfmu.fmu.model_description import fmi_headers
 from nhfmu.fmu.native.build import build_native_fmu, dependencies
 from nhfmu.fmu.variables import OUTPUTS, START, fmu_variables, state_names
 from nhfmu.linear.statespace import linearization
+from nhfmu.physics.dynamics import integrate
 from nhfmu.physics.model import Column
 from nhfmu.physics.parameters import Parameters, default_parameters
 
@@ -603,43 +604,58 @@ def _upward_crossings(t, x):
 
 
 @pytest.mark.parametrize("constraint", [1, 2])
-def test_co_simulation_agrees_with_the_pythonfmu_fmu(native, fmu_python_stepper, constraint):
+def test_co_simulation_agrees_with_the_reference_integration(native, constraint):
     """The headline case to 100 s at communication steps 0.001, 0.01 and 0.1 s against the
-    pythonfmu FMU's Python stepper (the independent implementation of the same DOP853; on its
-    compiled core it runs this very C). Their roundings differ, so their step sequences part and
-    each is only within its global error at the FMU's rtol of the solution: theta, X, omega, p and
-    the energies agree at every communication point to ``tolerances.implementations``, whose phase
-    part grows with the periods of the limit cycle run; the cycle's period, which does not drift,
-    agrees after 100 s to the bound of one period."""
+    reference integration at the FMU's rtol and atol (``nhfmu.physics.dynamics.integrate``: the
+    readable equations through scipy's DOP853; p and E_kin from ``Column.observe``). Their
+    roundings differ, so their step sequences part and each is only within its global error of the
+    solution: theta, X, omega, p and the energies agree at every communication point to
+    ``tolerances.implementations``, whose phase part grows with the periods of the limit cycle
+    run; the cycle's period, which does not drift, agrees after 100 s to the bound of one
+    period."""
     rtol = START["rtol"].default
+    params = default_parameters(2, constraint=["skate", "violin"][constraint - 1])
+    column = Column(params)
     for dt in (0.001, 0.01, 0.1):
-        runs = [
-            fmpy.simulate_fmu(
-                str(fmu),
-                stop_time=100.0,
-                output_interval=dt,
-                step_size=dt,
-                start_values={"constraint": constraint},
-            )
-            for fmu in (native, fmu_python_stepper)
+        fmu = fmpy.simulate_fmu(
+            str(native),
+            stop_time=100.0,
+            output_interval=dt,
+            step_size=dt,
+            start_values={"constraint": constraint},
+        )
+        t = fmu["time"]
+        assert t[-1] == pytest.approx(100.0)
+        ref = integrate(params, 100.0, rtol=rtol, atol=ATOL_RATIO * rtol, t_eval=t)
+        N = params.N
+        reference = {
+            **{f"theta[{i + 1}]": ref.theta[:, i] for i in range(N)},
+            **{f"omega[{i + 1}]": ref.omega[:, i] for i in range(N)},
+            "X": ref.X,
+            "E_diss": ref.E_diss,
+        }
+        periods = [
+            np.diff(_upward_crossings(t, r["omega[1]"]))[-10:].mean() for r in (fmu, reference)
         ]
-        t = runs[1]["time"]
-        assert runs[0]["time"][-1] == pytest.approx(100.0) and len(runs[0]) == len(runs[1])
-        periods = [np.diff(_upward_crossings(t, r["omega[1]"]))[-10:].mean() for r in runs]
-        for name in STATE_OUTPUTS + ("p", "E_kin", "E_diss"):
+        every = slice(None)
+        for name in STATE_OUTPUTS + ("E_diss", "p", "E_kin"):
+            if name not in reference:  # from the state, on a 0.01 s grid (at most)
+                every = slice(None, None, max(1, round(0.01 / dt)))
+                reference[name] = np.array([column.observe(y)[name] for y in ref.y[every]])
             bound = tolerances.implementations(
-                max(1.0, np.abs(runs[1][name]).max()), rtol, t, periods[1]
+                max(1.0, np.abs(reference[name]).max()), rtol, t[every], periods[1]
             )
-            assert np.all(np.abs(runs[0][name] - runs[1][name]) <= bound), name
+            assert np.all(np.abs(fmu[name][every] - reference[name]) <= bound), name
         # the crossings' linear interpolation errs alike in both runs (the same samples' times)
         assert abs(periods[0] - periods[1]) <= tolerances.implementations(periods[1], rtol)
-        assert abs(runs[0]["theta[1]"][-1]) > 0.1  # on the limit cycle, not at rest
+        assert abs(fmu["theta[1]"][-1]) > 0.1  # on the limit cycle, not at rest
 
 
 @pytest.mark.parametrize("constraint", [1, 2])
-def test_model_exchange_through_cvode_agrees(native, fmu_python_stepper, constraint):
-    """Model Exchange through fmpy's CVode at rtol 1e-12 against the pythonfmu FMU (its Python
-    stepper) with rtol 1e-12: theta(100 s) and the other states to 1e-7."""
+def test_model_exchange_through_cvode_agrees(native, fmu_reference_stepper, constraint):
+    """Model Exchange through fmpy's CVode at rtol 1e-12 against the pythonfmu FMU stepping the
+    reference (``nhfmu.physics`` through scipy) with rtol 1e-12: theta(100 s) and the other states
+    to 1e-7."""
     me = fmpy.simulate_fmu(
         str(native),
         fmi_type="ModelExchange",
@@ -650,7 +666,7 @@ def test_model_exchange_through_cvode_agrees(native, fmu_python_stepper, constra
         start_values={"constraint": constraint},
     )
     cs = fmpy.simulate_fmu(
-        str(fmu_python_stepper),
+        str(fmu_reference_stepper),
         stop_time=100.0,
         output_interval=0.1,
         start_values={"constraint": constraint, "rtol": 1e-12},
@@ -1103,16 +1119,30 @@ RUNAWAY = {
 }
 
 
-@pytest.mark.parametrize("stepping", ["native", "compiled core", "python stepper"])
-@pytest.mark.parametrize("case", RUNAWAY)
+#: the cases the reference stepper runs too: those its step floor ends at once, and of those that
+#: take MAX_STEPS steps one (each takes the reference 30 to 45 s of CPU: 1.5 to 2.2 ms a step)
+REFERENCE_RUNAWAY = [
+    case for case in RUNAWAY if case not in ("torque[1] = 1e20", "k[1] = 1e30", "doStep(0, 1e6)")
+]
+#: CPU seconds a runaway step may take: the C's MAX_STEPS steps take ~0.03 s; the reference's
+#: MAX_STEPS steps at 5 ms each (its Python right-hand side, a few attempts per step)
+RUNAWAY_CPU = {"native": 4.0, "compiled core": 4.0, "reference stepper": MAX_STEPS * 5e-3}
+
+
+@pytest.mark.parametrize(
+    "case, stepping",
+    [(case, stepping) for stepping in ("native", "compiled core") for case in RUNAWAY]
+    + [(case, "reference stepper") for case in REFERENCE_RUNAWAY],
+    ids=lambda value: value,
+)
 def test_runaway_step_from_zero_is_discarded_within_seconds(
-    native, fmu_path, fmu_python_stepper, case, stepping
+    native, fmu_path, fmu_reference_stepper, case, stepping
 ):
     """A huge but valid input or parameter, or a huge step, from t = 0: fmi2Discard with a message
     (the step size floor is 10 ulp of max(|t|, |t_end|), not of t alone, which is 5e-323 at t = 0;
-    and at most MAX_STEPS integrator steps per communication step) within seconds, where the
-    integrator ran for ever before."""
-    fmu = {"native": native, "compiled core": fmu_path, "python stepper": fmu_python_stepper}
+    and at most MAX_STEPS integrator steps per communication step) within seconds (the reference:
+    within a minute or two), where the integrator ran for ever before."""
+    fmu = {"native": native, "compiled core": fmu_path, "reference stepper": fmu_reference_stepper}
     start, after, h = RUNAWAY[case]
     inst = Instance(fmu[stepping])
     inst.fmu.setupExperiment(startTime=0.0)
@@ -1128,7 +1158,7 @@ def test_runaway_step_from_zero_is_discarded_within_seconds(
     refused = [m for s, m in inst.problems() if s >= 2]
     assert inst.statuses[-1] >= 2 and refused, inst.statuses  # Discard (or an earlier refusal)
     # not a speed test: bounded at all (the integrator ran for ever before), MAX_STEPS steps
-    assert took < (40.0 if stepping == "python stepper" else 4.0)
+    assert took < RUNAWAY_CPU[stepping]
     if inst.statuses == [0] * (len(inst.statuses) - 1) + [2]:
         assert any(
             "underflow" in m or f"more than {MAX_STEPS} integrator steps" in m for m in refused

@@ -6,10 +6,10 @@
  * constants and the inputs in effect; it evaluates the state derivative, the outputs and their
  * exact directional derivatives at any state z = [theta, X, omega, E_diss, W_in].
  *
- * NhSimulation: the port of nhfmu.fmu.stepping.stepper.Simulation: a column and a DOP853 integrator whose
- * state persists across communication steps; advance() moves the communication time, the values
- * there come from the dense output; a change of the inputs or of a tunable parameter restarts the
- * integrator at the communication time.
+ * NhSimulation: a column and a DOP853 integrator whose state persists across communication
+ * steps; advance() moves the communication time, the values there come from the dense output; a
+ * change of the inputs or of a tunable parameter restarts the integrator at the communication
+ * time.
  *
  * Functions returning int give NH_OK, NH_REFUSED (invalid values: nothing changed; a
  * ParameterError in Python) or NH_FAILED (the simulation cannot continue: a SimulationError);

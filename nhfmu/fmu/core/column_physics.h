@@ -2,9 +2,9 @@
  * nhfmu.physics.model.Column, tested function by function against it (tests/fmu/test_native_fmu.py).
  *
  * q = [theta_1..theta_N, X], qdot = [omega, Xdot]; the integration state is
- * z = [theta, X, omega, E_diss, W_in] (nhfmu.fmu.stepping.stepper). The constants of a parameter set
- * (column_prepare) are the chain-form inertia and damping of Column, bar by bar; the
- * state-dependent part (column_eval.inc: the recursions of the chain, O(N) per evaluation) is
+ * z = [theta, X, omega, E_diss, W_in] (as nhfmu.physics.dynamics.ledger_derivative). The
+ * constants of a parameter set (column_prepare) are the chain-form inertia and damping of Column,
+ * bar by bar; the state-dependent part (column_eval.inc: the recursions of the chain, O(N) per evaluation) is
  * written once over a scalar type and compiled twice: for doubles (_real) and for dual numbers
  * (_dual, exact directional derivatives). */
 #ifndef NH_COLUMN_PHYSICS_H

@@ -1,9 +1,9 @@
 /* DOP853 with scipy's coefficients (generated into dop853_coefficients.h from
  * scipy.integrate._ivp.dop853_coefficients at build time) and the step-size control of
- * nhfmu.fmu.stepping.stepper (its constants generated into the same header): a port of the
- * stepper of nhfmu.fmu.stepping.stepper.Simulation, for a state of any dimension n. The integrator runs
- * freely in time; values between its steps come from the 7th-order dense output of the step that
- * reached the caller's end time (the others compute none). */
+ * nhfmu.fmu.core.integrator (its constants generated into the same header), for a state of any
+ * dimension n. The integrator runs freely in time; values between its steps come from the
+ * 7th-order dense output of the step that reached the caller's end time (the others compute
+ * none). */
 #ifndef NH_DOP853_H
 #define NH_DOP853_H
 

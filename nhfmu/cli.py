@@ -103,20 +103,20 @@ def _cmd_analyze(args) -> int:
 
 
 def _cmd_build(args) -> int:
-    from .fmu.native.build import check_fmi_version
-    from .fmu.native.platforms import HOST, parse_platforms
+    from .fmu.building.pipeline import check_fmi_version
+    from .fmu.building.platforms import HOST, parse_platforms
 
     check_fmi_version(args.fmi)  # an invalid value is named before a missing --native
     if args.platforms != HOST:
         parse_platforms(args.platforms)
     if args.native:
-        from .fmu.native.build import build_native_fmu
+        from .fmu.native.builder import build_native_fmu
 
         print(build_native_fmu(args.bars, args.out, fmi=args.fmi, platforms=args.platforms))
         return 0
     if args.fmi != "2" or args.platforms != "host":
         raise BuildError("--fmi and --platforms build the native FMU: add --native")
-    from .fmu.python.build import build_driven_fmu, build_fmu
+    from .fmu.python.fmus import build_driven_fmu, build_fmu
 
     print((build_driven_fmu if args.driven else build_fmu)(N=args.bars, out=args.out))
     return 0
@@ -208,7 +208,7 @@ def _report(design, run) -> int:
 
 
 def _cmd_controller(args) -> int:
-    from .fmu.native.controller import build_controller_fmu
+    from .fmu.native.builder import build_controller_fmu
 
     design, run = _design_and_run_cases(args)
     status = _report(design, run)
@@ -220,9 +220,8 @@ def _cmd_system(args) -> int:
     import tempfile
 
     from .fmu.hosting.system import build_container, build_ssp
-    from .fmu.native.build import build_native_fmu
-    from .fmu.native.controller import build_controller_fmu
-    from .fmu.python.build import build_fmu
+    from .fmu.native.builder import build_controller_fmu, build_native_fmu
+    from .fmu.python.fmus import build_fmu
 
     _positive("--step", args.step)
     _positive("--stop-time", args.stop_time)

@@ -20,10 +20,10 @@ import pytest
 # with tests spread over workers (pytest-xdist), a worker that ran an in-process FMU first later
 # found nhfmu.fmu without its core (ModuleNotFoundError: nhfmu.fmu.core in the figures' module)
 import nhfmu.analysis.summary  # noqa: E402, F401
-import nhfmu.fmu.core.build  # noqa: E402, F401
+import nhfmu.fmu.core.sources  # noqa: E402, F401
 import nhfmu.fmu.hosting.ensemble  # noqa: E402, F401
-import nhfmu.fmu.native.build  # noqa: E402, F401
-import nhfmu.fmu.python.build  # noqa: E402, F401
+import nhfmu.fmu.native.builder  # noqa: E402, F401
+import nhfmu.fmu.python.fmus  # noqa: E402, F401
 import nhfmu.scenarios.common  # noqa: E402, F401
 
 
@@ -77,7 +77,7 @@ def pytest_collection_modifyitems(config, items):
 
 
 def _build(tmp_path_factory, kind, N):
-    from nhfmu.fmu.python.build import build_driven_fmu, build_fmu
+    from nhfmu.fmu.python.fmus import build_driven_fmu, build_fmu
 
     def make(folder):
         if kind == "python stepper":
@@ -156,7 +156,7 @@ def fmu_dir(tmp_path_factory, fmu_path, fmu_column_n3, fmu_driven):
     for them by name in one folder)."""
     import shutil
 
-    from nhfmu.fmu.core.build import host_flags
+    from nhfmu.fmu.building.compiler import host_flags
 
     def make(folder):
         for fmu in (fmu_path, fmu_column_n3, fmu_driven):

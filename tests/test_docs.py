@@ -66,7 +66,7 @@ def test_a_marked_block_is_skipped_and_an_unmarked_one_is_not():
 def doc_fmus(tmp_path_factory, fmu_path):
     """The FMUs the pages' blocks open under fmus/: the pythonfmu column (the session's) and the
     native FMI 3.0 column."""
-    from nhfmu.fmu.native.build import build_native_fmu
+    from nhfmu.fmu.native.builder import build_native_fmu
 
     folder = tmp_path_factory.mktemp("doc_fmus")
     shutil.copy(fmu_path, folder / fmu_path.name)

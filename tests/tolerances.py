@@ -68,7 +68,7 @@ def contracted() -> bool:
     """Whether the host's C builds may contract a*b + c into fused multiply-adds
     (NHFMU_EXTRA_CFLAGS asks for it: CI's second floating-point path). gcc at -std=c99 does not,
     so where C code cancels two equal products exactly, only such builds keep a rounding error."""
-    from nhfmu.fmu.core.build import extra_cflags
+    from nhfmu.fmu.building.compiler import extra_cflags
 
     return any(f in ("-ffp-contract=fast", "-ffp-contract=on") for f in extra_cflags())
 

@@ -581,7 +581,7 @@ def pythonfmu_runtime_html(
 def pythonfmu_build_html(command: str) -> list[str]:
     """How a pythonfmu FMU is built (it has no ``sources/``: its model is a Python slave)."""
     return [
-        f"Built by <code>{escape(command)}</code> (nhfmu.fmu.python.build: pythonfmu 0.7 with"
+        f"Built by <code>{escape(command)}</code> (nhfmu.fmu.python.fmus: pythonfmu 0.7 with"
         " nhfmu's own FMI layer in C). It has no <code>sources/</code>: the model is the Python"
         " slave in <code>resources/</code> with its copy of nhfmu's physics."
     ]

@@ -20,8 +20,7 @@ import numpy as np
 
 from ..fmu.hosting.experiments import decay_rate
 from ..fmu.hosting.system import build_ssp, simulate_system
-from ..fmu.native.build import build_native_fmu
-from ..fmu.native.controller import build_controller_fmu
+from ..fmu.native.builder import build_controller_fmu, build_native_fmu
 from ..linear.control import lqr_design
 from .lqr_flutter_suppression import limit_cycle
 

@@ -66,16 +66,17 @@ def ensure_fmu(
     other compiler flags (``host_flags``) or not a valid FMU that runs here (truncated, corrupt, no
     binary for this platform)."""
     from ..errors import InvalidFmuError
-    from ..fmu.core.build import MODEL_NAME as NATIVE_NAME
-    from ..fmu.core.build import host_flags
+    from ..fmu.building.compiler import host_flags
+    from ..fmu.building.pipeline import build_model
+    from ..fmu.core.sources import MODEL_NAME as NATIVE_NAME
     from ..fmu.hosting.host import check_runnable_fmu
-    from ..fmu.native.build import build_native_fmu
-    from ..fmu.python import build
+    from ..fmu.native.builder import build_native_fmu
+    from ..fmu.python import fmus
 
     folder = Path(folder) if folder is not None else FMU_DIR
     builders = {
-        "column": (build.COLUMN.name, lambda: build.build_model_fmu(build.COLUMN, N=N, out=folder)),
-        "driven": (build.DRIVEN.name, lambda: build.build_model_fmu(build.DRIVEN, N=N, out=folder)),
+        "column": (fmus.COLUMN.name, lambda: build_model(fmus.COLUMN, N=N, out=folder)),
+        "driven": (fmus.DRIVEN.name, lambda: build_model(fmus.DRIVEN, N=N, out=folder)),
         "native": (NATIVE_NAME, lambda: build_native_fmu(N=N, out=folder)),
     }
     name, make = builders[kind]

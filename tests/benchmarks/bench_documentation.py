@@ -17,9 +17,8 @@ import zipfile
 from pathlib import Path
 
 from nhfmu.fmu import documentation
-from nhfmu.fmu.native.build import build_native_fmu
-from nhfmu.fmu.native.controller import build_controller_fmu, controller_variables
-from nhfmu.fmu.python.build import build_fmu
+from nhfmu.fmu.native.builder import build_controller_fmu, build_native_fmu, controller_variables
+from nhfmu.fmu.python.fmus import build_fmu
 from nhfmu.fmu.variables import fmu_variables, native_variables
 from nhfmu.linear.control import lqr_design
 

@@ -126,7 +126,7 @@ def main(argv=None):
     ap.add_argument("--bars", type=int, nargs="*", default=[2, 5, 10, 20])
     ap.add_argument("--skip-plain", action="store_true")
     args = ap.parse_args(argv)
-    from nhfmu.fmu.python.build import build_fmu
+    from nhfmu.fmu.python.fmus import build_fmu
 
     T, dt = args.stop, args.dt
     n = int(round(T / dt))

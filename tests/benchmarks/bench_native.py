@@ -45,7 +45,7 @@ PLUMBING_SOURCES = (
 
 def build_empty_fmu(native_fmu: Path, folder: Path) -> Path:
     """The native FMU with its binary rebuilt from the plumbing and empty_model.c."""
-    from nhfmu.fmu.core.build import compile_library
+    from nhfmu.fmu.building.compiler import compile_library
 
     unzip = folder / "empty"
     with zipfile.ZipFile(native_fmu) as z:
@@ -130,7 +130,7 @@ def core_cost(
     makes the equations so stiff for large N that an explicit step shrinks below 1e-10 s.) The
     time advances in chunks sized to take about a hundred steps each, until `steps` steps are done
     (or `max_seconds` have passed)."""
-    from nhfmu.fmu.core.build import build_core_library
+    from nhfmu.fmu.core.sources import build_core_library
     from nhfmu.physics.parameters import default_parameters
 
     lib = ctypes.CDLL(str(build_core_library(N, folder)))
@@ -204,8 +204,8 @@ def main(argv=None):
     )
     args = ap.parse_args(argv)
     from nhfmu.fmu.model_description import fmi_headers
-    from nhfmu.fmu.native.build import build_native_fmu
-    from nhfmu.fmu.python.build import build_fmu
+    from nhfmu.fmu.native.builder import build_native_fmu
+    from nhfmu.fmu.python.fmus import build_fmu
 
     with tempfile.TemporaryDirectory(prefix="nhfmu_bench_native_") as tmp:
         tmp = Path(tmp)

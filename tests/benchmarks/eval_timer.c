@@ -1,4 +1,4 @@
-/* The CPU time of one right-hand side evaluation of a column core library (nhfmu.fmu.core.build's
+/* The CPU time of one right-hand side evaluation of a column core library (nhfmu.fmu.core.sources'
  * libnhfmu_core_N{N}.so), for tests/benchmarks/bench_large_n.py: without the ctypes call of each
  * evaluation, which costs more than the evaluation itself for small N.
  *

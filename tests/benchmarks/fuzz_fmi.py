@@ -15,9 +15,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from nhfmu.fmu.native.build import build_native_fmu
-from nhfmu.fmu.native.controller import build_controller_fmu
-from nhfmu.fmu.python.build import build_fmu
+from nhfmu.fmu.native.builder import build_controller_fmu, build_native_fmu
+from nhfmu.fmu.python.fmus import build_fmu
 from nhfmu.linear.control import lqr_design
 
 SEQUENCES = Path(__file__).resolve().parents[1] / "fmu" / "fmi_sequences.py"

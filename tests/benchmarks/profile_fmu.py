@@ -155,7 +155,7 @@ def main(argv=None):
     import fmpy
 
     from nhfmu.fmu.hosting.host import unzipped
-    from nhfmu.fmu.python.build import build_fmu
+    from nhfmu.fmu.python.fmus import build_fmu
     from nhfmu.fmu.stepping.compiled_stepper import load_core
 
     T, dt = args.stop, args.dt

@@ -11,7 +11,7 @@ from pathlib import Path
 import fmpy
 import pytest
 
-from nhfmu.fmu.core.build import host_flags, sanitizing
+from nhfmu.fmu.building.compiler import host_flags, sanitizing
 from nhfmu.fmu.model_description import fmi_headers
 
 from ..conftest import shared
@@ -79,8 +79,7 @@ def pytest_collection_modifyitems(config, items):
 def native_builds(tmp_path_factory):
     """The native FMUs several modules use, built once a session: 2 (the FMI 2.0 column, N = 2),
     3 (its FMI 3.0 twin) and "controller" (the LQR controller of the headline case)."""
-    from nhfmu.fmu.native.build import build_native_fmu
-    from nhfmu.fmu.native.controller import build_controller_fmu
+    from nhfmu.fmu.native.builder import build_controller_fmu, build_native_fmu
     from nhfmu.linear.control import lqr_design
 
     def make(folder):
@@ -136,8 +135,7 @@ def c_host_command(host, folder, fmu, stop, step, outputs, options=(), settings=
 def loop_components(tmp_path_factory):
     """The closed loop's parts, built once per session: the LQR design of the headline case
     (1.5 F_cr, torque[1], Q = I, R = 1), the native column FMU (N = 2) and the controller FMU."""
-    from nhfmu.fmu.native.build import build_native_fmu
-    from nhfmu.fmu.native.controller import build_controller_fmu
+    from nhfmu.fmu.native.builder import build_controller_fmu, build_native_fmu
     from nhfmu.linear.control import lqr_design
 
     design = lqr_design()  # each worker's own (it holds lambdas: no pickle), the same numbers

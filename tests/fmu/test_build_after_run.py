@@ -16,7 +16,8 @@ import pytest
 
 from nhfmu.errors import BuildError, InvalidFmuError
 from nhfmu.fmu.hosting import host
-from nhfmu.fmu.python import build as python_build
+from nhfmu.fmu.python import packaging as python_build
+from nhfmu.fmu.python.fmus import build_fmu
 from nhfmu.scenarios import common
 
 #: run in a fresh interpreter: an FMU simulated first (pythonfmu then comes from its resources),
@@ -28,7 +29,7 @@ import fmpy
 first, out = sys.argv[1], sys.argv[2]
 fmpy.simulate_fmu(first, stop_time=0.05, output_interval=0.01)
 found = {"pythonfmu_after_the_run": sys.modules["pythonfmu"].__file__}
-from nhfmu.fmu.python.build import build_fmu
+from nhfmu.fmu.python.fmus import build_fmu
 from nhfmu.scenarios.common import ensure_fmu
 for built in (build_fmu(N=3, out=out), ensure_fmu("driven", N=2, folder=out, quiet=True)):
     with zipfile.ZipFile(built) as z:
@@ -83,7 +84,7 @@ def test_a_written_fmu_that_would_not_run_leaves_the_one_before(tmp_path, monkey
     target = out / "NonholonomicColumn_N2.fmu"
     target.write_bytes(b"the one before")
     with pytest.raises(BuildError) as info:
-        python_build.build_fmu(2, out, compiled_core=False)
+        build_fmu(2, out, compiled_core=False)
     assert str(info.value) == (
         f"the FMU built for {target} would not run: no binary for this platform "
         "(binaries/linux64/NonholonomicColumn_N2.so missing); NonholonomicColumn_N2.fmu left as "

@@ -9,8 +9,10 @@ import subprocess
 
 import pytest
 
-from nhfmu.fmu.core import build as core_build
-from nhfmu.fmu.python import build as python_build
+from nhfmu.fmu.building import compiler as core_build
+from nhfmu.fmu.building import pipeline
+from nhfmu.fmu.core.sources import build_core_library
+from nhfmu.fmu.python import packaging as python_build
 from nhfmu.scenarios import common
 
 EXTRA = "-mfma -ffp-contract=fast"
@@ -34,7 +36,7 @@ def test_the_extra_flags_come_last_in_every_host_build(commands, monkeypatch, tm
     monkeypatch.setenv(core_build.SANITIZE_VARIABLE, "1")
     monkeypatch.setenv(core_build.EXTRA_CFLAGS_VARIABLE, EXTRA)
     assert core_build.extra_cflags() == ("-mfma", "-ffp-contract=fast")
-    core_build.build_core_library(2, tmp_path)
+    build_core_library(2, tmp_path)
     (tmp_path / "shim.so").write_bytes(b"")  # compile_shim checks that its output exists
     python_build.compile_shim(tmp_path / "shim.so", "/usr/lib/libpython3.so")
     core_build.compile_library(tmp_path, ["a.c"], tmp_path / "x.dll", command=["zig", "cc"])
@@ -50,7 +52,7 @@ def test_the_extra_flags_come_last_in_every_host_build(commands, monkeypatch, tm
 def test_without_the_variable_no_flag_is_added(commands, monkeypatch, tmp_path):
     monkeypatch.delenv(core_build.EXTRA_CFLAGS_VARIABLE, raising=False)
     monkeypatch.delenv(core_build.SANITIZE_VARIABLE, raising=False)
-    core_build.build_core_library(2, tmp_path)
+    build_core_library(2, tmp_path)
     (cmd,) = commands
     assert core_build.host_flags() == () and "-mfma" not in cmd
     assert cmd[cmd.index("-O2") + 1 :].count("-O1") == 0
@@ -65,7 +67,7 @@ def test_ensure_fmu_rebuilds_an_fmu_built_with_other_flags(fmu_path, tmp_path, m
         builds.append(core_build.host_flags())
         return shutil.copy(fmu_path, out / fmu_path.name)
 
-    monkeypatch.setattr(python_build, "build_model_fmu", build_model_fmu)
+    monkeypatch.setattr(pipeline, "build_model", build_model_fmu)
     monkeypatch.delenv(core_build.SANITIZE_VARIABLE, raising=False)
     monkeypatch.delenv(core_build.EXTRA_CFLAGS_VARIABLE, raising=False)
     common.ensure_fmu("column", 2, folder, quiet=True)

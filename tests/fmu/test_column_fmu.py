@@ -21,7 +21,7 @@ from fmpy.fmi1 import FMICallException
 from nhfmu.errors import FmuError
 from nhfmu.fmu.hosting.host import FmuInstance
 from nhfmu.fmu.model_description import UNIT_EXPONENTS
-from nhfmu.fmu.python.build import variables_table_markdown
+from nhfmu.fmu.python.fmus import variables_table_markdown
 from nhfmu.fmu.stepping.stepper import Simulation
 from nhfmu.fmu.variables import fmu_variables
 from nhfmu.physics.dynamics import integrate
@@ -199,7 +199,7 @@ def test_default_simulation_reproduces_the_limit_cycle(fmu_path):
 DEFAULT_RUN = """
 import json, sys
 import numpy as np
-from nhfmu.fmu.python.build import build_fmu
+from nhfmu.fmu.python.fmus import build_fmu
 from nhfmu.fmu.hosting.ensemble import simulate
 from nhfmu.fmu.hosting.host import model_description
 
@@ -638,7 +638,7 @@ def test_declared_dependencies_match_the_behaviour(fmu_path, fmu_driven):
     column's outputs do not move (no feedthrough); the driven column's move as declared (all of
     them with beta0 = 0.3; at beta0 = 0 the skate's a_N = l_N sin(beta0) vanishes, and with it the
     dependence of Xdot on omega_in[N] and of torque[N] on F_in)."""
-    from nhfmu.fmu.python.build import DRIVEN_OUTPUT_DEPENDENCIES
+    from nhfmu.fmu.python.fmus import DRIVEN_OUTPUT_DEPENDENCIES
     from nhfmu.fmu.variables import DRIVEN_OUTPUTS
 
     driven_inputs = {
@@ -766,7 +766,7 @@ def test_fmu_carries_only_the_package_sources(fmu_path, tmp_path):
     linear or scenario layers, no build or hosting code."""
     import shutil
 
-    from nhfmu.fmu.python.build import PACKAGE_DIR, package_sources, runtime_sources
+    from nhfmu.fmu.python.packaging import PACKAGE_DIR, package_sources, runtime_sources
 
     with zipfile.ZipFile(fmu_path) as z:
         copied = sorted(

@@ -29,9 +29,9 @@ import numpy as np
 import pytest
 
 from nhfmu.errors import FmuError, SimulationError
-from nhfmu.fmu.core.build import build_core_library
+from nhfmu.fmu.core.sources import build_core_library
 from nhfmu.fmu.hosting.host import FmuInstance
-from nhfmu.fmu.python.build import build_fmu
+from nhfmu.fmu.python.fmus import build_fmu
 from nhfmu.fmu.stepping.compiled_stepper import CompiledSimulation, load_core
 from nhfmu.fmu.stepping.stepper import Simulation
 from nhfmu.fmu.variables import START

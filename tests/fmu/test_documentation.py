@@ -17,9 +17,8 @@ import pytest
 from nhfmu.analysis.hopf import hopf_point
 from nhfmu.analysis.stability import critical_loads, eigenvalues
 from nhfmu.fmu.documentation import DOCUMENTATION, PAPER
-from nhfmu.fmu.native.build import build_native_fmu
-from nhfmu.fmu.native.controller import build_controller_fmu
-from nhfmu.fmu.python.build import build_driven_fmu, build_fmu
+from nhfmu.fmu.native.builder import build_controller_fmu, build_native_fmu
+from nhfmu.fmu.python.fmus import build_driven_fmu, build_fmu
 from nhfmu.physics.parameters import default_parameters
 
 

@@ -15,9 +15,10 @@ import pytest
 
 from nhfmu.errors import InvalidFmuError
 from nhfmu.fmu.atomic import atomic_path
+from nhfmu.fmu.building import pipeline as native_build
+from nhfmu.fmu.building import pipeline as python_build
 from nhfmu.fmu.hosting import host, system
-from nhfmu.fmu.native import build as native_build
-from nhfmu.fmu.python import build as python_build
+from nhfmu.fmu.python.fmus import build_fmu
 from nhfmu.physics.parameters import default_parameters
 from nhfmu.scenarios import common
 
@@ -125,7 +126,7 @@ def test_an_interrupted_pythonfmu_build_leaves_nothing(tmp_path, scratch_tmp, mo
     target.write_bytes(b"the one before")
     monkeypatch.setattr(python_build, "complete_model_description", _interrupt)
     with pytest.raises(KeyboardInterrupt):
-        python_build.build_fmu(2, out)
+        build_fmu(2, out)
     _assert_untouched(out, target, b"the one before")
     assert list(scratch_tmp.iterdir()) == []
 

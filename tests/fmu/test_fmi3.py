@@ -31,10 +31,9 @@ from fmpy.fmi3 import (
 from fmpy.validation import validate_fmu
 
 from nhfmu.cli import main
+from nhfmu.fmu.building import compiler as native_build
 from nhfmu.fmu.hosting.system import connections, master_loop, run_parameters
-from nhfmu.fmu.native import build as native_build
-from nhfmu.fmu.native.build import build_native_fmu
-from nhfmu.fmu.native.controller import build_controller_fmu
+from nhfmu.fmu.native.builder import build_controller_fmu, build_native_fmu
 from nhfmu.fmu.variables import state_names
 from nhfmu.linear.control import lqr_design
 from nhfmu.linear.statespace import linearization

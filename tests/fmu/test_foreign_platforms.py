@@ -34,11 +34,10 @@ import fmpy
 import numpy as np
 import pytest
 
-from nhfmu.fmu.core.build import compile_library
+from nhfmu.fmu.building.compiler import compile_library
+from nhfmu.fmu.building.platforms import PLATFORMS, zig_command, zig_environment
 from nhfmu.fmu.model_description import fmi_headers
-from nhfmu.fmu.native.build import build_native_fmu
-from nhfmu.fmu.native.controller import build_controller_fmu
-from nhfmu.fmu.native.platforms import PLATFORMS, zig_command, zig_environment
+from nhfmu.fmu.native.builder import build_controller_fmu, build_native_fmu
 from nhfmu.linear.control import lqr_design
 
 pytestmark = [pytest.mark.cross, pytest.mark.foreign]

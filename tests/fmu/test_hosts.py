@@ -26,7 +26,7 @@ import pytest
 
 from nhfmu.fmu.hosting.ensemble import simulate
 from nhfmu.fmu.hosting.host import unzipped
-from nhfmu.fmu.python.build import _libpython
+from nhfmu.fmu.python.packaging import libpython as _libpython
 
 from .conftest import c_host_command
 

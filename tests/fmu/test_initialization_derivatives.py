@@ -17,7 +17,7 @@ import pytest
 from fmpy.fmi2 import FMU2Model, FMU2Slave
 from fmpy.fmi3 import FMU3Model, FMU3Slave
 
-from nhfmu.fmu.native.controller import build_controller_fmu
+from nhfmu.fmu.native.builder import build_controller_fmu
 from nhfmu.linear.control import lqr_design
 
 #: a point away from every symmetry (states, inputs) and a second parameter set

@@ -16,9 +16,9 @@ import mpmath
 import numpy as np
 import pytest
 
-from nhfmu.fmu.core.build import build_core_library
-from nhfmu.fmu.native.build import build_native_fmu
-from nhfmu.fmu.python.build import build_fmu
+from nhfmu.fmu.core.sources import build_core_library
+from nhfmu.fmu.native.builder import build_native_fmu
+from nhfmu.fmu.python.fmus import build_fmu
 from nhfmu.fmu.stepping.compiled_stepper import CompiledSimulation, load_core
 from nhfmu.fmu.variables import OUTPUTS
 from nhfmu.linear.statespace import input_matrix

@@ -35,10 +35,11 @@ from fmpy.fmi2 import (
 )
 
 from nhfmu.errors import ParameterError
-from nhfmu.fmu.core.build import build_core_library, sanitizing
+from nhfmu.fmu.building.compiler import sanitizing
 from nhfmu.fmu.core.integrator import MAX_STEPS
+from nhfmu.fmu.core.sources import build_core_library
 from nhfmu.fmu.model_description import fmi_headers
-from nhfmu.fmu.native.build import build_native_fmu, dependencies
+from nhfmu.fmu.native.builder import build_native_fmu, dependencies
 from nhfmu.fmu.variables import OUTPUTS, START, fmu_variables, state_names
 from nhfmu.linear.statespace import linearization
 from nhfmu.physics.model import Column
@@ -569,7 +570,7 @@ def test_same_interface_as_the_pythonfmu_fmu(native_fmus, fmu_path, fmu_column_n
 
 def test_model_structure(native):
     """Derivatives in state order, every output and derivative an initial unknown, and the declared
-    dependencies (states and inputs) of nhfmu.fmu.native.build.dependencies."""
+    dependencies (states and inputs) of nhfmu.fmu.native.builder.dependencies."""
     root = _root(native)
     names = [sv.get("name") for sv in root.find("ModelVariables").findall("ScalarVariable")]
     structure = root.find("ModelStructure")

@@ -18,10 +18,9 @@ from pathlib import Path
 
 import pytest
 
+from nhfmu.fmu.building.platforms import PLATFORMS
 from nhfmu.fmu.model_description import fmi_headers
-from nhfmu.fmu.native.build import build_native_fmu
-from nhfmu.fmu.native.controller import build_controller_fmu
-from nhfmu.fmu.native.platforms import PLATFORMS
+from nhfmu.fmu.native.builder import build_controller_fmu, build_native_fmu
 from nhfmu.linear.control import lqr_design
 
 pytestmark = pytest.mark.cross

@@ -3,7 +3,7 @@
 
 * ``build_ssp``: an SSP 1.0 archive (System Structure and Parameterization) holding the column FMU
   (the native one by default, the pythonfmu one on request), the controller FMU of
-  ``nhfmu.fmu.native.controller``, the connections name to name (each column state output the
+  ``nhfmu.fmu.native.builder``, the connections name to name (each column state output the
   controller reads, each controller output to the column input of the same name) and the parameter
   set ``closed_loop`` with the case the column is run at (the load, the damping, every physical
   parameter, the start at that case's equilibrium, its tolerance) and the controller's switch-on

@@ -24,7 +24,7 @@
  *    and fmi2GetRealStatus(fmi2LastSuccessfulTime), so a master knows when to stop after a
  *    discarded step (a message of category "logTerminate" marks the FMU as terminated).
  *
- * Compiled by nhfmu.fmu.python.build at build time:
+ * Compiled by nhfmu.fmu.python.fmus at build time:
  *   gcc -shared -fPIC -O2 -DNHFMU_LIBPYTHON=... -DNHFMU_PYTHONHOME=... -DNHFMU_PYTHON_VERSION=...
  */
 #define _GNU_SOURCE

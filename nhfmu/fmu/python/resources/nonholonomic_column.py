@@ -6,7 +6,7 @@ The variables come from ``nhfmu.fmu.variables.fmu_variables`` (itself built on
 (``nhfmu.fmu.stepping.compiled_stepper.CompiledSimulation``) when the build put one into the
 resources, else the Python ``nhfmu.fmu.stepping.stepper.Simulation``. The number of bars N, the
 core's file and the environment of the building machine are read from ``nhfmu_build.json``, which
-``nhfmu.fmu.python.build.build_fmu`` puts into the FMU's resources next to this file,
+``nhfmu.fmu.python.fmus.build_fmu`` puts into the FMU's resources next to this file,
 ``nhfmu_bootstrap.py`` and a copy of the ``nhfmu`` package's runtime part.
 """
 
@@ -24,11 +24,7 @@ ModelSlave = nhfmu_bootstrap.runtime_module(__file__, "fmu.python.slave").ModelS
 
 class NonholonomicColumn(ModelSlave):
     model = "NonholonomicColumn"
-    description = (
-        "Column of N rigid bars with a non-holonomic end constraint (skate or violin bow) "
-        "under a dead or spring load: Cazzolli, Dal Corso & Bigoni, flutter from conservative loads"
-    )
-    stop_time = 200.0
+    description, stop_time = nhfmu_bootstrap.runtime_module(__file__, "fmu.descriptions").COLUMN
     start_specs = _var.START
     outputs_before_initialization = True
     variables = staticmethod(_var.fmu_variables)

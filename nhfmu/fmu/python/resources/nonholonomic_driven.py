@@ -6,7 +6,7 @@ rates ``omega_in[i]``, plus ``F_in``); its free coordinate is the block's X. The
 from ``nhfmu.fmu.variables.driven_fmu_variables`` (built on
 ``nhfmu.physics.parameters.PARAMETER_SPECS``), the stepping is
 ``nhfmu.fmu.stepping.driven_stepper.DrivenSimulation``. N and the building machine's environment are
-read from ``nhfmu_build.json`` in the resources (written by ``nhfmu.fmu.python.build``).
+read from ``nhfmu_build.json`` in the resources (written by ``nhfmu.fmu.python.fmus``).
 
 Inputs follow FMI 2.0 co-simulation: the values set before ``doStep(t, h)`` are those at t; within
 the step the motion is the Hermite polynomial through the last ``hold_samples`` input samples.
@@ -22,12 +22,7 @@ ModelSlave = nhfmu_bootstrap.runtime_module(__file__, "fmu.python.slave").ModelS
 
 class NonholonomicDriven(ModelSlave):
     model = "NonholonomicDriven"
-    description = (
-        "Column of N rigid bars with a non-holonomic end constraint whose bar rotations are "
-        "imposed (inputs): the block X moves by the constraint alone (locomotion, Sec. 7 of "
-        "Cazzolli, Dal Corso & Bigoni); outputs X, Xdot, the reaction p and the actuator torques"
-    )
-    stop_time = 100.0
+    description, stop_time = nhfmu_bootstrap.runtime_module(__file__, "fmu.descriptions").DRIVEN
     start_specs = _var.DRIVEN_START
     inputs_are_samples = True  # the imposed motion: one hold sample per communication point
     variables = staticmethod(_var.driven_fmu_variables)

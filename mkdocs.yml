@@ -69,6 +69,7 @@ nav:
       - nhfmu.fmu.stepping: api/fmu-stepping.md
       - nhfmu.fmu.python: api/fmu-python.md
       - nhfmu.fmu.native: api/fmu-native.md
+      - nhfmu.fmu.building: api/fmu-building.md
       - nhfmu.fmu.hosting: api/fmu-hosting.md
       - nhfmu.scenarios: api/scenarios.md
       - nhfmu.figures: api/figures.md

@@ -1,15 +1,19 @@
 """The FMUs, in rooms:
 
-* ``variables``, ``model_description`` — the FMUs' variables (from the parameter description) and
-  the modelDescription parts every build shares;
-* ``core``      — the column in C (physics, dual numbers, DOP853, the core API) and its build: the
-  core both FMUs step;
+* ``variables``, ``descriptions``, ``model_description`` — the FMUs' variables (from the parameter
+  description), each column model's description and default experiment, and the modelDescription
+  parts every build shares;
+* ``building`` — the one build pipeline: a model record and a build context through generate,
+  describe, compile, document, archive; the C compiler and the platforms;
+* ``core``      — the column in C (physics, dual numbers, DOP853, the core API), which both FMUs
+  step, with its files and the files generated for N bars (``core.sources``);
 * ``stepping``  — the steppers the FMUs run (Python, and the compiled core through ctypes);
-* ``python``    — the pythonfmu FMU: its slave, its build and resources;
+* ``python``    — the pythonfmu FMUs: their records (``python.fmus``), what their build does
+  (``python.packaging``), the slave and its resources;
 * ``native``    — the native FMUs in C: the FMI plumbing, the column's and the controller's model
-  files, their builds;
+  files, and their records (``native.builder``);
 * ``hosting``   — running FMUs: the fmpy host, the experiments, ensembles, the SSP system.
 
 The only part of nhfmu, with ``nhfmu.scenarios``, that imports fmpy or pythonfmu; the runtime part
-an FMU carries (``variables``, ``stepping``, ``python.slave``) imports only ``nhfmu.physics`` and
-``nhfmu.errors``."""
+an FMU carries (``variables``, ``descriptions``, ``stepping``, ``python.slave``) imports only
+``nhfmu.physics`` and ``nhfmu.errors``."""

@@ -36,6 +36,7 @@ EMPTY_MODEL = HERE / "empty_model.c"
 #: the generic plumbing and what it needs, without the column (empty_model.c stands in for it)
 PLUMBING_SOURCES = (
     "pyformat.c",
+    "value_checks.c",
     "variables.c",
     "model_variables.c",
     "instance.c",

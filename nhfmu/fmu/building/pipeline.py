@@ -49,6 +49,7 @@ from .compiler import binary_folders, compile_binaries
 from .fmi_xml import build_description, fmi2_model_description, fmi3_model_description, guid_of
 from .platforms import HOST
 from .record import BuildContext, ModelRecord
+from .variable_table import variable_table_source
 
 FMI_VERSIONS = (2, 3)
 #: the headers of each FMI version (fmpy's copies: FMI 2.0.x and FMI 3.0.1, BSD-2-Clause)
@@ -58,6 +59,8 @@ FMI_HEADERS = {
 }
 #: the FMI plumbing every native FMU compiles with its model file (nhfmu/fmu/native/)
 NATIVE_DIR = Path(__file__).resolve().parents[1] / "native"
+#: the variable table every native FMU generates from its variables (``variable_table``)
+VARIABLE_TABLE = "model_variables.c"
 
 
 def check_fmi_version(fmi) -> int:
@@ -68,17 +71,19 @@ def check_fmi_version(fmi) -> int:
 
 
 def plumbing_units(fmi: int) -> tuple[str, ...]:
-    """The plumbing's compilation units: what both FMI versions share, then the version's own."""
-    return ("instance.c", f"fmi{fmi}Functions.c")
+    """The plumbing's compilation units: the variable table and its checks, what both FMI
+    versions share, then the version's own."""
+    return ("variables.c", VARIABLE_TABLE, "instance.c", f"fmi{fmi}Functions.c")
 
 
 def plumbing_files(fmi: int) -> tuple[Path, ...]:
-    """The FMI plumbing of FMI version ``fmi``: the model contract, the shared instance, the
-    version's functions."""
+    """The FMI plumbing of FMI version ``fmi`` (not generated): the model contract, the variables'
+    header, the shared instance, the version's functions."""
     return (
         NATIVE_DIR / "model.h",
+        NATIVE_DIR / "variables.h",
         NATIVE_DIR / "instance.h",
-        *(NATIVE_DIR / unit for unit in plumbing_units(fmi)),
+        *(NATIVE_DIR / unit for unit in plumbing_units(fmi) if unit != VARIABLE_TABLE),
     )
 
 
@@ -118,8 +123,9 @@ def build_context(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     model_id = record.identifier(N)
+    variables = record.variables(N)
     guid = (
-        guid_of(model_id, static_files(record, fmi), record.generated(N, ""), fmi)
+        guid_of(model_id, static_files(record, fmi), generated_files(record, N, variables, ""), fmi)
         if record.native
         else ""
     )
@@ -128,7 +134,7 @@ def build_context(
         fmi=fmi,
         model_id=model_id,
         description=record.description,
-        variables=record.variables(N),
+        variables=variables,
         guid=guid,
         target=(out / fmu_file_name(model_id, fmi)).resolve(),
         platforms=platforms,
@@ -147,6 +153,14 @@ class Sources:
     config: dict | None = None
 
 
+def generated_files(record: ModelRecord, N: int, variables: list, guid: str) -> dict[str, str]:
+    """{file name: text} of every C file generated for a native FMU: its record's, then the
+    variable table."""
+    generator = f"nhfmu.fmu.building.variable_table for {record.identifier(N)}"
+    table = variable_table_source(variables, generator)
+    return {**record.generated(N, variables, guid), VARIABLE_TABLE: table}
+
+
 # --- 1. generate ----------------------------------------------------------------------------------
 def generate(record: ModelRecord, context: BuildContext, work: Path) -> Sources:
     if not record.native:
@@ -155,7 +169,7 @@ def generate(record: ModelRecord, context: BuildContext, work: Path) -> Sources:
     folder.mkdir(parents=True)
     for path in static_files(record, context.fmi):
         shutil.copy2(path, folder / path.name)
-    for name, text in record.generated(context.N, context.guid).items():
+    for name, text in generated_files(record, context.N, context.variables, context.guid).items():
         (folder / name).write_text(text)
     for name in FMI_HEADERS[context.fmi]:
         shutil.copy2(fmi_headers() / name, folder / name)

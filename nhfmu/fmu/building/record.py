@@ -42,8 +42,8 @@ class ModelRecord:
     #: compilation units in the compiler's order
     c_files: Sequence[Path] = ()
     c_units: Sequence[str] = ()
-    #: (N, GUID) -> {file name: text} of the C files generated for it
-    generated: Callable[[int, str], dict[str, str]] | None = None
+    #: (N, its variables, GUID) -> {file name: text} of the C files generated for it
+    generated: Callable[[int, list[FmuVariable], str], dict[str, str]] | None = None
     #: its FMI 2.0 interfaces, in the modelDescription's order
     interfaces: tuple[str, ...] = ("CoSimulation",)
     #: N -> what each state derivative and output depends on among the states and inputs

@@ -6,7 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "variables.h"
+#include "value_checks.h"
 
 struct NhColumn {
     double parameters[NH_PARAMETERS];
@@ -274,11 +274,11 @@ int nh_simulation_set_parameters(NhSimulation* sim, const double* parameters)
     bool changed = false;
     for (int vr = 0; vr < NH_PARAMETERS; vr++) {
         if (parameters[vr] == old[vr]) continue;
-        const VariableInfo* v = &model_variables[vr];
-        if (v->variability != VARIABILITY_TUNABLE) {
-            text_printf(&why, "parameter %s = ", v->name);
-            variable_value_text(v, parameters[vr], &why);
-            text_printf(&why, " is invalid: allowed a tunable parameter (%s); %s is fixed", NH_TUNABLE_NAMES, v->name);
+        const ParameterInfo* p = &model_parameters[vr];
+        if (!p->tunable) {
+            text_printf(&why, "parameter %s = ", p->name);
+            value_text(p->integer, parameters[vr], &why);
+            text_printf(&why, " is invalid: allowed a tunable parameter (%s); %s is fixed", NH_TUNABLE_NAMES, p->name);
             return NH_REFUSED;
         }
         changed = true;
@@ -295,7 +295,7 @@ int nh_simulation_set_parameters(NhSimulation* sim, const double* parameters)
     bool first = true;
     for (int vr = 0; vr < NH_PARAMETERS; vr++) {
         if (parameters[vr] == old[vr]) continue;
-        text_printf(&text, "%s%s = ", first ? "" : ", ", model_variables[vr].name);
+        text_printf(&text, "%s%s = ", first ? "" : ", ", model_parameters[vr].name);
         text_g(&text, old[vr], 6);
         text_printf(&text, " -> ");
         text_g(&text, parameters[vr], 6);

@@ -4,13 +4,11 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "variables.h"
+#include "value_checks.h"
 
-static bool refuse(const VariableInfo* v, double value, const char* rule, Text* why)
+static bool refuse(const ParameterInfo* p, double value, const char* rule, Text* why)
 {
-    text_printf(why, "parameter %s = ", v->name);
-    variable_value_text(v, value, why);
-    text_printf(why, " is invalid: allowed %s", rule);
+    parameter_refusal(p->name, p->integer, value, rule, why);
     return false;
 }
 
@@ -52,10 +50,8 @@ static bool mass_is_regular(const ColumnConstants* cc, Text* why)
 bool column_prepare(const double* p, ColumnConstants* cc, Text* why)
 {
     for (int vr = 0; vr < NH_PARAMETERS; vr++)
-        if (!variable_accepts(&model_variables[vr], p[vr])) {
-            variable_refusal(&model_variables[vr], p[vr], why);
-            return false;
-        }
+        if (!check_accepts(&model_parameters[vr].check, p[vr]))
+            return refuse(&model_parameters[vr], p[vr], model_parameters[vr].check.allowed, why);
     for (int i = 0; i < NH_N; i++)
         if (p[VR_d + i] > p[VR_l + i]) {
             char rule[160];
@@ -63,11 +59,11 @@ bool column_prepare(const double* p, ColumnConstants* cc, Text* why)
             text_init(&text, rule, sizeof rule);
             text_printf(&text, "0 <= d[%d] <= l[%d] = ", i + 1, i + 1);
             text_g(&text, p[VR_l + i], 6);
-            return refuse(&model_variables[VR_d + i], p[VR_d + i], rule, why);
+            return refuse(&model_parameters[VR_d + i], p[VR_d + i], rule, why);
         }
     cc->spring = p[VR_loading] == LOADING_SPRING;
     cc->violin = p[VR_constraint] == CONSTRAINT_VIOLIN;
-    if (cc->spring && p[VR_K] <= 0.0) return refuse(&model_variables[VR_K], p[VR_K], "K > 0 for spring loading", why);
+    if (cc->spring && p[VR_K] <= 0.0) return refuse(&model_parameters[VR_K], p[VR_K], "K > 0 for spring loading", why);
 
     const double* l = p + VR_l;
     cc->L = 0.0;

@@ -1,14 +1,16 @@
-"""The column's C core and its build: the physics over doubles and over dual numbers
-(``column_physics.c``, ``column_eval.inc``), the DOP853 stepper (``dop853.c``), the core API with no
-FMI in it (``column_core.c``), the variable table and its checks (``variables.c``) and the message
-formatting (``pyformat.c``), with the files generated for N bars: ``model_config.h`` and
-``model_variables.c`` from the FMU's variable list (``nhfmu.fmu.variables.native_variables``, itself
-from ``PARAMETER_SPECS``), and ``dop853_coefficients.h`` from scipy's DOP853 tableau.
+"""The column's C core as the builds take it: the physics over doubles and over dual numbers
+(``column_physics.c``, ``column_eval.inc``), the DOP853 stepper (``dop853.c``), the core API
+(``column_core.c``), the value checks of ``ParameterSpec.check`` (``value_checks.c``) and the
+message formatting as Python formats numbers (``pyformat.c``): no FMI in it. With the files
+generated for N bars from the native FMU's variable list (``nhfmu.fmu.variables.native_variables``,
+itself from ``PARAMETER_SPECS``): ``model_config.h`` (sizes, value references, output positions,
+states), ``model_parameters.c`` (the physical parameters' checks the core validates with) and
+``dop853_coefficients.h`` from scipy's DOP853 tableau (``nhfmu.fmu.core.integrator``).
 
-Both FMUs step this core: the native FMU compiles it with the FMI plumbing (``nhfmu.fmu.native``),
-the pythonfmu FMU loads ``build_core_library``'s shared library through ctypes
-(``nhfmu.fmu.stepping.compiled_stepper``), and the tests check every function of that library
-against ``nhfmu.physics.model.Column``.
+Both FMUs step this core: the native FMU compiles it with the FMI plumbing (``nhfmu/fmu/native/``,
+``nhfmu.fmu.native.builder``), the pythonfmu FMU loads ``build_core_library``'s shared library
+through ctypes (``nhfmu.fmu.stepping.compiled_stepper``), and the tests check every function of
+that library against ``nhfmu.physics.model.Column``.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from pathlib import Path
 from ...errors import ParameterError
 from ...physics.parameters import PARAMETER_SPECS, SPECS, TUNABLE, default_parameters
 from ..building.compiler import compile_library
-from ..variables import OUTPUTS, FmuVariable, native_variables, state_names
+from ..variables import OUTPUTS, FmuVariable, native_variables
 from .integrator import ATOL_RATIO, MAX_STEPS, dop853_coefficients_header
 
 CORE_DIR = Path(__file__).resolve().parent
@@ -28,13 +30,13 @@ MODEL_NAME = "NonholonomicColumnNative"
 #: the C files of the core library (physics, integrator, core)
 CORE_SOURCES = (
     "pyformat.c",
-    "variables.c",
+    "value_checks.c",
     "dop853.c",
     "column_physics.c",
     "column_eval_real.c",
     "column_eval_dual.c",
     "column_core.c",
-    "model_variables.c",
+    "model_parameters.c",
 )
 
 
@@ -58,7 +60,7 @@ def c_string(text: str) -> str:
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
-def _c_double(x: float) -> str:
+def c_double(x: float) -> str:
     return repr(float(x))
 
 
@@ -74,14 +76,21 @@ def _first_indices(variables) -> dict[str, int]:
     return first
 
 
-def model_config_header(N: int, guid: str) -> str:
-    variables = native_variables(N)
+def _physical_count(N: int) -> int:
+    """How many physical parameters (Parameters.flat() without N) the column of N bars has."""
+    return sum(N if s.per_bar else 1 for s in PARAMETER_SPECS if s.name != "N")
+
+
+def model_config_header(N: int, variables: list[FmuVariable], guid: str) -> str:
+    """``model_config.h`` of the column of N bars with the native FMU's ``variables``
+    (``native_variables(N)``): its sizes, value references, output positions and states."""
+    states = [v.name[len("der(") : -1] for v in variables if v.name.startswith("der(")]
     index = {v.name: vr for vr, v in enumerate(variables)}
     physical = [s for s in PARAMETER_SPECS if s.name != "N"]
-    n_physical = sum(N if s.per_bar else 1 for s in physical)
+    n_physical = _physical_count(N)
     assert all(variables[vr].spec is SPECS.get(variables[vr].base) for vr in range(n_physical))
     outputs = [vr for vr, v in enumerate(variables) if v.causality == "output"]
-    derivatives = [index[f"der({s})"] for s in state_names(N)]
+    derivatives = [index[f"der({s})"] for s in states]
     assert outputs == list(
         range(outputs[0], outputs[0] + len(outputs))
     )  # contiguous, in OUTPUTS order
@@ -98,14 +107,14 @@ def model_config_header(N: int, guid: str) -> str:
         f"#define MODEL_GUID {c_string(guid)}",
         f"#define NH_N {N}",
         f"#define NUMBER_OF_VARIABLES {len(variables)}",
-        f"#define NUMBER_OF_STATES {len(state_names(N))}",
+        f"#define NUMBER_OF_STATES {len(states)}",
         "/* the physical parameters (Parameters.flat() without N) are value references",
         f" * 0 .. {n_physical - 1} */",
         f"#define NH_PARAMETERS {n_physical}",
         f"#define NH_FIRST_OUTPUT {outputs[0]}",
         f"#define NH_OUTPUTS {len(outputs)}",
         f"#define NH_FIRST_DERIVATIVE {derivatives[0]}",
-        f"#define NH_ATOL_RATIO {_c_double(ATOL_RATIO)}",
+        f"#define NH_ATOL_RATIO {c_double(ATOL_RATIO)}",
         f"#define NH_MAX_STEPS {MAX_STEPS}UL",
         f"#define MODEL_TUNABLE_NAMES {c_string(', '.join(TUNABLE))}",
         "#define NH_TUNABLE_NAMES MODEL_TUNABLE_NAMES",
@@ -128,7 +137,7 @@ def model_config_header(N: int, guid: str) -> str:
     lines += [
         "",
         "/* the continuous states (z = [theta, X, omega, E_diss, W_in]) and their derivatives */",
-        f"#define NH_STATE_VRS {{{', '.join(str(index[s]) for s in state_names(N))}}}",
+        f"#define NH_STATE_VRS {{{', '.join(str(index[s]) for s in states)}}}",
         f"#define NH_DERIVATIVE_VRS {{{', '.join(map(str, derivatives))}}}",
         "",
         "#endif",
@@ -137,32 +146,20 @@ def model_config_header(N: int, guid: str) -> str:
     return "\n".join(lines)
 
 
-_CAUSALITY = {
-    "parameter": "CAUSALITY_PARAMETER",
-    "input": "CAUSALITY_INPUT",
-    "output": "CAUSALITY_OUTPUT",
-    "local": "CAUSALITY_LOCAL",
-}
-_VARIABILITY = {
-    "constant": "VARIABILITY_CONSTANT",
-    "fixed": "VARIABILITY_FIXED",
-    "tunable": "VARIABILITY_TUNABLE",
-    "continuous": "VARIABILITY_CONTINUOUS",
-}
-
-
 def _c_bool(flag: bool) -> str:
     return "true" if flag else "false"
 
 
-def _table_row(v: FmuVariable) -> str:
+def value_check_initializer(v: FmuVariable) -> str:
+    """The C initializer of the ValueCheck (``value_checks.h``) of ``v``: an input any finite
+    number, a choice its codes, a real parameter its ParameterSpec's range, else none."""
     spec = v.spec
     check, has_min, has_max, min_open, max_open, lo, hi, allowed = (
         "CHECK_NONE",
-        0,
-        0,
-        0,
-        0,
+        False,
+        False,
+        False,
+        False,
         0.0,
         0.0,
         "",
@@ -172,8 +169,8 @@ def _table_row(v: FmuVariable) -> str:
     elif spec is not None and spec.kind == "choice":
         check, has_min, has_max, lo, hi, allowed = (
             "CHECK_CHOICE",
-            1,
-            1,
+            True,
+            True,
             1.0,
             float(len(spec.choices)),
             spec.allowed,
@@ -184,35 +181,31 @@ def _table_row(v: FmuVariable) -> str:
         min_open, max_open = spec.min_open, spec.max_open
         lo = 0.0 if spec.minimum is None else float(spec.minimum)
         hi = 0.0 if spec.maximum is None else float(spec.maximum)
-    start = 0.0 if v.start is None else float(v.start)
     return (
-        f"    {{{c_string(v.name)}, {'TYPE_REAL' if v.type == 'Real' else 'TYPE_INTEGER'}, "
-        f"{_CAUSALITY[v.causality]}, {_VARIABILITY[v.variability]}, {_c_double(start)}, {check}, "
-        f"{_c_bool(has_min)}, {_c_bool(has_max)}, {_c_bool(min_open)}, {_c_bool(max_open)}, "
-        f"{_c_double(lo)}, {_c_double(hi)}, {c_string(allowed)}}},"
+        f"{{{check}, {_c_bool(has_min)}, {_c_bool(has_max)}, {_c_bool(min_open)}, "
+        f"{_c_bool(max_open)}, {c_double(lo)}, {c_double(hi)}, {c_string(allowed)}}}"
     )
 
 
-def model_variables_source(N: int) -> str:
-    return variable_table_source(native_variables(N), f"nhfmu.fmu.core.sources for N = {N}")
-
-
-def variable_table_source(variables, generator: str) -> str:
-    """``model_variables.c`` of a native FMU: the plumbing's table of ``variables`` (FmuVariable,
-    in value-reference order; ``generator`` names who wrote it)."""
-    rows = [_table_row(v) for v in variables]
+def parameter_table_source(N: int, variables: list[FmuVariable]) -> str:
+    """``model_parameters.c``: the core's table of the physical parameters (the first
+    ``NH_PARAMETERS`` of the native FMU's ``variables``): name, integer, tunable, value check."""
+    rows = [
+        f"    {{{c_string(v.name)}, {_c_bool(v.type != 'Real')}, "
+        f"{_c_bool(v.variability == 'tunable')}, {value_check_initializer(v)}}},"
+        for v in variables[: _physical_count(N)]
+    ]
     return "\n".join(
         [
-            f"/* Generated by {generator}: every variable of the FMU in",
-            " * value-reference order, with the start value and the range of its ParameterSpec",
-            " * (bounds as the parameter has them, open or closed; the modelDescription declares",
-            " * the nearest floats inside): do not edit. */",
+            f"/* Generated by nhfmu.fmu.core.sources for N = {N}: the physical parameters in",
+            " * value-reference order with the range of their ParameterSpec (bounds as the",
+            " * parameter has them, open or closed): do not edit. */",
             "#include <stdbool.h>",
             "",
             '#include "model_config.h"',
-            '#include "variables.h"',
+            '#include "value_checks.h"',
             "",
-            "const VariableInfo model_variables[NUMBER_OF_VARIABLES] = {",
+            "const ParameterInfo model_parameters[NH_PARAMETERS] = {",
             *rows,
             "};",
             "",
@@ -225,10 +218,11 @@ def core_files() -> list[Path]:
     return sorted(p for p in CORE_DIR.iterdir() if p.suffix in (".c", ".h", ".inc"))
 
 
-def generated_sources(N: int, guid: str) -> dict[str, str]:
+def generated_sources(N: int, variables: list[FmuVariable], guid: str) -> dict[str, str]:
+    """The files generated for the column of N bars with the native FMU's ``variables``."""
     return {
-        "model_config.h": model_config_header(N, guid),
-        "model_variables.c": model_variables_source(N),
+        "model_config.h": model_config_header(N, variables, guid),
+        "model_parameters.c": parameter_table_source(N, variables),
         "dop853_coefficients.h": dop853_coefficients_header(),
     }
 
@@ -238,7 +232,7 @@ def write_core_sources(N: int, folder: Path, guid: str = "") -> None:
     folder.mkdir(parents=True, exist_ok=True)
     for path in core_files():
         shutil.copy2(path, folder / path.name)
-    for name, text in generated_sources(N, guid).items():
+    for name, text in generated_sources(N, native_variables(N), guid).items():
         (folder / name).write_text(text)
 
 
@@ -262,6 +256,7 @@ __all__ = [
     "core_files",
     "generated_sources",
     "identifier",
-    "variable_table_source",
+    "parameter_table_source",
+    "value_check_initializer",
     "write_core_sources",
 ]

@@ -60,7 +60,6 @@ from ..core.sources import (
     c_string,
     core_files,
     generated_sources,
-    variable_table_source,
 )
 from ..documentation import column_page, controller_page
 from ..variables import INPUTS, OUTPUTS, FmuVariable, native_variables, state_names
@@ -258,8 +257,9 @@ def _state_equilibrium(design: LQRDesign) -> list[float]:
     return [float(v) for v in lin.state_offsets]
 
 
-def controller_config_header(design: LQRDesign, guid: str) -> str:
-    variables = controller_variables(design)
+def controller_config_header(design: LQRDesign, variables: list[FmuVariable], guid: str) -> str:
+    """``model_config.h`` of the controller of ``design`` with its ``variables``
+    (``controller_variables(design)``)."""
     first = {}
     for vr, v in enumerate(variables):
         first.setdefault(v.causality if v.causality in ("input", "output") else v.base, vr)
@@ -299,12 +299,12 @@ def controller_config_header(design: LQRDesign, guid: str) -> str:
     )
 
 
-def controller_sources(design: LQRDesign, guid: str) -> dict[str, str]:
-    generator = f"nhfmu.fmu.native.builder for {CONTROLLER_NAME}_N{design.params.N}"
-    return {
-        "model_config.h": controller_config_header(design, guid),
-        "model_variables.c": variable_table_source(controller_variables(design), generator),
-    }
+def controller_sources(
+    design: LQRDesign, variables: list[FmuVariable], guid: str
+) -> dict[str, str]:
+    """The file generated for the controller of ``design`` with its ``variables`` (the pipeline
+    writes the variable table of every native FMU)."""
+    return {"model_config.h": controller_config_header(design, variables, guid)}
 
 
 def _weights_text(W) -> str:
@@ -337,10 +337,10 @@ def controller_initial_dependencies(design: LQRDesign) -> dict[str, list[str]]:
     }
 
 
-#: the C files of the core the controller compiles: the variable table's checks, the messages
+#: the C files of the core the controller compiles: the value checks, the messages
 CONTROLLER_C_FILES = tuple(
     CORE_DIR / name
-    for name in ("variables.c", "variables.h", "pyformat.c", "pyformat.h", "nh_common.h")
+    for name in ("value_checks.c", "value_checks.h", "pyformat.c", "pyformat.h", "nh_common.h")
 )
 
 
@@ -372,8 +372,8 @@ def controller_record(design: LQRDesign) -> ModelRecord:
         ),
         model_file=NATIVE_DIR / "lqr_controller.c",
         c_files=CONTROLLER_C_FILES,
-        c_units=("pyformat.c", "variables.c", "model_variables.c"),
-        generated=lambda N, guid: controller_sources(design, guid),
+        c_units=("pyformat.c", "value_checks.c"),
+        generated=lambda N, variables, guid: controller_sources(design, variables, guid),
         dependencies_kind="tunable",
         initial_dependencies=lambda N: controller_initial_dependencies(design),
     )

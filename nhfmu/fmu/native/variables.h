@@ -1,5 +1,6 @@
 /* The FMU's variables as the generated table (model_variables.c, from nhfmu's variable list and
- * PARAMETER_SPECS) describes them, and the value checks of nhfmu.physics.parameters.ParameterSpec.check. */
+ * PARAMETER_SPECS) describes them: type, causality, variability, start value and the value check
+ * of nhfmu.physics.parameters.ParameterSpec.check (the core's value_checks.h). */
 #ifndef NH_VARIABLES_H
 #define NH_VARIABLES_H
 
@@ -7,13 +8,11 @@
 
 #include "nh_common.h"
 #include "pyformat.h"
+#include "value_checks.h"
 
 typedef enum { TYPE_REAL, TYPE_INTEGER } VariableType;
 typedef enum { CAUSALITY_PARAMETER, CAUSALITY_INPUT, CAUSALITY_OUTPUT, CAUSALITY_LOCAL } Causality;
 typedef enum { VARIABILITY_CONSTANT, VARIABILITY_FIXED, VARIABILITY_TUNABLE, VARIABILITY_CONTINUOUS } Variability;
-/* how a settable value is checked: a finite real within [min, max] (bounds possibly open), a
- * choice coded 1 .. max, or (inputs) any finite number */
-typedef enum { CHECK_NONE, CHECK_REAL, CHECK_CHOICE, CHECK_FINITE } CheckKind;
 
 typedef struct {
     const char* name;
@@ -21,10 +20,7 @@ typedef struct {
     Causality causality;
     Variability variability;
     double start;
-    CheckKind check;
-    bool has_min, has_max, min_open, max_open;
-    double min, max;
-    const char* allowed; /* the range in words, as ParameterSpec.allowed */
+    ValueCheck check;
 } VariableInfo;
 
 /* the generated table, in value-reference order (NUMBER_OF_VARIABLES entries) */

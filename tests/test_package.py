@@ -28,8 +28,8 @@ ALLOWED = {
     "scenarios": {"errors", "_text", "physics", "analysis", "linear", "fmu", "scenarios"},
     "figures": {"errors", "_text", "physics", "analysis", "linear", "fmu", "scenarios", "figures"},
 }
-#: the modules an FMU carries and runs (nhfmu.fmu.python.packaging.RUNTIME_PARTS): physics and each
-#: other only
+#: the modules an FMU carries and runs (nhfmu.fmu.building.pythonfmu.RUNTIME_PARTS): physics and
+#: each other only
 FMU_RUNTIME = (
     "nhfmu.fmu.variables",
     "nhfmu.fmu.core.integrator",
@@ -255,7 +255,7 @@ def test_wheel_holds_the_package_data(installed):
         [
             str(bin_dir / "python"),
             "-c",
-            "import nhfmu, nhfmu.fmu.python.packaging as b; print(nhfmu.__file__); "
+            "import nhfmu, nhfmu.fmu.building.pythonfmu as b; print(nhfmu.__file__); "
             "print(sorted(p.name for p in b.RESOURCES.iterdir()))",
         ],
         work,

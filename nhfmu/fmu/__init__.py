@@ -4,12 +4,13 @@
   description), each column model's description and default experiment, and the modelDescription
   parts every build shares;
 * ``building`` — the one build pipeline: a model record and a build context through generate,
-  describe, compile, document, archive; the C compiler and the platforms;
+  describe, compile, document, archive; the C compiler and the platforms; what a pythonfmu
+  FMU's steps do;
 * ``core``      — the column in C (physics, dual numbers, DOP853, the core API), which both FMUs
   step, with its files and the files generated for N bars (``core.sources``);
 * ``stepping``  — the steppers the FMUs run (Python, and the compiled core through ctypes);
-* ``python``    — the pythonfmu FMUs: their records (``python.fmus``), what their build does
-  (``python.packaging``), the slave and its resources;
+* ``python``    — the pythonfmu FMUs: their records (``python.fmus``), the slave and its
+  resources;
 * ``native``    — the native FMUs in C: the FMI plumbing, the column's and the controller's model
   files, and their records (``native.builder``);
 * ``hosting``   — running FMUs: the fmpy host, the experiments, ensembles, the SSP system.

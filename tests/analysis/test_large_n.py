@@ -174,7 +174,7 @@ def radial_growth(params, hopf, r0: float, T: float, rtol: float = 1e-10):
     2 w0 l1, up to O(r0^2); a least-squares line over [0, T] sampled ten times a second."""
     import tempfile
 
-    from nhfmu.fmu.core.sources import build_core_library
+    from nhfmu.fmu.building.compiler import build_core_library
     from nhfmu.fmu.stepping.compiled_stepper import CompiledSimulation, load_core
 
     N = params.N

@@ -95,7 +95,7 @@ def build_native(package: Path | None, N: int, out: Path) -> Path:
 
 def build_core(package: Path | None, N: int, out: Path) -> Path:
     """The core library of N bars built by the nhfmu of ``package`` (this tree's where None)."""
-    code = "from nhfmu.fmu.core.sources import build_core_library as build"
+    code = "from nhfmu.fmu.building.compiler import build_core_library as build"
     return Path(run_with(package, f"{code}; print(build({N}, {str(out)!r}))"))
 
 
@@ -168,7 +168,7 @@ def identity_digests(folder: str) -> str:
 
     from nhfmu.analysis.hopf import hopf_point
     from nhfmu.analysis.stability import critical_loads, eigenvalues
-    from nhfmu.fmu.core.sources import build_core_library
+    from nhfmu.fmu.building.compiler import build_core_library
     from nhfmu.fmu.native.builder import build_native_fmu
     from nhfmu.fmu.python.fmus import build_fmu
     from nhfmu.fmu.stepping.compiled_stepper import CompiledSimulation, load_core
@@ -272,7 +272,7 @@ def _test_module():
 
 
 def sweep(tmp: Path) -> None:
-    from nhfmu.fmu.core.sources import build_core_library
+    from nhfmu.fmu.building.compiler import build_core_library
     from nhfmu.physics.model import Column
 
     t = _test_module()
@@ -324,7 +324,7 @@ def sweep(tmp: Path) -> None:
 # --- 4. cost against N ----------------------------------------------------------------------------
 def cost_row(N: int, folder: Path) -> dict:
     from nhfmu.analysis.stability import eigenvalues
-    from nhfmu.fmu.core.sources import build_core_library
+    from nhfmu.fmu.building.compiler import build_core_library
     from nhfmu.fmu.stepping.compiled_stepper import CompiledSimulation, load_core
     from nhfmu.physics.parameters import default_parameters
 
@@ -436,7 +436,7 @@ def rod(tmp: Path) -> None:
     (the same integrator, run through ctypes), the top natural frequency of the linearization and
     the slowest decay rate of the spectrum (from the generalized eigenproblem of M, C, K)."""
     from nhfmu.analysis.stability import eigenvalues
-    from nhfmu.fmu.core.sources import build_core_library
+    from nhfmu.fmu.building.compiler import build_core_library
     from nhfmu.fmu.stepping.compiled_stepper import load_core
     from nhfmu.physics.parameters import default_parameters, uniform_rod
 

@@ -131,7 +131,7 @@ def core_cost(
     makes the equations so stiff for large N that an explicit step shrinks below 1e-10 s.) The
     time advances in chunks sized to take about a hundred steps each, until `steps` steps are done
     (or `max_seconds` have passed)."""
-    from nhfmu.fmu.core.sources import build_core_library
+    from nhfmu.fmu.building.compiler import build_core_library
     from nhfmu.physics.parameters import default_parameters
 
     lib = ctypes.CDLL(str(build_core_library(N, folder)))

@@ -15,8 +15,8 @@ import zipfile
 import pytest
 
 from nhfmu.errors import BuildError, InvalidFmuError
+from nhfmu.fmu.building import pythonfmu as python_build
 from nhfmu.fmu.hosting import host
-from nhfmu.fmu.python import packaging as python_build
 from nhfmu.fmu.python.fmus import build_fmu
 from nhfmu.scenarios import common
 

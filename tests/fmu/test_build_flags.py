@@ -11,8 +11,8 @@ import pytest
 
 from nhfmu.fmu.building import compiler as core_build
 from nhfmu.fmu.building import pipeline
-from nhfmu.fmu.core.sources import build_core_library
-from nhfmu.fmu.python import packaging as python_build
+from nhfmu.fmu.building import pythonfmu as python_build
+from nhfmu.fmu.building.compiler import build_core_library
 from nhfmu.scenarios import common
 
 EXTRA = "-mfma -ffp-contract=fast"

@@ -766,7 +766,7 @@ def test_fmu_carries_only_the_package_sources(fmu_path, tmp_path):
     linear or scenario layers, no build or hosting code."""
     import shutil
 
-    from nhfmu.fmu.python.packaging import PACKAGE_DIR, package_sources, runtime_sources
+    from nhfmu.fmu.building.pythonfmu import PACKAGE_DIR, package_sources, runtime_sources
 
     with zipfile.ZipFile(fmu_path) as z:
         copied = sorted(

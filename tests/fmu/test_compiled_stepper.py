@@ -29,7 +29,7 @@ import numpy as np
 import pytest
 
 from nhfmu.errors import FmuError, SimulationError
-from nhfmu.fmu.core.sources import build_core_library
+from nhfmu.fmu.building.compiler import build_core_library
 from nhfmu.fmu.hosting.host import FmuInstance
 from nhfmu.fmu.python.fmus import build_fmu
 from nhfmu.fmu.stepping.compiled_stepper import CompiledSimulation, load_core

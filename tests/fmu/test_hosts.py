@@ -24,9 +24,9 @@ from pathlib import Path
 
 import pytest
 
+from nhfmu.fmu.building.pythonfmu import libpython as _libpython
 from nhfmu.fmu.hosting.ensemble import simulate
 from nhfmu.fmu.hosting.host import unzipped
-from nhfmu.fmu.python.packaging import libpython as _libpython
 
 from .conftest import c_host_command
 

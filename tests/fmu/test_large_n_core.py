@@ -16,7 +16,7 @@ import mpmath
 import numpy as np
 import pytest
 
-from nhfmu.fmu.core.sources import build_core_library
+from nhfmu.fmu.building.compiler import build_core_library
 from nhfmu.fmu.native.builder import build_native_fmu
 from nhfmu.fmu.python.fmus import build_fmu
 from nhfmu.fmu.stepping.compiled_stepper import CompiledSimulation, load_core

@@ -35,9 +35,8 @@ from fmpy.fmi2 import (
 )
 
 from nhfmu.errors import ParameterError
-from nhfmu.fmu.building.compiler import sanitizing
+from nhfmu.fmu.building.compiler import build_core_library, sanitizing
 from nhfmu.fmu.core.integrator import MAX_STEPS
-from nhfmu.fmu.core.sources import build_core_library
 from nhfmu.fmu.model_description import fmi_headers
 from nhfmu.fmu.native.builder import build_native_fmu, dependencies
 from nhfmu.fmu.variables import OUTPUTS, START, fmu_variables, state_names

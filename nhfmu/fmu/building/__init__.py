@@ -3,8 +3,9 @@
 (``record.BuildContext``: N, FMI version, variables, GUID, platforms) go through five steps,
 each a function of ``pipeline``: generate, describe, compile, document, archive.
 
-``compiler`` compiles C for the host and, with ``platforms``, for every other platform;
-``fmi_xml`` writes the XML a native FMU carries; ``pythonfmu`` holds what a pythonfmu FMU's
-steps do (its package staged, pythonfmu's archive, nhfmu's C layer). The records themselves live
+``compiler`` compiles C for the host and, with ``platforms``, for every other platform (and the
+column's core for ctypes); ``fmi_xml`` writes the XML a native FMU carries, ``variable_table`` its
+``model_variables.c``; ``pythonfmu`` holds what a pythonfmu FMU's steps do (its package staged,
+pythonfmu's archive, nhfmu's C layer, the compiled core). The records themselves live
 with their models: ``nhfmu.fmu.native.models`` (the native column, the LQR controller) and
 ``nhfmu.fmu.python.models`` (the pythonfmu column, the driven column)."""

@@ -1,6 +1,7 @@
 """Compiling the C of a native FMU or of the column's core: the flags every build takes
 (``CFLAGS``; NHFMU_SANITIZE's sanitizers and NHFMU_EXTRA_CFLAGS' flags for the host's compiler),
-one shared library (``compile_library``), and an FMU's binaries for the platforms asked
+one shared library (``compile_library``; the column's core for ctypes: ``build_core_library``),
+and an FMU's binaries for the platforms asked
 (``compile_binaries``: the host's with the system's compiler, the others with zig,
 ``nhfmu.fmu.building.platforms``)."""
 
@@ -14,6 +15,8 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from ...errors import BuildError
+from ...physics.parameters import SPECS
+from ..core.sources import CORE_SOURCES, write_core_sources
 from .platforms import (
     ALL,
     CROSS_EXTRA,
@@ -196,12 +199,24 @@ def compile_binaries(
     return binaries
 
 
+def build_core_library(N: int, out: str | Path) -> Path:
+    """``{out}/libnhfmu_core_N{N}.so``: the physics and the core with their symbols exported."""
+    N = SPECS["N"].check(N)
+    out = Path(out)
+    sources = out / f"core_sources_N{N}"
+    write_core_sources(N, sources)
+    return compile_library(
+        sources, CORE_SOURCES, out / f"libnhfmu_core_N{N}.so", ["-DNH_EXPORT_CORE"]
+    )
+
+
 __all__ = [
     "CFLAGS",
     "EXTRA_CFLAGS_VARIABLE",
     "SANITIZE_FLAGS",
     "SANITIZE_VARIABLE",
     "binary_folders",
+    "build_core_library",
     "compile_binaries",
     "compile_library",
     "compiler",

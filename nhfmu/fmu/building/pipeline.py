@@ -44,7 +44,7 @@ from ..documentation import (
     pythonfmu_runtime_html,
 )
 from ..model_description import complete_model_description, fmi_headers
-from ..python import packaging
+from . import pythonfmu as pythonfmu_build
 from .compiler import binary_folders, compile_binaries
 from .fmi_xml import build_description, fmi2_model_description, fmi3_model_description, guid_of
 from .platforms import HOST
@@ -139,7 +139,9 @@ def build_context(
         target=(out / fmu_file_name(model_id, fmi)).resolve(),
         platforms=platforms,
         host_compiler=host_compiler,
-        compiled_core=compiled_core and record.steps_compiled_core and packaging.can_compile_core(),
+        compiled_core=compiled_core
+        and record.steps_compiled_core
+        and pythonfmu_build.can_compile_core(),
     )
 
 
@@ -184,19 +186,21 @@ def _stage_pythonfmu(record: ModelRecord, context: BuildContext, work: Path) -> 
     nhfmu's FMI layer and the compiled core are in) beside the slave script's bootstrap."""
     stage = work / "stage"
     stage.mkdir()
-    libpython = packaging.libpython()
+    libpython = pythonfmu_build.libpython()
     config = {
         "N": context.N,
         "model_identifier": context.model_id,
-        "package": packaging.stage_package(stage / "nhfmu"),
+        "package": pythonfmu_build.stage_package(stage / "nhfmu"),
         "python": list(sys.version_info[:2]),
         "python_executable": sys.executable,
-        "site_packages": packaging.site_packages(),
-        "modules": list(packaging.RUNTIME_MODULES),
-        "requirements": packaging.requirements(),
+        "site_packages": pythonfmu_build.site_packages(),
+        "modules": list(pythonfmu_build.RUNTIME_MODULES),
+        "requirements": pythonfmu_build.requirements(),
         "libpython": libpython,
-        "status_layer": packaging.can_compile_shim(libpython),
-        "core_library": packaging.core_library_name(context.N) if context.compiled_core else None,
+        "status_layer": pythonfmu_build.can_compile_shim(libpython),
+        "core_library": pythonfmu_build.core_library_name(context.N)
+        if context.compiled_core
+        else None,
     }
     (stage / "nhfmu_build.json").write_text(json.dumps(config, indent=1))
     return Sources(stage, [], config)
@@ -222,10 +226,10 @@ def _pythonfmu_description(
     """pythonfmu's archive of the slave script and the staged files, and its modelDescription
     completed (units, ranges, dependencies, InitialUnknowns: ``complete_model_description``)."""
     raw = _raw_archive(context, work)
-    packaging.run_pythonfmu_builder(
+    pythonfmu_build.run_pythonfmu_builder(
         record.slave_script,
         raw,
-        [sources.folder / "nhfmu", sources.folder / "nhfmu_build.json", packaging.BOOTSTRAP],
+        [sources.folder / "nhfmu", sources.folder / "nhfmu_build.json", pythonfmu_build.BOOTSTRAP],
         work,
     )
     with zipfile.ZipFile(raw) as fmu:
@@ -250,10 +254,10 @@ def compile(record: ModelRecord, context: BuildContext, sources: Sources, work: 
         )
     binaries = {}
     if sources.config["status_layer"]:
-        shim = packaging.compile_shim(work / "shim.so", sources.config["libpython"])
+        shim = pythonfmu_build.compile_shim(work / "shim.so", sources.config["libpython"])
         binaries[f"binaries/linux64/{context.model_id}.so"] = shim
     if sources.config["core_library"]:
-        core = packaging.compile_core_library(context.N, work / "core")
+        core = pythonfmu_build.compile_core_library(context.N, work / "core")
         binaries[f"resources/{core.name}"] = core
     return binaries
 
@@ -310,7 +314,7 @@ def archive(
             for name, data in members.items():
                 fmu.writestr(name, data)
         # complete on disk, checked before it replaces the old archive
-        packaging.check_built_fmu(part, context.target)
+        pythonfmu_build.check_built_fmu(part, context.target)
     return context.target
 
 

@@ -91,4 +91,23 @@ class BuildContext:
         return f"{self.fmi}.0"
 
 
-__all__ = ["BuildContext", "Experiment", "ModelRecord"]
+def page_of(draw: Callable[..., bytes], **words) -> Callable[..., bytes]:
+    """A record's ``page`` from a page of ``nhfmu.fmu.documentation`` that takes (N, variables,
+    description, model identifier, FMI version, build words, run-time words) and ``words``."""
+
+    def page(context: BuildContext, build: Sequence[str], runtime: str) -> bytes:
+        return draw(
+            context.N,
+            context.variables,
+            context.description,
+            context.model_id,
+            context.fmi_version,
+            build,
+            runtime,
+            **words,
+        )
+
+    return page
+
+
+__all__ = ["BuildContext", "Experiment", "ModelRecord", "page_of"]

@@ -1,2 +1,2 @@
 """The column's C core, which both FMUs step, and its Python side (``nhfmu.fmu.core.sources``:
-its files, the files generated for N bars, the core library; ``nhfmu.fmu.core.integrator``)."""
+its files and the files generated for N bars; ``nhfmu.fmu.core.integrator``)."""

@@ -8,7 +8,8 @@ states), ``model_parameters.c`` (the physical parameters' checks the core valida
 ``dop853_coefficients.h`` from scipy's DOP853 tableau (``nhfmu.fmu.core.integrator``).
 
 Both FMUs step this core: the native FMU compiles it with the FMI plumbing (``nhfmu/fmu/native/``,
-``nhfmu.fmu.native.builder``), the pythonfmu FMU loads ``build_core_library``'s shared library
+``nhfmu.fmu.native.builder``), the pythonfmu FMU loads the shared library of
+``nhfmu.fmu.building.compiler.build_core_library``
 through ctypes (``nhfmu.fmu.stepping.compiled_stepper``), and the tests check every function of
 that library against ``nhfmu.physics.model.Column``.
 """
@@ -20,7 +21,6 @@ from pathlib import Path
 
 from ...errors import ParameterError
 from ...physics.parameters import PARAMETER_SPECS, SPECS, TUNABLE, default_parameters
-from ..building.compiler import compile_library
 from ..variables import OUTPUTS, FmuVariable, native_variables
 from .integrator import ATOL_RATIO, MAX_STEPS, dop853_coefficients_header
 
@@ -236,22 +236,10 @@ def write_core_sources(N: int, folder: Path, guid: str = "") -> None:
         (folder / name).write_text(text)
 
 
-def build_core_library(N: int, out: str | Path) -> Path:
-    """``{out}/libnhfmu_core_N{N}.so``: the physics and the core with their symbols exported."""
-    N = SPECS["N"].check(N)
-    out = Path(out)
-    sources = out / f"core_sources_N{N}"
-    write_core_sources(N, sources)
-    return compile_library(
-        sources, CORE_SOURCES, out / f"libnhfmu_core_N{N}.so", ["-DNH_EXPORT_CORE"]
-    )
-
-
 __all__ = [
     "CORE_DIR",
     "CORE_SOURCES",
     "MODEL_NAME",
-    "build_core_library",
     "c_string",
     "core_files",
     "generated_sources",

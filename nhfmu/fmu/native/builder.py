@@ -52,7 +52,7 @@ from ...physics.parameters import ParameterSpec
 from .. import descriptions
 from ..building.pipeline import build_model
 from ..building.platforms import HOST
-from ..building.record import BuildContext, ModelRecord
+from ..building.record import BuildContext, ModelRecord, page_of
 from ..core.sources import (
     CORE_DIR,
     CORE_SOURCES,
@@ -118,18 +118,11 @@ def initial_dependencies(N: int) -> dict[str, list[str]]:
     return table
 
 
-def _column_page(context: BuildContext, build: Sequence[str], runtime: str) -> bytes:
-    return column_page(
-        context.N,
-        context.variables,
-        context.description,
-        context.model_id,
-        context.fmi_version,
-        build,
-        runtime,
-        "Co-simulation and model exchange from one binary, with exact directional derivatives"
-        " (dual numbers through the same C code) and FMU states; no Python at run time.",
-    )
+#: what the column's page says of this FMU
+ABOUT_NATIVE = (
+    "Co-simulation and model exchange from one binary, with exact directional derivatives"
+    " (dual numbers through the same C code) and FMU states; no Python at run time."
+)
 
 
 #: the column compiled from the core (``nhfmu/fmu/core/``) with its model file
@@ -137,7 +130,7 @@ COLUMN = ModelRecord(
     MODEL_NAME,
     descriptions.COLUMN.description,
     native_variables,
-    _column_page,
+    page_of(column_page, about_html=ABOUT_NATIVE),
     "nhfmu build --native --bars {N}",
     default_experiment=(0.0, descriptions.COLUMN.stop_time, descriptions.STEP_SIZE),
     generation_tool="nhfmu.fmu.native.builder (C sources generated from nhfmu's variable list)",

@@ -1,3 +1,3 @@
-"""The pythonfmu FMUs: their records for the build pipeline (``fmus``), what their build does
-(``packaging``), their slave (``slave``: the FMI calls over the steppers) and the package data
-they are made of (``resources/``: the slave scripts, the bootstrap, the C layer ``fmu_shim.c``)."""
+"""The pythonfmu FMUs: their records for the build pipeline (``fmus``), their slave (``slave``:
+the FMI calls over the steppers) and the package data they are made of (``resources/``: the
+slave scripts, the bootstrap, the C layer ``fmu_shim.c``)."""

@@ -3,46 +3,21 @@
 core where the build finds a compiler), ``build_driven_fmu(N)``
 ``fmus/NonholonomicDriven_N{N}.fmu`` (the driven column of Sec. 7). Each is its slave script (a
 thin adapter over ``nhfmu.fmu.python.slave``) with the FMU's copy of the package
-(``nhfmu.fmu.python.packaging``), its modelDescription completed where bare pythonfmu 0.7 leaves
+(``nhfmu.fmu.building.pythonfmu``), its modelDescription completed where bare pythonfmu 0.7 leaves
 gaps (units, min/max, dependencies, InitialUnknowns, generation tool)."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from pathlib import Path
 
 from .. import descriptions
 from ..building.pipeline import build_model
-from ..building.record import BuildContext, ModelRecord
+from ..building.pythonfmu import RESOURCES
+from ..building.record import ModelRecord, page_of
 from ..documentation import column_page, driven_page
 from ..variables import driven_fmu_variables, fmu_variables
-from .packaging import RESOURCES
 
 GENERATION_TOOL = "nhfmu.fmu.python.fmus (pythonfmu 0.7 + modelDescription post-processing)"
-
-
-def _column_page(context: BuildContext, build: Sequence[str], runtime: str) -> bytes:
-    return column_page(
-        context.N,
-        context.variables,
-        context.description,
-        context.model_id,
-        context.fmi_version,
-        build,
-        runtime,
-    )
-
-
-def _driven_page(context: BuildContext, build: Sequence[str], runtime: str) -> bytes:
-    return driven_page(
-        context.N,
-        context.variables,
-        context.description,
-        context.model_id,
-        context.fmi_version,
-        build,
-        runtime,
-    )
 
 
 #: the column's inputs act through the next doStep only: no output depends on an input set at t
@@ -50,7 +25,7 @@ COLUMN = ModelRecord(
     "NonholonomicColumn",
     descriptions.COLUMN.description,
     fmu_variables,
-    _column_page,
+    page_of(column_page),
     "nhfmu build --bars {N}",
     generation_tool=GENERATION_TOOL,
     slave_script=RESOURCES / "nonholonomic_column.py",
@@ -75,7 +50,7 @@ DRIVEN = ModelRecord(
     "NonholonomicDriven",
     descriptions.DRIVEN.description,
     driven_fmu_variables,
-    _driven_page,
+    page_of(driven_page),
     "python -c 'from nhfmu.fmu.python.fmus import build_driven_fmu; build_driven_fmu({N})'",
     output_dependencies=DRIVEN_OUTPUT_DEPENDENCIES,
     generation_tool=GENERATION_TOOL,

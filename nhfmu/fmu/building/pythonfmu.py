@@ -32,13 +32,13 @@ import sysconfig
 from pathlib import Path
 
 from ...errors import BuildError, InvalidFmuError
-from ..building.compiler import host_flags
-from ..core.sources import build_core_library
 from ..hosting.host import check_runnable_fmu
 from ..model_description import fmi_headers
+from .compiler import build_core_library, host_flags
 
 PACKAGE_DIR = Path(__file__).resolve().parents[2]  # the nhfmu package
-RESOURCES = Path(__file__).resolve().parent / "resources"  # package data: slave scripts, C layer
+#: package data of nhfmu.fmu.python: the slave scripts, the bootstrap, the C layer
+RESOURCES = PACKAGE_DIR / "fmu" / "python" / "resources"
 SHIM_SOURCE = RESOURCES / "fmu_shim.c"
 BOOTSTRAP = RESOURCES / "nhfmu_bootstrap.py"  # imported by the slave scripts before nhfmu
 #: the parts of the package an FMU imports at run time (the rest: analysis, linear, scenarios, CLI)

@@ -7,5 +7,5 @@ each a function of ``pipeline``: generate, describe, compile, document, archive.
 column's core for ctypes); ``fmi_xml`` writes the XML a native FMU carries, ``variable_table`` its
 ``model_variables.c``; ``pythonfmu`` holds what a pythonfmu FMU's steps do (its package staged,
 pythonfmu's archive, nhfmu's C layer, the compiled core). The records themselves live
-with their models: ``nhfmu.fmu.native.models`` (the native column, the LQR controller) and
-``nhfmu.fmu.python.models`` (the pythonfmu column, the driven column)."""
+with their models: ``nhfmu.fmu.native.builder`` (the native column, the LQR controller) and
+``nhfmu.fmu.python.fmus`` (the pythonfmu column, the driven column)."""

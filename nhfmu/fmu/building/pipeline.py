@@ -124,11 +124,10 @@ def build_context(
     out.mkdir(parents=True, exist_ok=True)
     model_id = record.identifier(N)
     variables = record.variables(N)
-    guid = (
-        guid_of(model_id, static_files(record, fmi), generated_files(record, N, variables, ""), fmi)
-        if record.native
-        else ""
-    )
+    guid = ""
+    if record.native:
+        generated = generated_files(record, N, variables, "")
+        guid = guid_of(model_id, static_files(record, fmi), generated, fmi)
     return BuildContext(
         N=N,
         fmi=fmi,

@@ -4,7 +4,7 @@
 ctypes: one call per communication step to advance, one per output request to fill the output
 buffer.
 
-``nhfmu.fmu.python.build`` compiles the core into the FMU's resources (``libnhfmu_core_N{N}.so``)
+``nhfmu.fmu.building.pythonfmu`` compiles the core into the resources (``libnhfmu_core_N{N}.so``)
 when a C compiler is there and names it in ``nhfmu_build.json``; without one the FMU steps the
 Python ``Simulation``. Both integrators take the same steps up to rounding; their results agree
 to the tolerance (the C core's O(N) recursion and the Python stepper's dense solve are independent
@@ -43,7 +43,7 @@ _OK = 0  # NH_OK of nh_common.h
 
 
 class CoreLibrary:
-    """The simulation functions of one compiled core (``nhfmu.fmu.core.build.build_core_library``)
+    """The simulation functions of one core library (``nhfmu.fmu.building.compiler``'s build)
     for N bars, through ctypes."""
 
     def __init__(self, path: str, N: int):

@@ -1,6 +1,6 @@
 /* The column's core: a small C API over the physics, with no FMI in it (the FMU's model file
  * column_fmu.c drives it; it is also usable from ctypes through the core library of
- * nhfmu.fmu.core.sources).
+ * nhfmu.fmu.building.compiler.build_core_library).
  *
  * NhColumn: a parameter set (validated as nhfmu.physics.parameters.Parameters and Column validate it), its
  * constants and the inputs in effect; it evaluates the state derivative, the outputs and their

@@ -164,6 +164,7 @@ def generated_files(record: ModelRecord, N: int, variables: list, guid: str) -> 
 
 # --- 1. generate ----------------------------------------------------------------------------------
 def generate(record: ModelRecord, context: BuildContext, work: Path) -> Sources:
+    """The files the FMU is made from, in ``work``."""
     if not record.native:
         return _stage_pythonfmu(record, context, work)
     folder = work / "sources"
@@ -207,6 +208,7 @@ def _stage_pythonfmu(record: ModelRecord, context: BuildContext, work: Path) -> 
 
 # --- 2. describe ----------------------------------------------------------------------------------
 def describe(record: ModelRecord, context: BuildContext, sources: Sources, work: Path) -> bytes:
+    """The FMU's modelDescription.xml."""
     if not record.native:
         return _pythonfmu_description(record, context, sources, work)
     description = fmi2_model_description(record, context, sources.units)
@@ -263,6 +265,7 @@ def compile(record: ModelRecord, context: BuildContext, sources: Sources, work: 
 
 # --- 4. document ----------------------------------------------------------------------------------
 def document(record: ModelRecord, context: BuildContext, sources: Sources) -> bytes:
+    """The FMU's documentation/index.html."""
     if record.native:
         build = native_build_html(context.model_id, sources.units, context.fmi_version)
         return record.page(context, build, native_runtime_html())

@@ -8,14 +8,15 @@ FMI 2.0 or an FMI 3.0 FMU (issue 17) with binaries for one or every platform.
 file name). Each has both ``<CoSimulation>`` and ``<ModelExchange>`` and one binary for both:
 
 * ``sources/``: the C files of the core (``nhfmu/fmu/core/``: physics, the DOP853 stepper, the
-  column's core API, the variable table's checks, the message formatting), the model contract
-  ``model.h`` with the column's model file ``column_fmu.c``, the plumbing both versions share
-  (``instance.[ch]``) and the version's own (``fmi2Functions.c`` or ``fmi3Functions.c``), the
-  version's FMI headers, and three generated files (``nhfmu.fmu.core.sources``):
-  ``model_config.h`` and ``model_variables.c`` from the variable list
-  (``nhfmu.fmu.variables.native_variables``, itself from ``PARAMETER_SPECS``) and
-  ``dop853_coefficients.h`` from scipy's DOP853 tableau. FMI 2.0 lists them as
-  ``<SourceFiles>``, FMI 3.0 in ``sources/buildDescription.xml``.
+  column's core API, the value checks, the message formatting), the model contract ``model.h``
+  with the column's model file ``column_fmu.c``, the plumbing every native FMU shares
+  (``variables.[ch]``, ``instance.[ch]``) and the version's own (``fmi2Functions.c`` or
+  ``fmi3Functions.c``), the version's FMI headers, and four generated files from the variable
+  list (``nhfmu.fmu.variables.native_variables``, itself from ``PARAMETER_SPECS``):
+  ``model_config.h``, ``model_parameters.c`` and ``dop853_coefficients.h``
+  (``nhfmu.fmu.core.sources``) and the plumbing's ``model_variables.c``
+  (``nhfmu.fmu.building.variable_table``). FMI 2.0 lists them as ``<SourceFiles>``, FMI 3.0 in
+  ``sources/buildDescription.xml``.
 * ``binaries/``: the shared library compiled from exactly those sources for each platform asked
   (``nhfmu.fmu.building.platforms``: the host's with the system compiler, the others with zig);
   it needs the C runtime only and exports the FMI functions only.
@@ -26,7 +27,7 @@ file name). Each has both ``<CoSimulation>`` and ``<ModelExchange>`` and one bin
 
 ``build_controller_fmu(design)`` writes ``{out}/LqrController_N{N}.fmu`` (``fmi=3``:
 ``LqrController_N{N}_fmi3.fmu``) for an ``nhfmu.linear.control.LQRDesign``: the static state
-feedback u = -K (x - x_eq), the same plumbing with the model file ``lqr_controller.c`` and two
+feedback u = -K (x - x_eq), the same plumbing with the model file ``lqr_controller.c`` and the
 files generated from ``controller_variables(design)``, the one variable list the C table, the
 modelDescription and the docs come from:
 

@@ -567,7 +567,8 @@ def pythonfmu_runtime_html(
     core = (
         "It steps the column's C core compiled into its resources (ctypes)."
         if compiled_core
-        else "It steps the column in Python."
+        else "It steps the reference model (nhfmu.physics) through scipy, some hundred times slower"
+        " than the compiled core (no C compiler was found when it was built)."
     )
     return (
         "At run time it needs the Python that built it, with its packages:"
@@ -581,7 +582,7 @@ def pythonfmu_runtime_html(
 def pythonfmu_build_html(command: str) -> list[str]:
     """How a pythonfmu FMU is built (it has no ``sources/``: its model is a Python slave)."""
     return [
-        f"Built by <code>{escape(command)}</code> (nhfmu.fmu.python.build: pythonfmu 0.7 with"
+        f"Built by <code>{escape(command)}</code> (nhfmu.fmu.python.fmus: pythonfmu 0.7 with"
         " nhfmu's own FMI layer in C). It has no <code>sources/</code>: the model is the Python"
         " slave in <code>resources/</code> with its copy of nhfmu's physics."
     ]

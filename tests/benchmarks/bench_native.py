@@ -36,6 +36,7 @@ EMPTY_MODEL = HERE / "empty_model.c"
 #: the generic plumbing and what it needs, without the column (empty_model.c stands in for it)
 PLUMBING_SOURCES = (
     "pyformat.c",
+    "value_checks.c",
     "variables.c",
     "model_variables.c",
     "instance.c",
@@ -45,7 +46,7 @@ PLUMBING_SOURCES = (
 
 def build_empty_fmu(native_fmu: Path, folder: Path) -> Path:
     """The native FMU with its binary rebuilt from the plumbing and empty_model.c."""
-    from nhfmu.fmu.core.build import compile_library
+    from nhfmu.fmu.building.compiler import compile_library
 
     unzip = folder / "empty"
     with zipfile.ZipFile(native_fmu) as z:
@@ -130,7 +131,7 @@ def core_cost(
     makes the equations so stiff for large N that an explicit step shrinks below 1e-10 s.) The
     time advances in chunks sized to take about a hundred steps each, until `steps` steps are done
     (or `max_seconds` have passed)."""
-    from nhfmu.fmu.core.build import build_core_library
+    from nhfmu.fmu.building.compiler import build_core_library
     from nhfmu.physics.parameters import default_parameters
 
     lib = ctypes.CDLL(str(build_core_library(N, folder)))
@@ -204,8 +205,8 @@ def main(argv=None):
     )
     args = ap.parse_args(argv)
     from nhfmu.fmu.model_description import fmi_headers
-    from nhfmu.fmu.native.build import build_native_fmu
-    from nhfmu.fmu.python.build import build_fmu
+    from nhfmu.fmu.native.builder import build_native_fmu
+    from nhfmu.fmu.python.fmus import build_fmu
 
     with tempfile.TemporaryDirectory(prefix="nhfmu_bench_native_") as tmp:
         tmp = Path(tmp)

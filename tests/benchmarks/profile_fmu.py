@@ -146,7 +146,7 @@ def main(argv=None):
     import fmpy
 
     from nhfmu.fmu.hosting.host import unzipped
-    from nhfmu.fmu.python.build import build_fmu
+    from nhfmu.fmu.python.fmus import build_fmu
     from nhfmu.fmu.stepping.compiled_stepper import load_core
 
     dt = args.dt

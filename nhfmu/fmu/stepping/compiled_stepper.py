@@ -3,12 +3,13 @@
 ctypes: one call per communication step to advance, one per output request to fill the output
 buffer.
 
-``nhfmu.fmu.python.build`` compiles the core into the FMU's resources (``libnhfmu_core_N{N}.so``)
-when a C compiler is there and names it in ``nhfmu_build.json``; without one (or where the library
-does not load) the FMU steps the reference ``nhfmu.physics`` through scipy
-(``nhfmu.fmu.stepping.reference_stepper.ReferenceSimulation``, the same interface). The two agree
-to the integration tolerance; their FMU states differ: a state saved by one loads only into the
-other kind of stepper's FMU with a refusal (``nhfmu.fmu.stepping.restarts.foreign_state_message``).
+``nhfmu.fmu.building.pythonfmu`` compiles the core into the FMU's resources
+(``libnhfmu_core_N{N}.so``) when a C compiler is there and names it in ``nhfmu_build.json``;
+without one (or where the library does not load) the FMU steps the reference ``nhfmu.physics``
+through scipy (``nhfmu.fmu.stepping.reference_stepper.ReferenceSimulation``, the same interface).
+The two agree to the integration tolerance; their FMU states differ: a state saved by one loads
+only into the other kind of stepper's FMU with a refusal
+(``nhfmu.fmu.stepping.restarts.foreign_state_message``).
 
 The messages (refusals, failures, restarts) are the core's own texts, which match those of the
 other paths (``nhfmu.fmu.stepping.restarts``; checked side by side by the tests); the restart lines
@@ -41,7 +42,7 @@ _OK = 0  # NH_OK of nh_common.h
 
 
 class CoreLibrary:
-    """The simulation functions of one compiled core (``nhfmu.fmu.core.build.build_core_library``)
+    """The simulation functions of one core library (``nhfmu.fmu.building.compiler``'s build)
     for N bars, through ctypes."""
 
     def __init__(self, path: str, N: int):

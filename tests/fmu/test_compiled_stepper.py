@@ -29,6 +29,7 @@ import numpy as np
 import pytest
 
 from nhfmu.errors import FmuError, SimulationError
+from nhfmu.fmu.building import compiler
 from nhfmu.fmu.building.compiler import build_core_library
 from nhfmu.fmu.hosting.host import FmuInstance
 from nhfmu.fmu.python.fmus import build_fmu
@@ -114,9 +115,11 @@ def test_the_build_puts_the_compiled_core_into_the_fmu_and_the_fmu_steps_it(
 def test_without_a_compiler_the_fmu_steps_the_reference(
     fmu_reference_stepper, tmp_path, monkeypatch
 ):
-    """No gcc or cc at build time: neither nhfmu's binary nor the core, pythonfmu's binary over the
-    reference, the same results as the reference behind nhfmu's binary, bit for bit."""
+    """No gcc or cc and no zig at build time: neither nhfmu's binary nor the core, pythonfmu's
+    binary over the reference, the same results as the reference behind nhfmu's binary, bit for
+    bit."""
     monkeypatch.setattr(shutil, "which", lambda name: None)
+    monkeypatch.setattr(compiler, "cross_compiler_available", lambda: False)
     fmu = build_fmu(2, tmp_path)
     monkeypatch.undo()
     config = build_config(fmu)
@@ -124,6 +127,22 @@ def test_without_a_compiler_the_fmu_steps_the_reference(
     names, values, log = run(fmu, n=300)
     assert np.array_equal(values, run(fmu_reference_stepper, n=300)[1])
     assert np.all(np.isfinite(values))
+
+
+@pytest.mark.cross
+def test_without_a_host_compiler_zig_compiles_the_core(fmu_path, tmp_path, monkeypatch):
+    """No gcc or cc at build time but the cross extra: zig compiles the core for this machine and
+    the FMU steps it (not the reference); zig's clang and gcc both build without contraction
+    (-ffp-contract=off), so the outputs equal the gcc-built core's within rounding of the
+    integration's own decisions: the error model's bound for two implementations."""
+    real = shutil.which
+    monkeypatch.setattr(shutil, "which", lambda name: None if name in ("gcc", "cc") else real(name))
+    assert compiler.core_compiler() == "zig"
+    fmu = build_fmu(2, tmp_path)
+    monkeypatch.undo()
+    assert build_config(fmu)["core_library"] == "libnhfmu_core_N2.so"
+    assert stepping_line(fmu).endswith("stepping with the compiled core)")
+    assert_paths_agree(run(fmu, n=300), run(fmu_path, n=300))
 
 
 def test_a_core_that_cannot_be_loaded_falls_back_to_the_reference_with_a_warning(

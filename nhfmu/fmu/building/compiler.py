@@ -199,15 +199,36 @@ def compile_binaries(
     return binaries
 
 
+def core_compiler() -> str | None:
+    """What compiles the column's core for this machine: "system" (gcc or cc), else "zig" (the
+    cross extra, for this machine's platform), else None."""
+    if shutil.which("gcc") is not None or shutil.which("cc") is not None:
+        return "system"
+    if host_platform() is not None and cross_compiler_available():
+        return "zig"
+    return None
+
+
 def build_core_library(N: int, out: str | Path) -> Path:
-    """``{out}/libnhfmu_core_N{N}.so``: the physics and the core with their symbols exported."""
+    """``{out}/libnhfmu_core_N{N}.so``: the physics and the core with their symbols exported,
+    compiled by ``core_compiler()``."""
     N = SPECS["N"].check(N)
     out = Path(out)
     sources = out / f"core_sources_N{N}"
     write_core_sources(N, sources)
-    return compile_library(
-        sources, CORE_SOURCES, out / f"libnhfmu_core_N{N}.so", ["-DNH_EXPORT_CORE"]
-    )
+    target = out / f"libnhfmu_core_N{N}.so"
+    if core_compiler() == "zig":
+        platform = PLATFORMS[host_platform()]
+        return compile_library(
+            sources,
+            CORE_SOURCES,
+            target,
+            ["-DNH_EXPORT_CORE"],
+            command=zig_command(platform),
+            link_flags=platform.link_flags(target.name),
+            env=zig_environment(),
+        )
+    return compile_library(sources, CORE_SOURCES, target, ["-DNH_EXPORT_CORE"])
 
 
 __all__ = [
@@ -220,6 +241,7 @@ __all__ = [
     "compile_binaries",
     "compile_library",
     "compiler",
+    "core_compiler",
     "extra_cflags",
     "host_flags",
     "sanitize_flags",

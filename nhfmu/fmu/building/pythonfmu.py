@@ -35,7 +35,7 @@ from pathlib import Path
 from ...errors import BuildError, InvalidFmuError
 from ..hosting.host import check_runnable_fmu
 from ..model_description import fmi_headers
-from .compiler import build_core_library, host_flags
+from .compiler import build_core_library, core_compiler, host_flags
 
 PACKAGE_DIR = Path(__file__).resolve().parents[2]  # the nhfmu package
 #: package data of nhfmu.fmu.python: the slave scripts, the bootstrap, the C layer
@@ -144,11 +144,10 @@ def compile_shim(out: Path, libpython: str) -> Path:
 
 
 def can_compile_core() -> bool:
-    """Whether the column's core can be compiled into a pythonfmu FMU here (Linux, a C compiler):
-    without, its slave steps the reference ``nhfmu.physics`` through scipy."""
-    return sys.platform.startswith("linux") and (
-        shutil.which("gcc") is not None or shutil.which("cc") is not None
-    )
+    """Whether the column's core can be compiled into a pythonfmu FMU here (Linux; gcc or cc, else
+    zig from the cross extra): without, its slave steps the reference ``nhfmu.physics`` through
+    scipy."""
+    return sys.platform.startswith("linux") and core_compiler() is not None
 
 
 def core_library_name(N: int) -> str:

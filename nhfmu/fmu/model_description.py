@@ -22,6 +22,7 @@ UNIT_EXPONENTS: dict[str, dict[str, int]] = {
     "m": {"m": 1},
     "kg": {"kg": 1},
     "s": {"s": 1},
+    "1/s": {"s": -1},  # the native FMU's growth_rate
     "rad": {"rad": 1},
     "rad/s": {"rad": 1, "s": -1},
     "m/s": {"m": 1, "s": -1},

@@ -238,10 +238,68 @@ def state_names(N: int) -> list[str]:
     )
 
 
+#: the linear stability of the column's equilibrium at the current load and block position, as
+#: outputs (name, type, unit, description): computed in the native FMU by the C core
+#: (column_stability.c) at the end of initialization, after a tunable parameter changes and, where
+#: the equilibrium depends on X (spring loading, the violin bow with beta0 != 0), when X has moved
+STABILITY_OUTPUTS = (
+    (
+        "growth_rate",
+        "Real",
+        "1/s",
+        "real part of the rightmost eigenvalue of the motion linearized about the equilibrium at "
+        "the current load and block position (inputs F_in, torque not applied; positive: "
+        "unstable); 0 where there is no equilibrium (stability_trusted = 0)",
+    ),
+    (
+        "growth_frequency",
+        "Real",
+        "rad/s",
+        "imaginary part (>= 0) of that rightmost eigenvalue: nonzero where the critical motion "
+        "oscillates (flutter), 0 for a real eigenvalue (divergence)",
+    ),
+    (
+        "stable",
+        "Integer",
+        None,
+        "1 where no eigenvalue's real part exceeds 1e-10 of the median eigenvalue modulus (at "
+        "least 1e-10 /s), as nhfmu.analysis.stability decides (a lossless column on the "
+        "imaginary axis counts as stable), else 0",
+    ),
+    (
+        "stability_trusted",
+        "Integer",
+        None,
+        "1 where the rightmost eigenvalue carries its digits (its relative condition number "
+        "times the machine epsilon at most 1e-11); 0 where it is ill-conditioned (near a double "
+        "eigenvalue, e.g. at an undamped column's flutter load) or where the equilibrium branch "
+        "followed from the unloaded column ends before the current load (beyond buckling)",
+    ),
+)
+
+
+def stability_variables() -> list[FmuVariable]:
+    """The stability outputs as FMU variables (``STABILITY_OUTPUTS``)."""
+    return [
+        FmuVariable(
+            name,
+            typ,
+            "output",
+            "continuous" if typ == "Real" else "discrete",
+            unit,
+            description,
+            None,
+            None,
+            name,
+        )
+        for name, typ, unit, description in STABILITY_OUTPUTS
+    ]
+
+
 def native_variables(N: int) -> list[FmuVariable]:
-    """The pythonfmu FMU's variables (same order, hence the same value references), then one
-    ``der(...)`` local per continuous state."""
-    variables = fmu_variables(N)
+    """The pythonfmu FMU's variables (same order, hence the same value references), the stability
+    outputs (``STABILITY_OUTPUTS``, after N), then one ``der(...)`` local per continuous state."""
+    variables = fmu_variables(N) + stability_variables()
     by_name = {v.name: v for v in variables}
     for state in state_names(N):
         v = by_name[state]
@@ -275,4 +333,6 @@ __all__ = [
     "DRIVEN_START",
     "DRIVEN_INPUTS",
     "DRIVEN_OUTPUTS",
+    "STABILITY_OUTPUTS",
+    "stability_variables",
 ]

@@ -45,6 +45,8 @@ CORE_SOURCES = (
     "column_eval_real.c",
     "column_eval_dual.c",
     "column_core.c",
+    "eigen.c",
+    "column_stability.c",
     "model_variables.c",
 )
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-fvisibility=hidden", "-Wall", "-Wextra", "-pedantic")
@@ -115,7 +117,10 @@ def model_config_header(N: int, guid: str) -> str:
     physical = [s for s in PARAMETER_SPECS if s.name != "N"]
     n_physical = sum(N if s.per_bar else 1 for s in physical)
     assert all(variables[vr].spec is SPECS.get(variables[vr].base) for vr in range(n_physical))
-    outputs = [vr for vr, v in enumerate(variables) if v.causality == "output"]
+    column_outputs = {base for base, _, _, _ in OUTPUTS}
+    outputs = [
+        vr for vr, v in enumerate(variables) if v.causality == "output" and v.base in column_outputs
+    ]
     derivatives = [index[f"der({s})"] for s in state_names(N)]
     assert outputs == list(
         range(outputs[0], outputs[0] + len(outputs))
@@ -183,6 +188,7 @@ _VARIABILITY = {
     "fixed": "VARIABILITY_FIXED",
     "tunable": "VARIABILITY_TUNABLE",
     "continuous": "VARIABILITY_CONTINUOUS",
+    "discrete": "VARIABILITY_DISCRETE",
 }
 
 

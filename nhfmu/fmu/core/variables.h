@@ -10,7 +10,13 @@
 
 typedef enum { TYPE_REAL, TYPE_INTEGER } VariableType;
 typedef enum { CAUSALITY_PARAMETER, CAUSALITY_INPUT, CAUSALITY_OUTPUT, CAUSALITY_LOCAL } Causality;
-typedef enum { VARIABILITY_CONSTANT, VARIABILITY_FIXED, VARIABILITY_TUNABLE, VARIABILITY_CONTINUOUS } Variability;
+typedef enum {
+    VARIABILITY_CONSTANT,
+    VARIABILITY_FIXED,
+    VARIABILITY_TUNABLE,
+    VARIABILITY_CONTINUOUS,
+    VARIABILITY_DISCRETE /* an Integer output (the stability flags) */
+} Variability;
 /* how a settable value is checked: a finite real within [min, max] (bounds possibly open), a
  * choice coded 1 .. max, or (inputs) any finite number */
 typedef enum { CHECK_NONE, CHECK_REAL, CHECK_CHOICE, CHECK_FINITE } CheckKind;

@@ -62,7 +62,7 @@ from ..model_description import (
     fmt_value,
 )
 from ..python.build import COLUMN
-from ..variables import FmuVariable, native_variables, state_names
+from ..variables import STABILITY_OUTPUTS, FmuVariable, native_variables, state_names
 from .platforms import (
     ALL,
     CROSS_EXTRA,
@@ -176,6 +176,9 @@ def dependencies(N: int) -> dict[str, list[str]]:
             "constraint_residual": motion,
         }
     )
+    # the stability of the equilibrium at the current X: of the parameters, and of X where the
+    # equilibrium depends on it (spring loading, the violin bow with beta0 != 0)
+    table.update({name: ["X"] for name, _, _, _ in STABILITY_OUTPUTS})
     return table
 
 

@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "column_core.h"
+#include "column_stability.h"
 #include "model.h"
 
 struct ModelRuntime {
@@ -16,6 +17,11 @@ struct ModelRuntime {
     NhColumn* column; /* the simulation's */
     double x[NH_NZ];  /* Model Exchange: the continuous states and */
     double time;      /* the time */
+    /* the stability outputs, computed when read after a parameter change (or, where they depend
+     * on X, at another X): a step costs the same whether or not they are read */
+    NhStability stability;
+    bool stability_fresh;
+    double stability_X;
 };
 
 /* value references of the continuous states and of their derivatives, in state order */
@@ -97,14 +103,56 @@ static void current_state(const ModelRuntime* rt, double* z)
 
 /* Outputs that are states come from the state alone; any other value takes one evaluation of the
  * model, which brings every output and derivative to the current point. */
+static const unsigned stability_vrs[] = {VR_growth_rate, VR_growth_frequency, VR_stable, VR_stability_trusted};
+#define STABILITY_OUTPUTS ((int)(sizeof stability_vrs / sizeof stability_vrs[0]))
+
+/* the stability at block position X, from the cache where it holds */
+static bool stability_at(ModelRuntime* rt, double X, Text* why)
+{
+    bool same_X = !nh_stability_depends_on_X(rt->column) || X == rt->stability_X;
+    if (rt->stability_fresh && same_X) return true;
+    if (nh_column_stability(rt->column, X, &rt->stability) != NH_OK) {
+        text_printf(why, "out of memory");
+        return false;
+    }
+    rt->stability_fresh = true;
+    rt->stability_X = X;
+    return true;
+}
+
+static bool calculate_stability(ModelRuntime* rt, const double* z, double* values, bool* fresh, Text* why)
+{
+    if (!stability_at(rt, z[NH_N], why)) return false;
+    const NhStability* s = &rt->stability;
+    values[VR_growth_rate] = s->has_equilibrium ? s->growth_rate : 0.0;
+    values[VR_growth_frequency] = s->has_equilibrium ? s->growth_frequency : 0.0;
+    values[VR_stable] = s->has_equilibrium && s->stable;
+    values[VR_stability_trusted] = s->has_equilibrium && s->trusted;
+    for (int i = 0; i < STABILITY_OUTPUTS; i++) fresh[stability_vrs[i]] = true;
+    return true;
+}
+
 bool model_calculate(ModelRuntime* rt, double* values, const unsigned* requested, size_t n_requested, bool* fresh,
                      Text* why)
 {
     double out[NH_OUTPUTS], dz[NH_NZ], z[NH_NZ];
-    bool states_only = true;
-    for (size_t i = 0; i < n_requested && states_only; i++)
-        states_only = position(model_state_vrs, NUMBER_OF_STATES, requested[i]) >= 0;
+    bool states_only = true, stability = false, others = false;
+    for (size_t i = 0; i < n_requested; i++) {
+        bool state = position(model_state_vrs, NUMBER_OF_STATES, requested[i]) >= 0;
+        bool stability_output = position(stability_vrs, STABILITY_OUTPUTS, requested[i]) >= 0;
+        states_only = states_only && state;
+        stability = stability || stability_output;
+        others = others || (!state && !stability_output);
+    }
     current_state(rt, z);
+    if (stability) {
+        if (!all_finite(z, NH_NZ)) {
+            too_large(z, why);
+            return false;
+        }
+        if (!calculate_stability(rt, z, values, fresh, why)) return false;
+        if (!others) states_only = true; /* the states come with it, for free */
+    }
     if (states_only) {
         if (!all_finite(z, NH_NZ)) {
             too_large(z, why);
@@ -143,6 +191,7 @@ int model_set_tunables(ModelRuntime* rt, const double* values, Text* why)
 {
     int result = rt->model_exchange ? nh_column_set_parameters(rt->column, values)
                                     : nh_simulation_set_parameters(rt->sim, values);
+    if (result == NH_OK) rt->stability_fresh = false;
     if (result != NH_OK)
         text_printf(why, "%s", rt->model_exchange ? nh_column_message(rt->column) : nh_simulation_message(rt->sim));
     return result;
@@ -204,6 +253,27 @@ EvalStatus model_derivatives(ModelRuntime* rt, double* dx, Text* why)
     return EVAL_OK;
 }
 
+/* the stability outputs depend on the knowns through X alone (and only where the equilibrium
+ * depends on X): their derivative along X by a central difference of two analyses (the
+ * eigenvalue's second-order terms are not in the core), zero where X is cyclic */
+static bool stability_derivative(ModelRuntime* rt, double X, double X_seed, double* d_rate, double* d_frequency,
+                                 Text* why)
+{
+    *d_rate = *d_frequency = 0.0;
+    if (X_seed == 0.0 || !nh_stability_depends_on_X(rt->column)) return true;
+    NhStability ahead, behind;
+    double h = 1e-6 * fmax(1.0, fabs(X));
+    if (nh_column_stability(rt->column, X + h, &ahead) != NH_OK ||
+        nh_column_stability(rt->column, X - h, &behind) != NH_OK) {
+        text_printf(why, "out of memory");
+        return false;
+    }
+    if (!ahead.has_equilibrium || !behind.has_equilibrium) return true; /* no equilibrium: 0 there */
+    *d_rate = X_seed * (ahead.growth_rate - behind.growth_rate) / (2.0 * h);
+    *d_frequency = X_seed * (ahead.growth_frequency - behind.growth_frequency) / (2.0 * h);
+    return true;
+}
+
 bool model_directional_derivative(ModelRuntime* rt, const unsigned* unknowns, size_t n_unknowns,
                                   const unsigned* knowns, size_t n_knowns, const double* seed, double* result,
                                   const char* function, Text* why)
@@ -222,9 +292,14 @@ bool model_directional_derivative(ModelRuntime* rt, const unsigned* unknowns, si
             return false;
         }
     }
+    bool stability = false;
     for (size_t i = 0; i < n_unknowns; i++) {
         unsigned vr = unknowns[i];
         bool output = vr >= NH_FIRST_OUTPUT && vr < NH_FIRST_OUTPUT + NH_OUTPUTS;
+        if (vr == VR_growth_rate || vr == VR_growth_frequency) {
+            stability = true;
+            continue;
+        }
         if (!output && position(model_derivative_vrs, NUMBER_OF_STATES, vr) < 0) {
             text_printf(why, "%s: the unknown %s is neither a state derivative nor an output", function,
                         vr < NUMBER_OF_VARIABLES ? model_variables[vr].name : "(no such variable)");
@@ -236,10 +311,15 @@ bool model_directional_derivative(ModelRuntime* rt, const unsigned* unknowns, si
         text_printf(why, "%s", nh_column_message(rt->column));
         return false;
     }
+    double d_growth_rate = 0.0, d_growth_frequency = 0.0;
+    if (stability && !stability_derivative(rt, z[NH_N], z_seed[NH_N], &d_growth_rate, &d_growth_frequency, why))
+        return false;
     for (size_t i = 0; i < n_unknowns; i++) {
         unsigned vr = unknowns[i];
         int derivative = position(model_derivative_vrs, NUMBER_OF_STATES, vr);
-        result[i] = derivative >= 0 ? ddz[derivative] : dout[vr - NH_FIRST_OUTPUT];
+        if (vr == VR_growth_rate) result[i] = d_growth_rate;
+        else if (vr == VR_growth_frequency) result[i] = d_growth_frequency;
+        else result[i] = derivative >= 0 ? ddz[derivative] : dout[vr - NH_FIRST_OUTPUT];
     }
     if (all_finite(result, n_unknowns)) return true;
     too_large(z, why);

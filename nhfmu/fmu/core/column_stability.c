@@ -11,12 +11,16 @@
 
 typedef struct {
     ColumnConstants cc; /* the column's, its load parameter moved along the branch */
-    DualWorkspace dual;
-    RealWorkspace real;
-    double jacobian[NH_NZ * NH_NZ]; /* d dz / d z, column by column (row i, column j at i * NH_NZ + j) */
-    double reduced[NR * NR], balanced[NR * NR], wr[NR], wi[NR], moduli[NR];
+    /* M, C and K + p G of Eq. (32) on q = [theta, X], then on the hyperplane w . q = 0 */
+    double M[NH_NQ * NH_NQ], C[NH_NQ * NH_NQ], Kp[NH_NQ * NH_NQ], S_X[NH_N];
+    double Mr[NH_N * NH_N], Cr[NH_N * NH_N], Kr[NH_N * NH_N], L[NH_N * NH_N], work[NH_N * NH_N];
     double newton[NH_N * NH_N], step[NH_N];
-    char message[NH_MESSAGE_SIZE];
+    /* the companion matrix, its inverse (whose eigenvalues 1 / lambda carry the small lambda's
+     * digits) and their eigenvalues */
+    double reduced[NR * NR], balanced[NR * NR], wr[NR], wi[NR], moduli[NR];
+    double inverse[NR * NR], balanced_inverse[NR * NR], inverse_wr[NR], inverse_wi[NR];
+    double right_hand[NH_N * NR];
+    bool taken[NR];
 } Scratch;
 
 bool nh_stability_depends_on_X(const NhColumn* column)
@@ -25,26 +29,28 @@ bool nh_stability_depends_on_X(const NhColumn* column)
     return cc->spring || (cc->violin && cc->sin_b != 0.0);
 }
 
-/* the Jacobian's columns `first` .. `first + count - 1` at z (no inputs), or false */
-static bool jacobian_columns(Scratch* s, const double* z, int first, int count)
+static Dual dual_div(Dual a, Dual b)
 {
-    Dual zd[NH_NZ], dz[NH_NZ];
-    Text why;
-    text_init(&why, s->message, sizeof s->message);
-    for (int j = first; j < first + count; j++) {
-        for (int i = 0; i < NH_NZ; i++) zd[i] = (Dual){z[i], i == j ? 1.0 : 0.0};
-        if (column_evaluate_dual(&s->cc, zd, NULL, dz, NULL, &s->dual, &why) != EVAL_OK) return false;
-        for (int i = 0; i < NH_NZ; i++) {
-            if (!isfinite(dz[i].d)) return false;
-            s->jacobian[i * NH_NZ + j] = dz[i].d;
-        }
-    }
-    return true;
+    return (Dual){a.v / b.v, (a.d * b.v - a.v * b.d) / (b.v * b.v)};
 }
 
-/* x <- m^-1 x by Gaussian elimination with partial pivoting (m, n x n, overwritten); false where
- * m is singular */
-static bool solve(int n, double* m, double* x)
+/* The equilibrium's equations (nhfmu.analysis.equilibria._residual): at rest the generalized
+ * force R = -grad V must be p a, the reaction p from the X row, p = R_X / a_X; the residual is
+ * R_theta - p a_theta (N values), and p. Along the direction seeded in q (dual numbers). */
+static void static_residual(const ColumnConstants* cc, const Dual* q, Dual* residual, Dual* p)
+{
+    Dual rest[NH_NQ], R[NH_NQ], a[NH_NQ];
+    for (int i = 0; i < NH_NQ; i++) rest[i] = (Dual){0.0, 0.0};
+    column_lagrange_rhs_dual(cc, q, rest, NULL, R);
+    column_constraint_vector_dual(cc, q, a);
+    *p = dual_div(R[NH_N], a[NH_N]);
+    for (int i = 0; i < NH_N; i++)
+        residual[i] = (Dual){R[i].v - p->v * a[i].v, R[i].d - p->d * a[i].v - p->v * a[i].d};
+}
+
+/* x <- m^-1 x for the n x count right-hand sides x (row-major) by Gaussian elimination with
+ * partial pivoting (m, n x n, overwritten); false where m is singular */
+static bool solve_many(int n, double* m, double* x, int count)
 {
     for (int k = 0; k < n; k++) {
         int best = k;
@@ -57,42 +63,43 @@ static bool solve(int n, double* m, double* x)
                 m[k * n + j] = m[best * n + j];
                 m[best * n + j] = swap;
             }
-            double swap = x[k];
-            x[k] = x[best];
-            x[best] = swap;
+            for (int j = 0; j < count; j++) {
+                double swap = x[k * count + j];
+                x[k * count + j] = x[best * count + j];
+                x[best * count + j] = swap;
+            }
         }
         for (int i = k + 1; i < n; i++) {
             double f = m[i * n + k] / m[k * n + k];
             for (int j = k + 1; j < n; j++) m[i * n + j] -= f * m[k * n + j];
-            x[i] -= f * x[k];
+            for (int j = 0; j < count; j++) x[i * count + j] -= f * x[k * count + j];
         }
     }
-    for (int i = n - 1; i >= 0; i--) {
-        for (int j = i + 1; j < n; j++) x[i] -= m[i * n + j] * x[j];
-        x[i] /= m[i * n + i];
-    }
+    for (int i = n - 1; i >= 0; i--)
+        for (int c = 0; c < count; c++) {
+            double v = x[i * count + c];
+            for (int j = i + 1; j < n; j++) v -= m[i * n + j] * x[j * count + c];
+            x[i * count + c] = v / m[i * n + i];
+        }
     return true;
 }
 
-/* Newton's method on the accelerations at rest, omega dot (theta, X, 0) = 0: at rest the
- * accelerations vanish exactly where - grad V = p a, the equilibrium's equations; from theta,
- * at the load in s->cc; false where it does not converge */
+/* Newton's method on the equilibrium's equations at block position X, from theta, at the load
+ * in s->cc (the Jacobian exact, by dual numbers); false where it does not converge */
 static bool newton(Scratch* s, double X, double* theta)
 {
-    double z[NH_NZ] = {0.0};
+    Dual q[NH_NQ], residual[NH_N], p;
     for (int iteration = 0; iteration < NH_STABILITY_NEWTON; iteration++) {
-        memcpy(z, theta, sizeof(double) * NH_N);
-        z[NH_N] = X;
-        if (!jacobian_columns(s, z, 0, NH_N)) return false;
+        for (int j = 0; j < NH_N; j++) {
+            for (int i = 0; i < NH_NQ; i++) q[i] = (Dual){i < NH_N ? theta[i] : X, i == j ? 1.0 : 0.0};
+            static_residual(&s->cc, q, residual, &p);
+            for (int i = 0; i < NH_N; i++) {
+                s->newton[i * NH_N + j] = residual[i].d;
+                s->step[i] = -residual[i].v;
+            }
+        }
+        if (!solve_many(NH_N, s->newton, s->step, 1)) return false;
         double size = 1.0, change = 0.0;
-        for (int i = 0; i < NH_N; i++)
-            for (int j = 0; j < NH_N; j++) s->newton[i * NH_N + j] = s->jacobian[(NH_NQ + i) * NH_NZ + j];
-        double dz[NH_NZ];
-        Text why;
-        text_init(&why, s->message, sizeof s->message);
-        if (column_evaluate_real(&s->cc, z, NULL, dz, NULL, &s->real, &why) != EVAL_OK) return false;
-        for (int i = 0; i < NH_N; i++) s->step[i] = -dz[NH_NQ + i];
-        if (!solve(NH_N, s->newton, s->step)) return false;
         for (int i = 0; i < NH_N; i++) {
             if (!isfinite(s->step[i])) return false;
             theta[i] += s->step[i];
@@ -100,12 +107,12 @@ static bool newton(Scratch* s, double X, double* theta)
             change = fmax(change, fabs(s->step[i]));
         }
         if (change > 1.0) return false; /* a jump to another branch: the step was too long */
-        if (change <= 1e-14 * size) return true;
+        if (change <= 1e-13 * size) return true;
     }
     return false;
 }
 
-static double *load_of(ColumnConstants* cc)
+static double* load_of(ColumnConstants* cc)
 {
     return cc->spring ? &cc->Delta : &cc->F;
 }
@@ -136,6 +143,159 @@ static bool follow_branch(Scratch* s, double X, double* theta)
     return true;
 }
 
+/* P^T A P for P = [I; S_X^T] ((N+1) x N): A on the hyperplane, dX = S_X . dtheta */
+static void on_hyperplane(const double* A, const double* S_X, double* out)
+{
+    for (int i = 0; i < NH_N; i++)
+        for (int j = 0; j < NH_N; j++)
+            out[i * NH_N + j] = A[i * NH_NQ + j] + S_X[i] * A[NH_N * NH_NQ + j] + A[i * NH_NQ + NH_N] * S_X[j] +
+                                S_X[i] * S_X[j] * A[NH_N * NH_NQ + NH_N];
+}
+
+/* out = -L^-1 A L^-T (L lower triangular) into the companion matrix's rows N.., columns from
+ * `column` */
+static void scaled_block(Scratch* s, const double* A, int column)
+{
+    const double* L = s->L;
+    double* W = s->work;
+    for (int j = 0; j < NH_N; j++) /* W = L^-1 A, column by column */
+        for (int i = 0; i < NH_N; i++) {
+            double v = A[i * NH_N + j];
+            for (int k = 0; k < i; k++) v -= L[i * NH_N + k] * W[k * NH_N + j];
+            W[i * NH_N + j] = v / L[i * NH_N + i];
+        }
+    for (int i = 0; i < NH_N; i++) /* W L^-T, row by row */
+        for (int j = 0; j < NH_N; j++) {
+            double v = W[i * NH_N + j];
+            for (int k = 0; k < j; k++) v -= L[j * NH_N + k] * W[i * NH_N + k];
+            W[i * NH_N + j] = v / L[j * NH_N + j];
+        }
+    for (int i = 0; i < NH_N; i++)
+        for (int j = 0; j < NH_N; j++) s->reduced[(NH_N + i) * NR + column + j] = -W[i * NH_N + j];
+}
+
+/* The matrices of Eq. (32) at the equilibrium q (nhfmu.analysis.stability.linear_model): M,
+ * C = -dR/dqdot and K + p G = -dR/dq + p da/dq exact by dual numbers, on the hyperplane
+ * w . q = 0 (the trivial non-holonomic zero removed exactly), and the reduced system's
+ * companion matrix in the coordinates L^T theta, Mr = L L^T (LinearModel.companion) and its
+ * inverse [[0, I], [-Kr^-1 Mr, -Kr^-1 Cr]] (the reversed pencil: eigenvalues 1 / lambda).
+ * False where Mr is not positive definite or w_X = 0. */
+static bool linearize(Scratch* s, const double* q, double* reaction)
+{
+    Dual qd[NH_NQ], qdot[NH_NQ], R[NH_NQ], a[NH_NQ], residual[NH_N], p;
+    for (int i = 0; i < NH_NQ; i++) qd[i] = (Dual){q[i], 0.0};
+    static_residual(&s->cc, qd, residual, &p);
+    *reaction = p.v;
+    for (int j = 0; j < NH_NQ; j++) {
+        for (int i = 0; i < NH_NQ; i++) {
+            qd[i] = (Dual){q[i], i == j ? 1.0 : 0.0};
+            qdot[i] = (Dual){0.0, 0.0};
+        }
+        column_lagrange_rhs_dual(&s->cc, qd, qdot, NULL, R);
+        column_constraint_vector_dual(&s->cc, qd, a);
+        for (int i = 0; i < NH_NQ; i++) s->Kp[i * NH_NQ + j] = -R[i].d + p.v * a[i].d;
+        if (j == NH_N) /* a's values: w = a(q) */
+            for (int i = 0; i < NH_N; i++) s->S_X[i] = -a[i].v / a[NH_N].v;
+        for (int i = 0; i < NH_NQ; i++) {
+            qd[i] = (Dual){q[i], 0.0};
+            qdot[i] = (Dual){0.0, i == j ? 1.0 : 0.0};
+        }
+        column_lagrange_rhs_dual(&s->cc, qd, qdot, NULL, R);
+        for (int i = 0; i < NH_NQ; i++) s->C[i * NH_NQ + j] = -R[i].d;
+    }
+    column_mass_matrix_real(&s->cc, q, s->M);
+    for (int i = 0; i < NH_NQ * NH_NQ; i++)
+        if (!isfinite(s->M[i]) || !isfinite(s->C[i]) || !isfinite(s->Kp[i])) return false;
+    for (int i = 0; i < NH_N; i++)
+        if (!isfinite(s->S_X[i])) return false;
+    on_hyperplane(s->M, s->S_X, s->Mr);
+    on_hyperplane(s->C, s->S_X, s->Cr);
+    on_hyperplane(s->Kp, s->S_X, s->Kr);
+    double* L = s->L;
+    memcpy(L, s->Mr, sizeof s->Mr);
+    for (int j = 0; j < NH_N; j++) { /* Cholesky in place: the lower triangle of L */
+        double d = L[j * NH_N + j];
+        for (int k = 0; k < j; k++) d -= L[j * NH_N + k] * L[j * NH_N + k];
+        if (!(d > 0.0)) return false;
+        L[j * NH_N + j] = sqrt(d);
+        for (int i = j + 1; i < NH_N; i++) {
+            double v = L[i * NH_N + j];
+            for (int k = 0; k < j; k++) v -= L[i * NH_N + k] * L[j * NH_N + k];
+            L[i * NH_N + j] = v / L[j * NH_N + j];
+        }
+    }
+    memset(s->reduced, 0, sizeof s->reduced);
+    for (int i = 0; i < NH_N; i++) s->reduced[i * NR + NH_N + i] = 1.0;
+    scaled_block(s, s->Kr, 0);
+    scaled_block(s, s->Cr, NH_N);
+    return true;
+}
+
+static double frobenius(const double* a)
+{
+    double norm = 0.0;
+    for (int i = 0; i < NR * NR; i++) norm = hypot(norm, a[i]);
+    return norm;
+}
+
+/* The 2N eigenvalues of the companion matrix C (s->reduced, overwritten) into wr, wi. The dense
+ * QR's error is absolute, ~ eps ||C||: on a long damped chain, whose internal modes make ||C||
+ * huge, it swamps the small eigenvalues, among them the rightmost; as the library takes those
+ * from the pencil itself (LinearModel.eigenvalues), each eigenvalue whose error is smaller from
+ * the reversed pencil mu^2 Kr + mu Cr + Mr, mu = 1 / lambda (eps ||D|| |lambda|^2 < eps ||C||,
+ * D its companion matrix) is taken from there (the nearest of its 1 / mu; `taken` marks them:
+ * shift-invert at 0). Where Kr is singular (a fold) the dense values stand. */
+static bool spectrum(Scratch* s)
+{
+    double* C = s->reduced;
+    double norm = frobenius(C);
+    for (int i = 0; i < NH_N; i++)
+        for (int j = 0; j < NH_N; j++) {
+            s->work[i * NH_N + j] = s->Kr[i * NH_N + j];
+            s->right_hand[i * NR + j] = s->Mr[i * NH_N + j];
+            s->right_hand[i * NR + NH_N + j] = s->Cr[i * NH_N + j];
+        }
+    bool invertible = solve_many(NH_N, s->work, s->right_hand, NR); /* Kr^-1 [Mr, Cr] */
+    memset(s->inverse, 0, sizeof s->inverse);
+    for (int i = 0; i < NH_N; i++) {
+        s->inverse[i * NR + NH_N + i] = 1.0;
+        for (int j = 0; j < NR; j++) s->inverse[(NH_N + i) * NR + j] = -s->right_hand[i * NR + j];
+    }
+    double inverse_norm = frobenius(s->inverse);
+    invertible = invertible && isfinite(inverse_norm);
+    nh_balance(NR, C);
+    memcpy(s->balanced, C, sizeof s->balanced);
+    if (!nh_eigenvalues(NR, C, s->wr, s->wi)) return false;
+    memset(s->taken, 0, sizeof s->taken);
+    if (!invertible) return true;
+    nh_balance(NR, s->inverse);
+    memcpy(s->balanced_inverse, s->inverse, sizeof s->balanced_inverse);
+    if (!nh_eigenvalues(NR, s->inverse, s->inverse_wr, s->inverse_wi)) return true;
+    bool used[NR] = {false};
+    for (int i = 0; i < NR; i++) {
+        double m2 = s->wr[i] * s->wr[i] + s->wi[i] * s->wi[i];
+        if (!(inverse_norm * m2 < norm)) continue;
+        int best = -1;
+        double distance = INFINITY;
+        for (int j = 0; j < NR; j++) {
+            double mu2 = s->inverse_wr[j] * s->inverse_wr[j] + s->inverse_wi[j] * s->inverse_wi[j];
+            if (used[j] || mu2 == 0.0) continue;
+            double d = hypot(s->inverse_wr[j] / mu2 - s->wr[i], -s->inverse_wi[j] / mu2 - s->wi[i]);
+            if (d < distance) {
+                distance = d;
+                best = j;
+            }
+        }
+        if (best < 0) continue;
+        double mu2 = s->inverse_wr[best] * s->inverse_wr[best] + s->inverse_wi[best] * s->inverse_wi[best];
+        used[best] = true;
+        s->taken[i] = true;
+        s->wr[i] = s->inverse_wr[best] / mu2;
+        s->wi[i] = -s->inverse_wi[best] / mu2;
+    }
+    return true;
+}
+
 static int by_value(const void* a, const void* b)
 {
     double x = *(const double*)a, y = *(const double*)b;
@@ -148,37 +308,18 @@ int nh_column_stability(const NhColumn* column, double X, NhStability* result)
     Scratch* s = (Scratch*)calloc(1, sizeof(Scratch));
     if (s == NULL) return NH_FAILED;
     s->cc = *nh_column_constants(column);
-    double z[NH_NZ] = {0.0};
-    z[NH_N] = X;
-    bool found = s->cc.sin_b == 0.0 || follow_branch(s, X, z); /* beta0 = 0: the straight column */
+    double q[NH_NQ] = {0.0};
+    bool found = s->cc.sin_b == 0.0 || follow_branch(s, X, q); /* beta0 = 0: the straight column */
     s->cc = *nh_column_constants(column);
-    if (found && s->cc.sin_b != 0.0) found = newton(s, X, z); /* polished at the load itself */
-    double dz[NH_NZ], out[NH_OUTPUTS];
-    Text why;
-    text_init(&why, s->message, sizeof s->message);
-    found = found && column_evaluate_real(&s->cc, z, NULL, dz, out, &s->real, &why) == EVAL_OK;
-    found = found && jacobian_columns(s, z, 0, NH_N + 1 + NH_N);
+    if (found && s->cc.sin_b != 0.0) found = newton(s, X, q); /* polished at the load itself */
+    q[NH_N] = X;
+    found = found && linearize(s, q, &result->reaction) && spectrum(s);
     if (!found) {
         free(s);
+        memset(result, 0, sizeof *result);
         return NH_OK;
     }
-    memcpy(result->theta, z, sizeof result->theta);
-    result->reaction = out[OUT_p];
-    /* on w . q = 0: dX = -(w_theta / w_X) . dtheta, and -w_theta / w_X is d Xdot / d omega */
-    const double* J = s->jacobian;
-    for (int i = 0; i < NR; i++) {
-        int row = i < NH_N ? i : NH_NQ + (i - NH_N);
-        for (int j = 0; j < NH_N; j++) {
-            s->reduced[i * NR + j] = J[row * NH_NZ + j] + J[row * NH_NZ + NH_N] * J[NH_N * NH_NZ + NH_NQ + j];
-            s->reduced[i * NR + NH_N + j] = J[row * NH_NZ + NH_NQ + j];
-        }
-    }
-    nh_balance(NR, s->reduced);
-    memcpy(s->balanced, s->reduced, sizeof s->balanced);
-    if (!nh_eigenvalues(NR, s->reduced, s->wr, s->wi)) {
-        free(s);
-        return NH_OK;
-    }
+    memcpy(result->theta, q, sizeof result->theta);
     int right = 0;
     for (int i = 0; i < NR; i++) {
         s->moduli[i] = hypot(s->wr[i], s->wi[i]);
@@ -190,7 +331,12 @@ int nh_column_stability(const NhColumn* column, double X, NhStability* result)
     result->growth_rate = s->wr[right];
     result->growth_frequency = fabs(s->wi[right]);
     result->stable = !(s->wr[right] > NH_STABILITY_NOISE * fmax(1.0, median));
-    result->condition = nh_eigenvalue_condition(NR, s->balanced, s->wr[right], s->wi[right]);
+    if (s->taken[right]) { /* from the inverse: the condition of 1 / lambda there */
+        double m2 = s->wr[right] * s->wr[right] + s->wi[right] * s->wi[right];
+        result->condition = nh_eigenvalue_condition(NR, s->balanced_inverse, s->wr[right] / m2, -s->wi[right] / m2);
+    } else {
+        result->condition = nh_eigenvalue_condition(NR, s->balanced, s->wr[right], s->wi[right]);
+    }
     result->trusted = result->condition * DBL_EPSILON <= NH_STABILITY_TRUST_RTOL;
     free(s);
     return NH_OK;

@@ -1,0 +1,403 @@
+"""The native FMU's stability outputs (growth_rate, growth_frequency, stable, stability_trusted)
+against the library: the C core's equilibrium, exact Jacobian and eigenvalue solver
+(column_stability.c, eigen.c) over a grid of N, constraints, loadings, beta0 and dampings against
+``nhfmu.analysis`` (``equilibrium`` and ``linear_model(...).eigenvalues()`` at the same X); then the
+FMU itself: a parameter changed mid-run in Co-Simulation and Model Exchange, FMI 2.0 against 3.0,
+the validation."""
+
+from __future__ import annotations
+
+import ctypes
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Model, FMU2Slave
+from fmpy.fmi3 import FMU3Slave
+from fmpy.validation import validate_fmu
+
+from nhfmu.analysis.equilibria import equilibrium
+from nhfmu.analysis.hopf import TRUST_RTOL
+from nhfmu.analysis.stability import linear_model
+from nhfmu.errors import EquilibriumError
+from nhfmu.fmu.core.build import build_core_library
+from nhfmu.physics.parameters import default_parameters
+
+#: the library's Newton polish factors T(lambda) at an eigenvalue: singular, as it should be
+pytestmark = pytest.mark.filterwarnings("ignore::scipy.linalg.LinAlgWarning")
+
+#: the bars of the grid (the core is built once per N)
+GRID_N = (2, 3, 5, 10, 20, 50)
+#: the damping sources, each alone, none and all together
+DAMPINGS = ({}, {"ce": 0.7}, {"ci": 1.1}, {"ctL": 0.4}, {"crL": 0.2})
+ALL_DAMPINGS = {"ce": 0.7, "ci": 1.1, "ctL": 0.4, "crL": 0.2}
+#: the agreement asked of a trusted rightmost eigenvalue, relative to its modulus: the FMU's own
+#: error is below 1e-11 relative (its trust threshold) times the QR's backward-error constant
+RTOL = 1e-9
+EPS = np.finfo(float).eps
+
+
+def stability_type(N: int):
+    """NhStability of column_stability.h for N bars."""
+    return type(
+        f"Stability{N}",
+        (ctypes.Structure,),
+        {
+            "_fields_": [
+                ("has_equilibrium", ctypes.c_bool),
+                ("growth_rate", ctypes.c_double),
+                ("growth_frequency", ctypes.c_double),
+                ("stable", ctypes.c_bool),
+                ("trusted", ctypes.c_bool),
+                ("condition", ctypes.c_double),
+                ("theta", ctypes.c_double * N),
+                ("reaction", ctypes.c_double),
+            ]
+        },
+    )
+
+
+class StabilityCore:
+    """nh_column_create and nh_column_stability of one N's core library."""
+
+    def __init__(self, path, N: int):
+        self.N = N
+        self.lib = lib = ctypes.CDLL(str(path))
+        vp = ctypes.c_void_p
+        lib.nh_column_create.restype = vp
+        lib.nh_column_create.argtypes = [vp, ctypes.c_char_p, ctypes.c_size_t]
+        lib.nh_column_free.argtypes = [vp]
+        lib.nh_column_stability.restype = ctypes.c_int
+        lib.nh_column_stability.argtypes = [vp, ctypes.c_double, vp]
+        lib.nh_stability_depends_on_X.restype = ctypes.c_bool
+        lib.nh_stability_depends_on_X.argtypes = [vp]
+        self.type = stability_type(N)
+
+    def stability(self, params, X: float = 0.0):
+        flat = params.coded()
+        values = np.array(list(flat.values()), dtype=float)
+        message = ctypes.create_string_buffer(16384)
+        handle = self.lib.nh_column_create(values.ctypes.data_as(ctypes.c_void_p), message, 16384)
+        assert handle, message.value.decode()
+        result = self.type()
+        try:
+            assert self.lib.nh_column_stability(handle, X, ctypes.byref(result)) == 0
+            depends = self.lib.nh_stability_depends_on_X(handle)
+        finally:
+            self.lib.nh_column_free(handle)
+        return result, depends
+
+
+@pytest.fixture(scope="module")
+def cores(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("stability_core")
+    with ThreadPoolExecutor(2) as pool:
+        paths = list(pool.map(lambda N: build_core_library(N, folder), GRID_N))
+    return {N: StabilityCore(path, N) for N, path in zip(GRID_N, paths, strict=True)}
+
+
+def case(N, constraint, loading, beta0, damping, rng):
+    """Non-uniform bars (a fixed total length 1), the given damping, a load within reach of the
+    critical ones (the straight column's flutter load is ~ (k / l) / N to ~100 times it)."""
+    l = rng.uniform(0.5, 1.5, N)
+    l /= l.sum()
+    k = rng.uniform(0.5, 5.0, N)
+    scale = float(np.min(k / l))
+    changes = {
+        "l": l.tolist(),
+        "m": rng.uniform(0.5, 1.5, N).tolist(),
+        "d": (l * rng.uniform(0.1, 0.9, N)).tolist(),
+        "k": k.tolist(),
+        "MX": 0.3,
+        "ML": float(rng.uniform(0.5, 5.0)),
+        "IrL": float(rng.uniform(0.1, 3.0)),
+        "ce": 0.0,
+        "ci": 0.0,
+        "ctL": 0.0,
+        "crL": 0.0,
+        **damping,
+        "constraint": constraint,
+        "loading": loading,
+        "beta0": beta0,
+    }
+    if loading == "dead":
+        share = rng.uniform(-0.2, 0.6) if beta0 else rng.uniform(-1, 30)
+        changes["F"] = float(share * scale / N)
+    else:
+        changes["K"] = 10.0 * scale
+        share = rng.uniform(-0.02, 0.06) if beta0 else rng.uniform(-0.1, 3.0)
+        changes["Delta"] = float(share / N)
+    return default_parameters(N).replace(changes)
+
+
+def library_spectrum(params, X):
+    """The library's 2N eigenvalues at the equilibrium at X, and its reduced pencil."""
+    lin = linear_model(params, equilibrium(params, X=X))
+    return lin.eigenvalues(), lin.pencil()
+
+
+def check_against_library(core, params, X):
+    """The core's rightmost eigenvalue equals the library's to RTOL where the core trusts it; the
+    one it finds is the rightmost to the library too (or within the noise of it, where several
+    share the real part: the lossless column); stable agrees with the library's verdict."""
+    got, depends = core.stability(params, X)
+    x_cyclic = params.loading == "dead" and (params.constraint == "skate" or params.beta0 == 0)
+    assert depends == (not x_cyclic)
+    if not got.has_equilibrium:  # the branch from the unloaded column ends before the load
+        with pytest.raises(EquilibriumError):
+            equilibrium(params, X=X)
+        return None
+    lam, pencil = library_spectrum(params, X)
+    value = complex(got.growth_rate, got.growth_frequency)
+    nearest = lam[np.argmin(np.abs(lam - value))]
+    # the library's eigenvalue polished on its own pencil by Newton's method (the undamped dense
+    # path leaves up to ~1e-7 relative on long chains: N = 50), and the library's verdict on
+    # its conditioning (hopf.TRUST_RTOL)
+    triplet = pencil.refine(nearest)
+    reference = triplet.value if nearest.imag >= 0 else np.conj(triplet.value)
+    ill_conditioned = pencil.condition(triplet) * EPS > TRUST_RTOL
+    noise = 1e-10 * max(1.0, float(np.median(np.abs(lam))))
+    label = (params.N, params.constraint, params.loading, params.beta0, got.condition)
+    if ill_conditioned:
+        assert not got.trusted, label
+    if got.trusted:
+        assert abs(value - reference) <= RTOL * abs(reference), label
+        assert abs(nearest - reference) <= 1e-6 * abs(reference), label  # the same eigenvalue
+        assert nearest.real >= lam.real.max() - max(noise, RTOL * abs(nearest)), label
+    assert got.stable == (not lam.real.max() > noise) or abs(lam.real.max()) < 1e3 * noise, label
+    return got.trusted
+
+
+def test_rightmost_eigenvalue_matches_the_library_over_the_grid(cores):
+    """N = 2 .. 50, skate and violin bow, dead and spring loading, beta0 = 0 and 0.15, no damping,
+    each source alone and all together, random bars and loads, X = 0 and X != 0: a few hundred
+    cases. Most are trusted (the test would be empty otherwise)."""
+    rng = np.random.default_rng(28)
+    trusted = total = without = 0
+    for N in GRID_N:
+        for constraint in ("skate", "violin"):
+            for loading in ("dead", "spring"):
+                for beta0 in (0.0, 0.15):
+                    for damping in (*DAMPINGS, ALL_DAMPINGS):
+                        params = case(N, constraint, loading, beta0, damping, rng)
+                        X = 0.0 if (N + len(damping)) % 2 else float(rng.uniform(-0.05, 0.05))
+                        verdict = check_against_library(cores[N], params, X)
+                        trusted += bool(verdict)
+                        without += verdict is None
+                        total += 1
+    assert total == len(GRID_N) * 2 * 2 * 2 * 6
+    assert without < 0.1 * total and trusted >= 0.8 * (total - without), (trusted, without, total)
+
+
+def test_spectrum_moves_with_X_where_the_equilibrium_depends_on_it(cores):
+    """The spring's load K (Delta - X) and the violin bow's w_N at beta0 != 0 follow X: the core's
+    eigenvalue changes with X as the library's does, and not at all where X is cyclic."""
+    core = cores[3]
+    rng = np.random.default_rng(3)
+    for constraint, loading, beta0 in (("skate", "spring", 0.0), ("violin", "dead", 0.15)):
+        params = case(3, constraint, loading, beta0, ALL_DAMPINGS, rng)
+        a, _ = core.stability(params, 0.0)
+        b, _ = core.stability(params, 0.04)
+        assert abs(a.growth_rate - b.growth_rate) > 1e-6
+        check_against_library(core, params, 0.04)
+    params = case(3, "skate", "dead", 0.15, ALL_DAMPINGS, rng)
+    a, _ = core.stability(params, 0.0)
+    b, _ = core.stability(params, 0.04)
+    assert (a.growth_rate, a.growth_frequency) == (b.growth_rate, b.growth_frequency)
+
+
+def test_lossless_flutter_point_is_not_trusted_and_beyond_it_unstable(cores):
+    """Without damping the straight column's flutter is a collision of two eigenvalues on the
+    imaginary axis (a double eigenvalue: ill-conditioned): just below it the core does not trust
+    the eigenvalue, beyond it the pair has split off the axis and the column is unstable."""
+    from nhfmu.analysis.stability import critical_loads
+
+    core = cores[2]
+    params = default_parameters(2).replace(ci=0.0)
+    F_cr = critical_loads(params, divergence=False).flutter
+    below, _ = core.stability(params.replace(F=F_cr * (1 - 1e-12)))
+    beyond, _ = core.stability(params.replace(F=F_cr * 1.01))
+    assert not below.trusted
+    assert not beyond.stable and beyond.growth_rate > 0 and beyond.trusted
+    check_against_library(core, params.replace(F=F_cr * 1.01), 0.0)
+    well_below, _ = core.stability(params.replace(F=0.5 * F_cr))
+    assert well_below.stable and well_below.trusted
+
+
+def test_no_equilibrium_beyond_the_fold(cores):
+    """A misaligned skate loaded beyond its fold (the branch from the unloaded column ends):
+    no equilibrium, as the library's BranchEndError says."""
+    from nhfmu.analysis.stability import critical_loads
+    from nhfmu.errors import BranchEndError
+
+    core = cores[2]
+    params = default_parameters(2).replace(beta0=0.1, ci=1.5)
+    fold = critical_loads(params).buckling_control
+    assert fold is not None
+    got, _ = core.stability(params.replace(F=fold * 1.05))
+    assert not got.has_equilibrium
+    with pytest.raises(BranchEndError):
+        equilibrium(params.replace(F=fold * 1.05))
+    got, _ = core.stability(params.replace(F=fold * 0.9))
+    assert got.has_equilibrium
+    check_against_library(core, params.replace(F=fold * 0.9), 0.0)
+
+
+# --- the FMU itself --------------------------------------------------------------------------
+REALS = ("growth_rate", "growth_frequency")
+FLAGS = ("stable", "stability_trusted")
+
+
+class Column:
+    """A native column FMU (N = 2) through fmpy: FMI 2.0 Co-Simulation or Model Exchange, or
+    FMI 3.0 Co-Simulation; parameters set at initialization, the stability outputs read."""
+
+    def __init__(self, path, params, X_start=0.0, model_exchange=False, theta=(0.0, 0.0)):
+        self.md = read_model_description(str(path))
+        self.fmi3 = self.md.fmiVersion.startswith("3")
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.types = {v.name: v.type for v in self.md.modelVariables}
+        unzip = extract(str(path))
+        if self.fmi3:
+            self.fmu = FMU3Slave(
+                guid=self.md.guid,
+                unzipDirectory=unzip,
+                modelIdentifier=self.md.coSimulation.modelIdentifier,
+                instanceName="column",
+            )
+            self.fmu.instantiate()
+            self.fmu.enterInitializationMode(startTime=0.0)
+        else:
+            kind = FMU2Model if model_exchange else FMU2Slave
+            info = self.md.modelExchange if model_exchange else self.md.coSimulation
+            self.fmu = kind(
+                guid=self.md.guid,
+                unzipDirectory=unzip,
+                modelIdentifier=info.modelIdentifier,
+                instanceName="column",
+            )
+            self.fmu.instantiate()
+            self.fmu.setupExperiment(startTime=0.0)
+            self.fmu.enterInitializationMode()
+        starts = {f"theta_start[{i}]": value for i, value in enumerate(theta, 1)}
+        self.set(**params.coded(), X_start=X_start, **starts)
+        self.fmu.exitInitializationMode()
+        self.model_exchange = model_exchange
+        if model_exchange:
+            self.fmu.enterContinuousTimeMode()
+        self.time = 0.0
+
+    def set(self, **values):
+        for name, value in values.items():
+            vr = [self.vr[name]]
+            if self.types[name] in ("Real", "Float64"):
+                (self.fmu.setFloat64 if self.fmi3 else self.fmu.setReal)(vr, [float(value)])
+            else:
+                (self.fmu.setInt32 if self.fmi3 else self.fmu.setInteger)(vr, [int(value)])
+
+    def real(self, name):
+        return (self.fmu.getFloat64 if self.fmi3 else self.fmu.getReal)([self.vr[name]])[0]
+
+    def stability(self):
+        flags = (self.fmu.getInt32 if self.fmi3 else self.fmu.getInteger)(
+            [self.vr[n] for n in FLAGS]
+        )
+        return complex(self.real("growth_rate"), self.real("growth_frequency")), tuple(flags)
+
+    def step(self, h, n=1):
+        for _ in range(n):
+            self.fmu.doStep(currentCommunicationPoint=self.time, communicationStepSize=h)
+            self.time += h
+
+    def set_X(self, X):
+        """Model Exchange: the host's continuous state X moved."""
+        n = self.md.numberOfContinuousStates
+        x = (ctypes.c_double * n)()
+        self.fmu.getContinuousStates(x, n)
+        x[2] = X  # z = [theta[1], theta[2], X, ...]
+        self.fmu.setContinuousStates(x, n)
+
+    def close(self):
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+
+
+def library_rightmost(params, X):
+    lam, _ = library_spectrum(params, X)
+    return lam[0]
+
+
+def test_a_parameter_changed_mid_run_updates_them_in_co_simulation(native_builds):
+    """The headline column (flutter at F = 76.3) at F = 70: stable; F = 80 set between steps:
+    unstable (a flutter pair: growth_frequency > 0), each equal to the library; ce set too."""
+    params = default_parameters(2).replace(F=70.0)
+    fmu = Column(native_builds[2], params)
+    lam, flags = fmu.stability()
+    assert abs(lam - library_rightmost(params, 0.0)) <= RTOL * abs(lam)
+    assert flags == (1, 1) and lam.real < 0
+    fmu.step(0.01, 10)
+    assert fmu.stability() == (lam, flags)  # no parameter changed: the cached values
+    for changes in ({"F": 80.0}, {"F": 80.0, "ce": 0.5}):
+        fmu.set(**changes)  # Co-Simulation: in effect from the next step on
+        assert fmu.stability() == (lam, flags)
+        fmu.step(0.01)
+        params = params.replace(changes)
+        changed, flags = fmu.stability()
+        reference = library_rightmost(params, 0.0)
+        assert abs(changed - reference) <= RTOL * abs(reference)
+        assert flags == (0, 1) and changed.real > 0 and changed.imag > 0 and changed != lam
+        lam = changed
+    fmu.close()
+
+
+def test_spring_loading_follows_X_in_co_simulation_and_model_exchange(native_builds):
+    """Spring loading: the load K (Delta - X) moves with the block; the outputs at the block's
+    current X equal the library's there, in Co-Simulation after steps and in Model Exchange when
+    the host sets X; Delta set mid-run."""
+    params = default_parameters(2).replace(loading="spring", K=100.0, Delta=0.5, ce=0.3)
+    fmu = Column(native_builds[2], params, X_start=0.02, theta=(0.4, -0.3))
+    fmu.step(0.05, 20)
+    X = fmu.real("X")
+    lam, _ = fmu.stability()
+    reference = library_rightmost(params, X)
+    assert abs(lam - reference) <= RTOL * abs(reference)
+    assert abs(lam - library_rightmost(params, 0.02)) > 1e3 * RTOL * abs(lam)  # X has moved
+    fmu.set(Delta=0.7)
+    fmu.step(0.01)
+    params = params.replace(Delta=0.7)
+    lam, _ = fmu.stability()
+    reference = library_rightmost(params, fmu.real("X"))
+    assert abs(lam - reference) <= RTOL * abs(reference)
+    fmu.close()
+    me = Column(native_builds[2], params, X_start=0.02, model_exchange=True)
+    for X in (0.02, -0.1, 0.3):
+        me.set_X(X)
+        lam, _ = me.stability()
+        reference = library_rightmost(params, X)
+        assert abs(lam - reference) <= RTOL * abs(reference), X
+    me.set(K=50.0)
+    lam, _ = me.stability()
+    reference = library_rightmost(params.replace(K=50.0), 0.3)
+    assert abs(lam - reference) <= RTOL * abs(reference)
+    me.close()
+
+
+def test_fmi3_gives_the_values_of_fmi2(native_builds):
+    """The same column in FMI 2.0 and 3.0: the same bits, before and after a parameter change."""
+    params = default_parameters(2).replace(beta0=0.05, constraint="violin", F=30.0, ctL=0.2)
+    two, three = Column(native_builds[2], params), Column(native_builds[3], params)
+    assert two.stability() == three.stability()
+    two.step(0.01, 3)
+    three.step(0.01, 3)
+    for fmu in (two, three):
+        fmu.set(ci=0.4)
+        fmu.step(0.01)
+    assert two.stability() == three.stability()
+    two.close()
+    three.close()
+
+
+@pytest.mark.parametrize("fmi", (2, 3))
+def test_validation_is_clean(native_builds, fmi):
+    assert validate_fmu(str(native_builds[fmi])) == []

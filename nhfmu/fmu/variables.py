@@ -278,8 +278,64 @@ STABILITY_OUTPUTS = (
 )
 
 
+#: the critical loads of the straight column, as outputs (name, type, unit, description)
+CRITICAL_LOAD_OUTPUTS = (
+    (
+        "critical_loads_computed",
+        "Integer",
+        None,
+        "1 where the FMU computes the critical loads: the straight column (beta0 = 0) and N <= "
+        "10; 0 otherwise (beta0 != 0: the library follows the branch of equilibria, which the "
+        "FMU does not; longer chains: not checked against the library), and then the loads below "
+        "are 0 and has_flutter_load = has_divergence_load = 0 say nothing",
+    ),
+    (
+        "flutter_load",
+        "Real",
+        "N",
+        "the compressive reaction p at which the straight column first flutters (a complex pair "
+        "crosses to Re > 0), as nhfmu.analysis.stability.critical_loads finds it (searched from "
+        "0 to critical_loads_searched_to); 0 where has_flutter_load = 0",
+    ),
+    (
+        "has_flutter_load",
+        "Integer",
+        None,
+        "1 where a flutter load was found in the range searched, 0 where none (or not computed)",
+    ),
+    (
+        "divergence_load",
+        "Real",
+        "N",
+        "the compressive reaction p at which the straight column first diverges (a real "
+        "eigenvalue > 0), searched as flutter_load; 0 where has_divergence_load = 0",
+    ),
+    (
+        "has_divergence_load",
+        "Integer",
+        None,
+        "1 where a divergence load was found in the range searched, 0 where none (or not computed)",
+    ),
+    (
+        "critical_loads_searched_to",
+        "Real",
+        "N",
+        "the reaction up to which the critical loads were searched: the first instability "
+        "bracketed by doubling from min(k_i / l_i) / N (at most 2^30 times it), then 6 more "
+        "doublings beyond it (nhfmu.analysis.stability.critical_loads)",
+    ),
+    (
+        "load_margin",
+        "Real",
+        "1",
+        "the current reaction p (F, or K (Delta - X) for spring loading) over the nearer "
+        "critical load (1: at the boundary, above 1: beyond it); 0 where there is none",
+    ),
+)
+
+
 def stability_variables() -> list[FmuVariable]:
-    """The stability outputs as FMU variables (``STABILITY_OUTPUTS``)."""
+    """The stability outputs as FMU variables (``STABILITY_OUTPUTS``, ``CRITICAL_LOAD_OUTPUTS``)."""
     return [
         FmuVariable(
             name,
@@ -292,7 +348,7 @@ def stability_variables() -> list[FmuVariable]:
             None,
             name,
         )
-        for name, typ, unit, description in STABILITY_OUTPUTS
+        for name, typ, unit, description in STABILITY_OUTPUTS + CRITICAL_LOAD_OUTPUTS
     ]
 
 
@@ -334,5 +390,6 @@ __all__ = [
     "DRIVEN_INPUTS",
     "DRIVEN_OUTPUTS",
     "STABILITY_OUTPUTS",
+    "CRITICAL_LOAD_OUTPUTS",
     "stability_variables",
 ]

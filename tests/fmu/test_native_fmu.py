@@ -38,7 +38,13 @@ from nhfmu.fmu.core.build import build_core_library, sanitizing
 from nhfmu.fmu.model_description import fmi_headers
 from nhfmu.fmu.native.build import build_native_fmu, dependencies
 from nhfmu.fmu.stepping.stepper import MAX_STEPS
-from nhfmu.fmu.variables import OUTPUTS, fmu_variables, state_names
+from nhfmu.fmu.variables import (
+    OUTPUTS,
+    fmu_variables,
+    native_variables,
+    stability_variables,
+    state_names,
+)
 from nhfmu.linear.statespace import linearization
 from nhfmu.physics.model import Column
 from nhfmu.physics.parameters import Parameters, default_parameters
@@ -518,7 +524,10 @@ def test_same_interface_as_the_pythonfmu_fmu(native_fmus, fmu_path, fmu_column_n
                 assert f"{float(ta.get('start')):.16g}" == tb.get("start"), b.get("name")
             else:
                 assert ta.get("start") == tb.get("start"), b.get("name")
-        extra = mine[len(reference) :]
+        added = [v.name for v in stability_variables()]
+        stability = mine[len(reference) : len(reference) + len(added)]
+        assert [sv.get("name") for sv in stability] == added
+        extra = mine[len(reference) + len(added) :]
         states = state_names(N)
         assert [sv.get("name") for sv in extra] == [f"der({s})" for s in states]
         names = [sv.get("name") for sv in mine]
@@ -556,7 +565,7 @@ def test_model_structure(native):
     assert [n for n in declared if n.startswith("der(")] == [f"der({s})" for s in state_names(2)]
     assert declared == dependencies(2)
     initial = [names[int(u.get("index")) - 1] for u in structure.find("InitialUnknowns")]
-    outputs = [v.name for v in fmu_variables(2) if v.causality == "output"]
+    outputs = [v.name for v in native_variables(2) if v.causality == "output"]
     assert initial == outputs + [f"der({s})" for s in state_names(2)]
     files = [f.get("name") for f in root.find("CoSimulation").find("SourceFiles")]
     assert files == [f.get("name") for f in root.find("ModelExchange").find("SourceFiles")]
@@ -756,7 +765,8 @@ def test_declared_dependencies_are_the_jacobian_pattern(native):
     them: the declared dependencies are exact as a pattern over the parameter space (the residual
     |a . qdot| is declared on the states it is computed from)."""
     declared = dependencies(2)
-    unknowns = list(declared)
+    integers = {v.name for v in stability_variables() if v.type == "Integer"}
+    unknowns = [u for u in declared if u not in integers]
     knowns = state_names(2) + ["F_in", "torque[1]", "torque[2]"]
     seen = {u: set() for u in unknowns}
     rng = np.random.default_rng(5)

@@ -58,6 +58,20 @@ def stability_type(N: int):
     )
 
 
+class CriticalLoads(ctypes.Structure):
+    """NhCriticalLoads of column_stability.h."""
+
+    _fields_ = [
+        ("computed", ctypes.c_bool),
+        ("has_flutter", ctypes.c_bool),
+        ("has_divergence", ctypes.c_bool),
+        ("flutter", ctypes.c_double),
+        ("divergence", ctypes.c_double),
+        ("searched_to", ctypes.c_double),
+        ("evaluations", ctypes.c_int),
+    ]
+
+
 class StabilityCore:
     """nh_column_create and nh_column_stability of one N's core library."""
 
@@ -72,14 +86,19 @@ class StabilityCore:
         lib.nh_column_stability.argtypes = [vp, ctypes.c_double, vp]
         lib.nh_stability_depends_on_X.restype = ctypes.c_bool
         lib.nh_stability_depends_on_X.argtypes = [vp]
+        lib.nh_column_critical_loads.restype = ctypes.c_int
+        lib.nh_column_critical_loads.argtypes = [vp, vp]
         self.type = stability_type(N)
 
-    def stability(self, params, X: float = 0.0):
-        flat = params.coded()
-        values = np.array(list(flat.values()), dtype=float)
+    def _handle(self, params):
+        values = np.array(list(params.coded().values()), dtype=float)
         message = ctypes.create_string_buffer(16384)
         handle = self.lib.nh_column_create(values.ctypes.data_as(ctypes.c_void_p), message, 16384)
         assert handle, message.value.decode()
+        return handle
+
+    def stability(self, params, X: float = 0.0):
+        handle = self._handle(params)
         result = self.type()
         try:
             assert self.lib.nh_column_stability(handle, X, ctypes.byref(result)) == 0
@@ -87,6 +106,15 @@ class StabilityCore:
         finally:
             self.lib.nh_column_free(handle)
         return result, depends
+
+    def critical_loads(self, params):
+        handle = self._handle(params)
+        result = CriticalLoads()
+        try:
+            assert self.lib.nh_column_critical_loads(handle, ctypes.byref(result)) == 0
+        finally:
+            self.lib.nh_column_free(handle)
+        return result
 
 
 @pytest.fixture(scope="module")
@@ -244,8 +272,37 @@ def test_no_equilibrium_beyond_the_fold(cores):
     check_against_library(core, params.replace(F=fold * 0.9), 0.0)
 
 
+def test_critical_loads_match_the_library_on_the_straight_column(cores):
+    """beta0 = 0, N = 2 .. 10, skate and violin bow, dead and spring loading, no damping, each
+    source alone and all together: the flutter and divergence reactions and the range searched
+    equal nhfmu.analysis.stability.critical_loads' to 1e-9 (the same bracket, scan and crossing;
+    bisection here, Brent's method there, both to 1e-13); not computed for beta0 != 0 or N > 10."""
+    from nhfmu.analysis.stability import critical_loads
+
+    rng = np.random.default_rng(30)
+    for N in (2, 3, 5, 10):
+        for constraint in ("skate", "violin"):
+            for loading in ("dead", "spring"):
+                for damping in (*DAMPINGS, ALL_DAMPINGS):
+                    params = case(N, constraint, loading, 0.0, damping, rng)
+                    got, lib = cores[N].critical_loads(params), critical_loads(params)
+                    label = (N, constraint, loading, damping)
+                    assert got.computed, label
+                    for has, value, reference in (
+                        (got.has_flutter, got.flutter, lib.flutter),
+                        (got.has_divergence, got.divergence, lib.divergence),
+                    ):
+                        assert has == (reference is not None), label
+                        if has:
+                            assert abs(value - reference) <= RTOL * abs(reference), label
+                    searched = lib.searched_to * (params.K if loading == "spring" else 1.0)
+                    assert abs(got.searched_to - searched) <= 1e-12 * searched, label
+    bent = case(5, "skate", "dead", 0.15, ALL_DAMPINGS, rng)
+    assert not cores[5].critical_loads(bent).computed
+    assert not cores[20].critical_loads(case(20, "skate", "dead", 0.0, {}, rng)).computed
+
+
 # --- the FMU itself --------------------------------------------------------------------------
-REALS = ("growth_rate", "growth_frequency")
 FLAGS = ("stable", "stability_trusted")
 
 
@@ -396,6 +453,37 @@ def test_fmi3_gives_the_values_of_fmi2(native_builds):
     assert two.stability() == three.stability()
     two.close()
     three.close()
+
+
+def test_critical_loads_and_margin_in_the_fmu(native_builds):
+    """The headline column: its flutter (76.34) and divergence (108.9) loads as outputs, the
+    margin F / 76.34, which follows F set mid-run (the loads do not change with F); spring loading
+    in Model Exchange: the margin follows X, K (Delta - X) / p_cr, and its derivative along X is
+    -K / p_cr."""
+    from nhfmu.analysis.stability import critical_loads
+
+    params = default_parameters(2).replace(F=70.0)
+    lib = critical_loads(params)
+    fmu = Column(native_builds[2], params)
+    get = fmu.fmu.getInteger
+    assert get([fmu.vr["critical_loads_computed"], fmu.vr["has_flutter_load"]]) == [1, 1]
+    assert abs(fmu.real("flutter_load") - lib.flutter) <= RTOL * lib.flutter
+    assert abs(fmu.real("divergence_load") - lib.divergence) <= RTOL * lib.divergence
+    assert abs(fmu.real("load_margin") - 70.0 / lib.flutter) <= RTOL
+    fmu.set(F=80.0)
+    fmu.step(0.01)
+    assert abs(fmu.real("load_margin") - 80.0 / lib.flutter) <= RTOL
+    assert abs(fmu.real("flutter_load") - lib.flutter) <= RTOL * lib.flutter
+    fmu.close()
+    spring = default_parameters(2).replace(loading="spring", K=100.0, Delta=0.5, ce=0.3)
+    p_cr = min(v for v in (lambda c: (c.flutter, c.divergence))(critical_loads(spring)) if v)
+    me = Column(native_builds[2], spring, model_exchange=True)
+    for X in (0.0, 0.2):
+        me.set_X(X)
+        assert abs(me.real("load_margin") - 100.0 * (0.5 - X) / p_cr) <= RTOL
+    derivative = me.fmu.getDirectionalDerivative([me.vr["load_margin"]], [me.vr["X"]], [1.0])[0]
+    assert abs(derivative + 100.0 / p_cr) <= 1e-12 * 100.0 / p_cr
+    me.close()
 
 
 @pytest.mark.parametrize("fmi", (2, 3))

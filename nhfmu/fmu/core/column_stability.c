@@ -179,12 +179,14 @@ static void scaled_block(Scratch* s, const double* A, int column)
  * w . q = 0 (the trivial non-holonomic zero removed exactly), and the reduced system's
  * companion matrix in the coordinates L^T theta, Mr = L L^T (LinearModel.companion) and its
  * inverse [[0, I], [-Kr^-1 Mr, -Kr^-1 Cr]] (the reversed pencil: eigenvalues 1 / lambda).
- * False where Mr is not positive definite or w_X = 0. */
-static bool linearize(Scratch* s, const double* q, double* reaction)
+ * reaction_override (not NaN) replaces the equilibrium's p (the straight column is an
+ * equilibrium at every p). False where Mr is not positive definite or w_X = 0. */
+static bool linearize(Scratch* s, const double* q, double reaction_override, double* reaction)
 {
     Dual qd[NH_NQ], qdot[NH_NQ], R[NH_NQ], a[NH_NQ], residual[NH_N], p;
     for (int i = 0; i < NH_NQ; i++) qd[i] = (Dual){q[i], 0.0};
     static_residual(&s->cc, qd, residual, &p);
+    if (!isnan(reaction_override)) p.v = reaction_override; /* the straight column: any p */
     *reaction = p.v;
     for (int j = 0; j < NH_NQ; j++) {
         for (int i = 0; i < NH_NQ; i++) {
@@ -313,7 +315,7 @@ int nh_column_stability(const NhColumn* column, double X, NhStability* result)
     s->cc = *nh_column_constants(column);
     if (found && s->cc.sin_b != 0.0) found = newton(s, X, q); /* polished at the load itself */
     q[NH_N] = X;
-    found = found && linearize(s, q, &result->reaction) && spectrum(s);
+    found = found && linearize(s, q, NAN, &result->reaction) && spectrum(s);
     if (!found) {
         free(s);
         memset(result, 0, sizeof *result);
@@ -339,5 +341,133 @@ int nh_column_stability(const NhColumn* column, double X, NhStability* result)
     }
     result->trusted = result->condition * DBL_EPSILON <= NH_STABILITY_TRUST_RTOL;
     free(s);
+    return NH_OK;
+}
+
+/* --- the critical loads of the straight column (beta0 = 0) ------------------------------------ */
+typedef struct {
+    Scratch* s;
+    double tol; /* the noise level of a growth rate */
+    bool damped;
+    int evaluations;
+} Search;
+
+/* (largest Re of the complex eigenvalues, largest Re of the real ones) at reaction p, as
+ * nhfmu.analysis.stability.growth_rates; false where there is no spectrum */
+static bool growth_at(Search* search, double p, double* growth)
+{
+    Scratch* s = search->s;
+    double q[NH_NQ] = {0.0}, reaction;
+    search->evaluations++;
+    if (search->evaluations > NH_CRITICAL_MAX_EVALUATIONS) return false;
+    if (!linearize(s, q, p, &reaction) || !spectrum(s)) return false;
+    double scale = 1.0;
+    for (int i = 0; i < NR; i++) scale = fmax(scale, hypot(s->wr[i], s->wi[i]));
+    growth[0] = growth[1] = -scale;
+    for (int i = 0; i < NR; i++) {
+        bool real = fabs(s->wi[i]) <= 1e-7 * fmax(hypot(s->wr[i], s->wi[i]), 1.0);
+        growth[real] = fmax(growth[real], s->wr[i]);
+    }
+    return true;
+}
+
+static bool unstable_at(Search* search, double p, bool* unstable)
+{
+    double g[2];
+    if (!growth_at(search, p, g)) return false;
+    *unstable = fmax(g[0], g[1]) > search->tol;
+    return true;
+}
+
+/* the smallest p of the grid lo + (hi - lo) k / scan where growth[which] exceeds the noise
+ * level, refined by bisection to 1e-13 relative (the library: Brent's method to the same
+ * tolerance, on the same function): with damping the growth rate passes through 0, without it
+ * jumps from 0 to > 0 (then the root of growth - tol). *found false where none; false on failure */
+static bool first_crossing(Search* search, int which, double lo, double hi, int scan, bool* found, double* p_cr)
+{
+    double g[2], prev = lo;
+    *found = false;
+    for (int k = 1; k <= scan; k++) {
+        double p = lo + (hi - lo) * k / scan;
+        if (!growth_at(search, p, g)) return false;
+        if (g[which] > search->tol) {
+            double g_prev[2];
+            if (!growth_at(search, prev, g_prev)) return false;
+            double offset = search->damped && g_prev[which] < 0.0 ? 0.0 : search->tol;
+            double a = prev, b = p;
+            while (b - a > 1e-13 * fmax(1.0, fabs(b))) {
+                double mid = 0.5 * (a + b);
+                if (!growth_at(search, mid, g)) return false;
+                if (g[which] - offset > 0.0) b = mid;
+                else a = mid;
+            }
+            *found = true;
+            *p_cr = 0.5 * (a + b);
+            return true;
+        }
+        prev = p;
+    }
+    return true;
+}
+
+bool nh_critical_loads_computed(const NhColumn* column)
+{
+    return NH_N <= NH_CRITICAL_MAX_N && nh_column_constants(column)->sin_b == 0.0;
+}
+
+int nh_column_critical_loads(const NhColumn* column, NhCriticalLoads* result)
+{
+    memset(result, 0, sizeof *result);
+    if (!nh_critical_loads_computed(column)) return NH_OK;
+    Search search = {(Scratch*)calloc(1, sizeof(Scratch)), 0.0, false, 0};
+    if (search.s == NULL) return NH_FAILED;
+    Scratch* s = search.s;
+    s->cc = *nh_column_constants(column);
+    double g[2];
+    bool ok = growth_at(&search, 0.0, g);
+    if (ok) { /* the noise level: 1e-10 of the median eigenvalue modulus at p = 0 */
+        for (int i = 0; i < NR; i++) s->moduli[i] = hypot(s->wr[i], s->wi[i]);
+        qsort(s->moduli, NR, sizeof(double), by_value);
+        double median = NR % 2 ? s->moduli[NR / 2] : 0.5 * (s->moduli[NR / 2 - 1] + s->moduli[NR / 2]);
+        search.tol = NH_STABILITY_NOISE * fmax(1.0, median);
+        for (int i = 0; i < NH_NQ * NH_NQ; i++) search.damped = search.damped || s->C[i] != 0.0;
+    }
+    /* the bracket of the first instability from the Euler-like scale min(k_i / l_i) / N */
+    double scale = INFINITY;
+    for (int i = 0; i < NH_N; i++) scale = fmin(scale, s->cc.k[i] / s->cc.l[i]);
+    scale /= NH_N;
+    double hi = scale;
+    bool unstable = false;
+    ok = ok && unstable_at(&search, hi, &unstable);
+    if (ok && unstable) {
+        bool below = true;
+        while (ok && hi > scale * ldexp(1.0, -NH_CRITICAL_DOUBLINGS) && (ok = unstable_at(&search, hi / 2, &below)) && below)
+            hi /= 2;
+    } else {
+        while (ok && hi < scale * ldexp(1.0, NH_CRITICAL_DOUBLINGS) && !unstable) {
+            hi *= 2;
+            ok = unstable_at(&search, hi, &unstable);
+        }
+    }
+    int scan = NH_N <= 10 ? 24 : 2;
+    bool found[2] = {false, false};
+    double loads[2] = {0.0, 0.0}, searched = 0.0;
+    for (int interval = -1; ok && interval < NH_CRITICAL_EXTEND; interval++) {
+        double lo = interval < 0 ? (scan <= 2 ? hi / 2 : 0.0) : hi * ldexp(1.0, interval);
+        double top = interval < 0 ? hi : hi * ldexp(1.0, interval + 1);
+        for (int which = 0; which < 2 && ok; which++)
+            if (!found[which]) ok = first_crossing(&search, which, lo, top, scan, &found[which], &loads[which]);
+        searched = top;
+        if (found[0] && found[1]) break;
+    }
+    free(s);
+    result->evaluations = search.evaluations;
+    if (!ok) return NH_OK; /* no spectrum somewhere, or the evaluations spent: not available */
+    result->computed = true;
+    result->has_flutter = found[0];
+    result->flutter = loads[0];
+    result->has_divergence = found[1];
+    result->divergence = loads[1];
+    result->searched_to = searched;
     return NH_OK;
 }

@@ -36,6 +36,30 @@ typedef struct {
     double reaction;      /* and its reaction p */
 } NhStability;
 
+/* The first flutter (a complex pair crossing to Re > 0) and divergence (a real eigenvalue > 0)
+ * reactions p [N] of the straight column (beta0 = 0 only: for beta0 != 0 the library follows the
+ * branch of equilibria, not done here: computed = false), searched as
+ * nhfmu.analysis.stability.critical_loads searches them: the first instability bracketed by
+ * doubling or halving from min(k_i / l_i) / N (at most NH_CRITICAL_DOUBLINGS times), then
+ * NH_CRITICAL_EXTEND more doublings beyond it, each interval scanned on 24 points (N <= 10, else
+ * 2), each first crossing refined to 1e-13 relative; searched_to is the reaction up to which. */
+/* the critical loads are computed up to this N: checked against the library there; beyond it
+ * the library searches long chains on their 8 eigenvalues of smallest modulus (its
+ * LOW_SEARCH_N = 33) and this dense search can find another first crossing (N = 20 and 50
+ * differ in some cases): not computed (computed = false) rather than different */
+#define NH_CRITICAL_MAX_N 10
+#define NH_CRITICAL_DOUBLINGS 30
+#define NH_CRITICAL_EXTEND 6
+#define NH_CRITICAL_MAX_EVALUATIONS 2000
+typedef struct {
+    bool computed;
+    bool has_flutter, has_divergence;
+    double flutter, divergence, searched_to;
+    int evaluations;
+} NhCriticalLoads;
+NH_API bool nh_critical_loads_computed(const NhColumn* column);
+NH_API int nh_column_critical_loads(const NhColumn* column, NhCriticalLoads* result);
+
 /* whether the equilibrium and its spectrum depend on X: spring loading, or the violin bow with
  * beta0 != 0 (w depends on X); else X is cyclic */
 NH_API bool nh_stability_depends_on_X(const NhColumn* column);

@@ -126,7 +126,7 @@ static bool hessenberg_qr(int n, double* a, double* wr, double* wi)
                 continue;
             }
             if (its == NH_EIGEN_MAX_SWEEPS) return false;
-            if (its == 10 || its == 20 || its == 40) { /* an exceptional shift breaks a cycle */
+            if (its > 0 && its % 10 == 0) { /* an exceptional shift breaks a cycle */
                 t += x;
                 for (int i = 0; i <= nn; i++) A(i, i) -= x;
                 s = fabs(A(nn, nn - 1)) + fabs(A(nn - 1, nn - 2));

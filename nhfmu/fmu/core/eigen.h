@@ -11,7 +11,7 @@
 #include "nh_common.h"
 
 /* QR sweeps one eigenvalue (or pair) may take before the iteration is declared failed */
-#define NH_EIGEN_MAX_SWEEPS 60
+#define NH_EIGEN_MAX_SWEEPS 200
 
 /* Balance a in place (a similarity by a diagonal of powers of 2, exact in floating point). */
 NH_API void nh_balance(int n, double* a);

@@ -62,7 +62,13 @@ from ..model_description import (
     fmt_value,
 )
 from ..python.build import COLUMN
-from ..variables import STABILITY_OUTPUTS, FmuVariable, native_variables, state_names
+from ..variables import (
+    CRITICAL_LOAD_OUTPUTS,
+    STABILITY_OUTPUTS,
+    FmuVariable,
+    native_variables,
+    state_names,
+)
 from .platforms import (
     ALL,
     CROSS_EXTRA,
@@ -179,6 +185,10 @@ def dependencies(N: int) -> dict[str, list[str]]:
     # the stability of the equilibrium at the current X: of the parameters, and of X where the
     # equilibrium depends on it (spring loading, the violin bow with beta0 != 0)
     table.update({name: ["X"] for name, _, _, _ in STABILITY_OUTPUTS})
+    # the critical loads of the straight column: of the parameters alone; the margin's load
+    # follows X (spring loading)
+    table.update({name: [] for name, _, _, _ in CRITICAL_LOAD_OUTPUTS})
+    table["load_margin"] = ["X"]
     return table
 
 

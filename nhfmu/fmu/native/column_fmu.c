@@ -22,6 +22,8 @@ struct ModelRuntime {
     NhStability stability;
     bool stability_fresh;
     double stability_X;
+    NhCriticalLoads critical; /* of the parameters alone: a moved X keeps them */
+    bool critical_fresh;
 };
 
 /* value references of the continuous states and of their derivatives, in state order */
@@ -103,8 +105,13 @@ static void current_state(const ModelRuntime* rt, double* z)
 
 /* Outputs that are states come from the state alone; any other value takes one evaluation of the
  * model, which brings every output and derivative to the current point. */
-static const unsigned stability_vrs[] = {VR_growth_rate, VR_growth_frequency, VR_stable, VR_stability_trusted};
+static const unsigned stability_vrs[] = {VR_growth_rate,         VR_growth_frequency,  VR_stable,
+                                         VR_stability_trusted,   VR_critical_loads_computed,
+                                         VR_flutter_load,        VR_has_flutter_load,  VR_divergence_load,
+                                         VR_has_divergence_load, VR_critical_loads_searched_to,
+                                         VR_load_margin};
 #define STABILITY_OUTPUTS ((int)(sizeof stability_vrs / sizeof stability_vrs[0]))
+#define FIRST_CRITICAL_OUTPUT 4 /* stability_vrs from here on: the critical loads */
 
 /* the stability at block position X, from the cache where it holds */
 static bool stability_at(ModelRuntime* rt, double X, Text* why)
@@ -120,7 +127,19 @@ static bool stability_at(ModelRuntime* rt, double X, Text* why)
     return true;
 }
 
-static bool calculate_stability(ModelRuntime* rt, const double* z, double* values, bool* fresh, Text* why)
+/* the nearer of the critical loads found, or 0 */
+static double nearer_critical_load(const NhCriticalLoads* c)
+{
+    double nearer = 0.0;
+    if (c->has_flutter) nearer = c->flutter;
+    if (c->has_divergence && (nearer == 0.0 || c->divergence < nearer)) nearer = c->divergence;
+    return nearer;
+}
+
+/* the stability outputs (`critical`: the critical loads and the margin too, a search of the
+ * load; else the eigenvalue's alone) */
+static bool calculate_stability(ModelRuntime* rt, const double* z, bool critical, double* values, bool* fresh,
+                                Text* why)
 {
     if (!stability_at(rt, z[NH_N], why)) return false;
     const NhStability* s = &rt->stability;
@@ -128,7 +147,25 @@ static bool calculate_stability(ModelRuntime* rt, const double* z, double* value
     values[VR_growth_frequency] = s->has_equilibrium ? s->growth_frequency : 0.0;
     values[VR_stable] = s->has_equilibrium && s->stable;
     values[VR_stability_trusted] = s->has_equilibrium && s->trusted;
-    for (int i = 0; i < STABILITY_OUTPUTS; i++) fresh[stability_vrs[i]] = true;
+    for (int i = 0; i < FIRST_CRITICAL_OUTPUT; i++) fresh[stability_vrs[i]] = true;
+    if (!critical) return true;
+    if (!rt->critical_fresh) {
+        if (nh_column_critical_loads(rt->column, &rt->critical) != NH_OK) {
+            text_printf(why, "out of memory");
+            return false;
+        }
+        rt->critical_fresh = true;
+    }
+    const NhCriticalLoads* c = &rt->critical;
+    double nearer = nearer_critical_load(c);
+    values[VR_critical_loads_computed] = c->computed;
+    values[VR_flutter_load] = c->has_flutter ? c->flutter : 0.0;
+    values[VR_has_flutter_load] = c->has_flutter;
+    values[VR_divergence_load] = c->has_divergence ? c->divergence : 0.0;
+    values[VR_has_divergence_load] = c->has_divergence;
+    values[VR_critical_loads_searched_to] = c->searched_to;
+    values[VR_load_margin] = nearer > 0.0 && s->has_equilibrium ? s->reaction / nearer : 0.0;
+    for (int i = FIRST_CRITICAL_OUTPUT; i < STABILITY_OUTPUTS; i++) fresh[stability_vrs[i]] = true;
     return true;
 }
 
@@ -136,13 +173,14 @@ bool model_calculate(ModelRuntime* rt, double* values, const unsigned* requested
                      Text* why)
 {
     double out[NH_OUTPUTS], dz[NH_NZ], z[NH_NZ];
-    bool states_only = true, stability = false, others = false;
+    bool states_only = true, stability = false, critical = false, others = false;
     for (size_t i = 0; i < n_requested; i++) {
         bool state = position(model_state_vrs, NUMBER_OF_STATES, requested[i]) >= 0;
-        bool stability_output = position(stability_vrs, STABILITY_OUTPUTS, requested[i]) >= 0;
+        int stability_output = position(stability_vrs, STABILITY_OUTPUTS, requested[i]);
         states_only = states_only && state;
-        stability = stability || stability_output;
-        others = others || (!state && !stability_output);
+        stability = stability || stability_output >= 0;
+        critical = critical || stability_output >= FIRST_CRITICAL_OUTPUT;
+        others = others || (!state && stability_output < 0);
     }
     current_state(rt, z);
     if (stability) {
@@ -150,7 +188,7 @@ bool model_calculate(ModelRuntime* rt, double* values, const unsigned* requested
             too_large(z, why);
             return false;
         }
-        if (!calculate_stability(rt, z, values, fresh, why)) return false;
+        if (!calculate_stability(rt, z, critical, values, fresh, why)) return false;
         if (!others) states_only = true; /* the states come with it, for free */
     }
     if (states_only) {
@@ -191,7 +229,7 @@ int model_set_tunables(ModelRuntime* rt, const double* values, Text* why)
 {
     int result = rt->model_exchange ? nh_column_set_parameters(rt->column, values)
                                     : nh_simulation_set_parameters(rt->sim, values);
-    if (result == NH_OK) rt->stability_fresh = false;
+    if (result == NH_OK) rt->stability_fresh = rt->critical_fresh = false;
     if (result != NH_OK)
         text_printf(why, "%s", rt->model_exchange ? nh_column_message(rt->column) : nh_simulation_message(rt->sim));
     return result;
@@ -274,6 +312,21 @@ static bool stability_derivative(ModelRuntime* rt, double X, double X_seed, doub
     return true;
 }
 
+/* the margin p / p_cr along X: p = K (Delta - X) for spring loading, exactly -K / p_cr; the dead
+ * load's p = F / w_X moves with X only on the violin bow at beta0 != 0, where no critical loads
+ * are computed (margin 0) */
+static bool load_margin_derivative(ModelRuntime* rt, const double* z, double X_seed, double* d_margin, Text* why)
+{
+    double values[NUMBER_OF_VARIABLES];
+    bool fresh[NUMBER_OF_VARIABLES];
+    *d_margin = 0.0;
+    if (X_seed == 0.0 || !nh_column_constants(rt->column)->spring) return true;
+    if (!calculate_stability(rt, z, true, values, fresh, why)) return false;
+    double nearer = nearer_critical_load(&rt->critical);
+    if (nearer > 0.0 && rt->stability.has_equilibrium) *d_margin = -X_seed * nh_column_constants(rt->column)->K / nearer;
+    return true;
+}
+
 bool model_directional_derivative(ModelRuntime* rt, const unsigned* unknowns, size_t n_unknowns,
                                   const unsigned* knowns, size_t n_knowns, const double* seed, double* result,
                                   const char* function, Text* why)
@@ -296,10 +349,12 @@ bool model_directional_derivative(ModelRuntime* rt, const unsigned* unknowns, si
     for (size_t i = 0; i < n_unknowns; i++) {
         unsigned vr = unknowns[i];
         bool output = vr >= NH_FIRST_OUTPUT && vr < NH_FIRST_OUTPUT + NH_OUTPUTS;
-        if (vr == VR_growth_rate || vr == VR_growth_frequency) {
+        if (vr == VR_growth_rate || vr == VR_growth_frequency || vr == VR_load_margin) {
             stability = true;
             continue;
         }
+        if (vr == VR_flutter_load || vr == VR_divergence_load || vr == VR_critical_loads_searched_to)
+            continue; /* of the parameters alone: 0 */
         if (!output && position(model_derivative_vrs, NUMBER_OF_STATES, vr) < 0) {
             text_printf(why, "%s: the unknown %s is neither a state derivative nor an output", function,
                         vr < NUMBER_OF_VARIABLES ? model_variables[vr].name : "(no such variable)");
@@ -311,14 +366,18 @@ bool model_directional_derivative(ModelRuntime* rt, const unsigned* unknowns, si
         text_printf(why, "%s", nh_column_message(rt->column));
         return false;
     }
-    double d_growth_rate = 0.0, d_growth_frequency = 0.0;
+    double d_growth_rate = 0.0, d_growth_frequency = 0.0, d_load_margin = 0.0;
     if (stability && !stability_derivative(rt, z[NH_N], z_seed[NH_N], &d_growth_rate, &d_growth_frequency, why))
         return false;
+    if (stability && !load_margin_derivative(rt, z, z_seed[NH_N], &d_load_margin, why)) return false;
     for (size_t i = 0; i < n_unknowns; i++) {
         unsigned vr = unknowns[i];
         int derivative = position(model_derivative_vrs, NUMBER_OF_STATES, vr);
         if (vr == VR_growth_rate) result[i] = d_growth_rate;
         else if (vr == VR_growth_frequency) result[i] = d_growth_frequency;
+        else if (vr == VR_load_margin) result[i] = d_load_margin;
+        else if (vr == VR_flutter_load || vr == VR_divergence_load || vr == VR_critical_loads_searched_to)
+            result[i] = 0.0;
         else result[i] = derivative >= 0 ? ddz[derivative] : dout[vr - NH_FIRST_OUTPUT];
     }
     if (all_finite(result, n_unknowns)) return true;

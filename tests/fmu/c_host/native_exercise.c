@@ -17,7 +17,7 @@
 #include "fmi2Functions.h"
 
 enum { VR_M1 = 2, VR_F = 18, VR_K = 19, VR_LOADING = 17, VR_OMEGA_START1 = 23, VR_F_IN = 27, VR_TORQUE1 = 28,
-       VR_THETA1 = 30, VR_OMEGA1 = 32, VR_P = 36, VR_DER_OMEGA1 = 48, N_STATES = 7 };
+       VR_THETA1 = 30, VR_OMEGA1 = 32, VR_P = 36, VR_DER_OMEGA1 = 52, N_STATES = 7 };
 
 static int failures = 0;
 

@@ -1,0 +1,109 @@
+"""Cost of one update of the native FMU's stability outputs (run on demand:
+python tests/benchmarks/bench_stability_outputs.py).
+
+Prints, for N = 2, 10, 50 (the default columns, every damping on): the cost of one analysis of
+the C core (nh_column_stability: the equilibrium, the exact pencil, the two eigenvalue problems of
+size 2N and the condition number; what a parameter change or, for the spring, a moved X costs
+when the outputs are read), for beta0 = 0 and beta0 = 0.05 (the branch of equilibria followed),
+and the cost of one communication step of 0.01 s of the FMU (FMI 2.0 Co-Simulation) without
+reading them, with and without a read of growth_rate after each step (cached: no parameter
+changes). Goals: an update below one step at N = 2, below 50 ms at N = 50; reading the cached
+outputs costs the step nothing.
+"""
+
+import ctypes
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+
+import numpy as np  # noqa: E402
+from fmpy import extract, read_model_description  # noqa: E402
+from fmpy.fmi2 import FMU2Slave  # noqa: E402
+
+from nhfmu.fmu.core.build import build_core_library  # noqa: E402
+from nhfmu.fmu.native.build import build_native_fmu  # noqa: E402
+from nhfmu.physics.parameters import default_parameters  # noqa: E402
+from tests.fmu.test_stability_outputs import StabilityCore  # noqa: E402
+
+
+def per_call(fn, seconds=1.0):
+    """Mean time of fn over about ``seconds`` (at least 3 calls)."""
+    fn()
+    n, t0 = 0, time.perf_counter()
+    while n < 3 or time.perf_counter() - t0 < seconds:
+        fn()
+        n += 1
+    return (time.perf_counter() - t0) / n
+
+
+def analysis_cost(core, params, X=0.0):
+    """One nh_column_stability of a column created once (no Python in the loop but the call)."""
+    values = np.array(list(params.coded().values()), dtype=float)
+    message = ctypes.create_string_buffer(16384)
+    handle = core.lib.nh_column_create(values.ctypes.data_as(ctypes.c_void_p), message, 16384)
+    result = core.type()
+    cost = per_call(lambda: core.lib.nh_column_stability(handle, X, ctypes.byref(result)))
+    core.lib.nh_column_free(handle)
+    return cost, result
+
+
+def column(N):
+    return default_parameters(N).replace(ce=0.1, ctL=0.1, crL=0.1)
+
+
+def step_costs(path, N, steps=300):
+    md = read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(
+        guid=md.guid,
+        unzipDirectory=extract(str(path)),
+        modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName="bench",
+    )
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    for name, value in column(N).coded().items():
+        if isinstance(value, float):
+            fmu.setReal([vr[name]], [value])
+        else:
+            fmu.setInteger([vr[name]], [value])
+    fmu.exitInitializationMode()
+    t = 0.0
+    costs = []
+    for read in (False, True):
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            fmu.doStep(t, 0.01)
+            t += 0.01
+            if read:
+                fmu.getReal([vr["growth_rate"]])
+        costs.append((time.perf_counter() - t0) / steps)
+    fmu.terminate()
+    fmu.freeInstance()
+    return costs
+
+
+def main():
+    with tempfile.TemporaryDirectory() as folder:
+        print("one update of the stability outputs (the core's analysis), one step of 0.01 s:")
+        for N in (2, 10, 50):
+            core = StabilityCore(build_core_library(N, folder), N)
+            straight, _ = analysis_cost(core, column(N))
+            # the branch followed to 0.3 of the straight column's load: below its fold
+            bent = column(N).replace(beta0=0.05, F=0.3 * column(N).F)
+            branch, result = analysis_cost(core, bent)
+            assert result.has_equilibrium
+            step, step_read = step_costs(build_native_fmu(N, folder), N)
+            print(
+                f"  N = {N:>2}: update {straight * 1e3:8.3f} ms (beta0 = 0), "
+                f"{branch * 1e3:8.3f} ms (beta0 = 0.05)   step {step * 1e3:7.3f} ms, "
+                f"with a cached read {step_read * 1e3:7.3f} ms"
+            )
+
+
+if __name__ == "__main__":
+    main()

@@ -4,11 +4,11 @@ python tests/benchmarks/bench_stability_outputs.py).
 Prints, for N = 2, 10, 50 (the default columns, every damping on): the cost of one analysis of
 the C core (nh_column_stability: the equilibrium, the exact pencil, the two eigenvalue problems of
 size 2N and the condition number; what a parameter change or, for the spring, a moved X costs
-when the outputs are read), for beta0 = 0 and beta0 = 0.05 (the branch of equilibria followed),
-and the cost of one communication step of 0.01 s of the FMU (FMI 2.0 Co-Simulation) without
-reading them, with and without a read of growth_rate after each step (cached: no parameter
-changes). Goals: an update below one step at N = 2, below 50 ms at N = 50; reading the cached
-outputs costs the step nothing.
+when the outputs are read), for beta0 = 0 and beta0 = 0.05 (the branch of equilibria followed);
+the search of the straight column's critical loads (when they are read: N <= 10); the cost of one
+communication step of 0.01 s of the FMU (FMI 2.0 Co-Simulation) without reading them, and with a
+read of growth_rate after each step (cached: no parameter changes). Goals: an update below one
+step at N = 2, below 50 ms at N = 50; reading the cached outputs costs the step nothing.
 """
 
 import ctypes
@@ -26,7 +26,7 @@ from fmpy.fmi2 import FMU2Slave  # noqa: E402
 from nhfmu.fmu.core.build import build_core_library  # noqa: E402
 from nhfmu.fmu.native.build import build_native_fmu  # noqa: E402
 from nhfmu.physics.parameters import default_parameters  # noqa: E402
-from tests.fmu.test_stability_outputs import StabilityCore  # noqa: E402
+from tests.fmu.test_stability_outputs import CriticalLoads, StabilityCore  # noqa: E402
 
 
 def per_call(fn, seconds=1.0):
@@ -46,6 +46,17 @@ def analysis_cost(core, params, X=0.0):
     handle = core.lib.nh_column_create(values.ctypes.data_as(ctypes.c_void_p), message, 16384)
     result = core.type()
     cost = per_call(lambda: core.lib.nh_column_stability(handle, X, ctypes.byref(result)))
+    core.lib.nh_column_free(handle)
+    return cost, result
+
+
+def critical_cost(core, params):
+    """One nh_column_critical_loads (the search along the load) of a column created once."""
+    values = np.array(list(params.coded().values()), dtype=float)
+    message = ctypes.create_string_buffer(16384)
+    handle = core.lib.nh_column_create(values.ctypes.data_as(ctypes.c_void_p), message, 16384)
+    result = CriticalLoads()
+    cost = per_call(lambda: core.lib.nh_column_critical_loads(handle, ctypes.byref(result)))
     core.lib.nh_column_free(handle)
     return cost, result
 
@@ -97,11 +108,13 @@ def main():
             bent = column(N).replace(beta0=0.05, F=0.3 * column(N).F)
             branch, result = analysis_cost(core, bent)
             assert result.has_equilibrium
+            search, loads = critical_cost(core, column(N))
             step, step_read = step_costs(build_native_fmu(N, folder), N)
             print(
                 f"  N = {N:>2}: update {straight * 1e3:8.3f} ms (beta0 = 0), "
-                f"{branch * 1e3:8.3f} ms (beta0 = 0.05)   step {step * 1e3:7.3f} ms, "
-                f"with a cached read {step_read * 1e3:7.3f} ms"
+                f"{branch * 1e3:8.3f} ms (beta0 = 0.05)   critical loads "
+                + (f"{search * 1e3:8.3f} ms" if loads.computed else "not computed")
+                + f"   step {step * 1e3:7.3f} ms, with a cached read {step_read * 1e3:7.3f} ms"
             )
 
 

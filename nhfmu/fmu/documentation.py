@@ -99,7 +99,9 @@ figcaption { font-size: 0.9em; color: #444; }
 
 
 def _type_name(v: FmuVariable, fmi_version: str) -> str:
-    return FMI3_TYPES.get(v.type, v.type) if fmi_version.startswith("3") else v.type
+    if fmi_version.startswith("3"):
+        return FMI3_TYPES.get(v.type, v.type)
+    return "Integer" if v.type == "Boolean" else v.type  # FMI 2.0: a flag is an Integer 0/1
 
 
 def _cell(text, numeric: bool = False) -> str:

@@ -52,7 +52,7 @@ class FmuVariable:
     """One FMU variable (the slave registers these, fmu_build writes units and docs from them)."""
 
     name: str
-    type: str  # "Real" or "Integer"
+    type: str  # "Real", "Integer" or "Boolean" (FMI 2.0: an Integer 0/1)
     causality: str  # parameter, input, output, local
     variability: str  # fixed, tunable, continuous, constant
     unit: str | None
@@ -239,9 +239,10 @@ def state_names(N: int) -> list[str]:
 
 
 #: the linear stability of the column's equilibrium at the current load and block position, as
-#: outputs (name, type, unit, description): computed in the native FMU by the C core
-#: (column_stability.c) at the end of initialization, after a tunable parameter changes and, where
-#: the equilibrium depends on X (spring loading, the violin bow with beta0 != 0), when X has moved
+#: outputs (name, type, unit, description; a Boolean is an Integer 0/1 in FMI 2.0): computed in
+#: the native FMU by the C core (column_stability.c) when read after initialization, after a
+#: tunable parameter changed and, where the equilibrium depends on X (spring loading, the violin
+#: bow with beta0 != 0), after X moved
 STABILITY_OUTPUTS = (
     (
         "growth_rate",
@@ -260,7 +261,7 @@ STABILITY_OUTPUTS = (
     ),
     (
         "stable",
-        "Integer",
+        "Boolean",
         None,
         "1 where no eigenvalue's real part exceeds 1e-10 of the median eigenvalue modulus (at "
         "least 1e-10 /s), as nhfmu.analysis.stability decides (a lossless column on the "
@@ -268,7 +269,7 @@ STABILITY_OUTPUTS = (
     ),
     (
         "stability_trusted",
-        "Integer",
+        "Boolean",
         None,
         "1 where the rightmost eigenvalue carries its digits (its relative condition number "
         "times the machine epsilon at most 1e-11); 0 where it is ill-conditioned (near a double "
@@ -282,7 +283,7 @@ STABILITY_OUTPUTS = (
 CRITICAL_LOAD_OUTPUTS = (
     (
         "critical_loads_computed",
-        "Integer",
+        "Boolean",
         None,
         "1 where the FMU computes the critical loads: the straight column (beta0 = 0) and N <= "
         "10; 0 otherwise (beta0 != 0: the library follows the branch of equilibria, which the "
@@ -299,7 +300,7 @@ CRITICAL_LOAD_OUTPUTS = (
     ),
     (
         "has_flutter_load",
-        "Integer",
+        "Boolean",
         None,
         "1 where a flutter load was found in the range searched, 0 where none (or not computed)",
     ),
@@ -312,7 +313,7 @@ CRITICAL_LOAD_OUTPUTS = (
     ),
     (
         "has_divergence_load",
-        "Integer",
+        "Boolean",
         None,
         "1 where a divergence load was found in the range searched, 0 where none (or not computed)",
     ),

@@ -35,7 +35,7 @@ from nhfmu.fmu.hosting.system import connections, master_loop, run_parameters
 from nhfmu.fmu.native import build as native_build
 from nhfmu.fmu.native.build import build_native_fmu
 from nhfmu.fmu.native.controller import build_controller_fmu
-from nhfmu.fmu.variables import state_names
+from nhfmu.fmu.variables import stability_variables, state_names
 from nhfmu.linear.control import lqr_design
 from nhfmu.linear.statespace import linearization
 
@@ -222,10 +222,11 @@ def test_same_variables_as_the_fmi2_fmu(fmus, pair):
     )
     assert time.valueReference == len(v2)
     types = {"Real": "Float64", "Integer": "Int32"}
+    flags = {v.name for v in stability_variables() if v.type == "Boolean"}  # FMI 2.0: Integer 0/1
     keys = ("valueReference", "causality", "variability", "initial", "unit", "min", "max")
     for name, a in v2.items():
         b = v3[name]
-        assert b.type == types[a.type], name
+        assert b.type == ("Boolean" if name in flags else types[a.type]), name
         for key in (*keys, "start", "description"):
             assert getattr(b, key) == getattr(a, key), (name, key)
         assert (a.derivative and a.derivative.name) == (b.derivative and b.derivative.name)

@@ -357,9 +357,8 @@ class Column:
         return (self.fmu.getFloat64 if self.fmi3 else self.fmu.getReal)([self.vr[name]])[0]
 
     def stability(self):
-        flags = (self.fmu.getInt32 if self.fmi3 else self.fmu.getInteger)(
-            [self.vr[n] for n in FLAGS]
-        )
+        get = self.fmu.getBoolean if self.fmi3 else self.fmu.getInteger  # FMI 3.0: Boolean
+        flags = [int(flag) for flag in get([self.vr[n] for n in FLAGS])]
         return complex(self.real("growth_rate"), self.real("growth_frequency")), tuple(flags)
 
     def step(self, h, n=1):

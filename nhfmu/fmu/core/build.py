@@ -192,6 +192,9 @@ _VARIABILITY = {
 }
 
 
+_C_TYPES = {"Real": "TYPE_REAL", "Integer": "TYPE_INTEGER", "Boolean": "TYPE_BOOLEAN"}
+
+
 def _c_bool(flag: bool) -> str:
     return "true" if flag else "false"
 
@@ -227,7 +230,7 @@ def _table_row(v: FmuVariable) -> str:
         hi = 0.0 if spec.maximum is None else float(spec.maximum)
     start = 0.0 if v.start is None else float(v.start)
     return (
-        f"    {{{c_string(v.name)}, {'TYPE_REAL' if v.type == 'Real' else 'TYPE_INTEGER'}, "
+        f"    {{{c_string(v.name)}, {_C_TYPES[v.type]}, "
         f"{_CAUSALITY[v.causality]}, {_VARIABILITY[v.variability]}, {_c_double(start)}, {check}, "
         f"{_c_bool(has_min)}, {_c_bool(has_max)}, {_c_bool(min_open)}, {_c_bool(max_open)}, "
         f"{_c_double(lo)}, {_c_double(hi)}, {c_string(allowed)}}},"

@@ -22,7 +22,7 @@ bool variable_accepts(const VariableInfo* v, double value)
 
 void variable_value_text(const VariableInfo* v, double value, Text* text)
 {
-    if (v->type == TYPE_INTEGER && isfinite(value)) text_printf(text, "%.0f", value);
+    if (v->type != TYPE_REAL && isfinite(value)) text_printf(text, "%.0f", value);
     else text_repr(text, value);
 }
 

@@ -8,7 +8,8 @@
 #include "nh_common.h"
 #include "pyformat.h"
 
-typedef enum { TYPE_REAL, TYPE_INTEGER } VariableType;
+/* TYPE_BOOLEAN: a 0/1 flag, Boolean in FMI 3.0 and Integer in FMI 2.0 (the stability flags) */
+typedef enum { TYPE_REAL, TYPE_INTEGER, TYPE_BOOLEAN } VariableType;
 typedef enum { CAUSALITY_PARAMETER, CAUSALITY_INPUT, CAUSALITY_OUTPUT, CAUSALITY_LOCAL } Causality;
 typedef enum {
     VARIABILITY_CONSTANT,

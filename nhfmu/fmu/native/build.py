@@ -67,6 +67,7 @@ from ..variables import (
     STABILITY_OUTPUTS,
     FmuVariable,
     native_variables,
+    stability_variables,
     state_names,
 )
 from .platforms import (
@@ -346,7 +347,7 @@ def add_variables_and_outputs(root: ET.Element, variables: list[FmuVariable]) ->
             causality=v.causality,
             variability=v.variability,
         )
-        typed = ET.SubElement(sv, v.type)
+        typed = ET.SubElement(sv, "Integer" if v.type == "Boolean" else v.type)  # FMI 2.0: 0/1
         if v.start is not None:
             typed.set("start", fmt_value(v.start))
         if v.name.startswith("der("):
@@ -388,7 +389,8 @@ _FMI3_TYPES = {"Real": "Float64", "Integer": "Int32"}
 def fmi3_model_description(fmi2_description: bytes, guid: str) -> bytes:
     """The FMI 3.0 modelDescription of a native FMU from its FMI 2.0 one: the same model, log
     categories, default experiment, units and variables (name, value reference, causality,
-    variability, description, unit, min, max, start), typed Float64 and Int32; the independent
+    variability, description, unit, min, max, start), typed Float64 and Int32 (the stability
+    flags Boolean, Integer 0/1 in FMI 2.0); the independent
     variable ``time`` with the value reference after every other; the interfaces' flags under
     their FMI 3.0 names, with adjoint derivatives and no event mode; the ModelStructure by value
     reference (Output, ContinuousStateDerivative, InitialUnknown)."""
@@ -429,9 +431,11 @@ def fmi3_model_description(fmi2_description: bytes, guid: str) -> bytes:
         description=TIME_DESCRIPTION,
         unit="s",
     )
+    booleans = {v.name for v in stability_variables() if v.type == "Boolean"}
     for sv in variables:
         (typed,) = list(sv)
-        element = ET.SubElement(model_variables, _FMI3_TYPES[typed.tag], sv.attrib)
+        tag = "Boolean" if sv.get("name") in booleans else _FMI3_TYPES[typed.tag]
+        element = ET.SubElement(model_variables, tag, sv.attrib)
         for key, value in typed.attrib.items():
             element.set(key, vr_of_index[int(value)] if key == "derivative" else value)
     structure = ET.SubElement(root, "ModelStructure")

@@ -24,7 +24,8 @@ static void fmi2_log(Instance* instance, Status status, const char* category, co
 }
 
 static const FmiVersion FMI2 = {
-    "FMI 2.0", "fmi2", {"Real", "Integer"}, "fmi2GetFMUstate", "FMUstate", "dvKnown", 0, false, fmi2_log,
+    "FMI 2.0", "fmi2", {"Real", "Integer", "Integer"}, "fmi2GetFMUstate", "FMUstate", "dvKnown", 0, false, fmi2_log,
+    false,
 };
 
 #define INSTANCE(component)                   \

@@ -46,7 +46,8 @@ static void fmi3_log(Instance* instance, Status status, const char* category, co
 }
 
 static const FmiVersion FMI3 = {
-    "FMI 3.0", "fmi3", {"Float64", "Int32"}, "fmi3GetFMUState", "FMUState", "seed", 0x300, true, fmi3_log,
+    "FMI 3.0", "fmi3", {"Float64", "Int32", "Boolean"}, "fmi3GetFMUState", "FMUState", "seed", 0x300, true, fmi3_log,
+    true,
 };
 
 #define INSTANCE(instance)                    \
@@ -242,6 +243,36 @@ fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference valueRef
     return (fmi3Status)status;
 }
 
+fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                          fmi3Boolean values[], size_t nValues)
+{
+    INSTANCE(instance);
+    const char* function = "fmi3GetBoolean";
+    Status status = check_count(c, function, nValueReferences, nValues);
+    for (size_t i = 0; i < nValueReferences && status <= STATUS_WARNING; i++) {
+        double v = 0.0;
+        Status got = instance_get(c, &valueReferences[i], 1, &v, TYPE_BOOLEAN, function);
+        status = got > status ? got : status;
+        values[i] = v != 0.0;
+    }
+    return (fmi3Status)status;
+}
+
+fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                          const fmi3Boolean values[], size_t nValues)
+{
+    INSTANCE(instance);
+    const char* function = "fmi3SetBoolean";
+    Status status = check_count(c, function, nValueReferences, nValues);
+    if (status != STATUS_OK) return (fmi3Status)status;
+    for (size_t i = 0; i < nValueReferences; i++) {
+        double v = values[i] ? 1.0 : 0.0;
+        Status set = instance_set(c, &valueReferences[i], 1, &v, TYPE_BOOLEAN, function);
+        status = set > status ? set : status;
+    }
+    return (fmi3Status)status;
+}
+
 /* the types this FMU has no variables of */
 #define NO_VARIABLES(function, type, value_type, qualifier)                                                        \
     fmi3Status function(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, \
@@ -266,7 +297,6 @@ GETTER_AND_SETTER(UInt16, fmi3UInt16)
 GETTER_AND_SETTER(UInt32, fmi3UInt32)
 GETTER_AND_SETTER(Int64, fmi3Int64)
 GETTER_AND_SETTER(UInt64, fmi3UInt64)
-GETTER_AND_SETTER(Boolean, fmi3Boolean)
 GETTER_AND_SETTER(String, fmi3String)
 
 fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,

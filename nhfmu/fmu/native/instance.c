@@ -220,7 +220,9 @@ static Status check_reference(Instance* c, unsigned vr, VariableType type, const
         text_printf(&text, "%s: no variable has the value reference %u", function, vr);
         return instance_refuse(c, STATUS_ERROR, c->message);
     }
-    if (model_variables[vr].type != type) {
+    VariableType declared = model_variables[vr].type;
+    if (declared == TYPE_BOOLEAN && !c->fmi->has_boolean) declared = TYPE_INTEGER; /* FMI 2.0 */
+    if (declared != type) {
         Text text = start_message(c);
         text_printf(&text, "%s: variable %s is of type %s", function, model_variables[vr].name,
                     c->fmi->type_names[model_variables[vr].type]);

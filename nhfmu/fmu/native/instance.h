@@ -39,7 +39,9 @@ typedef struct Instance Instance;
 typedef struct {
     const char* standard;      /* "FMI 2.0": the state machine a call in the wrong mode breaks */
     const char* prefix;        /* "fmi2": of the status and function names in messages */
-    const char* type_names[2]; /* of TYPE_REAL and TYPE_INTEGER: "Real", "Integer" */
+    /* of TYPE_REAL, TYPE_INTEGER and TYPE_BOOLEAN: "Real", "Integer", "Integer" (FMI 2.0 has the
+     * flags as Integer 0/1) */
+    const char* type_names[3];
     const char* get_state;     /* the function that makes FMU states */
     const char* state_name;    /* "FMUstate" (FMI 2.0), "FMUState" (FMI 3.0) */
     const char* seed_name;     /* the directional derivative's seed argument */
@@ -50,6 +52,8 @@ typedef struct {
     bool has_time_variable;
     /* hand a message to the host */
     void (*log)(Instance* c, Status status, const char* category, const char* message);
+    /* FMI 3.0: the TYPE_BOOLEAN variables are Boolean (FMI 2.0: Integer) */
+    bool has_boolean;
 } FmiVersion;
 
 /* A version's plumbing allocates its own instance type with an Instance as its first member

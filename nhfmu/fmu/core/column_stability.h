@@ -47,7 +47,9 @@ typedef struct {
  * the library searches long chains on their 8 eigenvalues of smallest modulus (its
  * LOW_SEARCH_N = 33) and this dense search can find another first crossing (N = 20 and 50
  * differ in some cases): not computed (computed = false) rather than different */
+#ifndef NH_CRITICAL_MAX_N
 #define NH_CRITICAL_MAX_N 10
+#endif
 #define NH_CRITICAL_DOUBLINGS 30
 #define NH_CRITICAL_EXTEND 6
 #define NH_CRITICAL_MAX_EVALUATIONS 2000

@@ -765,7 +765,7 @@ def test_declared_dependencies_are_the_jacobian_pattern(native):
     them: the declared dependencies are exact as a pattern over the parameter space (the residual
     |a . qdot| is declared on the states it is computed from)."""
     declared = dependencies(2)
-    integers = {v.name for v in stability_variables() if v.type == "Integer"}
+    integers = {v.name for v in stability_variables() if v.type != "Real"}  # flags
     unknowns = [u for u in declared if u not in integers]
     knowns = state_names(2) + ["F_in", "torque[1]", "torque[2]"]
     seen = {u: set() for u in unknowns}

@@ -160,4 +160,4 @@ __all__ = [
     "cosim_rows",
     "default_loads_table",
     "ledger_sentence",
-]
+    ]

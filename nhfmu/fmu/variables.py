@@ -56,7 +56,7 @@ class FmuVariable:
     """One FMU variable (the slave registers these, fmu_build writes units and docs from them)."""
 
     name: str
-    type: str  # "Real" or "Integer"
+    type: str  # "Real", "Integer" or "Boolean" (FMI 2.0: an Integer 0/1)
     causality: str  # parameter, input, output, local
     variability: str  # fixed, tunable, continuous, constant
     unit: str | None
@@ -238,10 +238,125 @@ def state_names(N: int) -> list[str]:
     )
 
 
+#: the linear stability of the column's equilibrium at the current load and block position, as
+#: outputs (name, type, unit, description; a Boolean is an Integer 0/1 in FMI 2.0): computed in
+#: the native FMU by the C core (column_stability.c) when read after initialization, after a
+#: tunable parameter changed and, where the equilibrium depends on X (spring loading, the violin
+#: bow with beta0 != 0), after X moved
+STABILITY_OUTPUTS = (
+    (
+        "growth_rate",
+        "Real",
+        "1/s",
+        "real part of the rightmost eigenvalue of the motion linearized about the equilibrium at "
+        "the current load and block position (inputs F_in, torque not applied; positive: "
+        "unstable); 0 where there is no equilibrium (stability_trusted = 0)",
+    ),
+    (
+        "growth_frequency",
+        "Real",
+        "rad/s",
+        "imaginary part (>= 0) of that rightmost eigenvalue: nonzero where the critical motion "
+        "oscillates (flutter), 0 for a real eigenvalue (divergence)",
+    ),
+    (
+        "stable",
+        "Boolean",
+        None,
+        "1 where no eigenvalue's real part exceeds 1e-10 of the median eigenvalue modulus (at "
+        "least 1e-10 /s), as nhfmu.analysis.stability decides (a lossless column on the "
+        "imaginary axis counts as stable), else 0",
+    ),
+    (
+        "stability_trusted",
+        "Boolean",
+        None,
+        "1 where the rightmost eigenvalue carries its digits (its relative condition number "
+        "times the machine epsilon at most 1e-11); 0 where it is ill-conditioned (near a double "
+        "eigenvalue, e.g. at an undamped column's flutter load) or where the equilibrium branch "
+        "followed from the unloaded column ends before the current load (beyond buckling)",
+    ),
+)
+
+
+#: the critical loads of the straight column, as outputs (name, type, unit, description)
+CRITICAL_LOAD_OUTPUTS = (
+    (
+        "critical_loads_computed",
+        "Boolean",
+        None,
+        "1 where the FMU computes the critical loads: the straight column (beta0 = 0) and N <= "
+        "10; 0 otherwise (beta0 != 0: the library follows the branch of equilibria, which the "
+        "FMU does not; longer chains: not checked against the library), and then the loads below "
+        "are 0 and has_flutter_load = has_divergence_load = 0 say nothing",
+    ),
+    (
+        "flutter_load",
+        "Real",
+        "N",
+        "the compressive reaction p at which the straight column first flutters (a complex pair "
+        "crosses to Re > 0), as nhfmu.analysis.stability.critical_loads finds it (searched from "
+        "0 to critical_loads_searched_to); 0 where has_flutter_load = 0",
+    ),
+    (
+        "has_flutter_load",
+        "Boolean",
+        None,
+        "1 where a flutter load was found in the range searched, 0 where none (or not computed)",
+    ),
+    (
+        "divergence_load",
+        "Real",
+        "N",
+        "the compressive reaction p at which the straight column first diverges (a real "
+        "eigenvalue > 0), searched as flutter_load; 0 where has_divergence_load = 0",
+    ),
+    (
+        "has_divergence_load",
+        "Boolean",
+        None,
+        "1 where a divergence load was found in the range searched, 0 where none (or not computed)",
+    ),
+    (
+        "critical_loads_searched_to",
+        "Real",
+        "N",
+        "the reaction up to which the critical loads were searched: the first instability "
+        "bracketed by doubling from min(k_i / l_i) / N (at most 2^30 times it), then 6 more "
+        "doublings beyond it (nhfmu.analysis.stability.critical_loads)",
+    ),
+    (
+        "load_margin",
+        "Real",
+        "1",
+        "the current reaction p (F, or K (Delta - X) for spring loading) over the nearer "
+        "critical load (1: at the boundary, above 1: beyond it); 0 where there is none",
+    ),
+)
+
+
+def stability_variables() -> list[FmuVariable]:
+    """The stability outputs as FMU variables (``STABILITY_OUTPUTS``, ``CRITICAL_LOAD_OUTPUTS``)."""
+    return [
+        FmuVariable(
+            name,
+            typ,
+            "output",
+            "continuous" if typ == "Real" else "discrete",
+            unit,
+            description,
+            None,
+            None,
+            name,
+        )
+        for name, typ, unit, description in STABILITY_OUTPUTS + CRITICAL_LOAD_OUTPUTS
+    ]
+
+
 def native_variables(N: int) -> list[FmuVariable]:
-    """The pythonfmu FMU's variables (same order, hence the same value references), then one
-    ``der(...)`` local per continuous state."""
-    variables = fmu_variables(N)
+    """The pythonfmu FMU's variables (same order, hence the same value references), the stability
+    outputs (``STABILITY_OUTPUTS``, after N), then one ``der(...)`` local per continuous state."""
+    variables = fmu_variables(N) + stability_variables()
     by_name = {v.name: v for v in variables}
     for state in state_names(N):
         v = by_name[state]
@@ -275,4 +390,7 @@ __all__ = [
     "DRIVEN_START",
     "DRIVEN_INPUTS",
     "DRIVEN_OUTPUTS",
+    "STABILITY_OUTPUTS",
+    "CRITICAL_LOAD_OUTPUTS",
+    "stability_variables",
 ]

@@ -36,6 +36,8 @@ CORE_SOURCES = (
     "column_eval_real.c",
     "column_eval_dual.c",
     "column_core.c",
+    "eigen.c",
+    "column_stability.c",
     "model_variables.c",
 )
 #: -ffp-contract=off: no a*b+c fused into one rounding (clang fuses by default where the target
@@ -134,7 +136,10 @@ def model_config_header(N: int, guid: str) -> str:
     physical = [s for s in PARAMETER_SPECS if s.name != "N"]
     n_physical = sum(N if s.per_bar else 1 for s in physical)
     assert all(variables[vr].spec is SPECS.get(variables[vr].base) for vr in range(n_physical))
-    outputs = [vr for vr, v in enumerate(variables) if v.causality == "output"]
+    column_outputs = {base for base, _, _, _ in OUTPUTS}
+    outputs = [
+        vr for vr, v in enumerate(variables) if v.causality == "output" and v.base in column_outputs
+    ]
     derivatives = [index[f"der({s})"] for s in state_names(N)]
     assert outputs == list(
         range(outputs[0], outputs[0] + len(outputs))
@@ -202,7 +207,11 @@ _VARIABILITY = {
     "fixed": "VARIABILITY_FIXED",
     "tunable": "VARIABILITY_TUNABLE",
     "continuous": "VARIABILITY_CONTINUOUS",
+    "discrete": "VARIABILITY_DISCRETE",
 }
+
+
+_C_TYPES = {"Real": "TYPE_REAL", "Integer": "TYPE_INTEGER", "Boolean": "TYPE_BOOLEAN"}
 
 
 def _c_bool(flag: bool) -> str:
@@ -240,7 +249,7 @@ def _table_row(v: FmuVariable) -> str:
         hi = 0.0 if spec.maximum is None else float(spec.maximum)
     start = 0.0 if v.start is None else float(v.start)
     return (
-        f"    {{{c_string(v.name)}, {'TYPE_REAL' if v.type == 'Real' else 'TYPE_INTEGER'}, "
+        f"    {{{c_string(v.name)}, {_C_TYPES[v.type]}, "
         f"{_CAUSALITY[v.causality]}, {_VARIABILITY[v.variability]}, {_c_double(start)}, {check}, "
         f"{_c_bool(has_min)}, {_c_bool(has_max)}, {_c_bool(min_open)}, {_c_bool(max_open)}, "
         f"{_c_double(lo)}, {_c_double(hi)}, {c_string(allowed)}}},"

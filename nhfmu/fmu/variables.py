@@ -265,7 +265,9 @@ STABILITY_OUTPUTS = (
         None,
         "1 where no eigenvalue's real part exceeds 1e-10 of the median eigenvalue modulus (at "
         "least 1e-10 /s), as nhfmu.analysis.stability decides (a lossless column on the "
-        "imaginary axis counts as stable), else 0",
+        "imaginary axis counts as stable), else 0; a discrete output: in Model Exchange it "
+        "changes at events only (its event indicator stable_indicator crosses zero where it "
+        "changes)",
     ),
     (
         "stability_trusted",
@@ -274,7 +276,8 @@ STABILITY_OUTPUTS = (
         "1 where the rightmost eigenvalue carries its digits (its relative condition number "
         "times the machine epsilon at most 1e-11); 0 where it is ill-conditioned (near a double "
         "eigenvalue, e.g. at an undamped column's flutter load) or where the equilibrium branch "
-        "followed from the unloaded column ends before the current load (beyond buckling)",
+        "followed from the unloaded column ends before the current load (beyond buckling); "
+        "discrete as stable (event indicator trusted_indicator)",
     ),
 )
 
@@ -353,9 +356,40 @@ def stability_variables() -> list[FmuVariable]:
     ]
 
 
+#: the Model Exchange event indicators (FMI 2.0: numberOfEventIndicators; FMI 3.0: the
+#: EventIndicator variables), as local variables (name, unit, description): each crosses zero
+#: where a stability flag changes, so that the flags, discrete outputs, change at state events
+#: only (in Continuous-Time Mode they keep the values of the last event)
+EVENT_INDICATORS = (
+    (
+        "stable_indicator",
+        "1/s",
+        "event indicator of stable: the noise level of a growth rate (1e-10 of the median "
+        "eigenvalue modulus, at least 1e-10 /s) minus growth_rate, >= 0 where stable = 1; -1 "
+        "where there is no equilibrium",
+    ),
+    (
+        "trusted_indicator",
+        "1",
+        "event indicator of stability_trusted: ln(1e-11 / (condition number x machine epsilon)) "
+        "of the rightmost eigenvalue (within +-100), >= 0 where stability_trusted = 1; -1 where "
+        "there is no equilibrium",
+    ),
+)
+
+
+def event_indicator_variables() -> list[FmuVariable]:
+    """The event indicators (``EVENT_INDICATORS``) as local variables."""
+    return [
+        FmuVariable(name, "Real", "local", "continuous", unit, description, None, None, name)
+        for name, unit, description in EVENT_INDICATORS
+    ]
+
+
 def native_variables(N: int) -> list[FmuVariable]:
     """The pythonfmu FMU's variables (same order, hence the same value references), the stability
-    outputs (``STABILITY_OUTPUTS``, after N), then one ``der(...)`` local per continuous state."""
+    outputs (``STABILITY_OUTPUTS``, after N), one ``der(...)`` local per continuous state, then the
+    event indicators (``EVENT_INDICATORS``)."""
     variables = fmu_variables(N) + stability_variables()
     by_name = {v.name: v for v in variables}
     for state in state_names(N):
@@ -374,7 +408,7 @@ def native_variables(N: int) -> list[FmuVariable]:
                 v.index,
             )
         )
-    return variables
+    return variables + event_indicator_variables()
 
 
 __all__ = [
@@ -393,4 +427,6 @@ __all__ = [
     "STABILITY_OUTPUTS",
     "CRITICAL_LOAD_OUTPUTS",
     "stability_variables",
+    "EVENT_INDICATORS",
+    "event_indicator_variables",
 ]

@@ -40,6 +40,7 @@ from nhfmu.fmu.core.integrator import MAX_STEPS
 from nhfmu.fmu.model_description import fmi_headers
 from nhfmu.fmu.native.build import build_native_fmu, dependencies
 from nhfmu.fmu.variables import (
+    EVENT_INDICATORS,
     OUTPUTS,
     START,
     fmu_variables,
@@ -554,7 +555,9 @@ def test_same_interface_as_the_pythonfmu_fmu(native_fmus, fmu_path, fmu_column_n
         added = [v.name for v in stability_variables()]
         stability = mine[len(reference) : len(reference) + len(added)]
         assert [sv.get("name") for sv in stability] == added
-        extra = mine[len(reference) + len(added) :]
+        indicators = [name for name, _, _ in EVENT_INDICATORS]
+        extra = mine[len(reference) + len(added) : len(mine) - len(indicators)]
+        assert [sv.get("name") for sv in mine[len(mine) - len(indicators) :]] == indicators
         states = state_names(N)
         assert [sv.get("name") for sv in extra] == [f"der({s})" for s in states]
         names = [sv.get("name") for sv in mine]
@@ -574,7 +577,7 @@ def test_same_interface_as_the_pythonfmu_fmu(native_fmus, fmu_path, fmu_column_n
             ):
                 assert interface.get(flag) == "true", (tag, flag)
         assert ours.find("CoSimulation").get("canHandleVariableCommunicationStepSize") == "true"
-        assert ours.get("numberOfEventIndicators") == "0"
+        assert ours.get("numberOfEventIndicators") == str(len(EVENT_INDICATORS))
 
 
 def test_model_structure(native):

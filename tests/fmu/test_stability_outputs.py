@@ -53,6 +53,7 @@ def stability_type(N: int):
                 ("condition", ctypes.c_double),
                 ("theta", ctypes.c_double * N),
                 ("reaction", ctypes.c_double),
+                ("noise", ctypes.c_double),
             ]
         },
     )
@@ -515,3 +516,72 @@ def test_critical_loads_and_margin_in_the_fmu(native_builds):
 @pytest.mark.parametrize("fmi", (2, 3))
 def test_validation_is_clean(native_builds, fmi):
     assert validate_fmu(str(native_builds[fmi])) == []
+
+
+#: a spring-loaded column beyond its flutter load at X = 0 (p = K Delta = 80 > 76.34): the
+#: flutter's growth moves the block, which relieves the spring below the flutter load
+BEYOND_FLUTTER = {"loading": "spring", "K": 100.0, "Delta": 0.8, "ce": 0.0}
+
+
+def test_flags_change_at_events_only_in_model_exchange(native_builds):
+    """Model Exchange: stable and stability_trusted are discrete outputs (FMI 2.0, 2.2.7): in
+    Continuous-Time Mode they keep the values of the last event while X crosses the boundary
+    (growth_rate and the event indicator follow X); Event Mode brings them to the current X;
+    the event indicators are those variables, >= 0 exactly where the flag is 1."""
+    params = default_parameters(2).replace(BEYOND_FLUTTER)
+    me = Column(native_builds[2], params, model_exchange=True)
+    vr, fmu = me.vr, me.fmu
+    indicators = [vr["stable_indicator"], vr["trusted_indicator"]]
+
+    def flags():
+        return fmu.getInteger([vr["stable"], vr["stability_trusted"]])
+
+    assert flags() == [0, 1] and me.real("growth_rate") > 0
+    me.set_X(0.1)  # p = 70 below the flutter load: the column at this X is stable
+    assert me.real("growth_rate") < 0 and me.real("stable_indicator") > 0
+    assert flags() == [0, 1]  # no event yet: the value of the last one
+    values = (ctypes.c_double * 2)()
+    fmu.getEventIndicators(values, 2)
+    assert list(values) == fmu.getReal(indicators) and values[0] > 0
+    fmu.enterEventMode()
+    assert flags() == [1, 1]  # the event: at the current X
+    info = fmu.newDiscreteStates()
+    assert not info[0]  # newDiscreteStatesNeeded: one iteration settles them
+    fmu.enterContinuousTimeMode()
+    me.set_X(0.0)
+    assert me.real("stable_indicator") < 0 and flags() == [1, 1]
+    state = fmu.getFMUstate()  # the latched flags survive a state's round trip
+    fmu.enterEventMode()
+    assert flags() == [0, 1]
+    fmu.setFMUstate(state)
+    assert flags() == [1, 1]
+    fmu.freeFMUstate(state)
+    me.close()
+
+
+@pytest.mark.parametrize("fmi", (2, 3))
+def test_stable_changes_at_the_state_events_of_an_fmpy_run(native_builds, fmi):
+    """fmpy's Model Exchange run (CVode with its event-indicator root finding) of the column
+    beyond its flutter load: the block moves the spring's load through the flutter load, stable
+    changes, and only at the state events fmpy located (rows off the output grid), where the
+    growth rate is 0 to the accuracy of the root finding; FMI 2.0 and 3.0 alike."""
+    import fmpy
+
+    params = default_parameters(2).replace(BEYOND_FLUTTER)
+    start = {**params.coded(), "theta_start[1]": 0.01}
+    dt = 0.5
+    result = fmpy.simulate_fmu(
+        str(native_builds[fmi]),
+        fmi_type="ModelExchange",
+        stop_time=25.0,
+        output_interval=dt,
+        start_values={k: v for k, v in start.items() if k not in ("N",)},
+        output=["X", "growth_rate", "stable", "stable_indicator"],
+    )
+    flips = np.nonzero(np.diff(result["stable"].astype(int)))[0] + 1
+    assert len(flips) >= 4, len(flips)  # unstable, relieved, and back: several crossings
+    on_grid = np.abs(result["time"] / dt - np.round(result["time"] / dt)) < 1e-9
+    assert not on_grid[flips].any(), result["time"][flips]
+    assert np.all(np.abs(result["growth_rate"][flips]) < 1e-6), result["growth_rate"][flips]
+    sign = result["stable_indicator"] >= 0
+    assert np.array_equal(sign[flips], result["stable"][flips].astype(bool))

@@ -353,7 +353,8 @@ int nh_column_stability(const NhColumn* column, double X, NhStability* result)
     result->has_equilibrium = true;
     result->growth_rate = s->wr[right];
     result->growth_frequency = fabs(s->wi[right]);
-    result->stable = !(s->wr[right] > NH_STABILITY_NOISE * fmax(1.0, median));
+    result->noise = NH_STABILITY_NOISE * fmax(1.0, median);
+    result->stable = !(s->wr[right] > result->noise);
     if (s->taken[right]) { /* from the inverse: the condition of 1 / lambda there */
         double m2 = s->wr[right] * s->wr[right] + s->wi[right] * s->wi[right];
         result->condition = nh_eigenvalue_condition(NR, s->balanced_inverse, s->wr[right] / m2, -s->wi[right] / m2);

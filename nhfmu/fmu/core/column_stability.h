@@ -34,6 +34,7 @@ typedef struct {
     double condition;     /* the relative condition number of the rightmost eigenvalue */
     double theta[NH_N];   /* the equilibrium's rotations */
     double reaction;      /* and its reaction p */
+    double noise;         /* the growth rate above which it is unstable (NH_STABILITY_NOISE) */
 } NhStability;
 
 /* The first flutter (a complex pair crossing to Re > 0) and divergence (a real eigenvalue > 0)

@@ -64,6 +64,7 @@ from ..model_description import (
 from ..python.build import COLUMN
 from ..variables import (
     CRITICAL_LOAD_OUTPUTS,
+    EVENT_INDICATORS,
     STABILITY_OUTPUTS,
     FmuVariable,
     native_variables,
@@ -284,7 +285,7 @@ def model_description(N: int, guid: str, sources: list[str]) -> bytes:
             "license": "MIT",
             "version": "0.1.0",
             "variableNamingConvention": "structured",
-            "numberOfEventIndicators": "0",
+            "numberOfEventIndicators": str(len(EVENT_INDICATORS)),
         },
     )
     flags = {
@@ -479,6 +480,11 @@ def fmi3_model_description(fmi2_description: bytes, guid: str) -> bytes:
                 )
             if unknown.get("dependenciesKind") is not None:
                 element.set("dependenciesKind", unknown.get("dependenciesKind"))
+    # the event indicators (the column's, in Model Exchange): FMI 3.0 names them by their variables
+    vr_of_name = {sv.get("name"): sv.get("valueReference") for sv in variables}
+    if fmi2.find("ModelExchange") is not None:
+        for name, _, _ in EVENT_INDICATORS[: int(fmi2.get("numberOfEventIndicators", "0"))]:
+            ET.SubElement(structure, "EventIndicator", valueReference=vr_of_name[name])
     return pretty_xml(root)
 
 

@@ -3,6 +3,7 @@
  * evaluates its column at the host's states z = [theta, X, omega, E_diss, W_in] (the same
  * simulation is created at initialization so that both interfaces refuse the same values with the
  * same messages). Value references and output positions come from the generated model_config.h. */
+#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -24,6 +25,12 @@ struct ModelRuntime {
     double stability_X;
     NhCriticalLoads critical; /* of the parameters alone: a moved X keeps them */
     bool critical_fresh;
+    /* Model Exchange in Continuous-Time Mode (`frozen`): stable and stability_trusted, discrete
+     * outputs, keep the values of the last event, at its block position event_X (latched when
+     * first read); the flags of the critical loads depend on the parameters alone, which change
+     * at events */
+    bool frozen, latched, latched_stable, latched_trusted;
+    double event_X;
 };
 
 /* value references of the continuous states and of their derivatives, in state order */
@@ -105,13 +112,36 @@ static void current_state(const ModelRuntime* rt, double* z)
 
 /* Outputs that are states come from the state alone; any other value takes one evaluation of the
  * model, which brings every output and derivative to the current point. */
-static const unsigned stability_vrs[] = {VR_growth_rate,         VR_growth_frequency,  VR_stable,
-                                         VR_stability_trusted,   VR_critical_loads_computed,
-                                         VR_flutter_load,        VR_has_flutter_load,  VR_divergence_load,
-                                         VR_has_divergence_load, VR_critical_loads_searched_to,
-                                         VR_load_margin};
+static const unsigned stability_vrs[] = {
+    VR_growth_rate,         VR_growth_frequency,        VR_stable,          VR_stability_trusted,
+    VR_stable_indicator,    VR_trusted_indicator,       VR_critical_loads_computed,
+    VR_flutter_load,        VR_has_flutter_load,        VR_divergence_load, VR_has_divergence_load,
+    VR_critical_loads_searched_to, VR_load_margin};
 #define STABILITY_OUTPUTS ((int)(sizeof stability_vrs / sizeof stability_vrs[0]))
-#define FIRST_CRITICAL_OUTPUT 4 /* stability_vrs from here on: the critical loads */
+#define FIRST_CRITICAL_OUTPUT 6 /* stability_vrs from here on: the critical loads */
+static const unsigned event_indicator_vrs[] = {VR_stable_indicator, VR_trusted_indicator};
+
+size_t model_event_indicators(const unsigned** vrs)
+{
+    *vrs = event_indicator_vrs;
+    return sizeof event_indicator_vrs / sizeof event_indicator_vrs[0];
+}
+
+void model_continuous_time(ModelRuntime* rt, bool continuous)
+{
+    if (!rt->model_exchange) return;
+    rt->frozen = continuous;
+    rt->latched = false;
+    rt->event_X = rt->x[NH_N];
+}
+
+/* stability_trusted's event indicator: ln(NH_STABILITY_TRUST_RTOL / (condition eps)), >= 0 where
+ * trusted, within +-100 (an infinite condition number: -100) */
+static double trusted_indicator(double condition)
+{
+    double indicator = log(NH_STABILITY_TRUST_RTOL / (condition * DBL_EPSILON));
+    return isnan(indicator) ? -100.0 : fmax(-100.0, fmin(100.0, indicator));
+}
 
 /* the stability at block position X, from the cache where it holds */
 static bool stability_at(ModelRuntime* rt, double X, Text* why)
@@ -141,12 +171,21 @@ static double nearer_critical_load(const NhCriticalLoads* c)
 static bool calculate_stability(ModelRuntime* rt, const double* z, bool critical, double* values, bool* fresh,
                                 Text* why)
 {
-    if (!stability_at(rt, z[NH_N], why)) return false;
     const NhStability* s = &rt->stability;
+    if (rt->frozen && !rt->latched) { /* the flags of the last event */
+        if (!stability_at(rt, rt->event_X, why)) return false;
+        rt->latched_stable = s->has_equilibrium && s->stable;
+        rt->latched_trusted = s->has_equilibrium && s->trusted;
+        rt->latched = true;
+    }
+    if (!stability_at(rt, z[NH_N], why)) return false;
     values[VR_growth_rate] = s->has_equilibrium ? s->growth_rate : 0.0;
     values[VR_growth_frequency] = s->has_equilibrium ? s->growth_frequency : 0.0;
-    values[VR_stable] = s->has_equilibrium && s->stable;
-    values[VR_stability_trusted] = s->has_equilibrium && s->trusted;
+    values[VR_stable] = rt->frozen ? rt->latched_stable : s->has_equilibrium && s->stable;
+    values[VR_stability_trusted] = rt->frozen ? rt->latched_trusted : s->has_equilibrium && s->trusted;
+    /* >= 0 exactly where the flag is 1 at the current point: a sign change is the flag's event */
+    values[VR_stable_indicator] = s->has_equilibrium ? s->noise - s->growth_rate : -1.0;
+    values[VR_trusted_indicator] = s->has_equilibrium ? trusted_indicator(s->condition) : -1.0;
     for (int i = 0; i < FIRST_CRITICAL_OUTPUT; i++) fresh[stability_vrs[i]] = true;
     if (!critical) return true;
     if (!rt->critical_fresh) {
@@ -385,10 +424,12 @@ bool model_directional_derivative(ModelRuntime* rt, const unsigned* unknowns, si
     return false;
 }
 
-/* Model Exchange adds the host's states and time to the simulation's bytes */
+/* Model Exchange adds the host's states and time, and the last event's block position with the
+ * mode (as a double 0 or 1: Continuous-Time Mode), to the simulation's bytes */
+#define ME_STATE_DOUBLES (NH_NZ + 3)
 size_t model_state_size(bool model_exchange)
 {
-    return nh_simulation_state_size() + (model_exchange ? sizeof(double) * (NH_NZ + 1) : 0);
+    return nh_simulation_state_size() + (model_exchange ? sizeof(double) * ME_STATE_DOUBLES : 0);
 }
 
 void model_save(const ModelRuntime* rt, unsigned char* bytes)
@@ -396,8 +437,10 @@ void model_save(const ModelRuntime* rt, unsigned char* bytes)
     size_t size = nh_simulation_state_size();
     nh_simulation_get_state(rt->sim, bytes);
     if (rt->model_exchange) {
+        double events[2] = {rt->event_X, rt->frozen ? 1.0 : 0.0};
         memcpy(bytes + size, rt->x, sizeof rt->x);
         memcpy(bytes + size + sizeof rt->x, &rt->time, sizeof rt->time);
+        memcpy(bytes + size + sizeof rt->x + sizeof rt->time, events, sizeof events);
     }
 }
 
@@ -416,8 +459,12 @@ ModelRuntime* model_restore(const unsigned char* bytes, bool model_exchange, Mod
         return NULL;
     }
     if (model_exchange) {
+        double events[2];
         memcpy(rt->x, bytes + size, sizeof rt->x);
         memcpy(&rt->time, bytes + size + sizeof rt->x, sizeof rt->time);
+        memcpy(events, bytes + size + sizeof rt->x + sizeof rt->time, sizeof events);
+        rt->event_X = events[0];
+        rt->frozen = events[1] != 0.0; /* latched again when read: the same values */
     }
     return rt;
 }

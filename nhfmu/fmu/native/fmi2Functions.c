@@ -273,16 +273,15 @@ fmi2Status fmi2GetStringStatus(fmi2Component component, const fmi2StatusKind s, 
 fmi2Status fmi2EnterEventMode(fmi2Component component)
 {
     INSTANCE(component);
-    Status status = instance_me_ready(c, "fmi2EnterEventMode");
-    if (status == STATUS_OK) c->mode = MODE_EVENT;
-    return (fmi2Status)status;
+    return (fmi2Status)instance_enter_event_mode(c, "fmi2EnterEventMode");
 }
 
 fmi2Status fmi2NewDiscreteStates(fmi2Component component, fmi2EventInfo* eventInfo)
 {
     INSTANCE(component);
     Status status = instance_me_in(c, "fmi2NewDiscreteStates", MODE_EVENT);
-    /* no events: nothing changes at an event */
+    /* the discrete outputs (the stability flags) follow the current point in Event Mode: one
+     * iteration settles them; no time events, the continuous states unchanged */
     eventInfo->newDiscreteStatesNeeded = fmi2False;
     eventInfo->terminateSimulation = fmi2False;
     eventInfo->nominalsOfContinuousStatesChanged = fmi2False;
@@ -295,9 +294,7 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component component, fmi2EventInfo* eventIn
 fmi2Status fmi2EnterContinuousTimeMode(fmi2Component component)
 {
     INSTANCE(component);
-    Status status = instance_me_in(c, "fmi2EnterContinuousTimeMode", MODE_EVENT);
-    if (status == STATUS_OK) c->mode = MODE_CONTINUOUS;
-    return (fmi2Status)status;
+    return (fmi2Status)instance_enter_continuous_time_mode(c, "fmi2EnterContinuousTimeMode");
 }
 
 fmi2Status fmi2CompletedIntegratorStep(fmi2Component component, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
@@ -343,8 +340,7 @@ fmi2Status fmi2GetDerivatives(fmi2Component component, fmi2Real derivatives[], s
 fmi2Status fmi2GetEventIndicators(fmi2Component component, fmi2Real eventIndicators[], size_t ni)
 {
     INSTANCE(component);
-    (void)eventIndicators;
-    return (fmi2Status)instance_event_indicators(c, "fmi2GetEventIndicators", ni);
+    return (fmi2Status)instance_event_indicators(c, "fmi2GetEventIndicators", eventIndicators, ni);
 }
 
 /* --- directional derivatives ------------------------------------------------------------------- */

@@ -166,9 +166,7 @@ fmi3Status fmi3ExitInitializationMode(fmi3Instance instance)
 fmi3Status fmi3EnterEventMode(fmi3Instance instance)
 {
     INSTANCE(instance);
-    Status status = instance_me_ready(c, "fmi3EnterEventMode");
-    if (status == STATUS_OK) c->mode = MODE_EVENT;
-    return (fmi3Status)status;
+    return (fmi3Status)instance_enter_event_mode(c, "fmi3EnterEventMode");
 }
 
 fmi3Status fmi3Terminate(fmi3Instance instance)
@@ -546,7 +544,8 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean* discrete
     INSTANCE(instance);
     Status status = instance_me_in(c, "fmi3UpdateDiscreteStates", MODE_EVENT);
     if (status != STATUS_OK) return (fmi3Status)status;
-    /* no events: nothing changes at an event */
+    /* the discrete outputs (the stability flags) follow the current point in Event Mode: one
+     * iteration settles them; no time events, the continuous states unchanged */
     *discreteStatesNeedUpdate = fmi3False;
     *terminateSimulation = fmi3False;
     *nominalsOfContinuousStatesChanged = fmi3False;
@@ -560,9 +559,7 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean* discrete
 fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance)
 {
     INSTANCE(instance);
-    Status status = instance_me_in(c, "fmi3EnterContinuousTimeMode", MODE_EVENT);
-    if (status == STATUS_OK) c->mode = MODE_CONTINUOUS;
-    return (fmi3Status)status;
+    return (fmi3Status)instance_enter_continuous_time_mode(c, "fmi3EnterContinuousTimeMode");
 }
 
 fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
@@ -598,8 +595,7 @@ fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 
 fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[], size_t nEventIndicators)
 {
     INSTANCE(instance);
-    (void)eventIndicators;
-    return (fmi3Status)instance_event_indicators(c, "fmi3GetEventIndicators", nEventIndicators);
+    return (fmi3Status)instance_event_indicators(c, "fmi3GetEventIndicators", eventIndicators, nEventIndicators);
 }
 
 fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[], size_t nContinuousStates)
@@ -617,7 +613,8 @@ fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t* nEventIndicators)
 {
     INSTANCE(instance);
-    *nEventIndicators = 0;
+    const unsigned* vrs;
+    *nEventIndicators = c->model_exchange ? model_event_indicators(&vrs) : 0;
     return fmi3OK;
 }
 

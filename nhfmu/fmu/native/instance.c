@@ -500,9 +500,39 @@ Status instance_derivatives(Instance* c, const char* function, double derivative
     return instance_refuse(c, STATUS_DISCARD, c->message);
 }
 
-Status instance_event_indicators(Instance* c, const char* function, size_t ni)
+Status instance_event_indicators(Instance* c, const char* function, double indicators[], size_t ni)
 {
-    return ni == 0 ? STATUS_OK : instance_refuse_call(c, function, "this FMU has no event indicators");
+    const unsigned* vrs;
+    size_t count = model_event_indicators(&vrs);
+    if (ni == 0) return STATUS_OK;
+    if (!c->model_exchange) return wrong_mode(c, function);
+    if (ni != count) {
+        Text text = start_message(c);
+        text_printf(&text, "%s: %u event indicators asked for: this FMU has %u", function, (unsigned)ni,
+                    (unsigned)count);
+        return instance_refuse(c, STATUS_ERROR, c->message);
+    }
+    return instance_get(c, vrs, ni, indicators, TYPE_REAL, function);
+}
+
+Status instance_enter_event_mode(Instance* c, const char* function)
+{
+    Status status = instance_me_ready(c, function);
+    if (status != STATUS_OK) return status;
+    c->mode = MODE_EVENT;
+    model_continuous_time(c->rt, false);
+    make_stale(c);
+    return STATUS_OK;
+}
+
+Status instance_enter_continuous_time_mode(Instance* c, const char* function)
+{
+    Status status = instance_me_in(c, function, MODE_EVENT);
+    if (status != STATUS_OK) return status;
+    c->mode = MODE_CONTINUOUS;
+    model_continuous_time(c->rt, true);
+    make_stale(c);
+    return STATUS_OK;
 }
 
 /* --- partial derivatives --------------------------------------------------------------------- */

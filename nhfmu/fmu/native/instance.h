@@ -119,7 +119,12 @@ NH_INTERNAL Status instance_set_states(Instance* c, const char* function, const 
 NH_INTERNAL Status instance_get_states(Instance* c, const char* function, double x[], size_t nx);
 NH_INTERNAL Status instance_nominals(Instance* c, const char* function, double x_nominal[], size_t nx);
 NH_INTERNAL Status instance_derivatives(Instance* c, const char* function, double derivatives[], size_t nx);
-NH_INTERNAL Status instance_event_indicators(Instance* c, const char* function, size_t ni);
+/* the event indicators' values (ni of them: the modelDescription's number) */
+NH_INTERNAL Status instance_event_indicators(Instance* c, const char* function, double indicators[], size_t ni);
+/* Event Mode (from Continuous-Time Mode, or fmiXEnterEventMode in it) and Continuous-Time Mode
+ * (from Event Mode): the discrete outputs change in Event Mode only */
+NH_INTERNAL Status instance_enter_event_mode(Instance* c, const char* function);
+NH_INTERNAL Status instance_enter_continuous_time_mode(Instance* c, const char* function);
 
 /* --- partial derivatives --------------------------------------------------------------------- */
 /* sensitivity = J seed (n_knowns seeds, n_unknowns results) */

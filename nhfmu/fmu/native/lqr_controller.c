@@ -153,6 +153,19 @@ bool model_directional_derivative(ModelRuntime* rt, const unsigned* unknowns, si
     return true;
 }
 
+/* Co-Simulation only: no events */
+size_t model_event_indicators(const unsigned** vrs)
+{
+    *vrs = NULL;
+    return 0;
+}
+
+void model_continuous_time(ModelRuntime* rt, bool continuous)
+{
+    (void)rt;
+    (void)continuous;
+}
+
 size_t model_state_size(bool model_exchange)
 {
     (void)model_exchange;

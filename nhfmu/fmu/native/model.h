@@ -66,6 +66,14 @@ NH_INTERNAL bool model_set_states(ModelRuntime* rt, const double* x, const char*
 NH_INTERNAL void model_set_time(ModelRuntime* rt, double t);
 NH_INTERNAL EvalStatus model_derivatives(ModelRuntime* rt, double* dx, Text* why);
 
+/* Model Exchange: the value references of the event indicators (local Real variables, read
+ * through model_calculate), their number returned */
+NH_INTERNAL size_t model_event_indicators(const unsigned** vrs);
+/* Model Exchange: Continuous-Time Mode begins (`continuous`: the discrete outputs keep the values
+ * of the event that ends now until the next event) or Event Mode does (they follow the current
+ * point again) */
+NH_INTERNAL void model_continuous_time(ModelRuntime* rt, bool continuous);
+
 /* d(unknowns)/d(knowns) . seed at the current point: unknowns are state derivatives or outputs,
  * knowns are states or inputs (value references; the seed is finite: the plumbing checks it);
  * false with a message (its first word `function`) for other variables */

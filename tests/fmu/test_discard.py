@@ -55,7 +55,8 @@ def test_a_blown_up_euler_state_is_a_discard_for_every_value_and_the_instance_re
     taken = euler_until_discarded(inst)
     assert 0 < taken < 400 and inst.statuses[-1] == DISCARD, (taken, inst.problems())
     assert "non-finite" in inst.problems()[-1][1]
-    outputs = [v.name for v in inst.md.modelVariables if v.causality == "output"]
+    real = ("Real", "Float64")  # the stability flags are Integer (FMI 3.0: Boolean)
+    outputs = [v.name for v in inst.md.modelVariables if v.causality == "output" and v.type in real]
     inst.call("getReal", [inst.vr[n] for n in outputs])
     assert inst.statuses[-1] == DISCARD  # it was fmi2Error: the instance seemed broken
     assert inst.problems()[-1][1].startswith("outputs not available: non-finite values")

@@ -157,7 +157,10 @@ def _windows_path(path: Path) -> str:
 
 def _arguments(fmu: Path) -> list[str]:
     md = fmpy.read_model_description(str(fmu))
-    outputs = [v.valueReference for v in md.modelVariables if v.causality == "output"]
+    real = ("Real", "Float64")  # the stability flags (Integer, Boolean) have no fmiXGetReal
+    outputs = [
+        v.valueReference for v in md.modelVariables if v.causality == "output" and v.type in real
+    ]
     inputs = [v.valueReference for v in md.modelVariables if v.causality == "input"]
     states = [d.variable.derivative.valueReference for d in md.derivatives]
     derivatives = [d.variable.valueReference for d in md.derivatives]
@@ -286,10 +289,11 @@ def _output_scales(fmu, rows):
     computed from (its declared dependencies): the rounding of a quantity that is zero but for
     rounding (the constraint residual a . qdot, ~1e-17) is that of its terms."""
     md = fmpy.read_model_description(str(fmu))
-    names = [v.name for v in md.modelVariables if v.causality == "output"]
+    real = ("Real", "Float64")
+    names = [v.name for v in md.modelVariables if v.causality == "output" and v.type in real]
     own = dict(zip(names, np.abs(rows).max(axis=0), strict=True))
     scales = []
-    for unknown in md.outputs:
+    for unknown in (u for u in md.outputs if u.variable.type in real):
         terms = [v.name for v in unknown.dependencies or [] if v.name in own]
         scales.append(max([own[unknown.variable.name]] + [own[t] for t in terms]))
     return np.array(scales)

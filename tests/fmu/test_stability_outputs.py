@@ -300,34 +300,65 @@ def test_no_equilibrium_beyond_the_fold(cores):
     check_against_library(core, params.replace(F=fold * 0.9), 0.0)
 
 
-def test_critical_loads_match_the_library_on_the_straight_column(cores):
-    """beta0 = 0, N = 2 .. 10, skate and violin bow, dead and spring loading, no damping, each
-    source alone and all together: the flutter and divergence reactions and the range searched
-    equal nhfmu.analysis.stability.critical_loads' to 1e-9 (the same bracket, scan and crossing;
-    bisection here, Brent's method there, both to 1e-13); not computed for beta0 != 0 or N > 10."""
+#: the critical-load grid: (N, beta0 values, damping sets) per chain length; every constraint and
+#: loading. Long chains (N >= 20) with tip damping alone (ctL or crL) or none keep internal modes
+#: nearly lossless: their crossings are collisions near the axis, decided at the noise level
+#: (1e-10 of the median modulus) by eigenvalues whose error is ~eps ||A|| (ill-conditioned: the
+#: C's and the library's dense solvers find other first crossings there), so they are left out
+CRITICAL_GRID = (
+    (2, (0.0, 0.15, -0.4), (*DAMPINGS, ALL_DAMPINGS)),
+    (3, (0.0, 0.15, -0.4), (*DAMPINGS, ALL_DAMPINGS)),
+    (5, (0.0, 0.15), ({"ci": 1.1}, {"ctL": 0.4}, ALL_DAMPINGS)),
+    (10, (0.0, -0.4), ({"ce": 0.7}, ALL_DAMPINGS)),
+    (20, (0.0, 0.15), ({"ce": 0.7}, ALL_DAMPINGS)),
+    (50, (0.0,), ({"ci": 1.1}, ALL_DAMPINGS)),
+)
+
+
+def check_critical_loads(core, params):
+    """The core's flutter and divergence reactions equal nhfmu.analysis.stability.critical_loads'
+    to RTOL (the same bracket, scan, continuation and Brent's method, to 1e-13), found where the
+    library finds them; the range searched, as the block load P, to 1e-12, or where the branch of
+    equilibria ends (a fold: where either continuation loses the branch, within ~1e-8 of the
+    load by the step control) to 1e-6.
+    The largest relative difference."""
     from nhfmu.analysis.stability import critical_loads
 
+    got, lib = core.critical_loads(params), critical_loads(params)
+    label = (params.N, params.constraint, params.loading, params.beta0)
+    assert got.computed, label
+    worst = 0.0
+    for has, value, reference in (
+        (got.has_flutter, got.flutter, lib.flutter),
+        (got.has_divergence, got.divergence, lib.divergence),
+    ):
+        assert has == (reference is not None), (label, value, reference)
+        if has:
+            worst = max(worst, abs(value - reference) / abs(reference))
+    assert worst <= RTOL, (label, worst)
+    searched = lib.searched_to * (params.K if params.loading == "spring" else 1.0)
+    ends = lib.buckling is not None or lib.buckling_searched_to is not None
+    bound = 1e-6 if ends and params.beta0 else 1e-12
+    assert abs(got.searched_to - searched) <= bound * searched, (label, got.searched_to, searched)
+    return worst
+
+
+def test_critical_loads_match_the_library(cores):
+    """N = 2 .. 50, skate and violin bow, dead and spring loading, beta0 = 0 and != 0 (the branch
+    of equilibria followed along the load), no damping, each source alone and all together
+    (CRITICAL_GRID), random bars and loads: the critical loads equal the library's."""
     rng = np.random.default_rng(30)
-    for N in (2, 3, 5, 10):
+    total = 0
+    for N, betas, dampings in CRITICAL_GRID:
         for constraint in ("skate", "violin"):
             for loading in ("dead", "spring"):
-                for damping in (*DAMPINGS, ALL_DAMPINGS):
-                    params = case(N, constraint, loading, 0.0, damping, rng)
-                    got, lib = cores[N].critical_loads(params), critical_loads(params)
-                    label = (N, constraint, loading, damping)
-                    assert got.computed, label
-                    for has, value, reference in (
-                        (got.has_flutter, got.flutter, lib.flutter),
-                        (got.has_divergence, got.divergence, lib.divergence),
-                    ):
-                        assert has == (reference is not None), label
-                        if has:
-                            assert abs(value - reference) <= RTOL * abs(reference), label
-                    searched = lib.searched_to * (params.K if loading == "spring" else 1.0)
-                    assert abs(got.searched_to - searched) <= 1e-12 * searched, label
-    bent = case(5, "skate", "dead", 0.15, ALL_DAMPINGS, rng)
-    assert not cores[5].critical_loads(bent).computed
-    assert not cores[20].critical_loads(case(20, "skate", "dead", 0.0, {}, rng)).computed
+                for beta0 in betas:
+                    for damping in dampings:
+                        check_critical_loads(
+                            cores[N], case(N, constraint, loading, beta0, damping, rng)
+                        )
+                        total += 1
+    assert total >= 150
 
 
 # --- the FMU itself --------------------------------------------------------------------------

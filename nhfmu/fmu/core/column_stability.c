@@ -89,6 +89,7 @@ static bool solve_many(int n, double* m, double* x, int count)
 static bool newton(Scratch* s, double X, double* theta)
 {
     Dual q[NH_NQ], residual[NH_N], p;
+    double moved = 0.0;
     for (int iteration = 0; iteration < NH_STABILITY_NEWTON; iteration++) {
         for (int j = 0; j < NH_N; j++) {
             for (int i = 0; i < NH_NQ; i++) q[i] = (Dual){i < NH_N ? theta[i] : X, i == j ? 1.0 : 0.0};
@@ -106,7 +107,8 @@ static bool newton(Scratch* s, double X, double* theta)
             size = fmax(size, fabs(theta[i]));
             change = fmax(change, fabs(s->step[i]));
         }
-        if (change > 1.0) return false; /* a jump to another branch: the step was too long */
+        moved += change;
+        if (moved > NH_STABILITY_MAX_MOVE) return false; /* a jump to another branch: the step was too long */
         if (change <= 1e-13 * size) return true;
     }
     return false;
@@ -366,130 +368,405 @@ int nh_column_stability(const NhColumn* column, double X, NhStability* result)
     return NH_OK;
 }
 
-/* --- the critical loads of the straight column (beta0 = 0) ------------------------------------ */
+/* --- the critical loads ------------------------------------------------------------------ */
+/* The search of nhfmu.analysis.stability.critical_loads: the load parameter s grows from 0 (the
+ * straight column: the reaction p; beta0 != 0: F or Delta, the spectrum at the equilibrium at
+ * X = 0 of the branch followed from the unloaded column) */
+typedef struct {
+    double s, theta[NH_N];
+} BranchPoint;
+
 typedef struct {
     Scratch* s;
+    const ColumnConstants* column; /* the column's own constants */
+    bool straight, low;
     double tol; /* the noise level of a growth rate */
     bool damped;
     int evaluations;
+    /* beta0 != 0: the points reached on the branch (each load continued from the nearest one
+     * below it) and, once met, its end: no equilibrium from end_beyond on */
+    BranchPoint* branch;
+    int n_branch, branch_capacity;
+    bool has_end;
+    double end_reached, end_beyond;
 } Search;
 
-/* (largest Re of the complex eigenvalues, largest Re of the real ones) at reaction p, as
- * nhfmu.analysis.stability.growth_rates; false where there is no spectrum */
-static bool growth_at(Search* search, double p, double* growth)
+static bool remember(Search* search, double s, const double* theta)
+{
+    if (search->n_branch == search->branch_capacity) {
+        int capacity = search->branch_capacity ? 2 * search->branch_capacity : 64;
+        BranchPoint* grown = (BranchPoint*)realloc(search->branch, (size_t)capacity * sizeof(BranchPoint));
+        if (grown == NULL) return false;
+        search->branch = grown;
+        search->branch_capacity = capacity;
+    }
+    search->branch[search->n_branch].s = s;
+    memcpy(search->branch[search->n_branch].theta, theta, sizeof(double) * NH_N);
+    search->n_branch++;
+    return true;
+}
+
+/* theta at the load s (in s->cc) continued from (start, theta) in `steps` steps, each halved where
+ * Newton's method fails down to NH_STABILITY_MIN_STEP of the way
+ * (nhfmu.analysis.equilibria._follow_branch); false at a fold, *reached and *beyond its bracket */
+static bool continue_branch(Scratch* s, double X, double start, double* theta, int steps, double* reached,
+                            double* beyond)
+{
+    double* load = load_of(&s->cc);
+    double target = *load;
+    double full = (target - start) / steps, step = full, way = fabs(target - start);
+    double trial[NH_N];
+    *reached = start;
+    while (*reached != target) {
+        bool near = fabs(target - *reached) <= fabs(step) || *reached + step == *reached;
+        double value = near ? target : *reached + step;
+        *load = value;
+        memcpy(trial, theta, sizeof trial);
+        if (newton(s, X, trial)) {
+            memcpy(theta, trial, sizeof trial);
+            *reached = value;
+            step = fabs(2.0 * step) >= fabs(full) ? full : 2.0 * step;
+            continue;
+        }
+        step /= 2.0;
+        if (fabs(step) < NH_STABILITY_MIN_STEP * way || *reached + step == *reached) {
+            *beyond = value;
+            *load = target;
+            return false;
+        }
+    }
+    return true;
+}
+
+/* the equilibrium at X = 0 and load s (beta0 != 0) into s->cc and theta: the violin bow's
+ * explicit one, the skate's continued along its branch; false where there is none (*error: out of
+ * memory) */
+static bool branch_equilibrium(Search* search, double value, double* theta, bool* error)
 {
     Scratch* s = search->s;
-    double q[NH_NQ] = {0.0}, reaction;
+    s->cc = *search->column;
+    *load_of(&s->cc) = value;
+    if (s->cc.violin) {
+        violin_solution(&s->cc, 0.0, theta);
+        return newton(s, 0.0, theta);
+    }
+    if (search->has_end && value >= search->end_beyond) return false;
+    int nearest = -1;
+    for (int i = 0; i < search->n_branch; i++)
+        if (search->branch[i].s <= value && (nearest < 0 || search->branch[i].s > search->branch[nearest].s))
+            nearest = i;
+    double start = 0.0, reached, beyond;
+    if (nearest >= 0) {
+        start = search->branch[nearest].s;
+        memcpy(theta, search->branch[nearest].theta, sizeof(double) * NH_N);
+    } else {
+        memset(theta, 0, sizeof(double) * NH_N); /* the unloaded column */
+    }
+    bool found = continue_branch(s, 0.0, start, theta, nearest >= 0 ? 4 : NH_STABILITY_STEPS, &reached, &beyond);
+    if (!remember(search, found ? value : reached, theta)) *error = true;
+    if (!found && (!search->has_end || beyond < search->end_beyond)) {
+        search->has_end = true;
+        search->end_reached = reached;
+        search->end_beyond = beyond;
+    }
+    return found;
+}
+
+/* the spectrum at load s (into s->wr, s->wi) and the reaction there; false with *exists false
+ * where there is no equilibrium (beyond the branch's end), or with *error set (no spectrum, the
+ * evaluations spent, out of memory) */
+static bool spectrum_at(Search* search, double value, bool* exists, double* reaction, bool* error)
+{
+    Scratch* s = search->s;
+    double q[NH_NQ] = {0.0};
+    *exists = true;
     search->evaluations++;
-    if (search->evaluations > NH_CRITICAL_MAX_EVALUATIONS) return false;
-    if (!linearize(s, q, p, &reaction) || !spectrum(s)) return false;
+    if (search->evaluations > NH_CRITICAL_MAX_EVALUATIONS) {
+        *error = true;
+        return false;
+    }
+    if (!search->straight && !branch_equilibrium(search, value, q, error)) {
+        *exists = false;
+        return false;
+    }
+    if (!linearize(s, q, search->straight ? value : NAN, reaction) || !spectrum(s)) {
+        *error = true;
+        return false;
+    }
+    return true;
+}
+
+/* the positions of the `count` eigenvalues of smallest modulus among s->wr, s->wi (count <= NR) */
+static void smallest(const Scratch* s, int count, int* chosen)
+{
+    bool used[NR] = {false};
+    for (int c = 0; c < count; c++) {
+        int best = -1;
+        for (int i = 0; i < NR; i++)
+            if (!used[i] && (best < 0 || hypot(s->wr[i], s->wi[i]) < hypot(s->wr[best], s->wi[best]))) best = i;
+        used[best] = true;
+        chosen[c] = best;
+    }
+}
+
+/* the eigenvalues the search follows: all 2N, or (low) the NH_SEARCH_COUNT of smallest modulus */
+static int followed(const Search* search, int* chosen)
+{
+    int count = search->low && NH_SEARCH_COUNT < NR ? NH_SEARCH_COUNT : NR;
+    if (count == NR)
+        for (int i = 0; i < NR; i++) chosen[i] = i;
+    else smallest(search->s, count, chosen);
+    return count;
+}
+
+/* (largest Re of the complex eigenvalues, largest Re of the real ones) at load s, as
+ * nhfmu.analysis.stability.growth_rates; false where there is no equilibrium (*exists false) or
+ * on error */
+static bool growth_at(Search* search, double value, double* growth, bool* exists, bool* error)
+{
+    Scratch* s = search->s;
+    double reaction;
+    if (!spectrum_at(search, value, exists, &reaction, error)) return false;
+    int chosen[NR], count = followed(search, chosen);
     double scale = 1.0;
-    for (int i = 0; i < NR; i++) scale = fmax(scale, hypot(s->wr[i], s->wi[i]));
+    for (int c = 0; c < count; c++) scale = fmax(scale, hypot(s->wr[chosen[c]], s->wi[chosen[c]]));
     growth[0] = growth[1] = -scale;
-    for (int i = 0; i < NR; i++) {
+    for (int c = 0; c < count; c++) {
+        int i = chosen[c];
         bool real = fabs(s->wi[i]) <= 1e-7 * fmax(hypot(s->wr[i], s->wi[i]), 1.0);
         growth[real] = fmax(growth[real], s->wr[i]);
     }
     return true;
 }
 
-static bool unstable_at(Search* search, double p, bool* unstable)
+/* beyond the branch's end counts as unstable (the library's EquilibriumError) */
+static bool unstable_at(Search* search, double value, bool* unstable)
 {
     double g[2];
-    if (!growth_at(search, p, g)) return false;
-    *unstable = fmax(g[0], g[1]) > search->tol;
+    bool exists, error = false;
+    if (growth_at(search, value, g, &exists, &error)) *unstable = fmax(g[0], g[1]) > search->tol;
+    else *unstable = true;
+    return !error;
+}
+
+/* growth[which] - offset at s (Brent's function); false where there is none (*error on error) */
+static bool crossing_function(Search* search, int which, double offset, double value, double* f, bool* error)
+{
+    double g[2];
+    bool exists;
+    if (!growth_at(search, value, g, &exists, error)) return false;
+    *f = g[which] - offset;
     return true;
 }
 
-/* the smallest p of the grid lo + (hi - lo) k / scan where growth[which] exceeds the noise
- * level, refined by bisection to 1e-13 relative (the library: Brent's method to the same
- * tolerance, on the same function): with damping the growth rate passes through 0, without it
- * jumps from 0 to > 0 (then the root of growth - tol). *found false where none; false on failure */
-static bool first_crossing(Search* search, int which, double lo, double hi, int scan, bool* found, double* p_cr)
+/* The root of growth[which] - offset in [a, b] by Brent's method as scipy.optimize.brentq
+ * (scipy/optimize/Zeros/brentq.c) takes it, with the library's xtol and rtol: the same steps on
+ * the same function, hence the same root where the bracket holds several; false where a point
+ * has no equilibrium or on error */
+static bool brent(Search* search, int which, double offset, double a, double b, double xtol, double rtol,
+                  double* root, bool* error)
+{
+    double xpre = a, xcur = b, xblk = 0.0, fpre, fcur, fblk = 0.0, spre = 0.0, scur = 0.0;
+    if (!crossing_function(search, which, offset, xpre, &fpre, error) ||
+        !crossing_function(search, which, offset, xcur, &fcur, error))
+        return false;
+    *root = xpre;
+    if (fpre == 0.0) return true;
+    *root = xcur;
+    if (fcur == 0.0) return true;
+    for (int iteration = 0; iteration < 200; iteration++) {
+        if (fpre != 0.0 && fcur != 0.0 && (signbit(fpre) != signbit(fcur))) {
+            xblk = xpre;
+            fblk = fpre;
+            spre = scur = xcur - xpre;
+        }
+        if (fabs(fblk) < fabs(fcur)) {
+            xpre = xcur;
+            xcur = xblk;
+            xblk = xpre;
+            fpre = fcur;
+            fcur = fblk;
+            fblk = fpre;
+        }
+        double delta = (xtol + rtol * fabs(xcur)) / 2.0, sbis = (xblk - xcur) / 2.0;
+        if (fcur == 0.0 || fabs(sbis) < delta) break;
+        if (fabs(spre) > delta && fabs(fcur) < fabs(fpre)) {
+            double stry;
+            if (xpre == xblk) { /* interpolate */
+                stry = -fcur * (xcur - xpre) / (fcur - fpre);
+            } else { /* extrapolate */
+                double dpre = (fpre - fcur) / (xpre - xcur), dblk = (fblk - fcur) / (xblk - xcur);
+                stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre));
+            }
+            if (2.0 * fabs(stry) < fmin(fabs(spre), 3.0 * fabs(sbis) - delta)) { /* a good short step */
+                spre = scur;
+                scur = stry;
+            } else {
+                spre = sbis;
+                scur = sbis;
+            }
+        } else {
+            spre = sbis;
+            scur = sbis;
+        }
+        xpre = xcur;
+        fpre = fcur;
+        xcur += fabs(scur) > delta ? scur : (sbis > 0.0 ? delta : -delta);
+        if (!crossing_function(search, which, offset, xcur, &fcur, error)) return false;
+    }
+    *root = xcur;
+    return true;
+}
+
+/* the smallest s of the grid lo + (hi - lo) k / scan where growth[which] exceeds the noise
+ * level, refined by Brent's method as the library refines it (xtol 1e-13 max(1, |s|), rtol
+ * 1e-13): with damping the growth rate passes through 0, without it jumps from 0 to > 0 (then the
+ * root of growth - tol); none where a grid point has no equilibrium. *found false where none;
+ * false on error */
+static bool first_crossing(Search* search, int which, double lo, double hi, int scan, bool* found, double* s_cr)
 {
     double g[2], prev = lo;
+    bool exists, error = false;
     *found = false;
     for (int k = 1; k <= scan; k++) {
-        double p = lo + (hi - lo) * k / scan;
-        if (!growth_at(search, p, g)) return false;
+        double value = lo + (hi - lo) * k / scan;
+        if (!growth_at(search, value, g, &exists, &error)) return !error;
         if (g[which] > search->tol) {
             double g_prev[2];
-            if (!growth_at(search, prev, g_prev)) return false;
+            if (!growth_at(search, prev, g_prev, &exists, &error)) return !error;
             double offset = search->damped && g_prev[which] < 0.0 ? 0.0 : search->tol;
-            double a = prev, b = p;
-            while (b - a > 1e-13 * fmax(1.0, fabs(b))) {
-                double mid = 0.5 * (a + b);
-                if (!growth_at(search, mid, g)) return false;
-                if (g[which] - offset > 0.0) b = mid;
-                else a = mid;
-            }
+            if (!brent(search, which, offset, prev, value, 1e-13 * fmax(1.0, fabs(value)), 1e-13, s_cr, &error))
+                return !error; /* no equilibrium within the bracket: none found */
             *found = true;
-            *p_cr = 0.5 * (a + b);
             return true;
         }
-        prev = p;
+        prev = value;
     }
     return true;
 }
 
-bool nh_critical_loads_computed(const NhColumn* column)
+static double median_modulus(Scratch* s, const int* chosen, int count)
 {
-    return NH_N <= NH_CRITICAL_MAX_N && nh_column_constants(column)->sin_b == 0.0;
+    for (int c = 0; c < count; c++) s->moduli[c] = hypot(s->wr[chosen[c]], s->wi[chosen[c]]);
+    qsort(s->moduli, (size_t)count, sizeof(double), by_value);
+    return count % 2 ? s->moduli[count / 2] : 0.5 * (s->moduli[count / 2 - 1] + s->moduli[count / 2]);
+}
+
+/* one search (nhfmu.analysis.stability._search): the first flutter and divergence load values
+ * (found[], loads[]) and the load value up to which they were searched; false on error */
+static bool search_loads(Search* search, bool* found, double* loads, double* searched)
+{
+    Scratch* s = search->s;
+    double g[2];
+    bool exists, error = false;
+    found[0] = found[1] = false;
+    if (!growth_at(search, 0.0, g, &exists, &error)) return false;
+    int chosen[NR], count = followed(search, chosen);
+    search->tol = NH_STABILITY_NOISE * fmax(1.0, median_modulus(s, chosen, count));
+    search->damped = false;
+    for (int i = 0; i < NH_NQ * NH_NQ; i++) search->damped = search->damped || s->C[i] != 0.0;
+    /* the bracket of the first instability from the Euler-like scale min(k_i / l_i) / N (over K
+     * where the load is Delta) */
+    double scale = INFINITY;
+    for (int i = 0; i < NH_N; i++) scale = fmin(scale, search->column->k[i] / search->column->l[i]);
+    scale /= NH_N;
+    if (!search->straight && search->column->spring) scale /= search->column->K;
+    double hi = scale;
+    bool unstable = false, ok = unstable_at(search, hi, &unstable);
+    if (ok && unstable) {
+        bool below = true;
+        while (ok && hi > scale * ldexp(1.0, -NH_CRITICAL_DOUBLINGS) && (ok = unstable_at(search, hi / 2, &below)) &&
+               below)
+            hi /= 2;
+    } else {
+        while (ok && hi < scale * ldexp(1.0, NH_CRITICAL_DOUBLINGS) && !unstable) {
+            hi *= 2;
+            ok = unstable_at(search, hi, &unstable);
+        }
+    }
+    int scan = NH_N <= 10 ? 24 : 2;
+    *searched = 0.0;
+    for (int interval = -1; ok && interval < NH_CRITICAL_EXTEND; interval++) {
+        double lo = interval < 0 ? (scan <= 2 ? hi / 2 : 0.0) : hi * ldexp(1.0, interval);
+        double top = interval < 0 ? hi : hi * ldexp(1.0, interval + 1);
+        for (int which = 0; which < 2 && ok; which++)
+            if (!found[which]) ok = first_crossing(search, which, lo, top, scan, &found[which], &loads[which]);
+        *searched = top;
+        if (found[0] && found[1]) break;
+        if (search->has_end && search->end_beyond <= top) break; /* no load beyond the branch's end */
+    }
+    if (search->has_end) *searched = fmin(*searched, search->end_reached);
+    return ok;
+}
+
+/* whether at the flutter load found on the low spectrum no other eigenvalue of the whole one
+ * grows beyond the noise level (nhfmu.analysis.stability._only_pair_unstable); false on error */
+static bool only_pair_unstable(Search* search, double flutter, bool* only)
+{
+    Scratch* s = search->s;
+    double reaction;
+    bool exists, error = false;
+    *only = true;
+    if (!spectrum_at(search, flutter, &exists, &reaction, &error)) return !error;
+    int chosen[NR], all[NR];
+    smallest(s, NH_SEARCH_COUNT < NR ? NH_SEARCH_COUNT : NR, chosen);
+    for (int i = 0; i < NR; i++) all[i] = i;
+    double noise = NH_STABILITY_NOISE * fmax(1.0, median_modulus(s, all, NR));
+    for (int i = 0; i < NR; i++) {
+        bool low = false;
+        for (int c = 0; c < NH_SEARCH_COUNT && c < NR; c++) low = low || chosen[c] == i;
+        if (!low && s->wr[i] > noise) *only = false;
+    }
+    return true;
+}
+
+static void forget_branch(Search* search)
+{
+    search->n_branch = 0;
+    search->has_end = false;
 }
 
 int nh_column_critical_loads(const NhColumn* column, NhCriticalLoads* result)
 {
     memset(result, 0, sizeof *result);
-    if (!nh_critical_loads_computed(column)) return NH_OK;
-    Search search = {(Scratch*)calloc(1, sizeof(Scratch)), 0.0, false, 0};
+    Search search;
+    memset(&search, 0, sizeof search);
+    search.s = (Scratch*)calloc(1, sizeof(Scratch));
     if (search.s == NULL) return NH_FAILED;
-    Scratch* s = search.s;
-    s->cc = *nh_column_constants(column);
-    double g[2];
-    bool ok = growth_at(&search, 0.0, g);
-    if (ok) { /* the noise level: 1e-10 of the median eigenvalue modulus at p = 0 */
-        for (int i = 0; i < NR; i++) s->moduli[i] = hypot(s->wr[i], s->wi[i]);
-        qsort(s->moduli, NR, sizeof(double), by_value);
-        double median = NR % 2 ? s->moduli[NR / 2] : 0.5 * (s->moduli[NR / 2 - 1] + s->moduli[NR / 2]);
-        search.tol = NH_STABILITY_NOISE * fmax(1.0, median);
-        for (int i = 0; i < NH_NQ * NH_NQ; i++) search.damped = search.damped || s->C[i] != 0.0;
-    }
-    /* the bracket of the first instability from the Euler-like scale min(k_i / l_i) / N */
-    double scale = INFINITY;
-    for (int i = 0; i < NH_N; i++) scale = fmin(scale, s->cc.k[i] / s->cc.l[i]);
-    scale /= NH_N;
-    double hi = scale;
-    bool unstable = false;
-    ok = ok && unstable_at(&search, hi, &unstable);
-    if (ok && unstable) {
-        bool below = true;
-        while (ok && hi > scale * ldexp(1.0, -NH_CRITICAL_DOUBLINGS) && (ok = unstable_at(&search, hi / 2, &below)) && below)
-            hi /= 2;
-    } else {
-        while (ok && hi < scale * ldexp(1.0, NH_CRITICAL_DOUBLINGS) && !unstable) {
-            hi *= 2;
-            ok = unstable_at(&search, hi, &unstable);
-        }
-    }
-    int scan = NH_N <= 10 ? 24 : 2;
+    search.column = nh_column_constants(column);
+    search.s->cc = *search.column;
+    search.straight = search.column->sin_b == 0.0;
+    search.low = NH_N >= NH_LOW_SEARCH_N;
     bool found[2] = {false, false};
     double loads[2] = {0.0, 0.0}, searched = 0.0;
-    for (int interval = -1; ok && interval < NH_CRITICAL_EXTEND; interval++) {
-        double lo = interval < 0 ? (scan <= 2 ? hi / 2 : 0.0) : hi * ldexp(1.0, interval);
-        double top = interval < 0 ? hi : hi * ldexp(1.0, interval + 1);
-        for (int which = 0; which < 2 && ok; which++)
-            if (!found[which]) ok = first_crossing(&search, which, lo, top, scan, &found[which], &loads[which]);
-        searched = top;
-        if (found[0] && found[1]) break;
+    bool ok = search_loads(&search, found, loads, &searched);
+    if (ok && search.low && found[0]) {
+        bool only = true;
+        ok = only_pair_unstable(&search, loads[0], &only);
+        if (ok && !only) { /* another eigenvalue grows there: the search again on all of them */
+            search.low = false;
+            forget_branch(&search);
+            ok = search_loads(&search, found, loads, &searched);
+        }
     }
-    free(s);
+    /* the critical reactions p at the load values found */
+    for (int which = 0; which < 2 && ok; which++) {
+        if (!found[which] || search.straight) continue;
+        double reaction;
+        bool exists, error = false;
+        ok = spectrum_at(&search, loads[which], &exists, &reaction, &error);
+        loads[which] = reaction;
+    }
     result->evaluations = search.evaluations;
+    free(search.branch);
+    free(search.s);
     if (!ok) return NH_OK; /* no spectrum somewhere, or the evaluations spent: not available */
     result->computed = true;
     result->has_flutter = found[0];
     result->flutter = loads[0];
     result->has_divergence = found[1];
     result->divergence = loads[1];
-    result->searched_to = searched;
+    /* as the block load P: the reaction on the straight column, F, or K Delta */
+    result->searched_to = !search.straight && search.column->spring ? search.column->K * searched : searched;
     return NH_OK;
 }

@@ -24,6 +24,11 @@
 #define NH_STABILITY_STEPS 40
 #define NH_STABILITY_MIN_STEP 1e-9
 #define NH_STABILITY_NEWTON 30
+/* Newton's method moving a hinge by more than this [rad] from its start has left the branch (near
+ * a fold it would land on another one): the continuation's step is halved */
+#ifndef NH_STABILITY_MAX_MOVE
+#define NH_STABILITY_MAX_MOVE 0.1
+#endif
 
 typedef struct {
     bool has_equilibrium; /* false: no equilibrium at the load (beyond a fold) or no spectrum */
@@ -38,29 +43,29 @@ typedef struct {
 } NhStability;
 
 /* The first flutter (a complex pair crossing to Re > 0) and divergence (a real eigenvalue > 0)
- * reactions p [N] of the straight column (beta0 = 0 only: for beta0 != 0 the library follows the
- * branch of equilibria, not done here: computed = false), searched as
- * nhfmu.analysis.stability.critical_loads searches them: the first instability bracketed by
- * doubling or halving from min(k_i / l_i) / N (at most NH_CRITICAL_DOUBLINGS times), then
+ * reactions p [N] of the column's equilibrium branch at X = 0, searched as
+ * nhfmu.analysis.stability.critical_loads searches them: the load parameter s (the reaction p
+ * on the straight column; for beta0 != 0 F or Delta, the branch of equilibria followed from the
+ * unloaded column by continuation, Newton's method on the core's residual, the violin bow's
+ * explicit) grows from 0; the first instability bracketed by doubling or halving from
+ * min(k_i / l_i) / N (over K for Delta; at most NH_CRITICAL_DOUBLINGS times), then
  * NH_CRITICAL_EXTEND more doublings beyond it, each interval scanned on 24 points (N <= 10, else
- * 2), each first crossing refined to 1e-13 relative; searched_to is the reaction up to which. */
-/* the critical loads are computed up to this N: checked against the library there; beyond it
- * the library searches long chains on their 8 eigenvalues of smallest modulus (its
- * LOW_SEARCH_N = 33) and this dense search can find another first crossing (N = 20 and 50
- * differ in some cases): not computed (computed = false) rather than different */
-#ifndef NH_CRITICAL_MAX_N
-#define NH_CRITICAL_MAX_N 10
-#endif
+ * 2), each first crossing refined to 1e-13 relative; where the branch ends (a fold) the search
+ * stops there. From N = NH_LOW_SEARCH_N on the search follows the NH_SEARCH_COUNT eigenvalues
+ * of smallest modulus, and runs again on all of them where another eigenvalue grows at the
+ * flutter load found. searched_to is the block load P (F, or K Delta) up to which; computed
+ * false where the evaluations are spent or no spectrum is found. */
 #define NH_CRITICAL_DOUBLINGS 30
 #define NH_CRITICAL_EXTEND 6
 #define NH_CRITICAL_MAX_EVALUATIONS 2000
+#define NH_LOW_SEARCH_N 33
+#define NH_SEARCH_COUNT 8
 typedef struct {
     bool computed;
     bool has_flutter, has_divergence;
     double flutter, divergence, searched_to;
     int evaluations;
 } NhCriticalLoads;
-NH_API bool nh_critical_loads_computed(const NhColumn* column);
 NH_API int nh_column_critical_loads(const NhColumn* column, NhCriticalLoads* result);
 
 /* whether the equilibrium and its spectrum depend on X: spring loading, or the violin bow with

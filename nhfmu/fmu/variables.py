@@ -282,24 +282,25 @@ STABILITY_OUTPUTS = (
 )
 
 
-#: the critical loads of the straight column, as outputs (name, type, unit, description)
+#: the critical loads of the column's branch of equilibria at X = 0, as outputs (name, type,
+#: unit, description)
 CRITICAL_LOAD_OUTPUTS = (
     (
         "critical_loads_computed",
         "Boolean",
         None,
-        "1 where the FMU computes the critical loads: the straight column (beta0 = 0) and N <= "
-        "10; 0 otherwise (beta0 != 0: the library follows the branch of equilibria, which the "
-        "FMU does not; longer chains: not checked against the library), and then the loads below "
-        "are 0 and has_flutter_load = has_divergence_load = 0 say nothing",
+        "1 where the search for the critical loads ran to its end; 0 where it could not (its "
+        "2000 spectra spent, or no spectrum at some load), and then the loads below are 0 and "
+        "has_flutter_load = has_divergence_load = 0 say nothing",
     ),
     (
         "flutter_load",
         "Real",
         "N",
-        "the compressive reaction p at which the straight column first flutters (a complex pair "
-        "crosses to Re > 0), as nhfmu.analysis.stability.critical_loads finds it (searched from "
-        "0 to critical_loads_searched_to); 0 where has_flutter_load = 0",
+        "the compressive reaction p at which the column first flutters (a complex pair crosses "
+        "to Re > 0) as its load grows from 0 (beta0 != 0: along the branch of equilibria at "
+        "X = 0 followed from the unloaded column), as nhfmu.analysis.stability.critical_loads "
+        "finds it (searched up to critical_loads_searched_to); 0 where has_flutter_load = 0",
     ),
     (
         "has_flutter_load",
@@ -311,8 +312,8 @@ CRITICAL_LOAD_OUTPUTS = (
         "divergence_load",
         "Real",
         "N",
-        "the compressive reaction p at which the straight column first diverges (a real "
-        "eigenvalue > 0), searched as flutter_load; 0 where has_divergence_load = 0",
+        "the compressive reaction p at which the column first diverges (a real eigenvalue > 0), "
+        "searched as flutter_load; 0 where has_divergence_load = 0",
     ),
     (
         "has_divergence_load",
@@ -324,16 +325,18 @@ CRITICAL_LOAD_OUTPUTS = (
         "critical_loads_searched_to",
         "Real",
         "N",
-        "the reaction up to which the critical loads were searched: the first instability "
-        "bracketed by doubling from min(k_i / l_i) / N (at most 2^30 times it), then 6 more "
-        "doublings beyond it (nhfmu.analysis.stability.critical_loads)",
+        "the block load P (F, or K Delta for spring loading) up to which the critical loads "
+        "were searched: the first instability bracketed by doubling from min(k_i / l_i) / N (at "
+        "most 2^30 times it), then 6 more doublings beyond it, or to where the branch of "
+        "equilibria ends (a fold) if before (nhfmu.analysis.stability.critical_loads)",
     ),
     (
         "load_margin",
         "Real",
         "1",
-        "the current reaction p (F, or K (Delta - X) for spring loading) over the nearer "
-        "critical load (1: at the boundary, above 1: beyond it); 0 where there is none",
+        "the current reaction p of the equilibrium at the current X (F, or K (Delta - X) for "
+        "spring loading, on the straight column) over the nearer critical load (1: at the "
+        "boundary, above 1: beyond it); 0 where there is none",
     ),
 )
 

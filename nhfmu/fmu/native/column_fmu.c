@@ -351,9 +351,9 @@ static bool stability_derivative(ModelRuntime* rt, double X, double X_seed, doub
     return true;
 }
 
-/* the margin p / p_cr along X: p = K (Delta - X) for spring loading, exactly -K / p_cr; the dead
- * load's p = F / w_X moves with X only on the violin bow at beta0 != 0, where no critical loads
- * are computed (margin 0) */
+/* the margin p / p_cr along X: p = K (Delta - X) for spring loading on the straight column,
+ * exactly -K / p_cr; for beta0 != 0 the equilibrium's p by a central difference; the dead load's
+ * p = F / cos(beta0) (violin bow) or F (skate) does not move with X */
 static bool load_margin_derivative(ModelRuntime* rt, const double* z, double X_seed, double* d_margin, Text* why)
 {
     double values[NUMBER_OF_VARIABLES];
@@ -362,7 +362,21 @@ static bool load_margin_derivative(ModelRuntime* rt, const double* z, double X_s
     if (X_seed == 0.0 || !nh_column_constants(rt->column)->spring) return true;
     if (!calculate_stability(rt, z, true, values, fresh, why)) return false;
     double nearer = nearer_critical_load(&rt->critical);
-    if (nearer > 0.0 && rt->stability.has_equilibrium) *d_margin = -X_seed * nh_column_constants(rt->column)->K / nearer;
+    if (!(nearer > 0.0 && rt->stability.has_equilibrium)) return true;
+    if (nh_column_constants(rt->column)->sin_b == 0.0) { /* p = K (Delta - X) exactly */
+        *d_margin = -X_seed * nh_column_constants(rt->column)->K / nearer;
+        return true;
+    }
+    /* beta0 != 0: p of the equilibrium at X, by a central difference as the growth rate's */
+    NhStability ahead, behind;
+    double X = z[NH_N], h = 1e-6 * fmax(1.0, fabs(X));
+    if (nh_column_stability(rt->column, X + h, &ahead) != NH_OK ||
+        nh_column_stability(rt->column, X - h, &behind) != NH_OK) {
+        text_printf(why, "out of memory");
+        return false;
+    }
+    if (ahead.has_equilibrium && behind.has_equilibrium)
+        *d_margin = X_seed * (ahead.reaction - behind.reaction) / (2.0 * h) / nearer;
     return true;
 }
 

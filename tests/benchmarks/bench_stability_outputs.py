@@ -5,7 +5,7 @@ Prints, for N = 2, 10, 50 (the default columns, every damping on): the cost of o
 the C core (nh_column_stability: the equilibrium, the exact pencil, the two eigenvalue problems of
 size 2N and the condition number; what a parameter change or, for the spring, a moved X costs
 when the outputs are read), for beta0 = 0 and beta0 = 0.05 (the branch of equilibria followed);
-the search of the straight column's critical loads (when they are read: N <= 10); the cost of one
+the search of the critical loads (when they are read; beta0 = 0 and 0.05); the cost of one
 communication step of 0.01 s of the FMU (FMI 2.0 Co-Simulation) without reading them, and with a
 read of growth_rate after each step (cached: no parameter changes). Goals: an update below one
 step at N = 2, below 50 ms at N = 50; reading the cached outputs costs the step nothing.
@@ -109,12 +109,15 @@ def main():
             branch, result = analysis_cost(core, bent)
             assert result.has_equilibrium
             search, loads = critical_cost(core, column(N))
+            bent_search, bent_loads = critical_cost(core, bent)
+            assert loads.computed and bent_loads.computed
             step, step_read = step_costs(build_native_fmu(N, folder), N)
             print(
                 f"  N = {N:>2}: update {straight * 1e3:8.3f} ms (beta0 = 0), "
                 f"{branch * 1e3:8.3f} ms (beta0 = 0.05)   critical loads "
-                + (f"{search * 1e3:8.3f} ms" if loads.computed else "not computed")
-                + f"   step {step * 1e3:7.3f} ms, with a cached read {step_read * 1e3:7.3f} ms"
+                f"{search * 1e3:8.1f} ms ({loads.evaluations} spectra), "
+                f"{bent_search * 1e3:8.1f} ms ({bent_loads.evaluations}, beta0 = 0.05)"
+                f"   step {step * 1e3:7.3f} ms, with a cached read {step_read * 1e3:7.3f} ms"
             )
 
 

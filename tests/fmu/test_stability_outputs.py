@@ -616,3 +616,36 @@ def test_stable_changes_at_the_state_events_of_an_fmpy_run(native_builds, fmi):
     assert np.all(np.abs(result["growth_rate"][flips]) < 1e-6), result["growth_rate"][flips]
     sign = result["stable_indicator"] >= 0
     assert np.array_equal(sign[flips], result["stable"][flips].astype(bool))
+
+
+def test_the_core_api_gives_the_fmu_outputs(cores, native_builds):
+    """nh_column_stability_outputs of the core library (what the pythonfmu FMU's slave would call
+    through ctypes) gives the native FMU's stability outputs at the same parameters and X, in
+    the order of STABILITY_OUTPUTS + CRITICAL_LOAD_OUTPUTS: the same C, bit for bit."""
+    from nhfmu.fmu.variables import stability_variables
+
+    names = [v.name for v in stability_variables()]
+    lib = cores[2].lib
+    lib.nh_column_stability_outputs.restype = ctypes.c_int
+    lib.nh_column_stability_outputs.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_void_p]
+    for changes, X in (
+        ({"F": 70.0}, 0.0),
+        ({"loading": "spring", "K": 100.0, "Delta": 0.5, "ce": 0.3}, 0.02),
+        ({"constraint": "violin", "beta0": 0.1, "F": 20.0, "ctL": 0.2}, 0.01),
+    ):
+        params = default_parameters(2).replace(changes)
+        handle = cores[2]._handle(params)
+        values = (ctypes.c_double * len(names))()
+        try:
+            assert lib.nh_column_stability_outputs(handle, X, values) == 0
+        finally:
+            lib.nh_column_free(handle)
+        fmu = Column(native_builds[2], params, X_start=X)
+        md = {v.name: v for v in fmu.md.modelVariables}
+        given = [
+            fmu.real(n) if md[n].type == "Real" else fmu.fmu.getInteger([fmu.vr[n]])[0]
+            for n in names
+        ]
+        fmu.close()
+        assert list(values) == given, changes
+        assert values[names.index("has_flutter_load")] == 1.0  # the loads are there to compare

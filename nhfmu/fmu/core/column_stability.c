@@ -770,3 +770,40 @@ int nh_column_critical_loads(const NhColumn* column, NhCriticalLoads* result)
     result->searched_to = !search.straight && search.column->spring ? search.column->K * searched : searched;
     return NH_OK;
 }
+
+double nh_nearer_critical_load(const NhCriticalLoads* critical)
+{
+    double nearer = 0.0;
+    if (critical->has_flutter) nearer = critical->flutter;
+    if (critical->has_divergence && (nearer == 0.0 || critical->divergence < nearer)) nearer = critical->divergence;
+    return nearer;
+}
+
+double nh_load_margin(const NhStability* stability, const NhCriticalLoads* critical)
+{
+    double nearer = nh_nearer_critical_load(critical);
+    return nearer > 0.0 && stability->has_equilibrium ? stability->reaction / nearer : 0.0;
+}
+
+int nh_column_stability_outputs(const NhColumn* column, double X, double* values)
+{
+    NhStability s;
+    NhCriticalLoads c;
+    if (nh_column_stability(column, X, &s) != NH_OK || nh_column_critical_loads(column, &c) != NH_OK)
+        return NH_FAILED;
+    double out[NH_STABILITY_VALUES] = {
+        s.has_equilibrium ? s.growth_rate : 0.0,
+        s.has_equilibrium ? s.growth_frequency : 0.0,
+        s.has_equilibrium && s.stable,
+        s.has_equilibrium && s.trusted,
+        c.computed,
+        c.has_flutter ? c.flutter : 0.0,
+        c.has_flutter,
+        c.has_divergence ? c.divergence : 0.0,
+        c.has_divergence,
+        c.searched_to,
+        nh_load_margin(&s, &c),
+    };
+    memcpy(values, out, sizeof out);
+    return NH_OK;
+}

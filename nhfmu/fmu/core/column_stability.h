@@ -75,4 +75,20 @@ NH_API bool nh_stability_depends_on_X(const NhColumn* column);
  * NH_FAILED out of memory */
 NH_API int nh_column_stability(const NhColumn* column, double X, NhStability* result);
 
+/* the nearer of the critical loads found, or 0 */
+NH_API double nh_nearer_critical_load(const NhCriticalLoads* critical);
+/* load_margin: the reaction of the equilibrium over the nearer critical load found (0 where
+ * there is none, or no equilibrium) */
+NH_API double nh_load_margin(const NhStability* stability, const NhCriticalLoads* critical);
+
+/* The stability outputs of an FMU at block position X, in the order of nhfmu.fmu.variables'
+ * STABILITY_OUTPUTS then CRITICAL_LOAD_OUTPUTS (growth_rate, growth_frequency, stable,
+ * stability_trusted, critical_loads_computed, flutter_load, has_flutter_load, divergence_load,
+ * has_divergence_load, critical_loads_searched_to, load_margin; the flags 0 or 1), the values the
+ * native FMU gives (Co-Simulation, or Model Exchange in Event Mode), for an FMU of another
+ * make (the pythonfmu FMU's slave, through ctypes): it computes everything (the critical loads'
+ * search too), the caller caches. NH_OK, NH_FAILED out of memory. */
+#define NH_STABILITY_VALUES 11
+NH_API int nh_column_stability_outputs(const NhColumn* column, double X, double* values);
+
 #endif

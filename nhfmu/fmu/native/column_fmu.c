@@ -157,15 +157,6 @@ static bool stability_at(ModelRuntime* rt, double X, Text* why)
     return true;
 }
 
-/* the nearer of the critical loads found, or 0 */
-static double nearer_critical_load(const NhCriticalLoads* c)
-{
-    double nearer = 0.0;
-    if (c->has_flutter) nearer = c->flutter;
-    if (c->has_divergence && (nearer == 0.0 || c->divergence < nearer)) nearer = c->divergence;
-    return nearer;
-}
-
 /* the stability outputs (`critical`: the critical loads and the margin too, a search of the
  * load; else the eigenvalue's alone) */
 static bool calculate_stability(ModelRuntime* rt, const double* z, bool critical, double* values, bool* fresh,
@@ -196,14 +187,13 @@ static bool calculate_stability(ModelRuntime* rt, const double* z, bool critical
         rt->critical_fresh = true;
     }
     const NhCriticalLoads* c = &rt->critical;
-    double nearer = nearer_critical_load(c);
     values[VR_critical_loads_computed] = c->computed;
     values[VR_flutter_load] = c->has_flutter ? c->flutter : 0.0;
     values[VR_has_flutter_load] = c->has_flutter;
     values[VR_divergence_load] = c->has_divergence ? c->divergence : 0.0;
     values[VR_has_divergence_load] = c->has_divergence;
     values[VR_critical_loads_searched_to] = c->searched_to;
-    values[VR_load_margin] = nearer > 0.0 && s->has_equilibrium ? s->reaction / nearer : 0.0;
+    values[VR_load_margin] = nh_load_margin(s, c);
     for (int i = FIRST_CRITICAL_OUTPUT; i < STABILITY_OUTPUTS; i++) fresh[stability_vrs[i]] = true;
     return true;
 }
@@ -361,7 +351,7 @@ static bool load_margin_derivative(ModelRuntime* rt, const double* z, double X_s
     *d_margin = 0.0;
     if (X_seed == 0.0 || !nh_column_constants(rt->column)->spring) return true;
     if (!calculate_stability(rt, z, true, values, fresh, why)) return false;
-    double nearer = nearer_critical_load(&rt->critical);
+    double nearer = nh_nearer_critical_load(&rt->critical);
     if (!(nearer > 0.0 && rt->stability.has_equilibrium)) return true;
     if (nh_column_constants(rt->column)->sin_b == 0.0) { /* p = K (Delta - X) exactly */
         *d_margin = -X_seed * nh_column_constants(rt->column)->K / nearer;

@@ -43,6 +43,20 @@ SANITIZED = {
     "test_compiled_stepper.py": None,
     "test_large_n_core.py": ("recursion", "constraint_holds", "dual_derivatives", "energy_ledger"),
     "test_closed_loop.py": ("minus_K", "off_before", "refuses_a_non_finite", "decays_at"),
+    # the eigenvalue solver, the continuation and the searches; the grid's 208 library cases
+    # are left to the plain run (minutes under ASan)
+    "test_stability_outputs.py": (
+        "rotary",
+        "moves_with_X",
+        "lossless",
+        "fold",
+        "mid_run",
+        "spring_loading",
+        "fmi3_gives",
+        "critical_loads_and_margin",
+        "events",
+        "core_api",
+    ),
     "test_native_fmu.py": (
         "memory_checkers",
         "bad_input",

@@ -56,7 +56,7 @@ class FmuVariable:
     """One FMU variable (the slave registers these, fmu_build writes units and docs from them)."""
 
     name: str
-    type: str  # "Real" or "Integer"
+    type: str  # "Real", "Integer" or "Boolean" (FMI 2.0: an Integer 0/1)
     causality: str  # parameter, input, output, local
     variability: str  # fixed, tunable, continuous, constant
     unit: str | None
@@ -238,10 +238,162 @@ def state_names(N: int) -> list[str]:
     )
 
 
+#: the linear stability of the column's equilibrium at the current load and block position, as
+#: outputs (name, type, unit, description; a Boolean is an Integer 0/1 in FMI 2.0): computed in
+#: the native FMU by the C core (column_stability.c) when read after initialization, after a
+#: tunable parameter changed and, where the equilibrium depends on X (spring loading, the violin
+#: bow with beta0 != 0), after X moved
+STABILITY_OUTPUTS = (
+    (
+        "growth_rate",
+        "Real",
+        "1/s",
+        "real part of the rightmost eigenvalue of the motion linearized about the equilibrium at "
+        "the current load and block position (inputs F_in, torque not applied; positive: "
+        "unstable); 0 where there is no equilibrium (stability_trusted = 0)",
+    ),
+    (
+        "growth_frequency",
+        "Real",
+        "rad/s",
+        "imaginary part (>= 0) of that rightmost eigenvalue: nonzero where the critical motion "
+        "oscillates (flutter), 0 for a real eigenvalue (divergence)",
+    ),
+    (
+        "stable",
+        "Boolean",
+        None,
+        "1 where no eigenvalue's real part exceeds 1e-10 of the median eigenvalue modulus (at "
+        "least 1e-10 /s), as nhfmu.analysis.stability decides (a lossless column on the "
+        "imaginary axis counts as stable), else 0; a discrete output: in Model Exchange it "
+        "changes at events only (its event indicator stable_indicator crosses zero where it "
+        "changes)",
+    ),
+    (
+        "stability_trusted",
+        "Boolean",
+        None,
+        "1 where the rightmost eigenvalue carries its digits (its relative condition number "
+        "times the machine epsilon at most 1e-11); 0 where it is ill-conditioned (near a double "
+        "eigenvalue, e.g. at an undamped column's flutter load) or where the equilibrium branch "
+        "followed from the unloaded column ends before the current load (beyond buckling); "
+        "discrete as stable (event indicator trusted_indicator)",
+    ),
+)
+
+
+#: the critical loads of the column's branch of equilibria at X = 0, as outputs (name, type,
+#: unit, description)
+CRITICAL_LOAD_OUTPUTS = (
+    (
+        "critical_loads_computed",
+        "Boolean",
+        None,
+        "1 where the search for the critical loads ran to its end; 0 where it could not (its "
+        "2000 spectra spent, or no spectrum at some load), and then the loads below are 0 and "
+        "has_flutter_load = has_divergence_load = 0 say nothing",
+    ),
+    (
+        "flutter_load",
+        "Real",
+        "N",
+        "the compressive reaction p at which the column first flutters (a complex pair crosses "
+        "to Re > 0) as its load grows from 0 (beta0 != 0: along the branch of equilibria at "
+        "X = 0 followed from the unloaded column), as nhfmu.analysis.stability.critical_loads "
+        "finds it (searched up to critical_loads_searched_to); 0 where has_flutter_load = 0",
+    ),
+    (
+        "has_flutter_load",
+        "Boolean",
+        None,
+        "1 where a flutter load was found in the range searched, 0 where none (or not computed)",
+    ),
+    (
+        "divergence_load",
+        "Real",
+        "N",
+        "the compressive reaction p at which the column first diverges (a real eigenvalue > 0), "
+        "searched as flutter_load; 0 where has_divergence_load = 0",
+    ),
+    (
+        "has_divergence_load",
+        "Boolean",
+        None,
+        "1 where a divergence load was found in the range searched, 0 where none (or not computed)",
+    ),
+    (
+        "critical_loads_searched_to",
+        "Real",
+        "N",
+        "the block load P (F, or K Delta for spring loading) up to which the critical loads "
+        "were searched: the first instability bracketed by doubling from min(k_i / l_i) / N (at "
+        "most 2^30 times it), then 6 more doublings beyond it, or to where the branch of "
+        "equilibria ends (a fold) if before (nhfmu.analysis.stability.critical_loads)",
+    ),
+    (
+        "load_margin",
+        "Real",
+        "1",
+        "the current reaction p of the equilibrium at the current X (F, or K (Delta - X) for "
+        "spring loading, on the straight column) over the nearer critical load (1: at the "
+        "boundary, above 1: beyond it); 0 where there is none",
+    ),
+)
+
+
+def stability_variables() -> list[FmuVariable]:
+    """The stability outputs as FMU variables (``STABILITY_OUTPUTS``, ``CRITICAL_LOAD_OUTPUTS``)."""
+    return [
+        FmuVariable(
+            name,
+            typ,
+            "output",
+            "continuous" if typ == "Real" else "discrete",
+            unit,
+            description,
+            None,
+            None,
+            name,
+        )
+        for name, typ, unit, description in STABILITY_OUTPUTS + CRITICAL_LOAD_OUTPUTS
+    ]
+
+
+#: the Model Exchange event indicators (FMI 2.0: numberOfEventIndicators; FMI 3.0: the
+#: EventIndicator variables), as local variables (name, unit, description): each crosses zero
+#: where a stability flag changes, so that the flags, discrete outputs, change at state events
+#: only (in Continuous-Time Mode they keep the values of the last event)
+EVENT_INDICATORS = (
+    (
+        "stable_indicator",
+        "1/s",
+        "event indicator of stable: the noise level of a growth rate (1e-10 of the median "
+        "eigenvalue modulus, at least 1e-10 /s) minus growth_rate, >= 0 where stable = 1; -1 "
+        "where there is no equilibrium",
+    ),
+    (
+        "trusted_indicator",
+        "1",
+        "event indicator of stability_trusted: ln(1e-11 / (condition number x machine epsilon)) "
+        "of the rightmost eigenvalue (within +-100), >= 0 where stability_trusted = 1; -1 where "
+        "there is no equilibrium",
+    ),
+)
+
+
+def event_indicator_variables() -> list[FmuVariable]:
+    """The event indicators (``EVENT_INDICATORS``) as local variables."""
+    return [
+        FmuVariable(name, "Real", "local", "continuous", unit, description, None, None, name)
+        for name, unit, description in EVENT_INDICATORS
+    ]
+
+
 def native_variables(N: int) -> list[FmuVariable]:
-    """The pythonfmu FMU's variables (same order, hence the same value references), then one
-    ``der(...)`` local per continuous state."""
-    variables = fmu_variables(N)
+    """The pythonfmu FMU's variables (same order, hence the same value references), the stability
+    outputs (``STABILITY_OUTPUTS``, after N), one ``der(...)`` local per continuous state, then the
+    event indicators (``EVENT_INDICATORS``)."""
+    variables = fmu_variables(N) + stability_variables()
     by_name = {v.name: v for v in variables}
     for state in state_names(N):
         v = by_name[state]
@@ -259,7 +411,7 @@ def native_variables(N: int) -> list[FmuVariable]:
                 v.index,
             )
         )
-    return variables
+    return variables + event_indicator_variables()
 
 
 __all__ = [
@@ -275,4 +427,9 @@ __all__ = [
     "DRIVEN_START",
     "DRIVEN_INPUTS",
     "DRIVEN_OUTPUTS",
+    "STABILITY_OUTPUTS",
+    "CRITICAL_LOAD_OUTPUTS",
+    "stability_variables",
+    "EVENT_INDICATORS",
+    "event_indicator_variables",
 ]

@@ -84,8 +84,13 @@ class Opened:
         self.fmu.enterInitializationMode()
 
     def get(self, names):
-        getter = self.fmu.getFloat64 if self.fmi3 else self.fmu.getReal
-        return np.array(getter([self.vr[n] for n in names]))
+        """The values of ``names``, each read by its type (the stability flags are Integer in
+        FMI 2.0, Boolean in FMI 3.0)."""
+        if self.fmi3:
+            getters = {"Float64": self.fmu.getFloat64, "Boolean": self.fmu.getBoolean}
+        else:
+            getters = {"Real": self.fmu.getReal, "Integer": self.fmu.getInteger}
+        return np.array([float(getters[self.var[n].type]([self.vr[n]])[0]) for n in names])
 
     def jacobian(self, unknowns, knowns):
         rows = [self.vr[u] for u in unknowns]
@@ -135,15 +140,19 @@ def _settings(fmu_name, point):
     return POINTS[point]
 
 
+def _real_outputs(md):
+    """The outputs a directional derivative has (FMI 2.0, 3.2.3: of Real variables; the discrete
+    flags have none)."""
+    return [u.variable.name for u in md.outputs if u.variable.type in ("Real", "Float64")]
+
+
 def _unknowns_and_knowns(inst):
     if inst.md.derivatives:
         states, inputs = _column_knowns(inst.md)
-        unknowns = [u.variable.name for u in inst.md.outputs] + [
-            d.variable.name for d in inst.md.derivatives
-        ]
+        unknowns = _real_outputs(inst.md) + [d.variable.name for d in inst.md.derivatives]
         return unknowns, states + inputs
     inputs = [v.name for v in inst.md.modelVariables if v.causality == "input"]
-    return [u.variable.name for u in inst.md.outputs], inputs
+    return _real_outputs(inst.md), inputs
 
 
 @pytest.mark.parametrize("point", POINTS)
@@ -190,7 +199,9 @@ def test_initial_unknowns_declare_their_true_dependencies(fmus, fmu_name):
     for point in points:
         settings = _settings(fmu_name, point)
         inst = Opened(fmus[fmu_name], "CoSimulation", settings)
-        J = inst.jacobian(unknowns, inputs)
+        real = [u for u in unknowns if inst.var[u].type in ("Real", "Float64")]
+        J = np.zeros((len(unknowns), len(inputs)))  # the discrete flags: no derivative, no input
+        J[[unknowns.index(u) for u in real]] = inst.jacobian(real, inputs)
         base = inst.get(unknowns)
         inst.close()
         nonzero |= J != 0.0

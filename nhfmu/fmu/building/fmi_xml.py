@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 import uuid
+from collections.abc import Sequence
 from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
@@ -73,7 +74,7 @@ def fmi2_model_description(record: ModelRecord, context: BuildContext, units: li
             "license": "MIT",
             "version": "0.1.0",
             "variableNamingConvention": "structured",
-            "numberOfEventIndicators": "0",
+            "numberOfEventIndicators": str(event_indicator_count(record)),
         },
     )
     for tag in record.interfaces:
@@ -122,6 +123,11 @@ def fmi2_model_description(record: ModelRecord, context: BuildContext, units: li
     return pretty_xml(completed)
 
 
+def event_indicator_count(record: ModelRecord) -> int:
+    """How many event indicators the FMU of ``record`` has (Model Exchange's only)."""
+    return len(record.event_indicators) if "ModelExchange" in record.interfaces else 0
+
+
 def add_exchange_dependencies(
     structure: ET.Element, variables: list[FmuVariable], dependencies: dict[str, list[str]]
 ) -> None:
@@ -167,7 +173,7 @@ def add_variables_and_outputs(root: ET.Element, variables: list[FmuVariable]) ->
             causality=v.causality,
             variability=v.variability,
         )
-        typed = ET.SubElement(sv, v.type)
+        typed = ET.SubElement(sv, "Integer" if v.type == "Boolean" else v.type)  # FMI 2.0: 0/1
         if v.start is not None:
             typed.set("start", fmt_value(v.start))
         if v.name.startswith("der("):
@@ -205,13 +211,20 @@ _FMI3_ATTRIBUTES = {
 _FMI3_TYPES = {"Real": "Float64", "Integer": "Int32"}
 
 
-def fmi3_model_description(fmi2_description: bytes, guid: str) -> bytes:
+def fmi3_model_description(
+    fmi2_description: bytes,
+    guid: str,
+    booleans: Sequence[str] = (),
+    event_indicators: Sequence[str] = (),
+) -> bytes:
     """The FMI 3.0 modelDescription of a native FMU from its FMI 2.0 one: the same model, log
     categories, default experiment, units and variables (name, value reference, causality,
-    variability, description, unit, min, max, start), typed Float64 and Int32; the independent
+    variability, description, unit, min, max, start), typed Float64 and Int32, the variables
+    named in ``booleans`` Boolean (FMI 2.0 writes them as Integer 0/1); the independent
     variable ``time`` with the value reference after every other; the interfaces' flags under
     their FMI 3.0 names, with adjoint derivatives and no event mode; the ModelStructure by value
-    reference (Output, ContinuousStateDerivative, InitialUnknown)."""
+    reference (Output, ContinuousStateDerivative, InitialUnknown, and with Model Exchange an
+    EventIndicator for each variable named in ``event_indicators``)."""
     fmi2 = ET.fromstring(fmi2_description)
     dropped = ("fmiVersion", "guid", "numberOfEventIndicators")
     attributes = {k: v for k, v in fmi2.attrib.items() if k not in dropped}
@@ -251,7 +264,8 @@ def fmi3_model_description(fmi2_description: bytes, guid: str) -> bytes:
     )
     for sv in variables:
         (typed,) = list(sv)
-        element = ET.SubElement(model_variables, _FMI3_TYPES[typed.tag], sv.attrib)
+        tag = "Boolean" if sv.get("name") in booleans else _FMI3_TYPES[typed.tag]
+        element = ET.SubElement(model_variables, tag, sv.attrib)
         for key, value in typed.attrib.items():
             element.set(key, vr_of_index[int(value)] if key == "derivative" else value)
     structure = ET.SubElement(root, "ModelStructure")
@@ -271,6 +285,10 @@ def fmi3_model_description(fmi2_description: bytes, guid: str) -> bytes:
                 )
             if unknown.get("dependenciesKind") is not None:
                 element.set("dependenciesKind", unknown.get("dependenciesKind"))
+    if fmi2.find("ModelExchange") is not None:
+        vr_of_name = {sv.get("name"): sv.get("valueReference") for sv in variables}
+        for name in event_indicators:
+            ET.SubElement(structure, "EventIndicator", valueReference=vr_of_name[name])
     return pretty_xml(root)
 
 
@@ -303,6 +321,7 @@ def guid_of(name: str, static_files, generated: dict[str, str], fmi: int) -> str
 __all__ = [
     "LOG_CATEGORIES",
     "build_description",
+    "event_indicator_count",
     "fmi2_model_description",
     "fmi3_model_description",
     "guid_of",

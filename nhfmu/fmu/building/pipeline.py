@@ -213,7 +213,10 @@ def describe(record: ModelRecord, context: BuildContext, sources: Sources, work:
         return _pythonfmu_description(record, context, sources, work)
     description = fmi2_model_description(record, context, sources.units)
     if context.fmi == 3:
-        description = fmi3_model_description(description, context.guid)
+        booleans = [v.name for v in context.variables if v.type == "Boolean"]
+        description = fmi3_model_description(
+            description, context.guid, booleans, record.event_indicators
+        )
     return description
 
 

@@ -53,6 +53,9 @@ class ModelRecord:
     dependencies_kind: str | None = None
     #: N -> what each InitialUnknown depends on in Initialization Mode
     initial_dependencies: Callable[[int], dict[str, list[str]]] = field(default=lambda N: {})
+    #: the local variables that are Model Exchange's event indicators, in the order the model's
+    #: ``model_event_indicators`` writes them (FMI 2.0 counts them, FMI 3.0 names them)
+    event_indicators: tuple[str, ...] = ()
     # --- a pythonfmu FMU ------------------------------------------------------------------------
     #: the slave script (package data of ``nhfmu/fmu/python/resources/``)
     slave_script: Path | None = None

@@ -18,14 +18,16 @@ _VARIABILITY = {
     "fixed": "VARIABILITY_FIXED",
     "tunable": "VARIABILITY_TUNABLE",
     "continuous": "VARIABILITY_CONTINUOUS",
+    "discrete": "VARIABILITY_DISCRETE",
 }
+_C_TYPES = {"Real": "TYPE_REAL", "Integer": "TYPE_INTEGER", "Boolean": "TYPE_BOOLEAN"}
 
 
 def variable_table_source(variables: list[FmuVariable], generator: str) -> str:
     """``model_variables.c`` of a native FMU: the plumbing's table of ``variables`` (FmuVariable,
     in value-reference order; ``generator`` names who wrote it)."""
     rows = [
-        f"    {{{c_string(v.name)}, {'TYPE_REAL' if v.type == 'Real' else 'TYPE_INTEGER'}, "
+        f"    {{{c_string(v.name)}, {_C_TYPES[v.type]}, "
         f"{_CAUSALITY[v.causality]}, {_VARIABILITY[v.variability]}, "
         f"{c_double(0.0 if v.start is None else v.start)}, {value_check_initializer(v)}}},"
         for v in variables

@@ -1,7 +1,9 @@
 """The column's C core as the builds take it: the physics over doubles and over dual numbers
 (``column_physics.c``, ``column_eval.inc``), the DOP853 stepper (``dop853.c``), the core API
-(``column_core.c``), the value checks of ``ParameterSpec.check`` (``value_checks.c``) and the
-message formatting as Python formats numbers (``pyformat.c``): no FMI in it. With the files
+(``column_core.c``), the equilibrium's stability and the critical loads (``column_stability.c``
+with its eigenvalue solver ``eigen.c``), the value checks of ``ParameterSpec.check``
+(``value_checks.c``) and the message formatting as Python formats numbers (``pyformat.c``): no
+FMI in it. With the files
 generated for N bars from the native FMU's variable list (``nhfmu.fmu.variables.native_variables``,
 itself from ``PARAMETER_SPECS``): ``model_config.h`` (sizes, value references, output positions,
 states), ``model_parameters.c`` (the physical parameters' checks the core validates with) and
@@ -36,6 +38,8 @@ CORE_SOURCES = (
     "column_eval_real.c",
     "column_eval_dual.c",
     "column_core.c",
+    "eigen.c",
+    "column_stability.c",
     "model_parameters.c",
 )
 
@@ -89,7 +93,12 @@ def model_config_header(N: int, variables: list[FmuVariable], guid: str) -> str:
     physical = [s for s in PARAMETER_SPECS if s.name != "N"]
     n_physical = _physical_count(N)
     assert all(variables[vr].spec is SPECS.get(variables[vr].base) for vr in range(n_physical))
-    outputs = [vr for vr, v in enumerate(variables) if v.causality == "output"]
+    # the column's own outputs (OUTPUTS), which the core writes as one vector; the stability
+    # outputs after them are the plumbing's
+    column_outputs = {base for base, _, _, _ in OUTPUTS}
+    outputs = [
+        vr for vr, v in enumerate(variables) if v.causality == "output" and v.base in column_outputs
+    ]
     derivatives = [index[f"der({s})"] for s in states]
     assert outputs == list(
         range(outputs[0], outputs[0] + len(outputs))

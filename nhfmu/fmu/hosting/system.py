@@ -219,6 +219,9 @@ def system_description_xml(
         for connector in _connectors(variables, element, links):
             v = variables[connector]
             node = ET.SubElement(connectors, _q(SSD, "Connector"), name=connector, kind=v.causality)
+            if _SSC_TYPES[v.type] != "Real":  # the column's stability flags
+                ET.SubElement(node, _q(SSC, _SSC_TYPES[v.type]))
+                continue
             ET.SubElement(node, _q(SSC, "Real"), unit=v.unit)
             used.append(v.unit)
         bindings = ET.SubElement(component, _q(SSD, "ParameterBindings"))
@@ -237,6 +240,16 @@ def system_description_xml(
     _units_element(root, SSD, dict.fromkeys(used))
     ET.SubElement(root, _q(SSD, "DefaultExperiment"), startTime="0.0", stopTime=repr(stop_time))
     return _pretty(root)
+
+
+#: a connector's SSP type from its variable's type (FMI 2.0 or 3.0)
+_SSC_TYPES = {
+    "Real": "Real",
+    "Float64": "Real",
+    "Integer": "Integer",
+    "Int32": "Integer",
+    "Boolean": "Boolean",
+}
 
 
 def _connectors(variables: dict, element: str, links) -> list[str]:

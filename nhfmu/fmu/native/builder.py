@@ -8,7 +8,8 @@ FMI 2.0 or an FMI 3.0 FMU (issue 17) with binaries for one or every platform.
 file name). Each has both ``<CoSimulation>`` and ``<ModelExchange>`` and one binary for both:
 
 * ``sources/``: the C files of the core (``nhfmu/fmu/core/``: physics, the DOP853 stepper, the
-  column's core API, the value checks, the message formatting), the model contract ``model.h``
+  column's core API, the equilibrium's stability and critical loads with their eigenvalue solver,
+  the value checks, the message formatting), the model contract ``model.h``
   with the column's model file ``column_fmu.c``, the plumbing every native FMU shares
   (``variables.[ch]``, ``instance.[ch]``) and the version's own (``fmi2Functions.c`` or
   ``fmi3Functions.c``), the version's FMI headers, and four generated files from the variable
@@ -22,8 +23,11 @@ file name). Each has both ``<CoSimulation>`` and ``<ModelExchange>`` and one bin
   it needs the C runtime only and exports the FMI functions only.
 * ``modelDescription.xml`` (``nhfmu.fmu.building.fmi_xml``): every variable of the pythonfmu FMU
   with the same name, value reference, causality, variability, unit, min/max, start and
-  description, then ``der(...)`` locals for the continuous states theta, X, omega, E_diss, W_in,
-  and the ModelStructure's dependencies (``dependencies``, ``initial_dependencies``).
+  description, then the stability outputs (``STABILITY_OUTPUTS``, ``CRITICAL_LOAD_OUTPUTS``; the
+  flags Boolean in FMI 3.0, Integer 0/1 in FMI 2.0), ``der(...)`` locals for the continuous
+  states theta, X, omega, E_diss, W_in, the two event indicators of Model Exchange
+  (``EVENT_INDICATORS``) and the ModelStructure's dependencies (``dependencies``,
+  ``initial_dependencies``).
 
 ``build_controller_fmu(design)`` writes ``{out}/LqrController_N{N}.fmu`` (``fmi=3``:
 ``LqrController_N{N}_fmi3.fmu``) for an ``nhfmu.linear.control.LQRDesign``: the static state
@@ -63,7 +67,16 @@ from ..core.sources import (
     generated_sources,
 )
 from ..documentation import column_page, controller_page
-from ..variables import INPUTS, OUTPUTS, FmuVariable, native_variables, state_names
+from ..variables import (
+    CRITICAL_LOAD_OUTPUTS,
+    EVENT_INDICATORS,
+    INPUTS,
+    OUTPUTS,
+    STABILITY_OUTPUTS,
+    FmuVariable,
+    native_variables,
+    state_names,
+)
 
 NATIVE_DIR = Path(__file__).resolve().parent
 
@@ -93,6 +106,13 @@ def dependencies(N: int) -> dict[str, list[str]]:
             "constraint_residual": motion,
         }
     )
+    # the stability of the equilibrium at the current X: of the parameters, and of X where the
+    # equilibrium depends on it (spring loading, the violin bow with beta0 != 0)
+    table.update({name: ["X"] for name, _, _, _ in STABILITY_OUTPUTS})
+    # the critical loads of the straight column: of the parameters alone; the margin's load
+    # follows X (spring loading)
+    table.update({name: [] for name, _, _, _ in CRITICAL_LOAD_OUTPUTS})
+    table["load_margin"] = ["X"]
     return table
 
 
@@ -142,6 +162,7 @@ COLUMN = ModelRecord(
     interfaces=("ModelExchange", "CoSimulation"),
     dependencies=dependencies,
     initial_dependencies=initial_dependencies,
+    event_indicators=tuple(name for name, _, _ in EVENT_INDICATORS),
 )
 
 

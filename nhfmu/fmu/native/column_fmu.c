@@ -3,11 +3,13 @@
  * evaluates its column at the host's states z = [theta, X, omega, E_diss, W_in] (the same
  * simulation is created at initialization so that both interfaces refuse the same values with the
  * same messages). Value references and output positions come from the generated model_config.h. */
+#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "column_core.h"
+#include "column_stability.h"
 #include "model.h"
 
 struct ModelRuntime {
@@ -16,6 +18,19 @@ struct ModelRuntime {
     NhColumn* column; /* the simulation's */
     double x[NH_NZ];  /* Model Exchange: the continuous states and */
     double time;      /* the time */
+    /* the stability outputs, computed when read after a parameter change (or, where they depend
+     * on X, at another X): a step costs the same whether or not they are read */
+    NhStability stability;
+    bool stability_fresh;
+    double stability_X;
+    NhCriticalLoads critical; /* of the parameters alone: a moved X keeps them */
+    bool critical_fresh;
+    /* Model Exchange in Continuous-Time Mode (`frozen`): stable and stability_trusted, discrete
+     * outputs, keep the values of the last event, at its block position event_X (latched when
+     * first read); the flags of the critical loads depend on the parameters alone, which change
+     * at events */
+    bool frozen, latched, latched_stable, latched_trusted;
+    double event_X;
 };
 
 /* value references of the continuous states and of their derivatives, in state order */
@@ -97,14 +112,114 @@ static void current_state(const ModelRuntime* rt, double* z)
 
 /* Outputs that are states come from the state alone; any other value takes one evaluation of the
  * model, which brings every output and derivative to the current point. */
+static const unsigned stability_vrs[] = {
+    VR_growth_rate,         VR_growth_frequency,        VR_stable,          VR_stability_trusted,
+    VR_stable_indicator,    VR_trusted_indicator,       VR_critical_loads_computed,
+    VR_flutter_load,        VR_has_flutter_load,        VR_divergence_load, VR_has_divergence_load,
+    VR_critical_loads_searched_to, VR_load_margin};
+#define STABILITY_OUTPUTS ((int)(sizeof stability_vrs / sizeof stability_vrs[0]))
+#define FIRST_CRITICAL_OUTPUT 6 /* stability_vrs from here on: the critical loads */
+static const unsigned event_indicator_vrs[] = {VR_stable_indicator, VR_trusted_indicator};
+
+size_t model_event_indicators(const unsigned** vrs)
+{
+    *vrs = event_indicator_vrs;
+    return sizeof event_indicator_vrs / sizeof event_indicator_vrs[0];
+}
+
+void model_continuous_time(ModelRuntime* rt, bool continuous)
+{
+    if (!rt->model_exchange) return;
+    rt->frozen = continuous;
+    rt->latched = false;
+    rt->event_X = rt->x[NH_N];
+}
+
+/* stability_trusted's event indicator: ln(NH_STABILITY_TRUST_RTOL / (condition eps)), >= 0 where
+ * trusted, within +-100 (an infinite condition number: -100) */
+static double trusted_indicator(double condition)
+{
+    double indicator = log(NH_STABILITY_TRUST_RTOL / (condition * DBL_EPSILON));
+    return isnan(indicator) ? -100.0 : fmax(-100.0, fmin(100.0, indicator));
+}
+
+/* the stability at block position X, from the cache where it holds */
+static bool stability_at(ModelRuntime* rt, double X, Text* why)
+{
+    bool same_X = !nh_stability_depends_on_X(rt->column) || X == rt->stability_X;
+    if (rt->stability_fresh && same_X) return true;
+    if (nh_column_stability(rt->column, X, &rt->stability) != NH_OK) {
+        text_printf(why, "out of memory");
+        return false;
+    }
+    rt->stability_fresh = true;
+    rt->stability_X = X;
+    return true;
+}
+
+/* the stability outputs (`critical`: the critical loads and the margin too, a search of the
+ * load; else the eigenvalue's alone) */
+static bool calculate_stability(ModelRuntime* rt, const double* z, bool critical, double* values, bool* fresh,
+                                Text* why)
+{
+    const NhStability* s = &rt->stability;
+    if (rt->frozen && !rt->latched) { /* the flags of the last event */
+        if (!stability_at(rt, rt->event_X, why)) return false;
+        rt->latched_stable = s->has_equilibrium && s->stable;
+        rt->latched_trusted = s->has_equilibrium && s->trusted;
+        rt->latched = true;
+    }
+    if (!stability_at(rt, z[NH_N], why)) return false;
+    values[VR_growth_rate] = s->has_equilibrium ? s->growth_rate : 0.0;
+    values[VR_growth_frequency] = s->has_equilibrium ? s->growth_frequency : 0.0;
+    values[VR_stable] = rt->frozen ? rt->latched_stable : s->has_equilibrium && s->stable;
+    values[VR_stability_trusted] = rt->frozen ? rt->latched_trusted : s->has_equilibrium && s->trusted;
+    /* >= 0 exactly where the flag is 1 at the current point: a sign change is the flag's event */
+    values[VR_stable_indicator] = s->has_equilibrium ? s->noise - s->growth_rate : -1.0;
+    values[VR_trusted_indicator] = s->has_equilibrium ? trusted_indicator(s->condition) : -1.0;
+    for (int i = 0; i < FIRST_CRITICAL_OUTPUT; i++) fresh[stability_vrs[i]] = true;
+    if (!critical) return true;
+    if (!rt->critical_fresh) {
+        if (nh_column_critical_loads(rt->column, &rt->critical) != NH_OK) {
+            text_printf(why, "out of memory");
+            return false;
+        }
+        rt->critical_fresh = true;
+    }
+    const NhCriticalLoads* c = &rt->critical;
+    values[VR_critical_loads_computed] = c->computed;
+    values[VR_flutter_load] = c->has_flutter ? c->flutter : 0.0;
+    values[VR_has_flutter_load] = c->has_flutter;
+    values[VR_divergence_load] = c->has_divergence ? c->divergence : 0.0;
+    values[VR_has_divergence_load] = c->has_divergence;
+    values[VR_critical_loads_searched_to] = c->searched_to;
+    values[VR_load_margin] = nh_load_margin(s, c);
+    for (int i = FIRST_CRITICAL_OUTPUT; i < STABILITY_OUTPUTS; i++) fresh[stability_vrs[i]] = true;
+    return true;
+}
+
 bool model_calculate(ModelRuntime* rt, double* values, const unsigned* requested, size_t n_requested, bool* fresh,
                      Text* why)
 {
     double out[NH_OUTPUTS], dz[NH_NZ], z[NH_NZ];
-    bool states_only = true;
-    for (size_t i = 0; i < n_requested && states_only; i++)
-        states_only = position(model_state_vrs, NUMBER_OF_STATES, requested[i]) >= 0;
+    bool states_only = true, stability = false, critical = false, others = false;
+    for (size_t i = 0; i < n_requested; i++) {
+        bool state = position(model_state_vrs, NUMBER_OF_STATES, requested[i]) >= 0;
+        int stability_output = position(stability_vrs, STABILITY_OUTPUTS, requested[i]);
+        states_only = states_only && state;
+        stability = stability || stability_output >= 0;
+        critical = critical || stability_output >= FIRST_CRITICAL_OUTPUT;
+        others = others || (!state && stability_output < 0);
+    }
     current_state(rt, z);
+    if (stability) {
+        if (!all_finite(z, NH_NZ)) {
+            too_large(z, why);
+            return false;
+        }
+        if (!calculate_stability(rt, z, critical, values, fresh, why)) return false;
+        if (!others) states_only = true; /* the states come with it, for free */
+    }
     if (states_only) {
         if (!all_finite(z, NH_NZ)) {
             too_large(z, why);
@@ -143,6 +258,7 @@ int model_set_tunables(ModelRuntime* rt, const double* values, Text* why)
 {
     int result = rt->model_exchange ? nh_column_set_parameters(rt->column, values)
                                     : nh_simulation_set_parameters(rt->sim, values);
+    if (result == NH_OK) rt->stability_fresh = rt->critical_fresh = false;
     if (result != NH_OK)
         text_printf(why, "%s", rt->model_exchange ? nh_column_message(rt->column) : nh_simulation_message(rt->sim));
     return result;
@@ -204,6 +320,56 @@ EvalStatus model_derivatives(ModelRuntime* rt, double* dx, Text* why)
     return EVAL_OK;
 }
 
+/* the stability outputs depend on the knowns through X alone (and only where the equilibrium
+ * depends on X): their derivative along X by a central difference of two analyses (the
+ * eigenvalue's second-order terms are not in the core), zero where X is cyclic */
+static bool stability_derivative(ModelRuntime* rt, double X, double X_seed, double* d_rate, double* d_frequency,
+                                 Text* why)
+{
+    *d_rate = *d_frequency = 0.0;
+    if (X_seed == 0.0 || !nh_stability_depends_on_X(rt->column)) return true;
+    NhStability ahead, behind;
+    double h = 1e-6 * fmax(1.0, fabs(X));
+    if (nh_column_stability(rt->column, X + h, &ahead) != NH_OK ||
+        nh_column_stability(rt->column, X - h, &behind) != NH_OK) {
+        text_printf(why, "out of memory");
+        return false;
+    }
+    if (!ahead.has_equilibrium || !behind.has_equilibrium) return true; /* no equilibrium: 0 there */
+    *d_rate = X_seed * (ahead.growth_rate - behind.growth_rate) / (2.0 * h);
+    *d_frequency = X_seed * (ahead.growth_frequency - behind.growth_frequency) / (2.0 * h);
+    return true;
+}
+
+/* the margin p / p_cr along X: p = K (Delta - X) for spring loading on the straight column,
+ * exactly -K / p_cr; for beta0 != 0 the equilibrium's p by a central difference; the dead load's
+ * p = F / cos(beta0) (violin bow) or F (skate) does not move with X */
+static bool load_margin_derivative(ModelRuntime* rt, const double* z, double X_seed, double* d_margin, Text* why)
+{
+    double values[NUMBER_OF_VARIABLES];
+    bool fresh[NUMBER_OF_VARIABLES];
+    *d_margin = 0.0;
+    if (X_seed == 0.0 || !nh_column_constants(rt->column)->spring) return true;
+    if (!calculate_stability(rt, z, true, values, fresh, why)) return false;
+    double nearer = nh_nearer_critical_load(&rt->critical);
+    if (!(nearer > 0.0 && rt->stability.has_equilibrium)) return true;
+    if (nh_column_constants(rt->column)->sin_b == 0.0) { /* p = K (Delta - X) exactly */
+        *d_margin = -X_seed * nh_column_constants(rt->column)->K / nearer;
+        return true;
+    }
+    /* beta0 != 0: p of the equilibrium at X, by a central difference as the growth rate's */
+    NhStability ahead, behind;
+    double X = z[NH_N], h = 1e-6 * fmax(1.0, fabs(X));
+    if (nh_column_stability(rt->column, X + h, &ahead) != NH_OK ||
+        nh_column_stability(rt->column, X - h, &behind) != NH_OK) {
+        text_printf(why, "out of memory");
+        return false;
+    }
+    if (ahead.has_equilibrium && behind.has_equilibrium)
+        *d_margin = X_seed * (ahead.reaction - behind.reaction) / (2.0 * h) / nearer;
+    return true;
+}
+
 bool model_directional_derivative(ModelRuntime* rt, const unsigned* unknowns, size_t n_unknowns,
                                   const unsigned* knowns, size_t n_knowns, const double* seed, double* result,
                                   const char* function, Text* why)
@@ -222,9 +388,16 @@ bool model_directional_derivative(ModelRuntime* rt, const unsigned* unknowns, si
             return false;
         }
     }
+    bool stability = false;
     for (size_t i = 0; i < n_unknowns; i++) {
         unsigned vr = unknowns[i];
         bool output = vr >= NH_FIRST_OUTPUT && vr < NH_FIRST_OUTPUT + NH_OUTPUTS;
+        if (vr == VR_growth_rate || vr == VR_growth_frequency || vr == VR_load_margin) {
+            stability = true;
+            continue;
+        }
+        if (vr == VR_flutter_load || vr == VR_divergence_load || vr == VR_critical_loads_searched_to)
+            continue; /* of the parameters alone: 0 */
         if (!output && position(model_derivative_vrs, NUMBER_OF_STATES, vr) < 0) {
             text_printf(why, "%s: the unknown %s is neither a state derivative nor an output", function,
                         vr < NUMBER_OF_VARIABLES ? model_variables[vr].name : "(no such variable)");
@@ -236,20 +409,31 @@ bool model_directional_derivative(ModelRuntime* rt, const unsigned* unknowns, si
         text_printf(why, "%s", nh_column_message(rt->column));
         return false;
     }
+    double d_growth_rate = 0.0, d_growth_frequency = 0.0, d_load_margin = 0.0;
+    if (stability && !stability_derivative(rt, z[NH_N], z_seed[NH_N], &d_growth_rate, &d_growth_frequency, why))
+        return false;
+    if (stability && !load_margin_derivative(rt, z, z_seed[NH_N], &d_load_margin, why)) return false;
     for (size_t i = 0; i < n_unknowns; i++) {
         unsigned vr = unknowns[i];
         int derivative = position(model_derivative_vrs, NUMBER_OF_STATES, vr);
-        result[i] = derivative >= 0 ? ddz[derivative] : dout[vr - NH_FIRST_OUTPUT];
+        if (vr == VR_growth_rate) result[i] = d_growth_rate;
+        else if (vr == VR_growth_frequency) result[i] = d_growth_frequency;
+        else if (vr == VR_load_margin) result[i] = d_load_margin;
+        else if (vr == VR_flutter_load || vr == VR_divergence_load || vr == VR_critical_loads_searched_to)
+            result[i] = 0.0;
+        else result[i] = derivative >= 0 ? ddz[derivative] : dout[vr - NH_FIRST_OUTPUT];
     }
     if (all_finite(result, n_unknowns)) return true;
     too_large(z, why);
     return false;
 }
 
-/* Model Exchange adds the host's states and time to the simulation's bytes */
+/* Model Exchange adds the host's states and time, and the last event's block position with the
+ * mode (as a double 0 or 1: Continuous-Time Mode), to the simulation's bytes */
+#define ME_STATE_DOUBLES (NH_NZ + 3)
 size_t model_state_size(bool model_exchange)
 {
-    return nh_simulation_state_size() + (model_exchange ? sizeof(double) * (NH_NZ + 1) : 0);
+    return nh_simulation_state_size() + (model_exchange ? sizeof(double) * ME_STATE_DOUBLES : 0);
 }
 
 void model_save(const ModelRuntime* rt, unsigned char* bytes)
@@ -257,8 +441,10 @@ void model_save(const ModelRuntime* rt, unsigned char* bytes)
     size_t size = nh_simulation_state_size();
     nh_simulation_get_state(rt->sim, bytes);
     if (rt->model_exchange) {
+        double events[2] = {rt->event_X, rt->frozen ? 1.0 : 0.0};
         memcpy(bytes + size, rt->x, sizeof rt->x);
         memcpy(bytes + size + sizeof rt->x, &rt->time, sizeof rt->time);
+        memcpy(bytes + size + sizeof rt->x + sizeof rt->time, events, sizeof events);
     }
 }
 
@@ -277,8 +463,12 @@ ModelRuntime* model_restore(const unsigned char* bytes, bool model_exchange, Mod
         return NULL;
     }
     if (model_exchange) {
+        double events[2];
         memcpy(rt->x, bytes + size, sizeof rt->x);
         memcpy(&rt->time, bytes + size + sizeof rt->x, sizeof rt->time);
+        memcpy(events, bytes + size + sizeof rt->x + sizeof rt->time, sizeof events);
+        rt->event_X = events[0];
+        rt->frozen = events[1] != 0.0; /* latched again when read: the same values */
     }
     return rt;
 }

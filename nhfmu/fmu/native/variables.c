@@ -7,7 +7,7 @@ bool variable_accepts(const VariableInfo* v, double value)
 
 void variable_value_text(const VariableInfo* v, double value, Text* text)
 {
-    value_text(v->type == TYPE_INTEGER, value, text);
+    value_text(v->type != TYPE_REAL, value, text);
 }
 
 void variable_refusal(const VariableInfo* v, double value, Text* message)
@@ -18,5 +18,5 @@ void variable_refusal(const VariableInfo* v, double value, Text* message)
         text_printf(message, " refused: allowed %s", v->check.allowed);
         return;
     }
-    parameter_refusal(v->name, v->type == TYPE_INTEGER, value, v->check.allowed, message);
+    parameter_refusal(v->name, v->type != TYPE_REAL, value, v->check.allowed, message);
 }

@@ -10,9 +10,16 @@
 #include "pyformat.h"
 #include "value_checks.h"
 
-typedef enum { TYPE_REAL, TYPE_INTEGER } VariableType;
+/* TYPE_BOOLEAN: a 0/1 flag, Boolean in FMI 3.0 and Integer in FMI 2.0 (the stability flags) */
+typedef enum { TYPE_REAL, TYPE_INTEGER, TYPE_BOOLEAN } VariableType;
 typedef enum { CAUSALITY_PARAMETER, CAUSALITY_INPUT, CAUSALITY_OUTPUT, CAUSALITY_LOCAL } Causality;
-typedef enum { VARIABILITY_CONSTANT, VARIABILITY_FIXED, VARIABILITY_TUNABLE, VARIABILITY_CONTINUOUS } Variability;
+typedef enum {
+    VARIABILITY_CONSTANT,
+    VARIABILITY_FIXED,
+    VARIABILITY_TUNABLE,
+    VARIABILITY_CONTINUOUS,
+    VARIABILITY_DISCRETE /* an output that changes at events only (the stability flags) */
+} Variability;
 
 typedef struct {
     const char* name;

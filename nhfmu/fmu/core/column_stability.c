@@ -1,0 +1,809 @@
+#include "column_stability.h"
+
+#include <float.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "eigen.h"
+
+#define NR (2 * NH_N) /* the reduced states [theta, omega] */
+
+typedef struct {
+    ColumnConstants cc; /* the column's, its load parameter moved along the branch */
+    /* M, C and K + p G of Eq. (32) on q = [theta, X], then on the hyperplane w . q = 0 */
+    double M[NH_NQ * NH_NQ], C[NH_NQ * NH_NQ], Kp[NH_NQ * NH_NQ], S_X[NH_N];
+    double Mr[NH_N * NH_N], Cr[NH_N * NH_N], Kr[NH_N * NH_N], L[NH_N * NH_N], work[NH_N * NH_N];
+    double newton[NH_N * NH_N], step[NH_N];
+    /* the companion matrix, its inverse (whose eigenvalues 1 / lambda carry the small lambda's
+     * digits) and their eigenvalues */
+    double reduced[NR * NR], balanced[NR * NR], wr[NR], wi[NR], moduli[NR];
+    double inverse[NR * NR], balanced_inverse[NR * NR], inverse_wr[NR], inverse_wi[NR];
+    double right_hand[NH_N * NR];
+    bool taken[NR];
+} Scratch;
+
+bool nh_stability_depends_on_X(const NhColumn* column)
+{
+    const ColumnConstants* cc = nh_column_constants(column);
+    return cc->spring || (cc->violin && cc->sin_b != 0.0);
+}
+
+static Dual dual_div(Dual a, Dual b)
+{
+    return (Dual){a.v / b.v, (a.d * b.v - a.v * b.d) / (b.v * b.v)};
+}
+
+/* The equilibrium's equations (nhfmu.analysis.equilibria._residual): at rest the generalized
+ * force R = -grad V must be p a, the reaction p from the X row, p = R_X / a_X; the residual is
+ * R_theta - p a_theta (N values), and p. Along the direction seeded in q (dual numbers). */
+static void static_residual(const ColumnConstants* cc, const Dual* q, Dual* residual, Dual* p)
+{
+    Dual rest[NH_NQ], R[NH_NQ], a[NH_NQ];
+    for (int i = 0; i < NH_NQ; i++) rest[i] = (Dual){0.0, 0.0};
+    column_lagrange_rhs_dual(cc, q, rest, NULL, R);
+    column_constraint_vector_dual(cc, q, a);
+    *p = dual_div(R[NH_N], a[NH_N]);
+    for (int i = 0; i < NH_N; i++)
+        residual[i] = (Dual){R[i].v - p->v * a[i].v, R[i].d - p->d * a[i].v - p->v * a[i].d};
+}
+
+/* x <- m^-1 x for the n x count right-hand sides x (row-major) by Gaussian elimination with
+ * partial pivoting (m, n x n, overwritten); false where m is singular */
+static bool solve_many(int n, double* m, double* x, int count)
+{
+    for (int k = 0; k < n; k++) {
+        int best = k;
+        for (int i = k + 1; i < n; i++)
+            if (fabs(m[i * n + k]) > fabs(m[best * n + k])) best = i;
+        if (m[best * n + k] == 0.0) return false;
+        if (best != k) {
+            for (int j = 0; j < n; j++) {
+                double swap = m[k * n + j];
+                m[k * n + j] = m[best * n + j];
+                m[best * n + j] = swap;
+            }
+            for (int j = 0; j < count; j++) {
+                double swap = x[k * count + j];
+                x[k * count + j] = x[best * count + j];
+                x[best * count + j] = swap;
+            }
+        }
+        for (int i = k + 1; i < n; i++) {
+            double f = m[i * n + k] / m[k * n + k];
+            for (int j = k + 1; j < n; j++) m[i * n + j] -= f * m[k * n + j];
+            for (int j = 0; j < count; j++) x[i * count + j] -= f * x[k * count + j];
+        }
+    }
+    for (int i = n - 1; i >= 0; i--)
+        for (int c = 0; c < count; c++) {
+            double v = x[i * count + c];
+            for (int j = i + 1; j < n; j++) v -= m[i * n + j] * x[j * count + c];
+            x[i * count + c] = v / m[i * n + i];
+        }
+    return true;
+}
+
+/* Newton's method on the equilibrium's equations at block position X, from theta, at the load
+ * in s->cc (the Jacobian exact, by dual numbers); false where it does not converge */
+static bool newton(Scratch* s, double X, double* theta)
+{
+    Dual q[NH_NQ], residual[NH_N], p;
+    double moved = 0.0;
+    for (int iteration = 0; iteration < NH_STABILITY_NEWTON; iteration++) {
+        for (int j = 0; j < NH_N; j++) {
+            for (int i = 0; i < NH_NQ; i++) q[i] = (Dual){i < NH_N ? theta[i] : X, i == j ? 1.0 : 0.0};
+            static_residual(&s->cc, q, residual, &p);
+            for (int i = 0; i < NH_N; i++) {
+                s->newton[i * NH_N + j] = residual[i].d;
+                s->step[i] = -residual[i].v;
+            }
+        }
+        if (!solve_many(NH_N, s->newton, s->step, 1)) return false;
+        double size = 1.0, change = 0.0;
+        for (int i = 0; i < NH_N; i++) {
+            if (!isfinite(s->step[i])) return false;
+            theta[i] += s->step[i];
+            size = fmax(size, fabs(theta[i]));
+            change = fmax(change, fabs(s->step[i]));
+        }
+        moved += change;
+        if (moved > NH_STABILITY_MAX_MOVE) return false; /* a jump to another branch: the step was too long */
+        if (change <= 1e-13 * size) return true;
+    }
+    return false;
+}
+
+static double* load_of(ColumnConstants* cc)
+{
+    return cc->spring ? &cc->Delta : &cc->F;
+}
+
+/* theta at the column's load, followed from the unloaded column (dead: F = 0; spring: Delta = X,
+ * p = 0) as nhfmu.analysis.equilibria._follow_branch follows it; false at a fold */
+static bool follow_branch(Scratch* s, double X, double* theta)
+{
+    double* load = load_of(&s->cc);
+    double target = *load, reached = s->cc.spring ? X : 0.0;
+    double full = (target - reached) / NH_STABILITY_STEPS, step = full, way = fabs(target - reached);
+    double trial[NH_N];
+    for (int i = 0; i < NH_N; i++) theta[i] = 0.0;
+    while (reached != target) {
+        bool near = fabs(target - reached) <= fabs(step) || reached + step == reached;
+        double value = near ? target : reached + step;
+        *load = value;
+        memcpy(trial, theta, sizeof trial);
+        if (newton(s, X, trial)) {
+            memcpy(theta, trial, sizeof trial);
+            reached = value;
+            step = fabs(2.0 * step) >= fabs(full) ? full : 2.0 * step;
+            continue;
+        }
+        step /= 2.0;
+        if (fabs(step) < NH_STABILITY_MIN_STEP * way || reached + step == reached) return false;
+    }
+    return true;
+}
+
+/* The violin bow's equilibrium at X, explicit (nhfmu.analysis.equilibria.violin_solution): the X
+ * equation gives p = P / cos(beta0) for the block load P (F, or K (Delta - X)); the sum of the
+ * hinge rows gives k_1 theta_1 = -p (L - X) sin(beta0), rows 1 .. N-1 then theta_2 .. theta_N */
+static void violin_solution(const ColumnConstants* cc, double X, double* theta)
+{
+    double P = cc->spring ? cc->K * (cc->Delta - X) : cc->F, p = P / cc->cos_b;
+    theta[0] = -p * (cc->L - X) * cc->sin_b / cc->k[0];
+    double d = theta[0];
+    for (int i = 0; i + 1 < NH_N; i++) { /* row i + 1 gives d_{i+2} */
+        double sin_i = cc->sin_b * cos(theta[i]) - cc->cos_b * sin(theta[i]); /* sin(beta0 - theta_i) */
+        d = (cc->k[i] * d + p * cc->l[i] * sin_i) / cc->k[i + 1];
+        theta[i + 1] = theta[i] + d;
+    }
+}
+
+/* P^T A P for P = [I; S_X^T] ((N+1) x N): A on the hyperplane, dX = S_X . dtheta */
+static void on_hyperplane(const double* A, const double* S_X, double* out)
+{
+    for (int i = 0; i < NH_N; i++)
+        for (int j = 0; j < NH_N; j++)
+            out[i * NH_N + j] = A[i * NH_NQ + j] + S_X[i] * A[NH_N * NH_NQ + j] + A[i * NH_NQ + NH_N] * S_X[j] +
+                                S_X[i] * S_X[j] * A[NH_N * NH_NQ + NH_N];
+}
+
+/* out = -L^-1 A L^-T (L lower triangular) into the companion matrix's rows N.., columns from
+ * `column` */
+static void scaled_block(Scratch* s, const double* A, int column)
+{
+    const double* L = s->L;
+    double* W = s->work;
+    for (int j = 0; j < NH_N; j++) /* W = L^-1 A, column by column */
+        for (int i = 0; i < NH_N; i++) {
+            double v = A[i * NH_N + j];
+            for (int k = 0; k < i; k++) v -= L[i * NH_N + k] * W[k * NH_N + j];
+            W[i * NH_N + j] = v / L[i * NH_N + i];
+        }
+    for (int i = 0; i < NH_N; i++) /* W L^-T, row by row */
+        for (int j = 0; j < NH_N; j++) {
+            double v = W[i * NH_N + j];
+            for (int k = 0; k < j; k++) v -= L[j * NH_N + k] * W[i * NH_N + k];
+            W[i * NH_N + j] = v / L[j * NH_N + j];
+        }
+    for (int i = 0; i < NH_N; i++)
+        for (int j = 0; j < NH_N; j++) s->reduced[(NH_N + i) * NR + column + j] = -W[i * NH_N + j];
+}
+
+/* The matrices of Eq. (32) at the equilibrium q (nhfmu.analysis.stability.linear_model): M,
+ * C = -dR/dqdot and K + p G = -dR/dq + p da/dq exact by dual numbers, on the hyperplane
+ * w . q = 0 (the trivial non-holonomic zero removed exactly), and the reduced system's
+ * companion matrix in the coordinates L^T theta, Mr = L L^T (LinearModel.companion) and its
+ * inverse [[0, I], [-Kr^-1 Mr, -Kr^-1 Cr]] (the reversed pencil: eigenvalues 1 / lambda).
+ * reaction_override (not NaN) replaces the equilibrium's p (the straight column is an
+ * equilibrium at every p). False where Mr is not positive definite or w_X = 0. */
+static bool linearize(Scratch* s, const double* q, double reaction_override, double* reaction)
+{
+    Dual qd[NH_NQ], qdot[NH_NQ], R[NH_NQ], a[NH_NQ], residual[NH_N], p;
+    for (int i = 0; i < NH_NQ; i++) qd[i] = (Dual){q[i], 0.0};
+    static_residual(&s->cc, qd, residual, &p);
+    if (!isnan(reaction_override)) p.v = reaction_override; /* the straight column: any p */
+    *reaction = p.v;
+    for (int j = 0; j < NH_NQ; j++) {
+        for (int i = 0; i < NH_NQ; i++) {
+            qd[i] = (Dual){q[i], i == j ? 1.0 : 0.0};
+            qdot[i] = (Dual){0.0, 0.0};
+        }
+        column_lagrange_rhs_dual(&s->cc, qd, qdot, NULL, R);
+        column_constraint_vector_dual(&s->cc, qd, a);
+        for (int i = 0; i < NH_NQ; i++) s->Kp[i * NH_NQ + j] = -R[i].d + p.v * a[i].d;
+        if (j == NH_N) /* a's values: w = a(q) */
+            for (int i = 0; i < NH_N; i++) s->S_X[i] = -a[i].v / a[NH_N].v;
+        for (int i = 0; i < NH_NQ; i++) {
+            qd[i] = (Dual){q[i], 0.0};
+            qdot[i] = (Dual){0.0, i == j ? 1.0 : 0.0};
+        }
+        column_lagrange_rhs_dual(&s->cc, qd, qdot, NULL, R);
+        for (int i = 0; i < NH_NQ; i++) s->C[i * NH_NQ + j] = -R[i].d;
+    }
+    column_mass_matrix_real(&s->cc, q, s->M);
+    for (int i = 0; i < NH_NQ * NH_NQ; i++)
+        if (!isfinite(s->M[i]) || !isfinite(s->C[i]) || !isfinite(s->Kp[i])) return false;
+    for (int i = 0; i < NH_N; i++)
+        if (!isfinite(s->S_X[i])) return false;
+    on_hyperplane(s->M, s->S_X, s->Mr);
+    on_hyperplane(s->C, s->S_X, s->Cr);
+    on_hyperplane(s->Kp, s->S_X, s->Kr);
+    double* L = s->L;
+    memcpy(L, s->Mr, sizeof s->Mr);
+    for (int j = 0; j < NH_N; j++) { /* Cholesky in place: the lower triangle of L */
+        double d = L[j * NH_N + j];
+        for (int k = 0; k < j; k++) d -= L[j * NH_N + k] * L[j * NH_N + k];
+        if (!(d > 0.0)) return false;
+        L[j * NH_N + j] = sqrt(d);
+        for (int i = j + 1; i < NH_N; i++) {
+            double v = L[i * NH_N + j];
+            for (int k = 0; k < j; k++) v -= L[i * NH_N + k] * L[j * NH_N + k];
+            L[i * NH_N + j] = v / L[j * NH_N + j];
+        }
+    }
+    memset(s->reduced, 0, sizeof s->reduced);
+    for (int i = 0; i < NH_N; i++) s->reduced[i * NR + NH_N + i] = 1.0;
+    scaled_block(s, s->Kr, 0);
+    scaled_block(s, s->Cr, NH_N);
+    return true;
+}
+
+static double frobenius(const double* a)
+{
+    double norm = 0.0;
+    for (int i = 0; i < NR * NR; i++) norm = hypot(norm, a[i]);
+    return norm;
+}
+
+/* The 2N eigenvalues of the companion matrix C (s->reduced, overwritten) into wr, wi. The dense
+ * QR's error is absolute, ~ eps ||C||: on a long damped chain, whose internal modes make ||C||
+ * huge, it swamps the small eigenvalues, among them the rightmost; as the library takes those
+ * from the pencil itself (LinearModel.eigenvalues), each eigenvalue whose error is smaller from
+ * the reversed pencil mu^2 Kr + mu Cr + Mr, mu = 1 / lambda (eps ||D|| |lambda|^2 < eps ||C||,
+ * D its companion matrix) is taken from there (the nearest of its 1 / mu; `taken` marks them:
+ * shift-invert at 0). Where Kr is singular (a fold) the dense values stand. */
+static bool spectrum(Scratch* s)
+{
+    double* C = s->reduced;
+    double norm = frobenius(C);
+    for (int i = 0; i < NH_N; i++)
+        for (int j = 0; j < NH_N; j++) {
+            s->work[i * NH_N + j] = s->Kr[i * NH_N + j];
+            s->right_hand[i * NR + j] = s->Mr[i * NH_N + j];
+            s->right_hand[i * NR + NH_N + j] = s->Cr[i * NH_N + j];
+        }
+    bool invertible = solve_many(NH_N, s->work, s->right_hand, NR); /* Kr^-1 [Mr, Cr] */
+    memset(s->inverse, 0, sizeof s->inverse);
+    for (int i = 0; i < NH_N; i++) {
+        s->inverse[i * NR + NH_N + i] = 1.0;
+        for (int j = 0; j < NR; j++) s->inverse[(NH_N + i) * NR + j] = -s->right_hand[i * NR + j];
+    }
+    double inverse_norm = frobenius(s->inverse);
+    invertible = invertible && isfinite(inverse_norm);
+    nh_balance(NR, C);
+    memcpy(s->balanced, C, sizeof s->balanced);
+    if (!nh_eigenvalues(NR, C, s->wr, s->wi)) return false;
+    memset(s->taken, 0, sizeof s->taken);
+    if (!invertible) return true;
+    nh_balance(NR, s->inverse);
+    memcpy(s->balanced_inverse, s->inverse, sizeof s->balanced_inverse);
+    if (!nh_eigenvalues(NR, s->inverse, s->inverse_wr, s->inverse_wi)) return true;
+    bool used[NR] = {false};
+    for (int i = 0; i < NR; i++) {
+        double m2 = s->wr[i] * s->wr[i] + s->wi[i] * s->wi[i];
+        if (!(inverse_norm * m2 < norm)) continue;
+        int best = -1;
+        double distance = INFINITY;
+        for (int j = 0; j < NR; j++) {
+            double mu2 = s->inverse_wr[j] * s->inverse_wr[j] + s->inverse_wi[j] * s->inverse_wi[j];
+            if (used[j] || mu2 == 0.0) continue;
+            double d = hypot(s->inverse_wr[j] / mu2 - s->wr[i], -s->inverse_wi[j] / mu2 - s->wi[i]);
+            if (d < distance) {
+                distance = d;
+                best = j;
+            }
+        }
+        if (best < 0) continue;
+        double mu2 = s->inverse_wr[best] * s->inverse_wr[best] + s->inverse_wi[best] * s->inverse_wi[best];
+        used[best] = true;
+        s->taken[i] = true;
+        s->wr[i] = s->inverse_wr[best] / mu2;
+        s->wi[i] = -s->inverse_wi[best] / mu2;
+    }
+    return true;
+}
+
+static int by_value(const void* a, const void* b)
+{
+    double x = *(const double*)a, y = *(const double*)b;
+    return (x > y) - (x < y);
+}
+
+int nh_column_stability(const NhColumn* column, double X, NhStability* result)
+{
+    memset(result, 0, sizeof *result);
+    Scratch* s = (Scratch*)calloc(1, sizeof(Scratch));
+    if (s == NULL) return NH_FAILED;
+    s->cc = *nh_column_constants(column);
+    double q[NH_NQ] = {0.0};
+    bool found = true; /* beta0 = 0: the straight column */
+    if (s->cc.sin_b != 0.0 && s->cc.violin) { /* explicit, polished by Newton's method */
+        violin_solution(&s->cc, X, q);
+        found = newton(s, X, q);
+    } else if (s->cc.sin_b != 0.0) { /* the skate: its branch followed from the unloaded column */
+        found = follow_branch(s, X, q);
+        s->cc = *nh_column_constants(column);
+        found = found && newton(s, X, q); /* polished at the load itself */
+    }
+    q[NH_N] = X;
+    found = found && linearize(s, q, NAN, &result->reaction) && spectrum(s);
+    if (!found) {
+        free(s);
+        memset(result, 0, sizeof *result);
+        return NH_OK;
+    }
+    memcpy(result->theta, q, sizeof result->theta);
+    int right = 0;
+    for (int i = 0; i < NR; i++) {
+        s->moduli[i] = hypot(s->wr[i], s->wi[i]);
+        if (s->wr[i] > s->wr[right] || (s->wr[i] == s->wr[right] && s->wi[i] > s->wi[right])) right = i;
+    }
+    qsort(s->moduli, NR, sizeof(double), by_value);
+    double median = NR % 2 ? s->moduli[NR / 2] : 0.5 * (s->moduli[NR / 2 - 1] + s->moduli[NR / 2]);
+    result->has_equilibrium = true;
+    result->growth_rate = s->wr[right];
+    result->growth_frequency = fabs(s->wi[right]);
+    result->noise = NH_STABILITY_NOISE * fmax(1.0, median);
+    result->stable = !(s->wr[right] > result->noise);
+    if (s->taken[right]) { /* from the inverse: the condition of 1 / lambda there */
+        double m2 = s->wr[right] * s->wr[right] + s->wi[right] * s->wi[right];
+        result->condition = nh_eigenvalue_condition(NR, s->balanced_inverse, s->wr[right] / m2, -s->wi[right] / m2);
+    } else {
+        result->condition = nh_eigenvalue_condition(NR, s->balanced, s->wr[right], s->wi[right]);
+    }
+    result->trusted = result->condition * DBL_EPSILON <= NH_STABILITY_TRUST_RTOL;
+    free(s);
+    return NH_OK;
+}
+
+/* --- the critical loads ------------------------------------------------------------------ */
+/* The search of nhfmu.analysis.stability.critical_loads: the load parameter s grows from 0 (the
+ * straight column: the reaction p; beta0 != 0: F or Delta, the spectrum at the equilibrium at
+ * X = 0 of the branch followed from the unloaded column) */
+typedef struct {
+    double s, theta[NH_N];
+} BranchPoint;
+
+typedef struct {
+    Scratch* s;
+    const ColumnConstants* column; /* the column's own constants */
+    bool straight, low;
+    double tol; /* the noise level of a growth rate */
+    bool damped;
+    int evaluations;
+    /* beta0 != 0: the points reached on the branch (each load continued from the nearest one
+     * below it) and, once met, its end: no equilibrium from end_beyond on */
+    BranchPoint* branch;
+    int n_branch, branch_capacity;
+    bool has_end;
+    double end_reached, end_beyond;
+} Search;
+
+static bool remember(Search* search, double s, const double* theta)
+{
+    if (search->n_branch == search->branch_capacity) {
+        int capacity = search->branch_capacity ? 2 * search->branch_capacity : 64;
+        BranchPoint* grown = (BranchPoint*)realloc(search->branch, (size_t)capacity * sizeof(BranchPoint));
+        if (grown == NULL) return false;
+        search->branch = grown;
+        search->branch_capacity = capacity;
+    }
+    search->branch[search->n_branch].s = s;
+    memcpy(search->branch[search->n_branch].theta, theta, sizeof(double) * NH_N);
+    search->n_branch++;
+    return true;
+}
+
+/* theta at the load s (in s->cc) continued from (start, theta) in `steps` steps, each halved where
+ * Newton's method fails down to NH_STABILITY_MIN_STEP of the way
+ * (nhfmu.analysis.equilibria._follow_branch); false at a fold, *reached and *beyond its bracket */
+static bool continue_branch(Scratch* s, double X, double start, double* theta, int steps, double* reached,
+                            double* beyond)
+{
+    double* load = load_of(&s->cc);
+    double target = *load;
+    double full = (target - start) / steps, step = full, way = fabs(target - start);
+    double trial[NH_N];
+    *reached = start;
+    while (*reached != target) {
+        bool near = fabs(target - *reached) <= fabs(step) || *reached + step == *reached;
+        double value = near ? target : *reached + step;
+        *load = value;
+        memcpy(trial, theta, sizeof trial);
+        if (newton(s, X, trial)) {
+            memcpy(theta, trial, sizeof trial);
+            *reached = value;
+            step = fabs(2.0 * step) >= fabs(full) ? full : 2.0 * step;
+            continue;
+        }
+        step /= 2.0;
+        if (fabs(step) < NH_STABILITY_MIN_STEP * way || *reached + step == *reached) {
+            *beyond = value;
+            *load = target;
+            return false;
+        }
+    }
+    return true;
+}
+
+/* the equilibrium at X = 0 and load s (beta0 != 0) into s->cc and theta: the violin bow's
+ * explicit one, the skate's continued along its branch; false where there is none (*error: out of
+ * memory) */
+static bool branch_equilibrium(Search* search, double value, double* theta, bool* error)
+{
+    Scratch* s = search->s;
+    s->cc = *search->column;
+    *load_of(&s->cc) = value;
+    if (s->cc.violin) {
+        violin_solution(&s->cc, 0.0, theta);
+        return newton(s, 0.0, theta);
+    }
+    if (search->has_end && value >= search->end_beyond) return false;
+    int nearest = -1;
+    for (int i = 0; i < search->n_branch; i++)
+        if (search->branch[i].s <= value && (nearest < 0 || search->branch[i].s > search->branch[nearest].s))
+            nearest = i;
+    double start = 0.0, reached, beyond;
+    if (nearest >= 0) {
+        start = search->branch[nearest].s;
+        memcpy(theta, search->branch[nearest].theta, sizeof(double) * NH_N);
+    } else {
+        memset(theta, 0, sizeof(double) * NH_N); /* the unloaded column */
+    }
+    bool found = continue_branch(s, 0.0, start, theta, nearest >= 0 ? 4 : NH_STABILITY_STEPS, &reached, &beyond);
+    if (!remember(search, found ? value : reached, theta)) *error = true;
+    if (!found && (!search->has_end || beyond < search->end_beyond)) {
+        search->has_end = true;
+        search->end_reached = reached;
+        search->end_beyond = beyond;
+    }
+    return found;
+}
+
+/* the spectrum at load s (into s->wr, s->wi) and the reaction there; false with *exists false
+ * where there is no equilibrium (beyond the branch's end), or with *error set (no spectrum, the
+ * evaluations spent, out of memory) */
+static bool spectrum_at(Search* search, double value, bool* exists, double* reaction, bool* error)
+{
+    Scratch* s = search->s;
+    double q[NH_NQ] = {0.0};
+    *exists = true;
+    search->evaluations++;
+    if (search->evaluations > NH_CRITICAL_MAX_EVALUATIONS) {
+        *error = true;
+        return false;
+    }
+    if (!search->straight && !branch_equilibrium(search, value, q, error)) {
+        *exists = false;
+        return false;
+    }
+    if (!linearize(s, q, search->straight ? value : NAN, reaction) || !spectrum(s)) {
+        *error = true;
+        return false;
+    }
+    return true;
+}
+
+/* the positions of the `count` eigenvalues of smallest modulus among s->wr, s->wi (count <= NR) */
+static void smallest(const Scratch* s, int count, int* chosen)
+{
+    bool used[NR] = {false};
+    for (int c = 0; c < count; c++) {
+        int best = -1;
+        for (int i = 0; i < NR; i++)
+            if (!used[i] && (best < 0 || hypot(s->wr[i], s->wi[i]) < hypot(s->wr[best], s->wi[best]))) best = i;
+        used[best] = true;
+        chosen[c] = best;
+    }
+}
+
+/* the eigenvalues the search follows: all 2N, or (low) the NH_SEARCH_COUNT of smallest modulus */
+static int followed(const Search* search, int* chosen)
+{
+    int count = search->low && NH_SEARCH_COUNT < NR ? NH_SEARCH_COUNT : NR;
+    if (count == NR)
+        for (int i = 0; i < NR; i++) chosen[i] = i;
+    else smallest(search->s, count, chosen);
+    return count;
+}
+
+/* (largest Re of the complex eigenvalues, largest Re of the real ones) at load s, as
+ * nhfmu.analysis.stability.growth_rates; false where there is no equilibrium (*exists false) or
+ * on error */
+static bool growth_at(Search* search, double value, double* growth, bool* exists, bool* error)
+{
+    Scratch* s = search->s;
+    double reaction;
+    if (!spectrum_at(search, value, exists, &reaction, error)) return false;
+    int chosen[NR], count = followed(search, chosen);
+    double scale = 1.0;
+    for (int c = 0; c < count; c++) scale = fmax(scale, hypot(s->wr[chosen[c]], s->wi[chosen[c]]));
+    growth[0] = growth[1] = -scale;
+    for (int c = 0; c < count; c++) {
+        int i = chosen[c];
+        bool real = fabs(s->wi[i]) <= 1e-7 * fmax(hypot(s->wr[i], s->wi[i]), 1.0);
+        growth[real] = fmax(growth[real], s->wr[i]);
+    }
+    return true;
+}
+
+/* beyond the branch's end counts as unstable (the library's EquilibriumError) */
+static bool unstable_at(Search* search, double value, bool* unstable)
+{
+    double g[2];
+    bool exists, error = false;
+    if (growth_at(search, value, g, &exists, &error)) *unstable = fmax(g[0], g[1]) > search->tol;
+    else *unstable = true;
+    return !error;
+}
+
+/* growth[which] - offset at s (Brent's function); false where there is none (*error on error) */
+static bool crossing_function(Search* search, int which, double offset, double value, double* f, bool* error)
+{
+    double g[2];
+    bool exists;
+    if (!growth_at(search, value, g, &exists, error)) return false;
+    *f = g[which] - offset;
+    return true;
+}
+
+/* The root of growth[which] - offset in [a, b] by Brent's method as scipy.optimize.brentq
+ * (scipy/optimize/Zeros/brentq.c) takes it, with the library's xtol and rtol: the same steps on
+ * the same function, hence the same root where the bracket holds several; false where a point
+ * has no equilibrium or on error */
+static bool brent(Search* search, int which, double offset, double a, double b, double xtol, double rtol,
+                  double* root, bool* error)
+{
+    double xpre = a, xcur = b, xblk = 0.0, fpre, fcur, fblk = 0.0, spre = 0.0, scur = 0.0;
+    if (!crossing_function(search, which, offset, xpre, &fpre, error) ||
+        !crossing_function(search, which, offset, xcur, &fcur, error))
+        return false;
+    *root = xpre;
+    if (fpre == 0.0) return true;
+    *root = xcur;
+    if (fcur == 0.0) return true;
+    for (int iteration = 0; iteration < 200; iteration++) {
+        if (fpre != 0.0 && fcur != 0.0 && (signbit(fpre) != signbit(fcur))) {
+            xblk = xpre;
+            fblk = fpre;
+            spre = scur = xcur - xpre;
+        }
+        if (fabs(fblk) < fabs(fcur)) {
+            xpre = xcur;
+            xcur = xblk;
+            xblk = xpre;
+            fpre = fcur;
+            fcur = fblk;
+            fblk = fpre;
+        }
+        double delta = (xtol + rtol * fabs(xcur)) / 2.0, sbis = (xblk - xcur) / 2.0;
+        if (fcur == 0.0 || fabs(sbis) < delta) break;
+        if (fabs(spre) > delta && fabs(fcur) < fabs(fpre)) {
+            double stry;
+            if (xpre == xblk) { /* interpolate */
+                stry = -fcur * (xcur - xpre) / (fcur - fpre);
+            } else { /* extrapolate */
+                double dpre = (fpre - fcur) / (xpre - xcur), dblk = (fblk - fcur) / (xblk - xcur);
+                stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre));
+            }
+            if (2.0 * fabs(stry) < fmin(fabs(spre), 3.0 * fabs(sbis) - delta)) { /* a good short step */
+                spre = scur;
+                scur = stry;
+            } else {
+                spre = sbis;
+                scur = sbis;
+            }
+        } else {
+            spre = sbis;
+            scur = sbis;
+        }
+        xpre = xcur;
+        fpre = fcur;
+        xcur += fabs(scur) > delta ? scur : (sbis > 0.0 ? delta : -delta);
+        if (!crossing_function(search, which, offset, xcur, &fcur, error)) return false;
+    }
+    *root = xcur;
+    return true;
+}
+
+/* the smallest s of the grid lo + (hi - lo) k / scan where growth[which] exceeds the noise
+ * level, refined by Brent's method as the library refines it (xtol 1e-13 max(1, |s|), rtol
+ * 1e-13): with damping the growth rate passes through 0, without it jumps from 0 to > 0 (then the
+ * root of growth - tol); none where a grid point has no equilibrium. *found false where none;
+ * false on error */
+static bool first_crossing(Search* search, int which, double lo, double hi, int scan, bool* found, double* s_cr)
+{
+    double g[2], prev = lo;
+    bool exists, error = false;
+    *found = false;
+    for (int k = 1; k <= scan; k++) {
+        double value = lo + (hi - lo) * k / scan;
+        if (!growth_at(search, value, g, &exists, &error)) return !error;
+        if (g[which] > search->tol) {
+            double g_prev[2];
+            if (!growth_at(search, prev, g_prev, &exists, &error)) return !error;
+            double offset = search->damped && g_prev[which] < 0.0 ? 0.0 : search->tol;
+            if (!brent(search, which, offset, prev, value, 1e-13 * fmax(1.0, fabs(value)), 1e-13, s_cr, &error))
+                return !error; /* no equilibrium within the bracket: none found */
+            *found = true;
+            return true;
+        }
+        prev = value;
+    }
+    return true;
+}
+
+static double median_modulus(Scratch* s, const int* chosen, int count)
+{
+    for (int c = 0; c < count; c++) s->moduli[c] = hypot(s->wr[chosen[c]], s->wi[chosen[c]]);
+    qsort(s->moduli, (size_t)count, sizeof(double), by_value);
+    return count % 2 ? s->moduli[count / 2] : 0.5 * (s->moduli[count / 2 - 1] + s->moduli[count / 2]);
+}
+
+/* one search (nhfmu.analysis.stability._search): the first flutter and divergence load values
+ * (found[], loads[]) and the load value up to which they were searched; false on error */
+static bool search_loads(Search* search, bool* found, double* loads, double* searched)
+{
+    Scratch* s = search->s;
+    double g[2];
+    bool exists, error = false;
+    found[0] = found[1] = false;
+    if (!growth_at(search, 0.0, g, &exists, &error)) return false;
+    int chosen[NR], count = followed(search, chosen);
+    search->tol = NH_STABILITY_NOISE * fmax(1.0, median_modulus(s, chosen, count));
+    search->damped = false;
+    for (int i = 0; i < NH_NQ * NH_NQ; i++) search->damped = search->damped || s->C[i] != 0.0;
+    /* the bracket of the first instability from the Euler-like scale min(k_i / l_i) / N (over K
+     * where the load is Delta) */
+    double scale = INFINITY;
+    for (int i = 0; i < NH_N; i++) scale = fmin(scale, search->column->k[i] / search->column->l[i]);
+    scale /= NH_N;
+    if (!search->straight && search->column->spring) scale /= search->column->K;
+    double hi = scale;
+    bool unstable = false, ok = unstable_at(search, hi, &unstable);
+    if (ok && unstable) {
+        bool below = true;
+        while (ok && hi > scale * ldexp(1.0, -NH_CRITICAL_DOUBLINGS) && (ok = unstable_at(search, hi / 2, &below)) &&
+               below)
+            hi /= 2;
+    } else {
+        while (ok && hi < scale * ldexp(1.0, NH_CRITICAL_DOUBLINGS) && !unstable) {
+            hi *= 2;
+            ok = unstable_at(search, hi, &unstable);
+        }
+    }
+    int scan = NH_N <= 10 ? 24 : 2;
+    *searched = 0.0;
+    for (int interval = -1; ok && interval < NH_CRITICAL_EXTEND; interval++) {
+        double lo = interval < 0 ? (scan <= 2 ? hi / 2 : 0.0) : hi * ldexp(1.0, interval);
+        double top = interval < 0 ? hi : hi * ldexp(1.0, interval + 1);
+        for (int which = 0; which < 2 && ok; which++)
+            if (!found[which]) ok = first_crossing(search, which, lo, top, scan, &found[which], &loads[which]);
+        *searched = top;
+        if (found[0] && found[1]) break;
+        if (search->has_end && search->end_beyond <= top) break; /* no load beyond the branch's end */
+    }
+    if (search->has_end) *searched = fmin(*searched, search->end_reached);
+    return ok;
+}
+
+/* whether at the flutter load found on the low spectrum no other eigenvalue of the whole one
+ * grows beyond the noise level (nhfmu.analysis.stability._only_pair_unstable); false on error */
+static bool only_pair_unstable(Search* search, double flutter, bool* only)
+{
+    Scratch* s = search->s;
+    double reaction;
+    bool exists, error = false;
+    *only = true;
+    if (!spectrum_at(search, flutter, &exists, &reaction, &error)) return !error;
+    int chosen[NR], all[NR];
+    smallest(s, NH_SEARCH_COUNT < NR ? NH_SEARCH_COUNT : NR, chosen);
+    for (int i = 0; i < NR; i++) all[i] = i;
+    double noise = NH_STABILITY_NOISE * fmax(1.0, median_modulus(s, all, NR));
+    for (int i = 0; i < NR; i++) {
+        bool low = false;
+        for (int c = 0; c < NH_SEARCH_COUNT && c < NR; c++) low = low || chosen[c] == i;
+        if (!low && s->wr[i] > noise) *only = false;
+    }
+    return true;
+}
+
+static void forget_branch(Search* search)
+{
+    search->n_branch = 0;
+    search->has_end = false;
+}
+
+int nh_column_critical_loads(const NhColumn* column, NhCriticalLoads* result)
+{
+    memset(result, 0, sizeof *result);
+    Search search;
+    memset(&search, 0, sizeof search);
+    search.s = (Scratch*)calloc(1, sizeof(Scratch));
+    if (search.s == NULL) return NH_FAILED;
+    search.column = nh_column_constants(column);
+    search.s->cc = *search.column;
+    search.straight = search.column->sin_b == 0.0;
+    search.low = NH_N >= NH_LOW_SEARCH_N;
+    bool found[2] = {false, false};
+    double loads[2] = {0.0, 0.0}, searched = 0.0;
+    bool ok = search_loads(&search, found, loads, &searched);
+    if (ok && search.low && found[0]) {
+        bool only = true;
+        ok = only_pair_unstable(&search, loads[0], &only);
+        if (ok && !only) { /* another eigenvalue grows there: the search again on all of them */
+            search.low = false;
+            forget_branch(&search);
+            ok = search_loads(&search, found, loads, &searched);
+        }
+    }
+    /* the critical reactions p at the load values found */
+    for (int which = 0; which < 2 && ok; which++) {
+        if (!found[which] || search.straight) continue;
+        double reaction;
+        bool exists, error = false;
+        ok = spectrum_at(&search, loads[which], &exists, &reaction, &error);
+        loads[which] = reaction;
+    }
+    result->evaluations = search.evaluations;
+    free(search.branch);
+    free(search.s);
+    if (!ok) return NH_OK; /* no spectrum somewhere, or the evaluations spent: not available */
+    result->computed = true;
+    result->has_flutter = found[0];
+    result->flutter = loads[0];
+    result->has_divergence = found[1];
+    result->divergence = loads[1];
+    /* as the block load P: the reaction on the straight column, F, or K Delta */
+    result->searched_to = !search.straight && search.column->spring ? search.column->K * searched : searched;
+    return NH_OK;
+}
+
+double nh_nearer_critical_load(const NhCriticalLoads* critical)
+{
+    double nearer = 0.0;
+    if (critical->has_flutter) nearer = critical->flutter;
+    if (critical->has_divergence && (nearer == 0.0 || critical->divergence < nearer)) nearer = critical->divergence;
+    return nearer;
+}
+
+double nh_load_margin(const NhStability* stability, const NhCriticalLoads* critical)
+{
+    double nearer = nh_nearer_critical_load(critical);
+    return nearer > 0.0 && stability->has_equilibrium ? stability->reaction / nearer : 0.0;
+}
+
+int nh_column_stability_outputs(const NhColumn* column, double X, double* values)
+{
+    NhStability s;
+    NhCriticalLoads c;
+    if (nh_column_stability(column, X, &s) != NH_OK || nh_column_critical_loads(column, &c) != NH_OK)
+        return NH_FAILED;
+    double out[NH_STABILITY_VALUES] = {
+        s.has_equilibrium ? s.growth_rate : 0.0,
+        s.has_equilibrium ? s.growth_frequency : 0.0,
+        s.has_equilibrium && s.stable,
+        s.has_equilibrium && s.trusted,
+        c.computed,
+        c.has_flutter ? c.flutter : 0.0,
+        c.has_flutter,
+        c.has_divergence ? c.divergence : 0.0,
+        c.has_divergence,
+        c.searched_to,
+        nh_load_margin(&s, &c),
+    };
+    memcpy(values, out, sizeof out);
+    return NH_OK;
+}

@@ -169,8 +169,9 @@ def model_variables(N: int, start_specs, inputs, outputs) -> list[FmuVariable]:
 
 
 def fmu_variables(N: int) -> list[FmuVariable]:
-    """The NonholonomicColumn FMU's variables for N bars, parameters first."""
-    return model_variables(N, START_SPECS, INPUTS, OUTPUTS)
+    """The NonholonomicColumn FMU's variables for N bars, parameters first, the stability outputs
+    (``stability_variables``) last."""
+    return model_variables(N, START_SPECS, INPUTS, OUTPUTS) + stability_variables()
 
 
 # --- the driven column's FMU (Sec. 7): its FMU-only parameters, inputs and outputs -------------
@@ -239,10 +240,11 @@ def state_names(N: int) -> list[str]:
 
 
 #: the linear stability of the column's equilibrium at the current load and block position, as
-#: outputs (name, type, unit, description; a Boolean is an Integer 0/1 in FMI 2.0): computed in
-#: the native FMU by the C core (column_stability.c) when read after initialization, after a
-#: tunable parameter changed and, where the equilibrium depends on X (spring loading, the violin
-#: bow with beta0 != 0), after X moved
+#: outputs (name, type, unit, description; a Boolean is an Integer 0/1 in FMI 2.0): computed by
+#: the C core (column_stability.c; the pythonfmu FMU's through its compiled core,
+#: nh_column_stability_outputs) when read after initialization, after a tunable parameter changed
+#: and, where the equilibrium depends on X (spring loading, the violin bow with beta0 != 0), after
+#: X moved; a pythonfmu FMU built without a C compiler steps the reference and computes none
 STABILITY_OUTPUTS = (
     (
         "growth_rate",
@@ -277,7 +279,8 @@ STABILITY_OUTPUTS = (
         "times the machine epsilon at most 1e-11); 0 where it is ill-conditioned (near a double "
         "eigenvalue, e.g. at an undamped column's flutter load) or where the equilibrium branch "
         "followed from the unloaded column ends before the current load (beyond buckling); "
-        "discrete as stable (event indicator trusted_indicator)",
+        "discrete as stable (event indicator trusted_indicator); 0, and every stability output "
+        "0, in a pythonfmu FMU without its compiled core (built without a C compiler)",
     ),
 )
 
@@ -290,8 +293,9 @@ CRITICAL_LOAD_OUTPUTS = (
         "Boolean",
         None,
         "1 where the search for the critical loads ran to its end; 0 where it could not (its "
-        "2000 spectra spent, or no spectrum at some load), and then the loads below are 0 and "
-        "has_flutter_load = has_divergence_load = 0 say nothing",
+        "2000 spectra spent, or no spectrum at some load; or a pythonfmu FMU without its "
+        "compiled core), and then the loads below are 0 and has_flutter_load = "
+        "has_divergence_load = 0 say nothing",
     ),
     (
         "flutter_load",
@@ -390,10 +394,10 @@ def event_indicator_variables() -> list[FmuVariable]:
 
 
 def native_variables(N: int) -> list[FmuVariable]:
-    """The pythonfmu FMU's variables (same order, hence the same value references), the stability
-    outputs (``STABILITY_OUTPUTS``, after N), one ``der(...)`` local per continuous state, then the
-    event indicators (``EVENT_INDICATORS``)."""
-    variables = fmu_variables(N) + stability_variables()
+    """The pythonfmu FMU's variables (same order, hence the same value references: the stability
+    outputs after N), one ``der(...)`` local per continuous state, then the event indicators
+    (``EVENT_INDICATORS``)."""
+    variables = fmu_variables(N)
     by_name = {v.name: v for v in variables}
     for state in state_names(N):
         v = by_name[state]

@@ -126,6 +126,8 @@ def _si_exponents(unit: str) -> dict:
     total: dict[str, int] = {}
     numerator, *denominators = unit.split("/")
     for sign, part in [(1, numerator)] + [(-1, d) for d in denominators]:
+        if part == "1":  # "1/s"
+            continue
         for factor in part.split("."):
             name, power = re.fullmatch(r"([A-Za-z]+)(\d*)", factor).groups()
             for base, e in SI_DEFINITIONS[name].items():
@@ -657,11 +659,14 @@ def test_declared_dependencies_match_the_behaviour(fmu_path, fmu_driven):
         outputs = [v.name for v in md.modelVariables if v.causality == "output"]
         declared = {o.variable.name: {d.name for d in o.dependencies} for o in md.outputs}
         assert set(declared) == set(outputs)
+        # the Real ones (the column's stability flags, Integer 0/1, depend on no input)
+        outputs = [v.name for v in md.modelVariables if v.name in declared and v.type == "Real"]
         seen = _feedthrough(fmu, inputs, outputs, start_inputs, start)
         for o in outputs:
             assert seen[o] <= declared[o], (fmu, o)  # no undeclared dependency
         if exact:
-            assert seen == declared, fmu
+            assert seen == {o: declared[o] for o in outputs}, fmu
+        assert all(declared[o] == set() for o in declared if o not in outputs)
     assert declared["X"] == declared["E_diss"] == declared["W_in"] == set() and declared[
         "p"
     ] == set(inputs)
@@ -679,7 +684,7 @@ def test_declared_min_max_are_accepted_and_just_outside_refused(fmu_path):
     checked = set()
     for sv in root.find("ModelVariables").findall("ScalarVariable"):
         v = info[sv.get("name")]
-        typ = sv.find(v.type)
+        typ = sv.find("Integer" if v.type == "Boolean" else v.type)  # FMI 2.0: a flag's 0/1
         for attr, outward in (("min", -math.inf), ("max", math.inf)):
             text = typ.get(attr)
             if text is None:

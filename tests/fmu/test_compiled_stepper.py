@@ -35,7 +35,7 @@ from nhfmu.fmu.hosting.host import FmuInstance
 from nhfmu.fmu.python.fmus import build_fmu
 from nhfmu.fmu.stepping.compiled_stepper import CompiledSimulation, load_core
 from nhfmu.fmu.stepping.reference_stepper import ENGINE, ReferenceSimulation
-from nhfmu.fmu.variables import START
+from nhfmu.fmu.variables import START, stability_variables
 from nhfmu.physics.parameters import default_parameters
 
 from .. import tolerances
@@ -53,7 +53,13 @@ def run(fmu, start=None, n=1000, h=0.01, schedule=None):
     """(output names, their values after each of n steps, the messages of the run): ``schedule``
     {step index: {name: value}} sets values before that step."""
     inst = FmuInstance(fmu, logging=True).initialize(start)
-    names = [name for name, v in inst.variables.items() if v.causality == "output"]
+    # the column's outputs (the stability outputs: the compiled core's only, 0 on the reference)
+    stability = {v.name for v in stability_variables()}
+    names = [
+        name
+        for name, v in inst.variables.items()
+        if v.causality == "output" and name not in stability
+    ]
     rows = []
     try:
         for k in range(n):

@@ -194,7 +194,11 @@ def test_overflowing_output_is_a_discard_naming_it(fmu_path, fmu_reference_stepp
     for path in (fmu_path, fmu_reference_stepper):
         inst = FmuInstance(path, logging=True).initialize({"X_start": 1e308})
         inst.step(0.01)
-        outputs = [v.valueReference for v in inst.md.modelVariables if v.causality == "output"]
+        outputs = [
+            v.valueReference
+            for v in inst.md.modelVariables
+            if v.causality == "output" and v.type == "Real"  # not the stability flags
+        ]
         status, values = get_real(inst, *outputs)
         assert not all(math.isfinite(v) for v in values)
         assert status == DISCARD and "output E_pot = -inf is not a finite number" in last(inst)

@@ -553,11 +553,11 @@ def test_same_interface_as_the_pythonfmu_fmu(native_fmus, fmu_path, fmu_column_n
                 assert f"{float(ta.get('start')):.16g}" == tb.get("start"), b.get("name")
             else:
                 assert ta.get("start") == tb.get("start"), b.get("name")
-        added = [v.name for v in stability_variables()]
-        stability = mine[len(reference) : len(reference) + len(added)]
-        assert [sv.get("name") for sv in stability] == added
+        # the stability outputs last of both (the attributes compared above)
+        stability = [v.name for v in stability_variables()]
+        assert [sv.get("name") for sv in reference[-len(stability) :]] == stability
         indicators = [name for name, _, _ in EVENT_INDICATORS]
-        extra = mine[len(reference) + len(added) : len(mine) - len(indicators)]
+        extra = mine[len(reference) : len(mine) - len(indicators)]
         assert [sv.get("name") for sv in mine[len(mine) - len(indicators) :]] == indicators
         states = state_names(N)
         assert [sv.get("name") for sv in extra] == [f"der({s})" for s in states]
@@ -862,7 +862,10 @@ def test_directional_derivatives_match_differences_of_the_fmu(native):
     params = random_case(2, "violin", "spring", 0.3, [11])
     z0, u0 = np.array([0.3, -0.2, 0.1, 0.4, -0.6, 0.0, 0.0]), np.array([0.5, -0.3, 0.2])
     inst = _me_instance(native, params, z0, u0)
-    outputs = [v.name for v in fmu_variables(2) if v.causality == "output"]
+    stability = {v.name for v in stability_variables()}
+    outputs = [
+        v.name for v in fmu_variables(2) if v.causality == "output" and v.name not in stability
+    ]
     derivatives = [f"der({s})" for s in state_names(2)]
     inputs = ["F_in", "torque[1]", "torque[2]"]
     J = _jacobian(inst, derivatives + outputs, state_names(2) + inputs)

@@ -13,7 +13,14 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import pytest
 from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Model, FMU2Slave
+from fmpy.fmi2 import (
+    FMU2Model,
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
 from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
 
@@ -649,3 +656,91 @@ def test_the_core_api_gives_the_fmu_outputs(cores, native_builds):
         fmu.close()
         assert list(values) == given, changes
         assert values[names.index("has_flutter_load")] == 1.0  # the loads are there to compare
+
+
+def test_the_pythonfmu_fmu_gives_the_native_outputs(fmu_path, native_builds):
+    """The pythonfmu column FMU's stability outputs (its compiled core's
+    nh_column_stability_outputs through ctypes) equal the native FMU's bit for bit: a dead load
+    below and beyond flutter, a spring load as the block moves, a misaligned violin bow; a
+    parameter changed between steps updates them from the next step; the modelDescriptions
+    declare them alike."""
+    from nhfmu.fmu.variables import stability_variables
+
+    names = [v.name for v in stability_variables()]
+    ours = {v.name: v for v in read_model_description(str(fmu_path)).modelVariables}
+    native = {v.name: v for v in read_model_description(str(native_builds[2])).modelVariables}
+    for name in names:
+        for attribute in ("valueReference", "type", "causality", "variability", "unit"):
+            assert getattr(ours[name], attribute) == getattr(native[name], attribute), name
+        assert ours[name].description == native[name].description
+
+    def outputs(fmu):
+        return [
+            fmu.real(n) if fmu.types[n] == "Real" else fmu.fmu.getInteger([fmu.vr[n]])[0]
+            for n in names
+        ]
+
+    for changes, X, later in (
+        ({"F": 70.0}, 0.0, {"F": 80.0}),
+        ({"loading": "spring", "K": 100.0, "Delta": 0.5, "ce": 0.3}, 0.02, {"ci": 0.5}),
+        ({"constraint": "violin", "beta0": 0.1, "F": 20.0, "ctL": 0.2}, 0.01, {"F": 30.0}),
+    ):
+        params = default_parameters(2).replace(changes)
+        pair = [Column(path, params, X_start=X) for path in (fmu_path, native_builds[2])]
+        first = [outputs(fmu) for fmu in pair]
+        assert first[0] == first[1], changes
+        assert first[0][names.index("critical_loads_computed")] == 1
+        for fmu in pair:
+            fmu.step(0.05, 4)
+            fmu.set(**later)
+            fmu.step(0.05)
+        moved = [outputs(fmu) for fmu in pair]
+        for fmu in pair:
+            fmu.close()
+        assert moved[0] == moved[1], (changes, later)
+        assert moved[0] != first[0]  # the change reached them
+
+
+def test_the_reference_stepper_gives_none(fmu_reference_stepper):
+    """A pythonfmu FMU built without its compiled core (as without a C compiler) computes no
+    stability output: every one 0 (critical_loads_computed = stability_trusted = 0, as its
+    descriptions say), with a warning in the log, once."""
+    from nhfmu.fmu.variables import stability_variables
+
+    names = [v.name for v in stability_variables()]
+    messages = []
+
+    def log(component, instance, status, category, message):
+        messages.append(message.decode(errors="replace"))
+
+    libc = ctypes.CDLL(None)
+    libc.calloc.restype = ctypes.c_void_p
+
+    md = read_model_description(str(fmu_reference_stepper))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(
+        guid=md.guid,
+        unzipDirectory=extract(str(fmu_reference_stepper)),
+        modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName="reference",
+    )
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = logger = fmi2CallbackLoggerTYPE(log)  # noqa: F841 (kept alive)
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(libc.calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(libc.free)
+    fmu.instantiate(callbacks=callbacks, loggingOn=True)
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.01)
+    types = {v.name: v.type for v in md.modelVariables}
+    for _ in range(2):
+        values = [
+            fmu.getReal([vr[n]])[0] if types[n] == "Real" else fmu.getInteger([vr[n]])[0]
+            for n in names
+        ]
+        assert values == [0] * len(names)
+    fmu.terminate()
+    fmu.freeInstance()
+    said = [m for m in messages if "stability outputs are not computed" in m]
+    assert len(said) == 1, messages

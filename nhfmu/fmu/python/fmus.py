@@ -76,6 +76,10 @@ def _show(x) -> str:
     return f"{x:.16g}" if isinstance(x, float) else str(x)
 
 
+#: a type as the table names it: a stability flag is an Integer 0/1 in FMI 2.0, Boolean in 3.0
+_TYPE_WORDS = {"Boolean": "Integer 0/1 (FMI 3.0: Boolean)"}
+
+
 def variables_table_markdown(N: int = 2) -> str:
     """The FMU's variables as a Markdown table (generated from the parameter description)."""
     rows = [
@@ -86,7 +90,8 @@ def variables_table_markdown(N: int = 2) -> str:
         start = "" if v.start is None else _show(v.start)
         desc = v.description.replace("|", "\\|")
         rows.append(
-            f"| `{v.name}` | {v.causality} | {v.variability} | {v.type} | {v.unit or ''} "
+            f"| `{v.name}` | {v.causality} | {v.variability} | {_TYPE_WORDS.get(v.type, v.type)} "
+            f"| {v.unit or ''} "
             f"| {start} | {desc} |"
         )
     return "\n".join(rows) + "\n"

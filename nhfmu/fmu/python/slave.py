@@ -71,6 +71,10 @@ class ModelSlave(VariableAccess, Lifecycle, Fmi2Slave):
     inputs_are_samples = False
     #: before initialization, outputs from a provisional stepper of the current values (else NaN)
     outputs_before_initialization = False
+    #: the outputs (names, contiguous) not among the stepper's ``outputs_flat()``: computed from
+    #: the stepper in effect by ``derived_output_values`` when one is read (0 before
+    #: initialization)
+    derived_outputs: tuple[str, ...] = ()
 
     @staticmethod
     def variables(N: int) -> list:
@@ -88,6 +92,10 @@ class ModelSlave(VariableAccess, Lifecycle, Fmi2Slave):
 
     def feed_inputs(self, sim) -> None:
         """Pass the current input values (``self.current``) to the stepper."""
+        raise NotImplementedError
+
+    def derived_output_values(self, sim) -> list:
+        """The values of ``derived_outputs`` from the stepper ``sim``."""
         raise NotImplementedError
 
     # --- set-up ------------------------------------------------------------------------------

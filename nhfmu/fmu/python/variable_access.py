@@ -26,8 +26,14 @@ _VARIABILITY = {
     "fixed": Fmi2Variability.fixed,
     "tunable": Fmi2Variability.tunable,
     "continuous": Fmi2Variability.continuous,
+    "discrete": Fmi2Variability.discrete,
     "constant": Fmi2Variability.constant,
 }
+
+
+def _fmi2_type(v) -> str:
+    """The FMI 2.0 type of ``v``: a Boolean flag is an Integer 0/1 there."""
+    return "Integer" if v.type == "Boolean" else v.type
 
 
 class VariableAccess:
@@ -60,10 +66,22 @@ class VariableAccess:
                     setter=(lambda value, vr=vr: me._set(vr, value)),
                 )
             )
-        self._outputs = [vr for vr, v in enumerate(self._info) if v.causality == "output"]
+        derived = set(self.derived_outputs)
+        self._outputs = [
+            vr
+            for vr, v in enumerate(self._info)
+            if v.causality == "output" and v.name not in derived
+        ]
         self._o0, self._o1 = self._outputs[0], self._outputs[-1] + 1
+        self._derived = frozenset(vr for vr, v in enumerate(self._info) if v.name in derived)
+        if self._derived:
+            self._d0, self._d1 = min(self._derived), max(self._derived) + 1
+            assert len(self._derived) == self._d1 - self._d0  # contiguous
+            self._val[self._d0 : self._d1] = [0.0] * len(self._derived)  # until initialized
         self._real_vrs = frozenset(vr for vr, v in enumerate(self._info) if v.type == "Real")
-        self._integer_vrs = frozenset(vr for vr, v in enumerate(self._info) if v.type == "Integer")
+        self._integer_vrs = frozenset(
+            vr for vr, v in enumerate(self._info) if _fmi2_type(v) == "Integer"
+        )
         self._nonfinite = None  # the output value references whose values are not finite
         assert self._outputs == list(range(self._o0, self._o1))  # the outputs are contiguous
         self._stale = True  # the output values are not those of the stepper's communication point
@@ -90,9 +108,20 @@ class VariableAccess:
             self._stale = True
 
     def _value(self, vr):
-        if self._info[vr].causality == "output" and self._outdated():
+        if vr in self._derived:
+            self._refresh_derived()
+        elif self._info[vr].causality == "output" and self._outdated():
             self._refresh()
         return self._val[vr]
+
+    def _refresh_derived(self):
+        """The derived outputs of the stepper in effect (before initialization: their start, 0)."""
+        if self._sim is None:
+            return
+        try:
+            self._val[self._d0 : self._d1] = self.derived_output_values(self._sim)
+        except REFUSALS as exc:
+            self.log(f"outputs not available: {exc}", Fmi2Status.warning)
 
     def _refresh(self):
         sim = self._sim
@@ -134,9 +163,10 @@ class VariableAccess:
         for vr in vrs:
             if not 0 <= vr < len(self._info):
                 return self._reject(f"{function}: no variable has the value reference {vr}")
-            if self._info[vr].type != type_name:
+            if _fmi2_type(self._info[vr]) != type_name:
                 return self._reject(
-                    f"{function}: variable {self._info[vr].name} is of type {self._info[vr].type}"
+                    f"{function}: variable {self._info[vr].name} is of type "
+                    f"{_fmi2_type(self._info[vr])}"
                 )
 
     def _non_finite_outputs(self, vrs):
@@ -156,6 +186,8 @@ class VariableAccess:
             return [float("nan")] * len(vrs)
         if self._outdated():
             self._refresh()
+        if not self._derived.isdisjoint(vrs):
+            self._refresh_derived()
         if self._nonfinite and not self._nonfinite.isdisjoint(vrs):
             self._non_finite_outputs(vrs)
         val = self._val
@@ -165,6 +197,8 @@ class VariableAccess:
         if not self._integer_vrs.issuperset(vrs):
             self._bad_references(vrs, "fmi2GetInteger", "Integer")
             return [0] * len(vrs)
+        if not self._derived.isdisjoint(vrs):
+            self._refresh_derived()
         val = self._val
         return [int(val[vr]) for vr in vrs]
 

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from ...errors import SimulationError
 from ...physics.dynamics import DEFAULT_OMEGA0
 from ...physics.parameters import Parameters, with_tunables
-from ..variables import OUTPUTS
+from ..variables import OUTPUTS, stability_variables
 from .restarts import (
     foreign_state_message,
     inputs_change,
@@ -39,6 +39,8 @@ from .restarts import (
 #: the size of the core's message buffers (NH_MESSAGE_SIZE of nh_common.h)
 MESSAGE_SIZE = 16384
 _OK = 0  # NH_OK of nh_common.h
+#: the stability outputs in the order nh_column_stability_outputs writes them
+STABILITY_NAMES = tuple(v.name for v in stability_variables())
 
 
 class CoreLibrary:
@@ -52,6 +54,7 @@ class CoreLibrary:
         signatures = {
             "nh_simulation_create": (vp, [vp, vp, vp, d, d, d, vp, vp, ctypes.c_char_p, sz]),
             "nh_simulation_free": (None, [vp]),
+            "nh_simulation_column": (vp, [vp]),
             "nh_simulation_set_inputs": (i, [vp, d, vp]),
             "nh_simulation_set_parameters": (i, [vp, vp]),
             "nh_simulation_advance": (i, [vp, d]),
@@ -67,6 +70,15 @@ class CoreLibrary:
             fn = getattr(lib, name)
             fn.restype, fn.argtypes = restype, argtypes
             setattr(self, name[len("nh_simulation_") :], fn)
+        # the stability outputs (column_stability.h) of the simulation's column
+        stability = {
+            "nh_column_stability_outputs": (i, [vp, d, vp]),
+            "nh_stability_depends_on_X": (ctypes.c_bool, [vp]),
+        }
+        for name, (restype, argtypes) in stability.items():
+            fn = getattr(lib, name)
+            fn.restype, fn.argtypes = restype, argtypes
+            setattr(self, name[len("nh_") :], fn)
         self.state_bytes = self.state_size()
         self.lib = lib
 
@@ -146,6 +158,8 @@ class CompiledSimulation:
         self.time = float(t0)
         self._out = (ctypes.c_double * _output_count(N))()
         self._out_view = memoryview(self._out).cast("B").cast("d")
+        self._stability = (ctypes.c_double * len(STABILITY_NAMES))()
+        self._stability_key = None  # what the values in _stability were computed for
 
     def _failure(self) -> SimulationError:
         return SimulationError(self.core.message(self._handle).decode())
@@ -183,6 +197,21 @@ class CompiledSimulation:
         if self.core.outputs(self._handle, self._out, None) != _OK:
             raise self._failure()
         return self._out_view.tolist()
+
+    def stability_outputs(self) -> list:
+        """The stability outputs (``nhfmu.fmu.variables.stability_variables``' order, the flags 0
+        or 1) of the parameters in effect at the current X, as the native FMU gives them
+        (nh_column_stability_outputs); cached until a parameter changes or, where the
+        equilibrium depends on it, X moves."""
+        column = self.core.column(self._handle)
+        X = self.state_vector()[self.N]
+        key = (self.params, X if self.core.stability_depends_on_X(column) else None)
+        if key != self._stability_key:
+            status = self.core.column_stability_outputs(column, X, self._stability)
+            if status != _OK:
+                raise SimulationError("the stability outputs cannot be computed: out of memory")
+            self._stability_key = key
+        return list(self._stability)
 
     def state_vector(self) -> list:
         """z = [theta, X, omega, E_diss, W_in] at the communication time."""

@@ -5,10 +5,11 @@ The variables come from ``nhfmu.fmu.variables.fmu_variables`` (itself built on
 ``nhfmu.physics.parameters.PARAMETER_SPECS``). Stepping is the compiled core
 (``nhfmu.fmu.stepping.compiled_stepper.CompiledSimulation``) when the build put one into the
 resources and it loads, else the reference ``nhfmu.physics`` through scipy
-(``nhfmu.fmu.stepping.reference_stepper.ReferenceSimulation``). The number of bars N, the
-core's file and the environment of the building machine are read from ``nhfmu_build.json``, which
-``nhfmu.fmu.python.fmus.build_fmu`` puts into the FMU's resources next to this file,
-``nhfmu_bootstrap.py`` and a copy of the ``nhfmu`` package's runtime part.
+(``nhfmu.fmu.stepping.reference_stepper.ReferenceSimulation``). The stability outputs come from
+the compiled core (``CompiledSimulation.stability_outputs``); with the reference they are 0. The
+number of bars N, the core's file and the environment of the building machine are read from
+``nhfmu_build.json``, which ``nhfmu.fmu.python.fmus.build_fmu`` puts into the FMU's resources
+next to this file, ``nhfmu_bootstrap.py`` and a copy of the ``nhfmu`` package's runtime part.
 """
 
 import os
@@ -29,10 +30,12 @@ class NonholonomicColumn(ModelSlave):
     start_specs = _var.START
     outputs_before_initialization = True
     variables = staticmethod(_var.fmu_variables)
+    derived_outputs = tuple(v.name for v in _var.stability_variables())
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.core = None  # the compiled core, None: the reference through scipy
+        self._said_no_stability = False
         name = self.build_config.get("core_library")
         if name:
             path = os.path.join(self.resources or "", name)
@@ -67,3 +70,17 @@ class NonholonomicColumn(ModelSlave):
 
     def feed_inputs(self, sim):
         sim.set_inputs(self.current("F_in"), self.current("torque"))
+
+    def derived_output_values(self, sim):
+        """The stability outputs from the compiled core (cached there); the reference stepper
+        has none: 0, said once."""
+        if self.core is not None:
+            return sim.stability_outputs()
+        if not self._said_no_stability:
+            self._said_no_stability = True
+            self.log(
+                f"the stability outputs are not computed: this FMU steps {_reference.ENGINE} "
+                "(built without a C compiler) and gives them as 0",
+                Fmi2Status.warning,
+            )
+        return [0.0] * len(self.derived_outputs)

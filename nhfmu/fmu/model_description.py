@@ -108,7 +108,7 @@ def complete_model_description(
         v = info[sv.get("name")]
         sv.set("description", v.description)
         typ = sv.find(v.type)
-        if v.causality == "output":
+        if v.causality == "output" and v.variability != "constant":  # a constant is known
             outputs.append(index)
         if v.type == "Real" and v.unit:
             typ.set("unit", v.unit)

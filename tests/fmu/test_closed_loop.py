@@ -13,6 +13,8 @@ from xml.etree import ElementTree as ET
 import fmpy
 import numpy as np
 import pytest
+from fmpy import read_model_description
+from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
 from nhfmu.analysis.equilibria import with_load
@@ -108,7 +110,7 @@ def test_controller_fmu_validates_and_needs_libc_and_libm_only(fmus, design):
         c: [v.get("name") for v in variables if v.get("causality") == c]
         for c in ("input", "output")
     }
-    assert by == {"input": STATES, "output": ["torque[1]"]}
+    assert by == {"input": STATES, "output": ["torque[1]", "closed_loop_growth_rate"]}
     real = {v.get("name"): v.find("Real") for v in variables}
     gains = [float(real[f"K[1,{i}]"].get("start")) for i in range(1, 5)]
     assert gains == design.K.ravel().tolist()
@@ -120,8 +122,9 @@ def test_controller_fmu_validates_and_needs_libc_and_libm_only(fmus, design):
         "rad/s",
         "s",
     ]
-    (unknown,) = root.find("ModelStructure/Outputs")
+    unknown, constant = root.find("ModelStructure/Outputs")
     index = {v.get("name"): str(i) for i, v in enumerate(variables, start=1)}
+    assert constant.get("index") == index["closed_loop_growth_rate"]
     assert unknown.get("index") == index["torque[1]"]
     assert unknown.get("dependencies").split() == [index[x] for x in STATES]  # feedthrough
 
@@ -373,3 +376,41 @@ def test_bad_options_exit_2_with_one_line(argv, words, capsys, tmp_path):
     assert main([*argv, "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and words in err[0]
+
+
+def test_controller_gives_the_closed_loop_growth_rate_at_its_design_point(fmus, design):
+    """closed_loop_growth_rate, a constant output: the largest real part of the eigenvalues of
+    A - B K (the column's linearization at the design load under the design's gain, computed
+    here from the open loop's state space) as the FMU reads it, before and after initialization
+    and with K tuned (it is the design's); declared with no dependency and no initial unknown."""
+    A = np.asarray(design.sys.A, float)
+    B = design._input_matrix(design.sys)
+    poles = np.linalg.eigvals(A - B @ design.K)
+    expected = poles.real.max()
+    # eigenvalues of a nonnormal matrix to its norm times the rounding (Bauer-Fike, well-separated)
+    tolerance = 1e-10 * np.linalg.norm(A - B @ design.K, 2)
+    md = read_model_description(str(fmus["controller"]))
+    v = next(v for v in md.modelVariables if v.name == "closed_loop_growth_rate")
+    assert (v.causality, v.variability, v.unit) == ("output", "constant", "1/s")
+    assert abs(float(v.start) - expected) <= tolerance and expected < 0
+    output = next(o for o in md.outputs if o.variable.name == v.name)
+    assert output.dependencies == []
+    assert v.name not in {u.variable.name for u in md.initialUnknowns}
+    fmu = FMU2Slave(
+        guid=md.guid,
+        unzipDirectory=unzipped(fmus["controller"]),
+        modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName="controller",
+    )
+    fmu.instantiate()
+    read = [fmu.getReal([v.valueReference])[0]]
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    gain = next(g for g in md.modelVariables if g.name == "K[1,1]")
+    fmu.setReal([gain.valueReference], [2.0 * float(gain.start)])
+    fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.01)
+    read.append(fmu.getReal([v.valueReference])[0])
+    fmu.terminate()
+    fmu.freeInstance()
+    assert read == [float(v.start)] * 2

@@ -40,8 +40,13 @@ def case(loop_components, tmp_path_factory):
     ssp = build_ssp(
         column, controller, design.params, tmp_path_factory.mktemp("ssp") / "loop.ssp", T_ON
     )
+    # the Real outputs (each master reads them as Real; the column's stability flags are not)
     outputs = {
-        element: [v.name for v in model_description(fmu).modelVariables if v.causality == "output"]
+        element: [
+            v.name
+            for v in model_description(fmu).modelVariables
+            if v.causality == "output" and v.type == "Real"
+        ]
         for element, fmu in (("column", column), ("controller", controller))
     }
     return {"ssp": ssp, "outputs": outputs, "parameters": run_parameters(design.params, T_ON)}

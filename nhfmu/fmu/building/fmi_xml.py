@@ -116,7 +116,8 @@ def fmi2_model_description(record: ModelRecord, context: BuildContext, units: li
     if record.dependencies_kind is not None:
         for unknown in structure.find("Outputs"):
             kinds = [record.dependencies_kind] * len(unknown.get("dependencies").split())
-            unknown.set("dependenciesKind", " ".join(kinds))
+            if kinds:  # none for an output of no known (a constant)
+                unknown.set("dependenciesKind", " ".join(kinds))
     declare_initial_dependencies(
         structure, [v.name for v in variables], record.initial_dependencies(context.N)
     )

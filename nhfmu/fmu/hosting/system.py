@@ -76,7 +76,8 @@ def loop_signals(controller_fmu) -> tuple[list[str], list[str]]:
     variables = _variables(controller_fmu).values()
     return (
         [v.name for v in variables if v.causality == "input"],
-        [v.name for v in variables if v.causality == "output"],
+        # the column inputs it drives (not its constant closed_loop_growth_rate)
+        [v.name for v in variables if v.causality == "output" and v.variability != "constant"],
     )
 
 

@@ -229,7 +229,8 @@ def _real(spec: ParameterSpec, name: str, description: str, start: float, unit: 
 
 def controller_variables(design: LQRDesign) -> list[FmuVariable]:
     """The controller FMU's variables in value-reference order: the gains K[j,i] (row-major),
-    the equilibrium, t_on, the inputs (the design's states), the outputs (its inputs)."""
+    the equilibrium, t_on, the inputs (the design's states), the outputs (its inputs), the
+    closed loop's growth rate at the design point (a constant output)."""
     x_eq = _state_equilibrium(design)
     F = design.params.F
     variables = []
@@ -261,7 +262,32 @@ def controller_variables(design: LQRDesign) -> list[FmuVariable]:
                     name, "Real", causality, "continuous", UNITS[base], text, start, None, base, i
                 )
             )
+    variables.append(
+        FmuVariable(
+            GROWTH_RATE,
+            "Real",
+            "output",
+            "constant",
+            "1/s",
+            "the closed loop's growth rate at the design point: the largest real part of the "
+            "poles of the column's linearization at "
+            f"F = {F:.6g} N under the design's gain (nhfmu controller prints them); computed at "
+            "the build from the design, it does not follow K or the equilibrium tuned in the FMU",
+            design_growth_rate(design),
+            None,
+            GROWTH_RATE,
+        )
+    )
     return variables
+
+
+#: the controller's constant output: the closed loop's growth rate at its design point
+GROWTH_RATE = "closed_loop_growth_rate"
+
+
+def design_growth_rate(design: LQRDesign) -> float:
+    """The largest real part of the closed-loop poles of ``design`` at its design point."""
+    return float(np.max(np.real(design.closed_poles)))
 
 
 def _state_equilibrium(design: LQRDesign) -> list[float]:
@@ -307,6 +333,8 @@ def controller_config_header(design: LQRDesign, variables: list[FmuVariable], gu
             f"#define VR_t_on {first['t_on']}",
             f"#define VR_FIRST_INPUT {first['input']}",
             f"#define VR_FIRST_OUTPUT {first['output']}",
+            f"#define VR_GROWTH_RATE {[v.name for v in variables].index(GROWTH_RATE)} "
+            "/* constant: its start value */",
             "",
             "#endif",
             "",
@@ -380,6 +408,7 @@ def controller_record(design: LQRDesign) -> ModelRecord:
         lambda N: list(variables),
         page,
         "nhfmu controller --bars {N}",
+        # the constant growth rate depends on nothing
         output_dependencies={_base_index(u)[0]: inputs for u in design.inputs},
         # linear in the inputs with factors that are tunable parameters (the gains)
         generation_tool=(

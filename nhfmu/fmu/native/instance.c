@@ -109,7 +109,8 @@ static void set_start_values(Instance* c)
 
 static bool is_calculated(const VariableInfo* v)
 {
-    return v->causality == CAUSALITY_OUTPUT ||
+    /* a constant output is its start value */
+    return (v->causality == CAUSALITY_OUTPUT && v->variability != VARIABILITY_CONSTANT) ||
            (v->causality == CAUSALITY_LOCAL && v->variability == VARIABILITY_CONTINUOUS);
 }
 

@@ -126,7 +126,7 @@ EvalStatus model_derivatives(ModelRuntime* rt, double* dx, Text* why)
     return EVAL_OK;
 }
 
-/* d(outputs)/d(inputs) . seed = -K seed (0 before t_on) */
+/* d(outputs)/d(inputs) . seed = -K seed (0 before t_on; the constant growth rate: 0) */
 bool model_directional_derivative(ModelRuntime* rt, const unsigned* unknowns, size_t n_unknowns,
                                   const unsigned* knowns, size_t n_knowns, const double* seed, double* result,
                                   const char* function, Text* why)
@@ -139,12 +139,13 @@ bool model_directional_derivative(ModelRuntime* rt, const unsigned* unknowns, si
         }
     }
     for (size_t a = 0; a < n_unknowns; a++) {
+        result[a] = 0.0;
+        if (unknowns[a] == VR_GROWTH_RATE) continue; /* a constant */
         if (unknowns[a] < VR_FIRST_OUTPUT || unknowns[a] >= VR_FIRST_OUTPUT + CTRL_OUTPUTS) {
             text_printf(why, "%s: %s is not an output (the unknowns are the outputs)", function,
                         unknowns[a] < NUMBER_OF_VARIABLES ? model_variables[unknowns[a]].name : "(no variable)");
             return false;
         }
-        result[a] = 0.0;
         if (!switched_on(rt)) continue;
         unsigned j = unknowns[a] - VR_FIRST_OUTPUT;
         for (size_t k = 0; k < n_knowns; k++)

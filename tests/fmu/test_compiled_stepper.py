@@ -135,6 +135,7 @@ def test_without_a_host_compiler_zig_compiles_the_core(fmu_path, tmp_path, monke
     the FMU steps it (not the reference); zig's clang and gcc both build without contraction
     (-ffp-contract=off), so the outputs equal the gcc-built core's within rounding of the
     integration's own decisions: the error model's bound for two implementations."""
+    pytest.importorskip("ziglang", reason='the cross extra: pip install "nhfmu[cross]"')
     real = shutil.which
     monkeypatch.setattr(shutil, "which", lambda name: None if name in ("gcc", "cc") else real(name))
     assert compiler.core_compiler() == "zig"

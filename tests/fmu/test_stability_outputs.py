@@ -29,6 +29,7 @@ from nhfmu.analysis.hopf import TRUST_RTOL
 from nhfmu.analysis.stability import linear_model
 from nhfmu.errors import EquilibriumError
 from nhfmu.fmu.building.compiler import build_core_library
+from nhfmu.fmu.stepping.compiled_stepper import CompiledSimulation, CriticalLoads
 from nhfmu.physics.parameters import default_parameters, uniform_rod
 
 #: the library's Newton polish factors T(lambda) at an eigenvalue: singular, as it should be
@@ -64,20 +65,6 @@ def stability_type(N: int):
             ]
         },
     )
-
-
-class CriticalLoads(ctypes.Structure):
-    """NhCriticalLoads of column_stability.h."""
-
-    _fields_ = [
-        ("computed", ctypes.c_bool),
-        ("has_flutter", ctypes.c_bool),
-        ("has_divergence", ctypes.c_bool),
-        ("flutter", ctypes.c_double),
-        ("divergence", ctypes.c_double),
-        ("searched_to", ctypes.c_double),
-        ("evaluations", ctypes.c_int),
-    ]
 
 
 class StabilityCore:
@@ -634,7 +621,13 @@ def test_the_core_api_gives_the_fmu_outputs(cores, native_builds):
     names = [v.name for v in stability_variables()]
     lib = cores[2].lib
     lib.nh_column_stability_outputs.restype = ctypes.c_int
-    lib.nh_column_stability_outputs.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_void_p]
+    lib.nh_column_stability_outputs.argtypes = [
+        ctypes.c_void_p,
+        ctypes.c_double,
+        ctypes.c_void_p,
+        ctypes.c_bool,
+        ctypes.c_void_p,
+    ]
     for changes, X in (
         ({"F": 70.0}, 0.0),
         ({"loading": "spring", "K": 100.0, "Delta": 0.5, "ce": 0.3}, 0.02),
@@ -643,10 +636,19 @@ def test_the_core_api_gives_the_fmu_outputs(cores, native_builds):
         params = default_parameters(2).replace(changes)
         handle = cores[2]._handle(params)
         values = (ctypes.c_double * len(names))()
+        cached = (ctypes.c_double * len(names))()
+        critical = CriticalLoads()
+        given = ctypes.byref(critical)
         try:
-            assert lib.nh_column_stability_outputs(handle, X, values) == 0
+            assert lib.nh_column_stability_outputs(handle, X, given, False, values) == 0
+            # the critical loads given back are taken as they are: a search is not redone
+            searched = critical.flutter
+            critical.flutter = 2.0 * searched
+            assert lib.nh_column_stability_outputs(handle, X, given, True, cached) == 0
         finally:
             lib.nh_column_free(handle)
+        assert cached[names.index("flutter_load")] == 2.0 * searched
+        assert values[names.index("flutter_load")] == searched
         fmu = Column(native_builds[2], params, X_start=X)
         md = {v.name: v for v in fmu.md.modelVariables}
         given = [
@@ -744,3 +746,42 @@ def test_the_reference_stepper_gives_none(fmu_reference_stepper):
     fmu.freeInstance()
     said = [m for m in messages if "stability outputs are not computed" in m]
     assert len(said) == 1, messages
+
+
+def test_the_pythonfmu_stepper_searches_the_critical_loads_once_per_parameter_set(
+    cores, monkeypatch
+):
+    """CompiledSimulation.stability_outputs (the pythonfmu FMU's) under a spring loading: a moved
+    X costs one analysis at the new X with the critical loads kept (the search is not run
+    again), values equal to a fresh computation there; a changed parameter searches again."""
+    from nhfmu.fmu.stepping.compiled_stepper import load_core
+    from nhfmu.fmu.variables import stability_variables
+
+    names = [v.name for v in stability_variables()]
+    core = load_core(cores[2].lib._name, 2)
+    calls = []
+    entry = core.column_stability_outputs
+
+    def recorded(column, X, critical, known, values):
+        calls.append(known)
+        return entry(column, X, critical, known, values)
+
+    monkeypatch.setattr(core, "column_stability_outputs", recorded)
+    params = default_parameters(2).replace(loading="spring", K=100.0, Delta=0.5, ce=0.3)
+    sim = CompiledSimulation(core, params)
+    first = sim.stability_outputs()
+    sim.advance(0.2)
+    moved = sim.stability_outputs()
+    assert sim.stability_outputs() == moved  # cached at the same X
+    assert calls == [False, True]
+    X = sim.state_vector()[2]
+    assert X != 0.0
+    fresh = (ctypes.c_double * len(names))()
+    entry(core.column(sim._handle), X, ctypes.byref(CriticalLoads()), False, fresh)
+    assert moved == list(fresh)
+    assert moved[names.index("growth_rate")] != first[names.index("growth_rate")]
+    assert moved[names.index("flutter_load")] == first[names.index("flutter_load")] > 0.0
+    sim.set_parameters({"ce": 0.6})
+    changed = sim.stability_outputs()
+    assert calls == [False, True, False]
+    assert changed[names.index("flutter_load")] != first[names.index("flutter_load")]

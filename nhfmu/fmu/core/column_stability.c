@@ -785,12 +785,13 @@ double nh_load_margin(const NhStability* stability, const NhCriticalLoads* criti
     return nearer > 0.0 && stability->has_equilibrium ? stability->reaction / nearer : 0.0;
 }
 
-int nh_column_stability_outputs(const NhColumn* column, double X, double* values)
+int nh_column_stability_outputs(const NhColumn* column, double X, NhCriticalLoads* critical, bool critical_known,
+                                double* values)
 {
     NhStability s;
-    NhCriticalLoads c;
-    if (nh_column_stability(column, X, &s) != NH_OK || nh_column_critical_loads(column, &c) != NH_OK)
-        return NH_FAILED;
+    if (!critical_known && nh_column_critical_loads(column, critical) != NH_OK) return NH_FAILED;
+    if (nh_column_stability(column, X, &s) != NH_OK) return NH_FAILED;
+    const NhCriticalLoads c = *critical;
     double out[NH_STABILITY_VALUES] = {
         s.has_equilibrium ? s.growth_rate : 0.0,
         s.has_equilibrium ? s.growth_frequency : 0.0,

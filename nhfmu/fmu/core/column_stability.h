@@ -86,9 +86,12 @@ NH_API double nh_load_margin(const NhStability* stability, const NhCriticalLoads
  * stability_trusted, critical_loads_computed, flutter_load, has_flutter_load, divergence_load,
  * has_divergence_load, critical_loads_searched_to, load_margin; the flags 0 or 1), the values the
  * native FMU gives (Co-Simulation, or Model Exchange in Event Mode), for an FMU of another
- * make (the pythonfmu FMU's slave, through ctypes): it computes everything (the critical loads'
- * search too), the caller caches. NH_OK, NH_FAILED out of memory. */
+ * make (the pythonfmu FMU's slave, through ctypes). The critical loads are the caller's cache:
+ * searched into *critical where critical_known is false (after a parameter change), taken from
+ * it otherwise, so that a moved X costs one analysis, not a search. NH_OK, NH_FAILED out of
+ * memory. */
 #define NH_STABILITY_VALUES 11
-NH_API int nh_column_stability_outputs(const NhColumn* column, double X, double* values);
+NH_API int nh_column_stability_outputs(const NhColumn* column, double X, NhCriticalLoads* critical,
+                                       bool critical_known, double* values);
 
 #endif

@@ -72,7 +72,7 @@ class CoreLibrary:
             setattr(self, name[len("nh_simulation_") :], fn)
         # the stability outputs (column_stability.h) of the simulation's column
         stability = {
-            "nh_column_stability_outputs": (i, [vp, d, vp]),
+            "nh_column_stability_outputs": (i, [vp, d, vp, ctypes.c_bool, vp]),
             "nh_stability_depends_on_X": (ctypes.c_bool, [vp]),
         }
         for name, (restype, argtypes) in stability.items():
@@ -81,6 +81,20 @@ class CoreLibrary:
             setattr(self, name[len("nh_") :], fn)
         self.state_bytes = self.state_size()
         self.lib = lib
+
+
+class CriticalLoads(ctypes.Structure):
+    """NhCriticalLoads of column_stability.h: the critical loads of one parameter set."""
+
+    _fields_ = [
+        ("computed", ctypes.c_bool),
+        ("has_flutter", ctypes.c_bool),
+        ("has_divergence", ctypes.c_bool),
+        ("flutter", ctypes.c_double),
+        ("divergence", ctypes.c_double),
+        ("searched_to", ctypes.c_double),
+        ("evaluations", ctypes.c_int),
+    ]
 
 
 #: sha256 of a library file -> its CoreLibrary: each distinct core is loaded once per process,
@@ -160,6 +174,8 @@ class CompiledSimulation:
         self._out_view = memoryview(self._out).cast("B").cast("d")
         self._stability = (ctypes.c_double * len(STABILITY_NAMES))()
         self._stability_key = None  # what the values in _stability were computed for
+        self._critical = CriticalLoads()
+        self._critical_params = None  # the parameters _critical was searched for
 
     def _failure(self) -> SimulationError:
         return SimulationError(self.core.message(self._handle).decode())
@@ -202,14 +218,19 @@ class CompiledSimulation:
         """The stability outputs (``nhfmu.fmu.variables.stability_variables``' order, the flags 0
         or 1) of the parameters in effect at the current X, as the native FMU gives them
         (nh_column_stability_outputs); cached until a parameter changes or, where the
-        equilibrium depends on it, X moves."""
+        equilibrium depends on it, X moves; the critical loads' search runs once per parameter
+        set (a moved X keeps them)."""
         column = self.core.column(self._handle)
         X = self.state_vector()[self.N]
         key = (self.params, X if self.core.stability_depends_on_X(column) else None)
         if key != self._stability_key:
-            status = self.core.column_stability_outputs(column, X, self._stability)
+            known = self._critical_params == self.params
+            status = self.core.column_stability_outputs(
+                column, X, ctypes.byref(self._critical), known, self._stability
+            )
             if status != _OK:
                 raise SimulationError("the stability outputs cannot be computed: out of memory")
+            self._critical_params = self.params
             self._stability_key = key
         return list(self._stability)
 
@@ -253,4 +274,4 @@ def _output_count(N: int) -> int:
     return sum(N if per_bar else 1 for _, _, _, per_bar in OUTPUTS)
 
 
-__all__ = ["CompiledSimulation", "CompiledState", "CoreLibrary", "load_core"]
+__all__ = ["CompiledSimulation", "CompiledState", "CoreLibrary", "CriticalLoads", "load_core"]

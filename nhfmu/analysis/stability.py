@@ -107,8 +107,8 @@ class LinearModel:
             norm = np.linalg.norm(S, 1)
         else:
             A = self.companion()
-            lam = np.linalg.eigvals(A)
-            norm = np.linalg.norm(A, 1)
+            lam = np.linalg.eigvals(A).astype(complex)  # all real: a real array, which the
+            norm = np.linalg.norm(A, 1)  # pencil's pairs below would lose their imaginary parts
         smallest = float(np.min(np.abs(lam)))
         if np.finfo(float).eps * norm > DENSE_RTOL * smallest:
             try:

@@ -298,7 +298,8 @@ def test_no_equilibrium_beyond_the_fold(cores):
 #: loading. Long chains (N >= 20) with tip damping alone (ctL or crL) or none keep internal modes
 #: nearly lossless: their crossings are collisions near the axis, decided at the noise level
 #: (1e-10 of the median modulus) by eigenvalues whose error is ~eps ||A|| (ill-conditioned: the
-#: C's and the library's dense solvers find other first crossings there), so they are left out
+#: C's and the library's dense solvers may find other first crossings there); their verdict is
+#: tested on its own (test_critical_loads_at_the_noise_level)
 CRITICAL_GRID = (
     (2, (0.0, 0.15, -0.4), (*DAMPINGS, ALL_DAMPINGS)),
     (3, (0.0, 0.15, -0.4), (*DAMPINGS, ALL_DAMPINGS)),
@@ -353,6 +354,52 @@ def test_critical_loads_match_the_library(cores):
                         )
                         total += 1
     assert total >= 150
+
+
+def test_critical_loads_at_the_noise_level(cores):
+    """The long chains left out of CRITICAL_GRID (N = 20 and 50, beta0 = 0, tip damping alone or
+    none: nearly lossless internal modes, whose collisions near the axis are decided at the noise
+    level): each critical load equals the library's to RTOL, or the core's verdict there is that
+    it cannot tell: stability_trusted is 0 at the load the core found, and the library's
+    rightmost growth rate there is within the noise level (1e-10 of the median modulus) of 0,
+    so that the library cannot tell that load from a crossing either; where the core found
+    none, the library's lies beyond critical_loads_searched_to. Most agree."""
+    from nhfmu.analysis.stability import critical_loads
+
+    rng = np.random.default_rng(31)
+    agreed = total = 0
+    for N in (20, 50):
+        for constraint in ("skate", "violin"):
+            for loading in ("dead", "spring"):
+                for damping in ({}, {"ctL": 0.4}, {"crL": 0.2}):
+                    params = case(N, constraint, loading, 0.0, damping, rng)
+                    got, lib = cores[N].critical_loads(params), critical_loads(params)
+                    assert got.computed
+                    for has, value, reference in (
+                        (got.has_flutter, got.flutter, lib.flutter),
+                        (got.has_divergence, got.divergence, lib.divergence),
+                    ):
+                        total += 1
+                        if has == (reference is not None) and (
+                            not has or abs(value - reference) <= RTOL * abs(reference)
+                        ):
+                            agreed += 1
+                            continue
+                        label = (N, constraint, loading, damping, value, reference)
+                        if not has:  # none below the range searched (the first bracket differed)
+                            assert reference > got.searched_to, (label, got.searched_to)
+                            continue
+                        at = (
+                            params.replace(F=value)
+                            if loading == "dead"
+                            else params.replace(Delta=value / params.K)
+                        )
+                        verdict, _ = cores[N].stability(at)
+                        assert not verdict.trusted, label
+                        lam, _ = library_spectrum(at, 0.0)
+                        noise = 1e-10 * max(1.0, float(np.median(np.abs(lam))))
+                        assert abs(lam.real.max()) <= noise, label
+    assert total == 48 and agreed >= 36, agreed
 
 
 # --- the FMU itself --------------------------------------------------------------------------

@@ -252,9 +252,7 @@ static bool linearize(Scratch* s, const double* q, double reaction_override, dou
 
 static double frobenius(const double* a)
 {
-    double norm = 0.0;
-    for (int i = 0; i < NR * NR; i++) norm = hypot(norm, a[i]);
-    return norm;
+    return nh_norm((size_t)NR * NR, a);
 }
 
 /* The 2N eigenvalues of the companion matrix C (s->reduced, overwritten) into wr, wi. The dense
@@ -263,11 +261,21 @@ static double frobenius(const double* a)
  * from the pencil itself (LinearModel.eigenvalues), each eigenvalue whose error is smaller from
  * the reversed pencil mu^2 Kr + mu Cr + Mr, mu = 1 / lambda (eps ||D|| |lambda|^2 < eps ||C||,
  * D its companion matrix) is taken from there (the nearest of its 1 / mu; `taken` marks them:
- * shift-invert at 0). Where Kr is singular (a fold) the dense values stand. */
+ * shift-invert at 0), where the dense value's error bound eps ||C|| / |lambda| exceeds
+ * NH_DENSE_RTOL, as the library's DENSE_RTOL decides (else it is as good as needed, and a short
+ * chain pays no second QR). Where Kr is singular (a fold) the dense values stand. */
+#define NH_DENSE_RTOL 1e-13
 static bool spectrum(Scratch* s)
 {
     double* C = s->reduced;
     double norm = frobenius(C);
+    nh_balance(NR, C);
+    memcpy(s->balanced, C, sizeof s->balanced);
+    if (!nh_eigenvalues(NR, C, s->wr, s->wi)) return false;
+    memset(s->taken, 0, sizeof s->taken);
+    bool wanted = false; /* an eigenvalue whose dense error eps ||C|| exceeds NH_DENSE_RTOL of it */
+    for (int i = 0; i < NR; i++) wanted = wanted || DBL_EPSILON * norm > NH_DENSE_RTOL * hypot(s->wr[i], s->wi[i]);
+    if (!wanted) return true;
     for (int i = 0; i < NH_N; i++)
         for (int j = 0; j < NH_N; j++) {
             s->work[i * NH_N + j] = s->Kr[i * NH_N + j];
@@ -282,10 +290,6 @@ static bool spectrum(Scratch* s)
     }
     double inverse_norm = frobenius(s->inverse);
     invertible = invertible && isfinite(inverse_norm);
-    nh_balance(NR, C);
-    memcpy(s->balanced, C, sizeof s->balanced);
-    if (!nh_eigenvalues(NR, C, s->wr, s->wi)) return false;
-    memset(s->taken, 0, sizeof s->taken);
     if (!invertible) return true;
     nh_balance(NR, s->inverse);
     memcpy(s->balanced_inverse, s->inverse, sizeof s->balanced_inverse);
@@ -293,7 +297,7 @@ static bool spectrum(Scratch* s)
     bool used[NR] = {false};
     for (int i = 0; i < NR; i++) {
         double m2 = s->wr[i] * s->wr[i] + s->wi[i] * s->wi[i];
-        if (!(inverse_norm * m2 < norm)) continue;
+        if (!(inverse_norm * m2 < norm) || !(DBL_EPSILON * norm > NH_DENSE_RTOL * sqrt(m2))) continue;
         int best = -1;
         double distance = INFINITY;
         for (int j = 0; j < NR; j++) {

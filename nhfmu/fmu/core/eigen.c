@@ -240,6 +240,24 @@ static double c_abs(Complex a)
     return hypot(a.re, a.im);
 }
 
+/* |a|^2, for comparing moduli (no square root, no hypot) */
+static double c_abs2(Complex a)
+{
+    return a.re * a.re + a.im * a.im;
+}
+
+double nh_norm(size_t count, const double* x)
+{
+    double largest = 0.0, sum = 0.0;
+    for (size_t i = 0; i < count; i++) largest = fmax(largest, fabs(x[i]));
+    if (largest == 0.0 || !isfinite(largest)) return largest;
+    for (size_t i = 0; i < count; i++) {
+        double scaled = x[i] / largest;
+        sum += scaled * scaled;
+    }
+    return largest * sqrt(sum);
+}
+
 /* m = P^T L U in place (partial pivoting, row swaps in piv); a zero pivot becomes tiny (m is
  * singular to working precision at an eigenvalue: inverse iteration wants exactly that) */
 static void lu(int n, Complex* m, int* piv, double tiny)
@@ -247,7 +265,7 @@ static void lu(int n, Complex* m, int* piv, double tiny)
     for (int k = 0; k < n; k++) {
         int best = k;
         for (int i = k + 1; i < n; i++)
-            if (c_abs(m[(size_t)i * n + k]) > c_abs(m[(size_t)best * n + k])) best = i;
+            if (c_abs2(m[(size_t)i * n + k]) > c_abs2(m[(size_t)best * n + k])) best = i;
         piv[k] = best;
         if (best != k)
             for (int j = 0; j < n; j++) {
@@ -317,8 +335,13 @@ static void lu_solve(int n, const Complex* m, const int* piv, Complex* x, bool t
 
 static double normalize(int n, Complex* x)
 {
-    double norm = 0.0;
-    for (int i = 0; i < n; i++) norm = hypot(norm, c_abs(x[i]));
+    double largest = 0.0, sum = 0.0;
+    for (int i = 0; i < n; i++) largest = fmax(largest, fmax(fabs(x[i].re), fabs(x[i].im)));
+    for (int i = 0; i < n && largest > 0.0; i++) {
+        double re = x[i].re / largest, im = x[i].im / largest;
+        sum += re * re + im * im;
+    }
+    double norm = largest * sqrt(sum);
     if (norm == 0.0 || !isfinite(norm)) return 0.0;
     for (int i = 0; i < n; i++) {
         x[i].re /= norm;
@@ -329,9 +352,9 @@ static double normalize(int n, Complex* x)
 
 double nh_eigenvalue_condition(int n, const double* a, double re, double im)
 {
-    double lambda = hypot(re, im), frobenius = 0.0;
-    for (size_t i = 0; i < (size_t)n * (size_t)n; i++) frobenius = hypot(frobenius, a[i]);
-    if (lambda == 0.0 || n <= 0) return INFINITY;
+    if (n <= 0) return INFINITY;
+    double lambda = hypot(re, im), frobenius = nh_norm((size_t)n * (size_t)n, a);
+    if (lambda == 0.0) return INFINITY;
     Complex* m = (Complex*)malloc(sizeof(Complex) * ((size_t)n * (size_t)n + 2 * (size_t)n));
     int* piv = (int*)malloc(sizeof(int) * (size_t)n);
     if (m == NULL || piv == NULL) {

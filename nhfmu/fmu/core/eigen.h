@@ -7,12 +7,16 @@
 #define NH_EIGEN_H
 
 #include <stdbool.h>
+#include <stddef.h>
 
 #include "nh_common.h"
 
 /* QR sweeps one eigenvalue (or pair) may take before the iteration is declared failed */
 #define NH_EIGEN_MAX_SWEEPS 200
 
+/* The 2-norm of the count values x (the Frobenius norm of a matrix), scaled by the largest
+ * modulus: no overflow or underflow, and no hypot per value */
+NH_API double nh_norm(size_t count, const double* x);
 /* Balance a in place (a similarity by a diagonal of powers of 2, exact in floating point). */
 NH_API void nh_balance(int n, double* a);
 /* The eigenvalues wr + i wi of a (overwritten; balance it first); false where the QR iteration

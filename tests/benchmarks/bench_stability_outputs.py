@@ -2,13 +2,15 @@
 python tests/benchmarks/bench_stability_outputs.py).
 
 Prints, for N = 2, 10, 50 (the default columns, every damping on): the cost of one analysis of
-the C core (nh_column_stability: the equilibrium, the exact pencil, the two eigenvalue problems of
-size 2N and the condition number; what a parameter change or, for the spring, a moved X costs
+the C core (nh_column_stability: the equilibrium, the exact pencil, the eigenvalue problem of
+size 2N (and of the reversed pencil where the dense values of the smallest eigenvalues lose
+digits) and the condition number; what a parameter change or, for the spring, a moved X costs
 when the outputs are read), for beta0 = 0 and beta0 = 0.05 (the branch of equilibria followed);
 the search of the critical loads (when they are read; beta0 = 0 and 0.05); the cost of one
 communication step of 0.01 s of the FMU (FMI 2.0 Co-Simulation) without reading them, and with a
-read of growth_rate after each step (cached: no parameter changes). Goals: an update below one
-step at N = 2, below 50 ms at N = 50; reading the cached outputs costs the step nothing.
+read of every Real stability output after each step: cached under the dead load, an update per
+step under a spring loading (X moves). Goals: an update below one step at N = 2, below 50 ms at
+N = 50; reading the cached outputs costs the step nothing.
 """
 
 import ctypes
@@ -25,6 +27,7 @@ from fmpy.fmi2 import FMU2Slave  # noqa: E402
 
 from nhfmu.fmu.building.compiler import build_core_library  # noqa: E402
 from nhfmu.fmu.native.builder import build_native_fmu  # noqa: E402
+from nhfmu.fmu.variables import stability_variables  # noqa: E402
 from nhfmu.physics.parameters import default_parameters  # noqa: E402
 from tests.fmu.test_stability_outputs import CriticalLoads, StabilityCore  # noqa: E402
 
@@ -65,7 +68,9 @@ def column(N):
     return default_parameters(N).replace(ce=0.1, ctL=0.1, crL=0.1)
 
 
-def step_costs(path, N, steps=300):
+def step_costs(path, N, params, steps=300):
+    """The cost of a 0.01 s step without a read, and with a read of every Real stability output
+    after it (cached where nothing they depend on moved; a spring loading moves X: an update)."""
     md = read_model_description(str(path))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     fmu = FMU2Slave(
@@ -77,12 +82,16 @@ def step_costs(path, N, steps=300):
     fmu.instantiate()
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
-    for name, value in column(N).coded().items():
+    fmu.setReal([vr["theta_start[1]"]], [0.05])  # the block moves
+    for name, value in params.coded().items():
         if isinstance(value, float):
             fmu.setReal([vr[name]], [value])
         else:
             fmu.setInteger([vr[name]], [value])
     fmu.exitInitializationMode()
+    stability = [
+        vr[v.name] for v in stability_variables() if v.type == "Real"
+    ]
     t = 0.0
     costs = []
     for read in (False, True):
@@ -91,7 +100,7 @@ def step_costs(path, N, steps=300):
             fmu.doStep(t, 0.01)
             t += 0.01
             if read:
-                fmu.getReal([vr["growth_rate"]])
+                fmu.getReal(stability)
         costs.append((time.perf_counter() - t0) / steps)
     fmu.terminate()
     fmu.freeInstance()
@@ -111,13 +120,18 @@ def main():
             search, loads = critical_cost(core, column(N))
             bent_search, bent_loads = critical_cost(core, bent)
             assert loads.computed and bent_loads.computed
-            step, step_read = step_costs(build_native_fmu(N, folder), N)
+            fmu = build_native_fmu(N, folder)
+            step, step_read = step_costs(fmu, N, column(N))
+            spring = column(N).replace(loading="spring", K=100.0, Delta=0.4 * column(N).F / 100.0)
+            spring_step, spring_read = step_costs(fmu, N, spring)
             print(
                 f"  N = {N:>2}: update {straight * 1e3:8.3f} ms (beta0 = 0), "
                 f"{branch * 1e3:8.3f} ms (beta0 = 0.05)   critical loads "
                 f"{search * 1e3:8.1f} ms ({loads.evaluations} spectra), "
                 f"{bent_search * 1e3:8.1f} ms ({bent_loads.evaluations}, beta0 = 0.05)"
                 f"   step {step * 1e3:7.3f} ms, with a cached read {step_read * 1e3:7.3f} ms"
+                f"   spring: step {spring_step * 1e3:7.3f} ms, with a read (an update) "
+                f"{spring_read * 1e3:7.3f} ms"
             )
 
 

@@ -8,6 +8,14 @@
 #include "eigen.h"
 
 #define NR (2 * NH_N) /* the reduced states [theta, omega] */
+/* the low end of the spectrum by Arnoldi's method: the largest Krylov space (below 2N), the
+ * first one tried, and the step between the tries */
+#define KRYLOV_MAX (NR - 1 < 96 ? NR - 1 : 96)
+#define KRYLOV_FIRST 24
+#define KRYLOV_MIN 12
+#define KRYLOV_STEP 4
+/* a Ritz value converged where its residual is at most this times its modulus */
+#define NH_KRYLOV_RTOL DBL_EPSILON
 
 typedef struct {
     ColumnConstants cc; /* the column's, its load parameter moved along the branch */
@@ -21,6 +29,15 @@ typedef struct {
     double inverse[NR * NR], balanced_inverse[NR * NR], inverse_wr[NR], inverse_wi[NR];
     double right_hand[NH_N * NR];
     bool taken[NR];
+    int count; /* the eigenvalues in wr, wi: all NR, or the low end's (low_spectrum) */
+    /* the low end: Kr's LU factors, Arnoldi's basis and Hessenberg matrix on the reversed
+     * companion, its Ritz values; the size at which the last one converged, where the next one
+     * looks first */
+    double factor[NH_N * NH_N], pencil_top[NH_N];
+    int pivot[NH_N];
+    double basis[(KRYLOV_MAX + 1) * NR], hessenberg[(KRYLOV_MAX + 1) * KRYLOV_MAX];
+    double ritz[KRYLOV_MAX * KRYLOV_MAX], ritz_wr[KRYLOV_MAX], ritz_wi[KRYLOV_MAX];
+    int krylov_size;
 } Scratch;
 
 bool nh_stability_depends_on_X(const NhColumn* column)
@@ -193,9 +210,7 @@ static void scaled_block(Scratch* s, const double* A, int column)
 
 /* The matrices of Eq. (32) at the equilibrium q (nhfmu.analysis.stability.linear_model): M,
  * C = -dR/dqdot and K + p G = -dR/dq + p da/dq exact by dual numbers, on the hyperplane
- * w . q = 0 (the trivial non-holonomic zero removed exactly), and the reduced system's
- * companion matrix in the coordinates L^T theta, Mr = L L^T (LinearModel.companion) and its
- * inverse [[0, I], [-Kr^-1 Mr, -Kr^-1 Cr]] (the reversed pencil: eigenvalues 1 / lambda).
+ * w . q = 0 (the trivial non-holonomic zero removed exactly), and Mr = L L^T.
  * reaction_override (not NaN) replaces the equilibrium's p (the straight column is an
  * equilibrium at every p). False where Mr is not positive definite or w_X = 0. */
 static bool linearize(Scratch* s, const double* q, double reaction_override, double* reaction)
@@ -243,11 +258,16 @@ static bool linearize(Scratch* s, const double* q, double reaction_override, dou
             L[i * NH_N + j] = v / L[j * NH_N + j];
         }
     }
+    return true;
+}
+
+/* the companion matrix in the coordinates L^T theta (LinearModel.companion) into s->reduced */
+static void companion(Scratch* s)
+{
     memset(s->reduced, 0, sizeof s->reduced);
     for (int i = 0; i < NH_N; i++) s->reduced[i * NR + NH_N + i] = 1.0;
     scaled_block(s, s->Kr, 0);
     scaled_block(s, s->Cr, NH_N);
-    return true;
 }
 
 static double frobenius(const double* a)
@@ -257,7 +277,7 @@ static double frobenius(const double* a)
     return norm;
 }
 
-/* The 2N eigenvalues of the companion matrix C (s->reduced, overwritten) into wr, wi. The dense
+/* The 2N eigenvalues of the companion matrix C (s->reduced) into wr, wi. The dense
  * QR's error is absolute, ~ eps ||C||: on a long damped chain, whose internal modes make ||C||
  * huge, it swamps the small eigenvalues, among them the rightmost; as the library takes those
  * from the pencil itself (LinearModel.eigenvalues), each eigenvalue whose error is smaller from
@@ -267,6 +287,8 @@ static double frobenius(const double* a)
 static bool spectrum(Scratch* s)
 {
     double* C = s->reduced;
+    companion(s);
+    s->count = NR;
     double norm = frobenius(C);
     for (int i = 0; i < NH_N; i++)
         for (int j = 0; j < NH_N; j++) {
@@ -313,6 +335,166 @@ static bool spectrum(Scratch* s)
         s->wi[i] = -s->inverse_wi[best] / mu2;
     }
     return true;
+}
+
+/* --- the low end of the spectrum, for the search from NH_LOW_SEARCH_N on --------------------- */
+/* Kr = P^T L U into s->factor, s->pivot; false where a pivot is not above 1e-14 max |Kr| (Kr
+ * singular: a fold, or the divergence load itself), where the library refuses it too */
+static bool factor_stiffness(Scratch* s)
+{
+    double* m = s->factor;
+    memcpy(m, s->Kr, sizeof s->factor);
+    double largest = 0.0;
+    for (int i = 0; i < NH_N * NH_N; i++) largest = fmax(largest, fabs(m[i]));
+    for (int k = 0; k < NH_N; k++) {
+        int best = k;
+        for (int i = k + 1; i < NH_N; i++)
+            if (fabs(m[i * NH_N + k]) > fabs(m[best * NH_N + k])) best = i;
+        s->pivot[k] = best;
+        if (best != k)
+            for (int j = 0; j < NH_N; j++) {
+                double swap = m[k * NH_N + j];
+                m[k * NH_N + j] = m[best * NH_N + j];
+                m[best * NH_N + j] = swap;
+            }
+        if (!(fabs(m[k * NH_N + k]) > 1e-14 * largest)) return false;
+        for (int i = k + 1; i < NH_N; i++) {
+            double f = m[i * NH_N + k] /= m[k * NH_N + k];
+            for (int j = k + 1; j < NH_N; j++) m[i * NH_N + j] -= f * m[k * NH_N + j];
+        }
+    }
+    return true;
+}
+
+/* x <- Kr^-1 x with the factors of factor_stiffness */
+static void solve_stiffness(const Scratch* s, double* x)
+{
+    const double* m = s->factor;
+    for (int k = 0; k < NH_N; k++) {
+        double swap = x[k];
+        x[k] = x[s->pivot[k]];
+        x[s->pivot[k]] = swap;
+    }
+    for (int i = 0; i < NH_N; i++)
+        for (int j = 0; j < i; j++) x[i] -= m[i * NH_N + j] * x[j];
+    for (int i = NH_N - 1; i >= 0; i--) {
+        for (int j = i + 1; j < NH_N; j++) x[i] -= m[i * NH_N + j] * x[j];
+        x[i] /= m[i * NH_N + i];
+    }
+}
+
+/* out = D^-1 B D y for the reversed companion B = [[0, I], [-Kr^-1 Mr, -Kr^-1 Cr]] (eigenvalues
+ * mu = 1 / lambda, eigenvectors [x, mu x]) and D = diag(scale I, I): O(N^2), no matrix formed */
+static void reversed_companion(Scratch* s, double scale, const double* y, double* out)
+{
+    const double *top = y, *bottom = y + NH_N;
+    double* lower = out + NH_N;
+    for (int j = 0; j < NH_N; j++) s->pencil_top[j] = scale * top[j];
+    for (int i = 0; i < NH_N; i++) {
+        double v = 0.0;
+        for (int j = 0; j < NH_N; j++) v += s->Mr[i * NH_N + j] * s->pencil_top[j] + s->Cr[i * NH_N + j] * bottom[j];
+        lower[i] = v;
+    }
+    solve_stiffness(s, lower);
+    for (int i = 0; i < NH_N; i++) {
+        out[i] = bottom[i] / scale;
+        lower[i] = -lower[i];
+    }
+}
+
+/* Whether the NH_SEARCH_COUNT Ritz values of largest modulus of Arnoldi's m steps (complex pairs
+ * whole) have converged: each one's residual |h_{m+1,m}| |y_m| (y its eigenvector of H_m, unit
+ * length) at most NH_KRYLOV_RTOL |mu|, i.e. mu an eigenvalue of B + E with ||E|| that small, as
+ * ARPACK accepts it at tol = 0 (the library's). If so, their lambda = 1 / mu into wr, wi. */
+static bool ritz_converged(Scratch* s, int m)
+{
+    const double* H = s->hessenberg;
+    for (int i = 0; i < m; i++)
+        for (int j = 0; j < m; j++) s->ritz[i * m + j] = j >= i - 1 ? H[i * KRYLOV_MAX + j] : 0.0;
+    if (!nh_hessenberg_eigenvalues(m, s->ritz, s->ritz_wr, s->ritz_wi)) return false;
+    bool chosen[KRYLOV_MAX] = {false};
+    for (int c = 0; c < NH_SEARCH_COUNT && c < m; c++) {
+        int best = -1;
+        for (int i = 0; i < m; i++)
+            if (!chosen[i] && (best < 0 || hypot(s->ritz_wr[i], s->ritz_wi[i]) >
+                                               hypot(s->ritz_wr[best], s->ritz_wi[best])))
+                best = i;
+        chosen[best] = true;
+    }
+    for (int i = 0; i < m; i++) /* the conjugate of a chosen complex value, where left out */
+        if (chosen[i] && s->ritz_wi[i] != 0.0)
+            for (int j = 0; j < m; j++)
+                if (!chosen[j] && s->ritz_wr[j] == s->ritz_wr[i] && s->ritz_wi[j] == -s->ritz_wi[i]) chosen[j] = true;
+    double next = H[m * KRYLOV_MAX + m - 1];
+    s->count = 0;
+    for (int i = 0; i < m; i++) {
+        if (!chosen[i]) continue;
+        double mu_re = s->ritz_wr[i], mu_im = s->ritz_wi[i], mu = hypot(mu_re, mu_im);
+        if (mu_im >= 0.0) { /* a pair's residual once */
+            double tail = nh_hessenberg_eigenvector_tail(m, H, KRYLOV_MAX, mu_re, mu_im);
+            if (!(next * tail <= NH_KRYLOV_RTOL * mu)) return false;
+        }
+        if (!(mu > 0.0)) return false;
+        s->wr[s->count] = mu_re / mu / mu;
+        s->wi[s->count] = -mu_im / mu / mu;
+        s->count++;
+    }
+    return true;
+}
+
+/* The NH_SEARCH_COUNT eigenvalues of smallest modulus (complex pairs whole) into wr, wi
+ * (s->count of them), as the library's QuadraticPencil.low_eigenvalues takes them: the largest
+ * mu = 1 / lambda of the reversed companion by Arnoldi's method (shift-invert at 0; one LU of Kr,
+ * each step O(N^2), no 2N x 2N matrix formed), the Krylov space grown by KRYLOV_STEP from the size
+ * the last spectrum needed until its Ritz values converge. The two blocks of the states scaled
+ * by a power of 2 (exact) so that an eigenvector's [x, mu x] has blocks of like size. False where
+ * Kr is singular or the space reaches KRYLOV_MAX unconverged: then the dense spectrum. */
+static bool low_spectrum(Scratch* s)
+{
+    if (!factor_stiffness(s)) return false;
+    double mass = 0.0, stiffness = 0.0;
+    for (int i = 0; i < NH_N * NH_N; i++) {
+        mass += s->Mr[i] * s->Mr[i];
+        stiffness += s->Kr[i] * s->Kr[i];
+    }
+    double ratio = stiffness / mass, scale = 1.0; /* sqrt(||Kr|| / ||Mr||) ~ 1 / |mu| */
+    if (isfinite(ratio) && ratio > 0.0) scale = ldexp(1.0, (int)lround(0.25 * log2(ratio)));
+    double *V = s->basis, *H = s->hessenberg;
+    memset(H, 0, sizeof s->hessenberg);
+    double norm = 0.0;
+    for (int i = 0; i < NR; i++) {
+        V[i] = cos(1.0 + 7.0 * i); /* a fixed, generic start: results do not vary between runs */
+        norm += V[i] * V[i];
+    }
+    for (int i = 0; i < NR; i++) V[i] /= sqrt(norm);
+    int first = s->krylov_size ? s->krylov_size : KRYLOV_FIRST, check = first < KRYLOV_MAX ? first : KRYLOV_MAX;
+    for (int j = 0; j < KRYLOV_MAX; j++) {
+        double* w = V + (j + 1) * NR;
+        reversed_companion(s, scale, V + j * NR, w);
+        for (int pass = 0; pass < 2; pass++) /* Gram-Schmidt, twice: orthogonal to rounding */
+            for (int i = 0; i <= j; i++) {
+                double c = 0.0;
+                for (int k = 0; k < NR; k++) c += V[i * NR + k] * w[k];
+                for (int k = 0; k < NR; k++) w[k] -= c * V[i * NR + k];
+                H[i * KRYLOV_MAX + j] += c;
+            }
+        double h = 0.0;
+        for (int k = 0; k < NR; k++) h += w[k] * w[k];
+        h = sqrt(h);
+        if (!(h > 0.0) || !isfinite(h)) return false; /* an invariant subspace, or overflow */
+        H[(j + 1) * KRYLOV_MAX + j] = h;
+        for (int k = 0; k < NR; k++) w[k] /= h;
+        int m = j + 1;
+        if (m < check) continue;
+        if (ritz_converged(s, m)) {
+            /* the next spectrum, at a nearby load, first tries a smaller space where this one
+             * converged at its first try */
+            s->krylov_size = m == first && m - KRYLOV_STEP >= KRYLOV_MIN ? m - KRYLOV_STEP : m;
+            return true;
+        }
+        check = m + KRYLOV_STEP < KRYLOV_MAX ? m + KRYLOV_STEP : KRYLOV_MAX;
+    }
+    return false;
 }
 
 static int by_value(const void* a, const void* b)
@@ -475,7 +657,7 @@ static bool branch_equilibrium(Search* search, double value, double* theta, bool
 /* the spectrum at load s (into s->wr, s->wi) and the reaction there; false with *exists false
  * where there is no equilibrium (beyond the branch's end), or with *error set (no spectrum, the
  * evaluations spent, out of memory) */
-static bool spectrum_at(Search* search, double value, bool* exists, double* reaction, bool* error)
+static bool spectrum_at(Search* search, double value, bool whole, bool* exists, double* reaction, bool* error)
 {
     Scratch* s = search->s;
     double q[NH_NQ] = {0.0};
@@ -489,32 +671,34 @@ static bool spectrum_at(Search* search, double value, bool* exists, double* reac
         *exists = false;
         return false;
     }
-    if (!linearize(s, q, search->straight ? value : NAN, reaction) || !spectrum(s)) {
+    if (!linearize(s, q, search->straight ? value : NAN, reaction) || !(whole ? spectrum(s) : low_spectrum(s) || spectrum(s))) {
         *error = true;
         return false;
     }
     return true;
 }
 
-/* the positions of the `count` eigenvalues of smallest modulus among s->wr, s->wi (count <= NR) */
+/* the positions of the `count` eigenvalues of smallest modulus among s->wr, s->wi (count <=
+ * s->count) */
 static void smallest(const Scratch* s, int count, int* chosen)
 {
     bool used[NR] = {false};
     for (int c = 0; c < count; c++) {
         int best = -1;
-        for (int i = 0; i < NR; i++)
+        for (int i = 0; i < s->count; i++)
             if (!used[i] && (best < 0 || hypot(s->wr[i], s->wi[i]) < hypot(s->wr[best], s->wi[best]))) best = i;
         used[best] = true;
         chosen[c] = best;
     }
 }
 
-/* the eigenvalues the search follows: all 2N, or (low) the NH_SEARCH_COUNT of smallest modulus */
+/* the eigenvalues the search follows: all 2N, or (low) the NH_SEARCH_COUNT of smallest modulus
+ * (of the low end's, or of the dense spectrum where that stood in) */
 static int followed(const Search* search, int* chosen)
 {
-    int count = search->low && NH_SEARCH_COUNT < NR ? NH_SEARCH_COUNT : NR;
-    if (count == NR)
-        for (int i = 0; i < NR; i++) chosen[i] = i;
+    int all = search->s->count, count = search->low && NH_SEARCH_COUNT < all ? NH_SEARCH_COUNT : all;
+    if (count == all)
+        for (int i = 0; i < all; i++) chosen[i] = i;
     else smallest(search->s, count, chosen);
     return count;
 }
@@ -526,7 +710,7 @@ static bool growth_at(Search* search, double value, double* growth, bool* exists
 {
     Scratch* s = search->s;
     double reaction;
-    if (!spectrum_at(search, value, exists, &reaction, error)) return false;
+    if (!spectrum_at(search, value, !search->low, exists, &reaction, error)) return false;
     int chosen[NR], count = followed(search, chosen);
     double scale = 1.0;
     for (int c = 0; c < count; c++) scale = fmax(scale, hypot(s->wr[chosen[c]], s->wi[chosen[c]]));
@@ -707,7 +891,7 @@ static bool only_pair_unstable(Search* search, double flutter, bool* only)
     double reaction;
     bool exists, error = false;
     *only = true;
-    if (!spectrum_at(search, flutter, &exists, &reaction, &error)) return !error;
+    if (!spectrum_at(search, flutter, true, &exists, &reaction, &error)) return !error;
     int chosen[NR], all[NR];
     smallest(s, NH_SEARCH_COUNT < NR ? NH_SEARCH_COUNT : NR, chosen);
     for (int i = 0; i < NR; i++) all[i] = i;
@@ -754,7 +938,7 @@ int nh_column_critical_loads(const NhColumn* column, NhCriticalLoads* result)
         if (!found[which] || search.straight) continue;
         double reaction;
         bool exists, error = false;
-        ok = spectrum_at(&search, loads[which], &exists, &reaction, &error);
+        ok = spectrum_at(&search, loads[which], !search.low, &exists, &reaction, &error);
         loads[which] = reaction;
     }
     result->evaluations = search.evaluations;

@@ -214,6 +214,11 @@ bool nh_eigenvalues(int n, double* a, double* wr, double* wi)
     return hessenberg_qr(n, a, wr, wi);
 }
 
+bool nh_hessenberg_eigenvalues(int n, double* h, double* wr, double* wi)
+{
+    return hessenberg_qr(n, h, wr, wi);
+}
+
 /* --- the condition number: complex LU of a - lambda I, inverse iteration ----------------------- */
 typedef struct {
     double re, im;
@@ -363,4 +368,73 @@ double nh_eigenvalue_condition(int n, const double* a, double re, double im)
     double overlap = c_abs(yx);
     if (!finite || overlap == 0.0) return INFINITY;
     return frobenius / (lambda * overlap);
+}
+
+double nh_hessenberg_eigenvector_tail(int n, const double* h, int stride, double re, double im)
+{
+    if (n <= 0) return INFINITY;
+    Complex* m = (Complex*)malloc(sizeof(Complex) * ((size_t)n * (size_t)n + 2 * (size_t)n));
+    bool* swapped = (bool*)malloc(sizeof(bool) * (size_t)n);
+    if (m == NULL || swapped == NULL) {
+        free(m);
+        free(swapped);
+        return INFINITY;
+    }
+    Complex *factor = m + (size_t)n * (size_t)n, *x = factor + n;
+    double norm = 0.0;
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < n; j++) {
+            double v = j >= i - 1 ? h[(size_t)i * (size_t)stride + (size_t)j] : 0.0;
+            norm += fabs(v);
+            m[(size_t)i * n + j] = (Complex){v - (i == j ? re : 0.0), i == j ? -im : 0.0};
+        }
+    double tiny = DBL_EPSILON * fmax(norm, DBL_MIN);
+    /* LU with partial pivoting of the Hessenberg h - lambda I: one row below the diagonal to
+     * eliminate per column, the rows k and k + 1 swapped where that pivots; a zero pivot becomes
+     * tiny (singular at an eigenvalue: inverse iteration wants exactly that) */
+    for (int k = 0; k < n; k++) {
+        swapped[k] = k + 1 < n && c_abs(m[(size_t)(k + 1) * n + k]) > c_abs(m[(size_t)k * n + k]);
+        if (swapped[k])
+            for (int j = k; j < n; j++) {
+                Complex swap = m[(size_t)k * n + j];
+                m[(size_t)k * n + j] = m[(size_t)(k + 1) * n + j];
+                m[(size_t)(k + 1) * n + j] = swap;
+            }
+        if (c_abs(m[(size_t)k * n + k]) < tiny) m[(size_t)k * n + k] = (Complex){tiny, 0.0};
+        if (k + 1 == n) break;
+        factor[k] = c_div(m[(size_t)(k + 1) * n + k], m[(size_t)k * n + k]);
+        for (int j = k + 1; j < n; j++) {
+            Complex product = c_mul(factor[k], m[(size_t)k * n + j]);
+            m[(size_t)(k + 1) * n + j].re -= product.re;
+            m[(size_t)(k + 1) * n + j].im -= product.im;
+        }
+    }
+    /* two steps of inverse iteration from a generic start (as nh_eigenvalue_condition) */
+    bool finite = true;
+    for (int i = 0; i < n; i++) x[i] = (Complex){1.0 + 0.1 * sin(i + 1.0), 0.1 * cos(i + 1.0)};
+    for (int step = 0; step < 2; step++) {
+        for (int k = 0; k + 1 < n; k++) {
+            if (swapped[k]) {
+                Complex swap = x[k];
+                x[k] = x[k + 1];
+                x[k + 1] = swap;
+            }
+            Complex product = c_mul(factor[k], x[k]);
+            x[k + 1].re -= product.re;
+            x[k + 1].im -= product.im;
+        }
+        for (int i = n - 1; i >= 0; i--) {
+            for (int j = i + 1; j < n; j++) {
+                Complex product = c_mul(m[(size_t)i * n + j], x[j]);
+                x[i].re -= product.re;
+                x[i].im -= product.im;
+            }
+            x[i] = c_div(x[i], m[(size_t)i * n + i]);
+        }
+        finite = finite && normalize(n, x) > 0.0;
+    }
+    double tail = finite ? c_abs(x[n - 1]) : INFINITY;
+    free(m);
+    free(swapped);
+    return tail;
 }

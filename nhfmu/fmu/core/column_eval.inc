@@ -164,19 +164,22 @@ static void FN(damping_of)(const ColumnConstants* cc, WORKSPACE* ws, const S* qd
     Cq[NH_N - 1] = s_add(Cq[NH_N - 1], s_scale(cc->crL, qdot[NH_N - 1]));
 }
 
+/* dV/dq_i: the springs' dV/dtheta_i = k_i (theta_i - theta_{i-1}) - k_{i+1} (theta_{i+1} - theta_i),
+ * theta_0 = 0; the load's dV/dX (K (X - Delta), or -F) */
+static inline S FN(potential_gradient)(const ColumnConstants* cc, const S* q, int i)
+{
+    if (i == NH_N) return cc->spring ? s_scale(cc->K, s_sub(q[NH_N], s_const(cc->Delta))) : s_const(-cc->F);
+    S spring = s_scale(cc->k[i], i > 0 ? s_sub(q[i], q[i - 1]) : q[0]);
+    if (i + 1 < NH_N) spring = s_sub(spring, s_scale(cc->k[i + 1], s_sub(q[i + 1], q[i])));
+    return spring;
+}
+
 /* R = Q - h - C qdot - grad V */
 static void FN(lagrange_rhs_of)(const ColumnConstants* cc, WORKSPACE* ws, const S* q, const S* qdot, const S* Cq,
                                 const S* Q, S* R)
 {
     FN(chain_force)(cc, &cc->inertia, ws, NULL, qdot, s_const(0.0), R); /* h */
-    for (int i = 0; i < NH_N; i++) {
-        /* dV/dtheta_i = k_i (theta_i - theta_{i-1}) - k_{i+1} (theta_{i+1} - theta_i), theta_0 = 0 */
-        S spring = s_scale(cc->k[i], i > 0 ? s_sub(q[i], q[i - 1]) : q[0]);
-        if (i + 1 < NH_N) spring = s_sub(spring, s_scale(cc->k[i + 1], s_sub(q[i + 1], q[i])));
-        R[i] = s_sub(s_sub(s_neg(R[i]), Cq[i]), spring);
-    }
-    S load = cc->spring ? s_scale(cc->K, s_sub(q[NH_N], s_const(cc->Delta))) : s_const(-cc->F);
-    R[NH_N] = s_sub(s_sub(s_neg(R[NH_N]), Cq[NH_N]), load);
+    for (int i = 0; i <= NH_N; i++) R[i] = s_sub(s_sub(s_neg(R[i]), Cq[i]), FN(potential_gradient)(cc, q, i));
     if (Q != NULL)
         for (int i = 0; i <= NH_N; i++) R[i] = s_add(R[i], Q[i]);
 }
@@ -431,6 +434,11 @@ void FN(column_damping_force)(const ColumnConstants* cc, const S* theta, const S
     FN(trigonometry)(theta, ws, NULL);
     FN(damping_of)(cc, ws, qdot, Cq);
     free(ws);
+}
+
+void FN(column_static_force)(const ColumnConstants* cc, const S* q, S* R)
+{
+    for (int i = 0; i <= NH_N; i++) R[i] = s_neg(FN(potential_gradient)(cc, q, i));
 }
 
 void FN(column_lagrange_rhs)(const ColumnConstants* cc, const S* q, const S* qdot, const S* Q, S* R)

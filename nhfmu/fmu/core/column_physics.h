@@ -80,6 +80,8 @@ NH_API void column_generalized_input(double F_in, const double* torque, double* 
     /* R = Q_in - h(q, qdot) - C qdot - grad V of M qddot + p a = R (Q NULL: no inputs) */             \
     NH_API void column_lagrange_rhs_##SUFFIX(const ColumnConstants* cc, const S* q, const S* qdot,     \
                                              const S* Q, S* R);                                         \
+    /* -grad V: R at rest (qdot = 0, no inputs; h and C qdot vanish), no scratch */                   \
+    NH_API void column_static_force_##SUFFIX(const ColumnConstants* cc, const S* q, S* R);             \
     /* Xdot from the constraint given the bar rates omega */                                           \
     NH_API EvalStatus column_block_velocity_##SUFFIX(const ColumnConstants* cc, const S* q,             \
                                                     const S* omega, S* Xdot, Text* why);                \

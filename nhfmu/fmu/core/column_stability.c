@@ -36,7 +36,7 @@ typedef struct {
     double factor[NH_N * NH_N], pencil_top[NH_N];
     int pivot[NH_N];
     double basis[(KRYLOV_MAX + 1) * NR], hessenberg[(KRYLOV_MAX + 1) * KRYLOV_MAX];
-    double ritz[KRYLOV_MAX * KRYLOV_MAX], ritz_wr[KRYLOV_MAX], ritz_wi[KRYLOV_MAX];
+    double coefficients[KRYLOV_MAX], ritz[KRYLOV_MAX * KRYLOV_MAX], ritz_wr[KRYLOV_MAX], ritz_wi[KRYLOV_MAX];
     int krylov_size;
 } Scratch;
 
@@ -56,9 +56,8 @@ static Dual dual_div(Dual a, Dual b)
  * R_theta - p a_theta (N values), and p. Along the direction seeded in q (dual numbers). */
 static void static_residual(const ColumnConstants* cc, const Dual* q, Dual* residual, Dual* p)
 {
-    Dual rest[NH_NQ], R[NH_NQ], a[NH_NQ];
-    for (int i = 0; i < NH_NQ; i++) rest[i] = (Dual){0.0, 0.0};
-    column_lagrange_rhs_dual(cc, q, rest, NULL, R);
+    Dual R[NH_NQ], a[NH_NQ];
+    column_static_force_dual(cc, q, R);
     column_constraint_vector_dual(cc, q, a);
     *p = dual_div(R[NH_N], a[NH_N]);
     for (int i = 0; i < NH_N; i++)
@@ -220,12 +219,9 @@ static bool linearize(Scratch* s, const double* q, double reaction_override, dou
     static_residual(&s->cc, qd, residual, &p);
     if (!isnan(reaction_override)) p.v = reaction_override; /* the straight column: any p */
     *reaction = p.v;
-    for (int j = 0; j < NH_NQ; j++) {
-        for (int i = 0; i < NH_NQ; i++) {
-            qd[i] = (Dual){q[i], i == j ? 1.0 : 0.0};
-            qdot[i] = (Dual){0.0, 0.0};
-        }
-        column_lagrange_rhs_dual(&s->cc, qd, qdot, NULL, R);
+    for (int j = 0; j < NH_NQ; j++) { /* at rest h and C qdot vanish: R is -grad V, C = d(C qdot)/dqdot */
+        for (int i = 0; i < NH_NQ; i++) qd[i] = (Dual){q[i], i == j ? 1.0 : 0.0};
+        column_static_force_dual(&s->cc, qd, R);
         column_constraint_vector_dual(&s->cc, qd, a);
         for (int i = 0; i < NH_NQ; i++) s->Kp[i * NH_NQ + j] = -R[i].d + p.v * a[i].d;
         if (j == NH_N) /* a's values: w = a(q) */
@@ -234,8 +230,8 @@ static bool linearize(Scratch* s, const double* q, double reaction_override, dou
             qd[i] = (Dual){q[i], 0.0};
             qdot[i] = (Dual){0.0, i == j ? 1.0 : 0.0};
         }
-        column_lagrange_rhs_dual(&s->cc, qd, qdot, NULL, R);
-        for (int i = 0; i < NH_NQ; i++) s->C[i * NH_NQ + j] = -R[i].d;
+        column_damping_force_dual(&s->cc, qd, qdot, R);
+        for (int i = 0; i < NH_NQ; i++) s->C[i * NH_NQ + j] = R[i].d;
     }
     column_mass_matrix_real(&s->cc, q, s->M);
     for (int i = 0; i < NH_NQ * NH_NQ; i++)
@@ -338,6 +334,22 @@ static bool spectrum(Scratch* s)
 }
 
 /* --- the low end of the spectrum, for the search from NH_LOW_SEARCH_N on --------------------- */
+/* a . b over n entries, in four interleaved partial sums (independent additions: the loops of
+ * the low end are bound by the latency of one running sum otherwise) */
+static double dot(const double* a, const double* b, int n)
+{
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    int k = 0;
+    for (; k + 3 < n; k += 4) {
+        s0 += a[k] * b[k];
+        s1 += a[k + 1] * b[k + 1];
+        s2 += a[k + 2] * b[k + 2];
+        s3 += a[k + 3] * b[k + 3];
+    }
+    for (; k < n; k++) s0 += a[k] * b[k];
+    return (s0 + s1) + (s2 + s3);
+}
+
 /* Kr = P^T L U into s->factor, s->pivot; false where a pivot is not above 1e-14 max |Kr| (Kr
  * singular: a fold, or the divergence load itself), where the library refuses it too */
 static bool factor_stiffness(Scratch* s)
@@ -375,12 +387,9 @@ static void solve_stiffness(const Scratch* s, double* x)
         x[k] = x[s->pivot[k]];
         x[s->pivot[k]] = swap;
     }
-    for (int i = 0; i < NH_N; i++)
-        for (int j = 0; j < i; j++) x[i] -= m[i * NH_N + j] * x[j];
-    for (int i = NH_N - 1; i >= 0; i--) {
-        for (int j = i + 1; j < NH_N; j++) x[i] -= m[i * NH_N + j] * x[j];
-        x[i] /= m[i * NH_N + i];
-    }
+    for (int i = 0; i < NH_N; i++) x[i] -= dot(m + i * NH_N, x, i);
+    for (int i = NH_N - 1; i >= 0; i--)
+        x[i] = (x[i] - dot(m + i * NH_N + i + 1, x + i + 1, NH_N - 1 - i)) / m[i * NH_N + i];
 }
 
 /* out = D^-1 B D y for the reversed companion B = [[0, I], [-Kr^-1 Mr, -Kr^-1 Cr]] (eigenvalues
@@ -390,11 +399,8 @@ static void reversed_companion(Scratch* s, double scale, const double* y, double
     const double *top = y, *bottom = y + NH_N;
     double* lower = out + NH_N;
     for (int j = 0; j < NH_N; j++) s->pencil_top[j] = scale * top[j];
-    for (int i = 0; i < NH_N; i++) {
-        double v = 0.0;
-        for (int j = 0; j < NH_N; j++) v += s->Mr[i * NH_N + j] * s->pencil_top[j] + s->Cr[i * NH_N + j] * bottom[j];
-        lower[i] = v;
-    }
+    for (int i = 0; i < NH_N; i++)
+        lower[i] = dot(s->Mr + i * NH_N, s->pencil_top, NH_N) + dot(s->Cr + i * NH_N, bottom, NH_N);
     solve_stiffness(s, lower);
     for (int i = 0; i < NH_N; i++) {
         out[i] = bottom[i] / scale;
@@ -425,18 +431,29 @@ static bool ritz_converged(Scratch* s, int m)
         if (chosen[i] && s->ritz_wi[i] != 0.0)
             for (int j = 0; j < m; j++)
                 if (!chosen[j] && s->ritz_wr[j] == s->ritz_wr[i] && s->ritz_wi[j] == -s->ritz_wi[i]) chosen[j] = true;
+    /* the residuals from the smallest |mu| up, which converge last: an unconverged space is
+     * known at its first check */
     double next = H[m * KRYLOV_MAX + m - 1];
+    bool checked[KRYLOV_MAX] = {false};
+    for (int c = 0; c < m; c++) {
+        int low = -1;
+        for (int i = 0; i < m; i++)
+            if (chosen[i] && !checked[i] && (low < 0 || hypot(s->ritz_wr[i], s->ritz_wi[i]) <
+                                                            hypot(s->ritz_wr[low], s->ritz_wi[low])))
+                low = i;
+        if (low < 0) break;
+        checked[low] = true;
+        double mu_re = s->ritz_wr[low], mu_im = s->ritz_wi[low], mu = hypot(mu_re, mu_im);
+        if (mu_im < 0.0) continue; /* a pair's residual once */
+        double tail = nh_hessenberg_eigenvector_tail(m, H, KRYLOV_MAX, mu_re, mu_im);
+        if (!(next * tail <= NH_KRYLOV_RTOL * mu) || !(mu > 0.0)) return false;
+    }
     s->count = 0;
     for (int i = 0; i < m; i++) {
         if (!chosen[i]) continue;
-        double mu_re = s->ritz_wr[i], mu_im = s->ritz_wi[i], mu = hypot(mu_re, mu_im);
-        if (mu_im >= 0.0) { /* a pair's residual once */
-            double tail = nh_hessenberg_eigenvector_tail(m, H, KRYLOV_MAX, mu_re, mu_im);
-            if (!(next * tail <= NH_KRYLOV_RTOL * mu)) return false;
-        }
-        if (!(mu > 0.0)) return false;
-        s->wr[s->count] = mu_re / mu / mu;
-        s->wi[s->count] = -mu_im / mu / mu;
+        double mu2 = s->ritz_wr[i] * s->ritz_wr[i] + s->ritz_wi[i] * s->ritz_wi[i];
+        s->wr[s->count] = s->ritz_wr[i] / mu2;
+        s->wi[s->count] = -s->ritz_wi[i] / mu2;
         s->count++;
     }
     return true;
@@ -461,26 +478,21 @@ static bool low_spectrum(Scratch* s)
     if (isfinite(ratio) && ratio > 0.0) scale = ldexp(1.0, (int)lround(0.25 * log2(ratio)));
     double *V = s->basis, *H = s->hessenberg;
     memset(H, 0, sizeof s->hessenberg);
-    double norm = 0.0;
-    for (int i = 0; i < NR; i++) {
-        V[i] = cos(1.0 + 7.0 * i); /* a fixed, generic start: results do not vary between runs */
-        norm += V[i] * V[i];
-    }
-    for (int i = 0; i < NR; i++) V[i] /= sqrt(norm);
+    for (int i = 0; i < NR; i++) V[i] = cos(1.0 + 7.0 * i); /* a fixed, generic start: results do not vary between runs */
+    double norm = sqrt(dot(V, V, NR));
+    for (int i = 0; i < NR; i++) V[i] /= norm;
     int first = s->krylov_size ? s->krylov_size : KRYLOV_FIRST, check = first < KRYLOV_MAX ? first : KRYLOV_MAX;
     for (int j = 0; j < KRYLOV_MAX; j++) {
         double* w = V + (j + 1) * NR;
         reversed_companion(s, scale, V + j * NR, w);
-        for (int pass = 0; pass < 2; pass++) /* Gram-Schmidt, twice: orthogonal to rounding */
+        for (int pass = 0; pass < 2; pass++) { /* classical Gram-Schmidt, twice: orthogonal to rounding */
+            for (int i = 0; i <= j; i++) s->coefficients[i] = dot(V + i * NR, w, NR);
             for (int i = 0; i <= j; i++) {
-                double c = 0.0;
-                for (int k = 0; k < NR; k++) c += V[i * NR + k] * w[k];
-                for (int k = 0; k < NR; k++) w[k] -= c * V[i * NR + k];
-                H[i * KRYLOV_MAX + j] += c;
+                for (int k = 0; k < NR; k++) w[k] -= s->coefficients[i] * V[i * NR + k];
+                H[i * KRYLOV_MAX + j] += s->coefficients[i];
             }
-        double h = 0.0;
-        for (int k = 0; k < NR; k++) h += w[k] * w[k];
-        h = sqrt(h);
+        }
+        double h = sqrt(dot(w, w, NR));
         if (!(h > 0.0) || !isfinite(h)) return false; /* an invariant subspace, or overflow */
         H[(j + 1) * KRYLOV_MAX + j] = h;
         for (int k = 0; k < NR; k++) w[k] /= h;

@@ -368,6 +368,69 @@ def test_critical_loads_match_the_library(cores):
     assert total >= 150
 
 
+def low_spectrum(core, params, s):
+    """The C's low end at load value s (nh_column_low_spectrum), as complex numbers."""
+    lib = core.lib
+    lib.nh_column_low_spectrum.restype = ctypes.c_int
+    lib.nh_column_low_spectrum.argtypes = [
+        ctypes.c_void_p,
+        ctypes.c_double,
+        ctypes.c_void_p,
+        ctypes.c_void_p,
+    ]
+    handle = core._handle(params)
+    wr, wi = (ctypes.c_double * 16)(), (ctypes.c_double * 16)()
+    try:
+        count = lib.nh_column_low_spectrum(handle, s, wr, wi)
+    finally:
+        lib.nh_column_free(handle)
+    return np.array([complex(wr[i], wi[i]) for i in range(count)])
+
+
+def test_low_end_by_arnoldi_equals_the_pencils(cores):
+    """The low end the critical loads' search follows from N = 33 on (Arnoldi's method in the C,
+    no dense QR), at N = 50: its eigenvalues are the 8 of smallest modulus of the library's
+    pencil (complex pairs whole), each equal to the pencil's own, polished by Newton's method on
+    T(lambda), to RTOL where the pencil's condition trusts it; straight and bent, skate and violin
+    bow, dead and spring loading, damped (each source, all together) and undamped, at loads
+    below and beyond the critical ones."""
+    from nhfmu.analysis.equilibria import with_load
+
+    rng = np.random.default_rng(33)
+    core, compared = cores[50], 0
+    for constraint in ("skate", "violin"):
+        for loading in ("dead", "spring"):
+            for beta0 in (0.0, 0.15):
+                for damping in ({}, {"ce": 0.7}, {"crL": 0.2}, ALL_DAMPINGS):
+                    params = case(50, constraint, loading, beta0, damping, rng)
+                    # the load parameter of the search: the reaction p on the straight column
+                    if beta0 == 0:
+                        s = params.F if loading == "dead" else params.K * params.Delta
+                        pencil = linear_model(params, p=s).pencil()
+                    else:
+                        s = params.F if loading == "dead" else params.Delta
+                        bent = with_load(params, s)
+                        pencil = linear_model(bent, equilibrium(bent)).pencil()
+                    got = low_spectrum(core, params, s)
+                    label = (constraint, loading, beta0, damping, s)
+                    assert len(got) in (8, 9), label  # converged: the dense path not needed
+                    triplets = [pencil.refine(lam) for lam in pencil.low_eigenvalues(12)]
+                    reference = np.array([t.value for t in triplets])
+                    trusted = np.array([pencil.condition(t) * EPS <= TRUST_RTOL for t in triplets])
+                    order = np.argsort(np.abs(reference))
+                    reference, trusted = reference[order], trusted[order]
+                    # the same eigenvalues: the len(got) of smallest modulus (a pair at the edge
+                    # whole, the C's ninth), each once
+                    low = reference[: len(got)]
+                    nearest = [int(np.argmin(np.abs(low - value))) for value in got]
+                    assert sorted(nearest) == list(range(len(got))), (label, got, low)
+                    for value, k in zip(got, nearest, strict=True):
+                        if trusted[k]:
+                            assert abs(value - low[k]) <= RTOL * abs(low[k]), (label, value, low[k])
+                            compared += 1
+    assert compared >= 200
+
+
 # --- the FMU itself --------------------------------------------------------------------------
 FLAGS = ("stable", "stability_trusted")
 

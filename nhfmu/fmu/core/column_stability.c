@@ -967,6 +967,29 @@ int nh_column_critical_loads(const NhColumn* column, NhCriticalLoads* result)
     return NH_OK;
 }
 
+int nh_column_low_spectrum(const NhColumn* column, double value, double* wr, double* wi)
+{
+    Search search;
+    memset(&search, 0, sizeof search);
+    search.s = (Scratch*)calloc(1, sizeof(Scratch));
+    if (search.s == NULL) return 0;
+    search.column = nh_column_constants(column);
+    search.s->cc = *search.column;
+    search.straight = search.column->sin_b == 0.0;
+    double q[NH_NQ] = {0.0}, reaction;
+    bool error = false;
+    int count = 0;
+    if ((search.straight || branch_equilibrium(&search, value, q, &error)) &&
+        linearize(search.s, q, search.straight ? value : NAN, &reaction) && low_spectrum(search.s)) {
+        count = search.s->count;
+        memcpy(wr, search.s->wr, sizeof(double) * (size_t)count);
+        memcpy(wi, search.s->wi, sizeof(double) * (size_t)count);
+    }
+    free(search.branch);
+    free(search.s);
+    return count;
+}
+
 double nh_nearer_critical_load(const NhCriticalLoads* critical)
 {
     double nearer = 0.0;

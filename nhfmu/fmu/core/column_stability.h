@@ -52,7 +52,8 @@ typedef struct {
  * NH_CRITICAL_EXTEND more doublings beyond it, each interval scanned on 24 points (N <= 10, else
  * 2), each first crossing refined to 1e-13 relative; where the branch ends (a fold) the search
  * stops there. From N = NH_LOW_SEARCH_N on the search follows the NH_SEARCH_COUNT eigenvalues
- * of smallest modulus, and runs again on all of them where another eigenvalue grows at the
+ * of smallest modulus (nh_column_low_spectrum: no dense QR of the 2N x 2N companion), and runs
+ * again on all of them where another eigenvalue of the whole (dense) spectrum grows at the
  * flutter load found. searched_to is the block load P (F, or K Delta) up to which; computed
  * false where the evaluations are spent or no spectrum is found. */
 #define NH_CRITICAL_DOUBLINGS 30
@@ -67,6 +68,13 @@ typedef struct {
     int evaluations;
 } NhCriticalLoads;
 NH_API int nh_column_critical_loads(const NhColumn* column, NhCriticalLoads* result);
+/* The low end of the spectrum as that search takes it from NH_LOW_SEARCH_N on, at load value s
+ * of its load parameter: the NH_SEARCH_COUNT eigenvalues of smallest modulus (complex pairs
+ * whole: room for NH_SEARCH_COUNT + 1) into wr, wi by Arnoldi's method on the reversed companion
+ * (shift-invert at 0), each converged to a residual of eps |1 / lambda|. The count; 0 where there
+ * is no equilibrium, Kr is singular or the Krylov space reaches its largest size unconverged
+ * (the search then takes the dense spectrum). For the tests. */
+NH_API int nh_column_low_spectrum(const NhColumn* column, double s, double* wr, double* wi);
 
 /* whether the equilibrium and its spectrum depend on X: spring loading, or the violin bow with
  * beta0 != 0 (w depends on X); else X is cyclic */

@@ -95,5 +95,11 @@ NH_API void column_generalized_input(double F_in, const double* torque, double* 
 
 NH_DECLARE_EVALUATION(double, real, RealWorkspace)
 NH_DECLARE_EVALUATION(Dual, dual, DualWorkspace)
+/* The Jacobians by dual numbers at a rest q (doubles), every unit direction with the sines and
+ * cosines taken once: the same values, bit for bit, as column_constraint_vector_dual seeded along
+ * each q_j and column_damping_force_dual along each qdot_j. Row j (NH_NQ x NH_NQ, row-major): a
+ * along q_j; C qdot at qdot = 0 along qdot_j (derivatives: row j of C^T). */
+NH_API void column_constraint_jacobian_dual(const ColumnConstants* cc, const double* q, Dual* a);
+NH_API void column_damping_jacobian_dual(const ColumnConstants* cc, const double* theta, Dual* Cq);
 
 #endif

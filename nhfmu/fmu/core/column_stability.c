@@ -23,6 +23,7 @@ typedef struct {
     double M[NH_NQ * NH_NQ], C[NH_NQ * NH_NQ], Kp[NH_NQ * NH_NQ], S_X[NH_N];
     double Mr[NH_N * NH_N], Cr[NH_N * NH_N], Kr[NH_N * NH_N], L[NH_N * NH_N], work[NH_N * NH_N];
     double newton[NH_N * NH_N], step[NH_N];
+    Dual constraint_rows[NH_NQ * NH_NQ], damping_rows[NH_NQ * NH_NQ]; /* a and C qdot along each direction */
     /* the companion matrix, its inverse (whose eigenvalues 1 / lambda carry the small lambda's
      * digits) and their eigenvalues */
     double reduced[NR * NR], balanced[NR * NR], wr[NR], wi[NR], moduli[NR];
@@ -53,12 +54,12 @@ static Dual dual_div(Dual a, Dual b)
 
 /* The equilibrium's equations (nhfmu.analysis.equilibria._residual): at rest the generalized
  * force R = -grad V must be p a, the reaction p from the X row, p = R_X / a_X; the residual is
- * R_theta - p a_theta (N values), and p. Along the direction seeded in q (dual numbers). */
-static void static_residual(const ColumnConstants* cc, const Dual* q, Dual* residual, Dual* p)
+ * R_theta - p a_theta (N values), and p. Along the direction seeded in q (dual numbers), a(q)
+ * along it (a row of column_constraint_jacobian_dual). */
+static void static_residual(const ColumnConstants* cc, const Dual* q, const Dual* a, Dual* residual, Dual* p)
 {
-    Dual R[NH_NQ], a[NH_NQ];
+    Dual R[NH_NQ];
     column_static_force_dual(cc, q, R);
-    column_constraint_vector_dual(cc, q, a);
     *p = dual_div(R[NH_N], a[NH_N]);
     for (int i = 0; i < NH_N; i++)
         residual[i] = (Dual){R[i].v - p->v * a[i].v, R[i].d - p->d * a[i].v - p->v * a[i].d};
@@ -107,9 +108,12 @@ static bool newton(Scratch* s, double X, double* theta)
     Dual q[NH_NQ], residual[NH_N], p;
     double moved = 0.0;
     for (int iteration = 0; iteration < NH_STABILITY_NEWTON; iteration++) {
+        double at[NH_NQ];
+        for (int i = 0; i < NH_NQ; i++) at[i] = i < NH_N ? theta[i] : X;
+        column_constraint_jacobian_dual(&s->cc, at, s->constraint_rows);
         for (int j = 0; j < NH_N; j++) {
-            for (int i = 0; i < NH_NQ; i++) q[i] = (Dual){i < NH_N ? theta[i] : X, i == j ? 1.0 : 0.0};
-            static_residual(&s->cc, q, residual, &p);
+            for (int i = 0; i < NH_NQ; i++) q[i] = (Dual){at[i], i == j ? 1.0 : 0.0};
+            static_residual(&s->cc, q, s->constraint_rows + j * NH_NQ, residual, &p);
             for (int i = 0; i < NH_N; i++) {
                 s->newton[i * NH_N + j] = residual[i].d;
                 s->step[i] = -residual[i].v;
@@ -214,24 +218,22 @@ static void scaled_block(Scratch* s, const double* A, int column)
  * equilibrium at every p). False where Mr is not positive definite or w_X = 0. */
 static bool linearize(Scratch* s, const double* q, double reaction_override, double* reaction)
 {
-    Dual qd[NH_NQ], qdot[NH_NQ], R[NH_NQ], a[NH_NQ], residual[NH_N], p;
+    Dual qd[NH_NQ], R[NH_NQ], residual[NH_N], p;
+    const Dual* rows = s->constraint_rows;
+    column_constraint_jacobian_dual(&s->cc, q, s->constraint_rows);
+    column_damping_jacobian_dual(&s->cc, q, s->damping_rows);
     for (int i = 0; i < NH_NQ; i++) qd[i] = (Dual){q[i], 0.0};
-    static_residual(&s->cc, qd, residual, &p);
+    static_residual(&s->cc, qd, rows, residual, &p); /* its values: p (a's from any row) */
     if (!isnan(reaction_override)) p.v = reaction_override; /* the straight column: any p */
     *reaction = p.v;
     for (int j = 0; j < NH_NQ; j++) { /* at rest h and C qdot vanish: R is -grad V, C = d(C qdot)/dqdot */
+        const Dual* a = rows + j * NH_NQ;
         for (int i = 0; i < NH_NQ; i++) qd[i] = (Dual){q[i], i == j ? 1.0 : 0.0};
         column_static_force_dual(&s->cc, qd, R);
-        column_constraint_vector_dual(&s->cc, qd, a);
         for (int i = 0; i < NH_NQ; i++) s->Kp[i * NH_NQ + j] = -R[i].d + p.v * a[i].d;
         if (j == NH_N) /* a's values: w = a(q) */
             for (int i = 0; i < NH_N; i++) s->S_X[i] = -a[i].v / a[NH_N].v;
-        for (int i = 0; i < NH_NQ; i++) {
-            qd[i] = (Dual){q[i], 0.0};
-            qdot[i] = (Dual){0.0, i == j ? 1.0 : 0.0};
-        }
-        column_damping_force_dual(&s->cc, qd, qdot, R);
-        for (int i = 0; i < NH_NQ; i++) s->C[i * NH_NQ + j] = R[i].d;
+        for (int i = 0; i < NH_NQ; i++) s->C[i * NH_NQ + j] = s->damping_rows[j * NH_NQ + i].d;
     }
     column_mass_matrix_real(&s->cc, q, s->M);
     for (int i = 0; i < NH_NQ * NH_NQ; i++)

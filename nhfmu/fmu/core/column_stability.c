@@ -23,6 +23,7 @@ typedef struct {
     double M[NH_NQ * NH_NQ], C[NH_NQ * NH_NQ], Kp[NH_NQ * NH_NQ], S_X[NH_N];
     double Mr[NH_N * NH_N], Cr[NH_N * NH_N], Kr[NH_N * NH_N], L[NH_N * NH_N], work[NH_N * NH_N];
     double newton[NH_N * NH_N], step[NH_N];
+    int newton_pivot[NH_N];
     Dual constraint_rows[NH_NQ * NH_NQ], damping_rows[NH_NQ * NH_NQ]; /* a and C qdot along each direction */
     /* the companion matrix, its inverse (whose eigenvalues 1 / lambda carry the small lambda's
      * digits) and their eigenvalues */
@@ -101,6 +102,59 @@ static bool solve_many(int n, double* m, double* x, int count)
     return true;
 }
 
+/* a . b over n entries, in four interleaved partial sums (independent additions: the loops of
+ * the low end are bound by the latency of one running sum otherwise) */
+static double dot(const double* a, const double* b, int n)
+{
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    int k = 0;
+    for (; k + 3 < n; k += 4) {
+        s0 += a[k] * b[k];
+        s1 += a[k + 1] * b[k + 1];
+        s2 += a[k + 2] * b[k + 2];
+        s3 += a[k + 3] * b[k + 3];
+    }
+    for (; k < n; k++) s0 += a[k] * b[k];
+    return (s0 + s1) + (s2 + s3);
+}
+
+/* m = P^T L U in place (N x N, partial pivoting, row k swapped with pivot[k]); false where a
+ * pivot is not above floor */
+static bool lu_factor(double* m, int* pivot, double floor)
+{
+    for (int k = 0; k < NH_N; k++) {
+        int best = k;
+        for (int i = k + 1; i < NH_N; i++)
+            if (fabs(m[i * NH_N + k]) > fabs(m[best * NH_N + k])) best = i;
+        pivot[k] = best;
+        if (best != k)
+            for (int j = 0; j < NH_N; j++) {
+                double swap = m[k * NH_N + j];
+                m[k * NH_N + j] = m[best * NH_N + j];
+                m[best * NH_N + j] = swap;
+            }
+        if (!(fabs(m[k * NH_N + k]) > floor)) return false;
+        for (int i = k + 1; i < NH_N; i++) {
+            double f = m[i * NH_N + k] /= m[k * NH_N + k];
+            for (int j = k + 1; j < NH_N; j++) m[i * NH_N + j] -= f * m[k * NH_N + j];
+        }
+    }
+    return true;
+}
+
+/* x <- m^-1 x with the factors of lu_factor */
+static void lu_solve(const double* m, const int* pivot, double* x)
+{
+    for (int k = 0; k < NH_N; k++) {
+        double swap = x[k];
+        x[k] = x[pivot[k]];
+        x[pivot[k]] = swap;
+    }
+    for (int i = 0; i < NH_N; i++) x[i] -= dot(m + i * NH_N, x, i);
+    for (int i = NH_N - 1; i >= 0; i--)
+        x[i] = (x[i] - dot(m + i * NH_N + i + 1, x + i + 1, NH_N - 1 - i)) / m[i * NH_N + i];
+}
+
 /* Newton's method on the equilibrium's equations at block position X, from theta, at the load
  * in s->cc (the Jacobian exact, by dual numbers); false where it does not converge */
 static bool newton(Scratch* s, double X, double* theta)
@@ -130,6 +184,50 @@ static bool newton(Scratch* s, double X, double* theta)
         moved += change;
         if (moved > NH_STABILITY_MAX_MOVE) return false; /* a jump to another branch: the step was too long */
         if (change <= 1e-13 * size) return true;
+    }
+    return false;
+}
+
+/* Newton's method with a Jacobian kept (the chord method), for the continuation of the
+ * critical loads' search, whose steps start close to the solution: the Jacobian at the start
+ * (fresh) or the one of an earlier call (a step before on the branch; s->newton, factored), each
+ * iteration then one residual and two triangular solves instead of N directional derivatives and
+ * an LU. The limits of newton(), and false as soon as a step does not shrink to half the one
+ * before: the caller then tries a fresh Jacobian, then newton(), whose verdict stands. */
+static bool chord(Scratch* s, double X, double* theta, bool fresh)
+{
+    Dual q[NH_NQ], a[NH_NQ], residual[NH_N], p;
+    double moved = 0.0, previous = INFINITY;
+    for (int iteration = 0; iteration < NH_STABILITY_NEWTON; iteration++) {
+        double at[NH_NQ];
+        for (int i = 0; i < NH_NQ; i++) at[i] = i < NH_N ? theta[i] : X;
+        if (iteration == 0 && fresh) {
+            column_constraint_jacobian_dual(&s->cc, at, s->constraint_rows);
+            for (int j = 0; j < NH_N; j++) {
+                for (int i = 0; i < NH_NQ; i++) q[i] = (Dual){at[i], i == j ? 1.0 : 0.0};
+                static_residual(&s->cc, q, s->constraint_rows + j * NH_NQ, residual, &p);
+                for (int i = 0; i < NH_N; i++) s->newton[i * NH_N + j] = residual[i].d;
+            }
+            if (!lu_factor(s->newton, s->newton_pivot, 0.0)) return false;
+        } else {
+            for (int i = 0; i < NH_NQ; i++) q[i] = (Dual){at[i], 0.0};
+            column_constraint_vector_dual(&s->cc, q, a);
+            static_residual(&s->cc, q, a, residual, &p);
+        }
+        for (int i = 0; i < NH_N; i++) s->step[i] = -residual[i].v;
+        lu_solve(s->newton, s->newton_pivot, s->step);
+        double size = 1.0, change = 0.0;
+        for (int i = 0; i < NH_N; i++) {
+            if (!isfinite(s->step[i])) return false;
+            theta[i] += s->step[i];
+            size = fmax(size, fabs(theta[i]));
+            change = fmax(change, fabs(s->step[i]));
+        }
+        moved += change;
+        if (moved > NH_STABILITY_MAX_MOVE) return false;
+        if (change <= 1e-13 * size) return true;
+        if (!(change <= 0.5 * previous)) return false;
+        previous = change;
     }
     return false;
 }
@@ -336,62 +434,14 @@ static bool spectrum(Scratch* s)
 }
 
 /* --- the low end of the spectrum, for the search from NH_LOW_SEARCH_N on --------------------- */
-/* a . b over n entries, in four interleaved partial sums (independent additions: the loops of
- * the low end are bound by the latency of one running sum otherwise) */
-static double dot(const double* a, const double* b, int n)
-{
-    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
-    int k = 0;
-    for (; k + 3 < n; k += 4) {
-        s0 += a[k] * b[k];
-        s1 += a[k + 1] * b[k + 1];
-        s2 += a[k + 2] * b[k + 2];
-        s3 += a[k + 3] * b[k + 3];
-    }
-    for (; k < n; k++) s0 += a[k] * b[k];
-    return (s0 + s1) + (s2 + s3);
-}
-
 /* Kr = P^T L U into s->factor, s->pivot; false where a pivot is not above 1e-14 max |Kr| (Kr
  * singular: a fold, or the divergence load itself), where the library refuses it too */
 static bool factor_stiffness(Scratch* s)
 {
-    double* m = s->factor;
-    memcpy(m, s->Kr, sizeof s->factor);
+    memcpy(s->factor, s->Kr, sizeof s->factor);
     double largest = 0.0;
-    for (int i = 0; i < NH_N * NH_N; i++) largest = fmax(largest, fabs(m[i]));
-    for (int k = 0; k < NH_N; k++) {
-        int best = k;
-        for (int i = k + 1; i < NH_N; i++)
-            if (fabs(m[i * NH_N + k]) > fabs(m[best * NH_N + k])) best = i;
-        s->pivot[k] = best;
-        if (best != k)
-            for (int j = 0; j < NH_N; j++) {
-                double swap = m[k * NH_N + j];
-                m[k * NH_N + j] = m[best * NH_N + j];
-                m[best * NH_N + j] = swap;
-            }
-        if (!(fabs(m[k * NH_N + k]) > 1e-14 * largest)) return false;
-        for (int i = k + 1; i < NH_N; i++) {
-            double f = m[i * NH_N + k] /= m[k * NH_N + k];
-            for (int j = k + 1; j < NH_N; j++) m[i * NH_N + j] -= f * m[k * NH_N + j];
-        }
-    }
-    return true;
-}
-
-/* x <- Kr^-1 x with the factors of factor_stiffness */
-static void solve_stiffness(const Scratch* s, double* x)
-{
-    const double* m = s->factor;
-    for (int k = 0; k < NH_N; k++) {
-        double swap = x[k];
-        x[k] = x[s->pivot[k]];
-        x[s->pivot[k]] = swap;
-    }
-    for (int i = 0; i < NH_N; i++) x[i] -= dot(m + i * NH_N, x, i);
-    for (int i = NH_N - 1; i >= 0; i--)
-        x[i] = (x[i] - dot(m + i * NH_N + i + 1, x + i + 1, NH_N - 1 - i)) / m[i * NH_N + i];
+    for (int i = 0; i < NH_N * NH_N; i++) largest = fmax(largest, fabs(s->factor[i]));
+    return lu_factor(s->factor, s->pivot, 1e-14 * largest);
 }
 
 /* out = D^-1 B D y for the reversed companion B = [[0, I], [-Kr^-1 Mr, -Kr^-1 Cr]] (eigenvalues
@@ -403,7 +453,7 @@ static void reversed_companion(Scratch* s, double scale, const double* y, double
     for (int j = 0; j < NH_N; j++) s->pencil_top[j] = scale * top[j];
     for (int i = 0; i < NH_N; i++)
         lower[i] = dot(s->Mr + i * NH_N, s->pencil_top, NH_N) + dot(s->Cr + i * NH_N, bottom, NH_N);
-    solve_stiffness(s, lower);
+    lu_solve(s->factor, s->pivot, lower);
     for (int i = 0; i < NH_N; i++) {
         out[i] = bottom[i] / scale;
         lower[i] = -lower[i];
@@ -602,8 +652,9 @@ static bool remember(Search* search, double s, const double* theta)
     return true;
 }
 
-/* theta at the load s (in s->cc) continued from (start, theta) in `steps` steps, each halved where
- * Newton's method fails down to NH_STABILITY_MIN_STEP of the way
+/* theta at the load s (in s->cc) continued from (start, theta) in `steps` steps (each solved by
+ * the chord method, else Newton's), each halved where Newton's method fails down to
+ * NH_STABILITY_MIN_STEP of the way
  * (nhfmu.analysis.equilibria._follow_branch); false at a fold, *reached and *beyond its bracket */
 static bool continue_branch(Scratch* s, double X, double start, double* theta, int steps, double* reached,
                             double* beyond)
@@ -612,13 +663,23 @@ static bool continue_branch(Scratch* s, double X, double start, double* theta, i
     double target = *load;
     double full = (target - start) / steps, step = full, way = fabs(target - start);
     double trial[NH_N];
+    bool factored = false; /* s->newton holds a factored Jacobian of this continuation */
     *reached = start;
     while (*reached != target) {
         bool near = fabs(target - *reached) <= fabs(step) || *reached + step == *reached;
         double value = near ? target : *reached + step;
         *load = value;
         memcpy(trial, theta, sizeof trial);
-        if (newton(s, X, trial)) {
+        bool converged = factored && chord(s, X, trial, false);
+        if (!converged) {
+            memcpy(trial, theta, sizeof trial);
+            converged = factored = chord(s, X, trial, true);
+        }
+        if (!converged) { /* Newton's method decides */
+            memcpy(trial, theta, sizeof trial);
+            converged = newton(s, X, trial);
+        }
+        if (converged) {
             memcpy(theta, trial, sizeof trial);
             *reached = value;
             step = fabs(2.0 * step) >= fabs(full) ? full : 2.0 * step;

@@ -56,6 +56,8 @@ SANITIZED = {
         "critical_loads_and_margin",
         "events",
         "core_api",
+        "low_end_by_arnoldi",
+        "jacobians_at_rest",
     ),
     "test_native_fmu.py": (
         "memory_checkers",

@@ -431,6 +431,70 @@ def test_low_end_by_arnoldi_equals_the_pencils(cores):
     assert compared >= 200
 
 
+def _pointer(array):
+    return np.ascontiguousarray(array).ctypes.data_as(ctypes.c_void_p)
+
+
+def test_jacobians_at_rest_are_the_directional_derivatives(cores):
+    """The shortcuts of the linearization and of Newton's method in the physics:
+    column_static_force is R at rest (column_lagrange_rhs at qdot = 0, bit for bit) and the
+    library's -grad V; row j of column_constraint_jacobian_dual (column_damping_jacobian_dual) is
+    column_constraint_vector_dual (column_damping_force_dual) seeded along q_j (qdot_j), bit for
+    bit: the same Jacobians with the sines and cosines taken once."""
+    from nhfmu.physics.model import Column as LibraryColumn
+
+    rng = np.random.default_rng(5)
+    vp = ctypes.c_void_p
+    for N in (5, 20):
+        lib = cores[N].lib
+        lib.nh_column_constants.restype = vp
+        lib.nh_column_constants.argtypes = [vp]
+        for name, count in (
+            ("column_static_force_real", 3),
+            ("column_lagrange_rhs_real", 5),
+            ("column_constraint_jacobian_dual", 3),
+            ("column_damping_jacobian_dual", 3),
+            ("column_constraint_vector_dual", 3),
+            ("column_damping_force_dual", 4),
+        ):
+            getattr(lib, name).restype = None
+            getattr(lib, name).argtypes = [vp] * count
+        for constraint in ("skate", "violin"):
+            for loading in ("dead", "spring"):
+                params = case(N, constraint, loading, 0.15, ALL_DAMPINGS, rng)
+                handle = cores[N]._handle(params)
+                try:
+                    cc = lib.nh_column_constants(handle)
+                    q = rng.normal(size=N + 1) * 0.3
+                    static, rest = np.empty(N + 1), np.empty(N + 1)
+                    lib.column_static_force_real(cc, _pointer(q), _pointer(static))
+                    zeros = np.zeros(N + 1)
+                    lib.column_lagrange_rhs_real(
+                        cc, _pointer(q), _pointer(zeros), None, _pointer(rest)
+                    )
+                    assert np.array_equal(static, rest)
+                    reference = -LibraryColumn(params).potential_gradient(q)
+                    scale = np.max(params.k) * np.max(np.abs(q)) + params.K + abs(params.F)
+                    assert np.allclose(static, reference, rtol=0, atol=1e-13 * scale)
+                    rows, damping = np.empty((N + 1, N + 1, 2)), np.empty((N + 1, N + 1, 2))
+                    lib.column_constraint_jacobian_dual(cc, _pointer(q), rows.ctypes.data)
+                    lib.column_damping_jacobian_dual(cc, _pointer(q), damping.ctypes.data)
+                    still = np.stack([q, zeros], axis=1)
+                    for j, unit in enumerate(np.eye(N + 1)):
+                        a, Cq = np.empty((N + 1, 2)), np.empty((N + 1, 2))
+                        seeded = np.stack([q, unit], axis=1)
+                        lib.column_constraint_vector_dual(cc, _pointer(seeded), a.ctypes.data)
+                        assert np.array_equal(rows[j], a), (N, constraint, j)
+                        qdot = np.stack([zeros, unit], axis=1)
+                        lib.column_damping_force_dual(
+                            cc, _pointer(still), _pointer(qdot), Cq.ctypes.data
+                        )
+                        assert np.array_equal(damping[j], Cq), (N, constraint, j)
+                        assert np.any(Cq[:, 1])  # every direction is damped here
+                finally:
+                    lib.nh_column_free(handle)
+
+
 # --- the FMU itself --------------------------------------------------------------------------
 FLAGS = ("stable", "stability_trusted")
 

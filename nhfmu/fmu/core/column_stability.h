@@ -46,8 +46,8 @@ typedef struct {
  * reactions p [N] of the column's equilibrium branch at X = 0, searched as
  * nhfmu.analysis.stability.critical_loads searches them: the load parameter s (the reaction p
  * on the straight column; for beta0 != 0 F or Delta, the branch of equilibria followed from the
- * unloaded column by continuation, Newton's method on the core's residual, the violin bow's
- * explicit) grows from 0; the first instability bracketed by doubling or halving from
+ * unloaded column by continuation, each step by the chord method or else Newton's method on the
+ * core's residual, the violin bow's explicit) grows from 0; the first instability bracketed by doubling or halving from
  * min(k_i / l_i) / N (over K for Delta; at most NH_CRITICAL_DOUBLINGS times), then
  * NH_CRITICAL_EXTEND more doublings beyond it, each interval scanned on 24 points (N <= 10, else
  * 2), each first crossing refined to 1e-13 relative; where the branch ends (a fold) the search

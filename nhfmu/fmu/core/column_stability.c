@@ -530,7 +530,8 @@ static bool low_spectrum(Scratch* s)
     if (isfinite(ratio) && ratio > 0.0) scale = ldexp(1.0, (int)lround(0.25 * log2(ratio)));
     double *V = s->basis, *H = s->hessenberg;
     memset(H, 0, sizeof s->hessenberg);
-    for (int i = 0; i < NR; i++) V[i] = cos(1.0 + 7.0 * i); /* a fixed, generic start: results do not vary between runs */
+    /* a fixed, generic start: results do not vary between runs */
+    for (int i = 0; i < NR; i++) V[i] = cos(1.0 + 7.0 * i);
     double norm = sqrt(dot(V, V, NR));
     for (int i = 0; i < NR; i++) V[i] /= norm;
     int first = s->krylov_size ? s->krylov_size : KRYLOV_FIRST, check = first < KRYLOV_MAX ? first : KRYLOV_MAX;
@@ -746,7 +747,10 @@ static bool spectrum_at(Search* search, double value, bool whole, bool* exists, 
         *exists = false;
         return false;
     }
-    if (!linearize(s, q, search->straight ? value : NAN, reaction) || !(whole ? spectrum(s) : low_spectrum(s) || spectrum(s))) {
+    /* the low end, or the dense spectrum where it does not converge */
+    bool solved = linearize(s, q, search->straight ? value : NAN, reaction) &&
+                  (whole ? spectrum(s) : low_spectrum(s) || spectrum(s));
+    if (!solved) {
         *error = true;
         return false;
     }

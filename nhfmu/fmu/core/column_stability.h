@@ -47,11 +47,11 @@ typedef struct {
  * nhfmu.analysis.stability.critical_loads searches them: the load parameter s (the reaction p
  * on the straight column; for beta0 != 0 F or Delta, the branch of equilibria followed from the
  * unloaded column by continuation, each step by the chord method or else Newton's method on the
- * core's residual, the violin bow's explicit) grows from 0; the first instability bracketed by doubling or halving from
- * min(k_i / l_i) / N (over K for Delta; at most NH_CRITICAL_DOUBLINGS times), then
- * NH_CRITICAL_EXTEND more doublings beyond it, each interval scanned on 24 points (N <= 10, else
- * 2), each first crossing refined to 1e-13 relative; where the branch ends (a fold) the search
- * stops there. From N = NH_LOW_SEARCH_N on the search follows the NH_SEARCH_COUNT eigenvalues
+ * core's residual, the violin bow's explicit) grows from 0; the first instability bracketed by
+ * doubling or halving from min(k_i / l_i) / N (over K for Delta; at most NH_CRITICAL_DOUBLINGS
+ * times), then NH_CRITICAL_EXTEND more doublings beyond it, each interval scanned on 24 points
+ * (N <= 10, else 2), each first crossing refined to 1e-13 relative; where the branch ends (a
+ * fold) the search stops there. From N = NH_LOW_SEARCH_N on the search follows the NH_SEARCH_COUNT eigenvalues
  * of smallest modulus (nh_column_low_spectrum: no dense QR of the 2N x 2N companion), and runs
  * again on all of them where another eigenvalue of the whole (dense) spectrum grows at the
  * flutter load found. searched_to is the block load P (F, or K Delta) up to which; computed

@@ -402,6 +402,133 @@ def test_critical_loads_at_the_noise_level(cores):
     assert total == 48 and agreed >= 36, agreed
 
 
+def low_spectrum(core, params, s):
+    """The C's low end at load value s (nh_column_low_spectrum), as complex numbers."""
+    lib = core.lib
+    lib.nh_column_low_spectrum.restype = ctypes.c_int
+    lib.nh_column_low_spectrum.argtypes = [
+        ctypes.c_void_p,
+        ctypes.c_double,
+        ctypes.c_void_p,
+        ctypes.c_void_p,
+    ]
+    handle = core._handle(params)
+    wr, wi = (ctypes.c_double * 16)(), (ctypes.c_double * 16)()
+    try:
+        count = lib.nh_column_low_spectrum(handle, s, wr, wi)
+    finally:
+        lib.nh_column_free(handle)
+    return np.array([complex(wr[i], wi[i]) for i in range(count)])
+
+
+def test_low_end_by_arnoldi_equals_the_pencils(cores):
+    """The low end the critical loads' search follows from N = 33 on (Arnoldi's method in the C,
+    no dense QR), at N = 50: its eigenvalues are the 8 of smallest modulus of the library's
+    pencil (complex pairs whole), each equal to the pencil's own, polished by Newton's method on
+    T(lambda), to RTOL where the pencil's condition trusts it; straight and bent, skate and violin
+    bow, dead and spring loading, damped (each source, all together) and undamped, at loads
+    below and beyond the critical ones."""
+    from nhfmu.analysis.equilibria import with_load
+
+    rng = np.random.default_rng(33)
+    core, compared = cores[50], 0
+    for constraint in ("skate", "violin"):
+        for loading in ("dead", "spring"):
+            for beta0 in (0.0, 0.15):
+                for damping in ({}, {"ce": 0.7}, {"crL": 0.2}, ALL_DAMPINGS):
+                    params = case(50, constraint, loading, beta0, damping, rng)
+                    # the load parameter of the search: the reaction p on the straight column
+                    if beta0 == 0:
+                        s = params.F if loading == "dead" else params.K * params.Delta
+                        pencil = linear_model(params, p=s).pencil()
+                    else:
+                        s = params.F if loading == "dead" else params.Delta
+                        bent = with_load(params, s)
+                        pencil = linear_model(bent, equilibrium(bent)).pencil()
+                    got = low_spectrum(core, params, s)
+                    label = (constraint, loading, beta0, damping, s)
+                    assert len(got) in (8, 9), label  # converged: the dense path not needed
+                    triplets = [pencil.refine(lam) for lam in pencil.low_eigenvalues(12)]
+                    reference = np.array([t.value for t in triplets])
+                    trusted = np.array([pencil.condition(t) * EPS <= TRUST_RTOL for t in triplets])
+                    order = np.argsort(np.abs(reference))
+                    reference, trusted = reference[order], trusted[order]
+                    # the same eigenvalues: the len(got) of smallest modulus (a pair at the edge
+                    # whole, the C's ninth), each once
+                    low = reference[: len(got)]
+                    nearest = [int(np.argmin(np.abs(low - value))) for value in got]
+                    assert sorted(nearest) == list(range(len(got))), (label, got, low)
+                    for value, k in zip(got, nearest, strict=True):
+                        if trusted[k]:
+                            assert abs(value - low[k]) <= RTOL * abs(low[k]), (label, value, low[k])
+                            compared += 1
+    assert compared >= 200
+
+
+def _pointer(array):
+    return np.ascontiguousarray(array).ctypes.data_as(ctypes.c_void_p)
+
+
+def test_jacobians_at_rest_are_the_directional_derivatives(cores):
+    """The shortcuts of the linearization and of Newton's method in the physics:
+    column_static_force is R at rest (column_lagrange_rhs at qdot = 0, bit for bit) and the
+    library's -grad V; row j of column_constraint_jacobian_dual (column_damping_jacobian_dual) is
+    column_constraint_vector_dual (column_damping_force_dual) seeded along q_j (qdot_j), bit for
+    bit: the same Jacobians with the sines and cosines taken once."""
+    from nhfmu.physics.model import Column as LibraryColumn
+
+    rng = np.random.default_rng(5)
+    vp = ctypes.c_void_p
+    for N in (5, 20):
+        lib = cores[N].lib
+        lib.nh_column_constants.restype = vp
+        lib.nh_column_constants.argtypes = [vp]
+        for name, count in (
+            ("column_static_force_real", 3),
+            ("column_lagrange_rhs_real", 5),
+            ("column_constraint_jacobian_dual", 3),
+            ("column_damping_jacobian_dual", 3),
+            ("column_constraint_vector_dual", 3),
+            ("column_damping_force_dual", 4),
+        ):
+            getattr(lib, name).restype = None
+            getattr(lib, name).argtypes = [vp] * count
+        for constraint in ("skate", "violin"):
+            for loading in ("dead", "spring"):
+                params = case(N, constraint, loading, 0.15, ALL_DAMPINGS, rng)
+                handle = cores[N]._handle(params)
+                try:
+                    cc = lib.nh_column_constants(handle)
+                    q = rng.normal(size=N + 1) * 0.3
+                    static, rest = np.empty(N + 1), np.empty(N + 1)
+                    lib.column_static_force_real(cc, _pointer(q), _pointer(static))
+                    zeros = np.zeros(N + 1)
+                    lib.column_lagrange_rhs_real(
+                        cc, _pointer(q), _pointer(zeros), None, _pointer(rest)
+                    )
+                    assert np.array_equal(static, rest)
+                    reference = -LibraryColumn(params).potential_gradient(q)
+                    scale = np.max(params.k) * np.max(np.abs(q)) + params.K + abs(params.F)
+                    assert np.allclose(static, reference, rtol=0, atol=1e-13 * scale)
+                    rows, damping = np.empty((N + 1, N + 1, 2)), np.empty((N + 1, N + 1, 2))
+                    lib.column_constraint_jacobian_dual(cc, _pointer(q), rows.ctypes.data)
+                    lib.column_damping_jacobian_dual(cc, _pointer(q), damping.ctypes.data)
+                    still = np.stack([q, zeros], axis=1)
+                    for j, unit in enumerate(np.eye(N + 1)):
+                        a, Cq = np.empty((N + 1, 2)), np.empty((N + 1, 2))
+                        seeded = np.stack([q, unit], axis=1)
+                        lib.column_constraint_vector_dual(cc, _pointer(seeded), a.ctypes.data)
+                        assert np.array_equal(rows[j], a), (N, constraint, j)
+                        qdot = np.stack([zeros, unit], axis=1)
+                        lib.column_damping_force_dual(
+                            cc, _pointer(still), _pointer(qdot), Cq.ctypes.data
+                        )
+                        assert np.array_equal(damping[j], Cq), (N, constraint, j)
+                        assert np.any(Cq[:, 1])  # every direction is damped here
+                finally:
+                    lib.nh_column_free(handle)
+
+
 # --- the FMU itself --------------------------------------------------------------------------
 FLAGS = ("stable", "stability_trusted")
 

@@ -8,6 +8,14 @@
 #include "eigen.h"
 
 #define NR (2 * NH_N) /* the reduced states [theta, omega] */
+/* the low end of the spectrum by Arnoldi's method: the largest Krylov space (below 2N), the
+ * first one tried, and the step between the tries */
+#define KRYLOV_MAX (NR - 1 < 96 ? NR - 1 : 96)
+#define KRYLOV_FIRST 24
+#define KRYLOV_MIN 12
+#define KRYLOV_STEP 4
+/* a Ritz value converged where its residual is at most this times its modulus */
+#define NH_KRYLOV_RTOL DBL_EPSILON
 
 typedef struct {
     ColumnConstants cc; /* the column's, its load parameter moved along the branch */
@@ -15,12 +23,23 @@ typedef struct {
     double M[NH_NQ * NH_NQ], C[NH_NQ * NH_NQ], Kp[NH_NQ * NH_NQ], S_X[NH_N];
     double Mr[NH_N * NH_N], Cr[NH_N * NH_N], Kr[NH_N * NH_N], L[NH_N * NH_N], work[NH_N * NH_N];
     double newton[NH_N * NH_N], step[NH_N];
+    int newton_pivot[NH_N];
+    Dual constraint_rows[NH_NQ * NH_NQ], damping_rows[NH_NQ * NH_NQ]; /* a and C qdot along each direction */
     /* the companion matrix, its inverse (whose eigenvalues 1 / lambda carry the small lambda's
      * digits) and their eigenvalues */
     double reduced[NR * NR], balanced[NR * NR], wr[NR], wi[NR], moduli[NR];
     double inverse[NR * NR], balanced_inverse[NR * NR], inverse_wr[NR], inverse_wi[NR];
     double right_hand[NH_N * NR];
     bool taken[NR];
+    int count; /* the eigenvalues in wr, wi: all NR, or the low end's (low_spectrum) */
+    /* the low end: Kr's LU factors, Arnoldi's basis and Hessenberg matrix on the reversed
+     * companion, its Ritz values; the size at which the last one converged, where the next one
+     * looks first */
+    double factor[NH_N * NH_N], pencil_top[NH_N];
+    int pivot[NH_N];
+    double basis[(KRYLOV_MAX + 1) * NR], hessenberg[(KRYLOV_MAX + 1) * KRYLOV_MAX];
+    double coefficients[KRYLOV_MAX], ritz[KRYLOV_MAX * KRYLOV_MAX], ritz_wr[KRYLOV_MAX], ritz_wi[KRYLOV_MAX];
+    int krylov_size;
 } Scratch;
 
 bool nh_stability_depends_on_X(const NhColumn* column)
@@ -36,13 +55,12 @@ static Dual dual_div(Dual a, Dual b)
 
 /* The equilibrium's equations (nhfmu.analysis.equilibria._residual): at rest the generalized
  * force R = -grad V must be p a, the reaction p from the X row, p = R_X / a_X; the residual is
- * R_theta - p a_theta (N values), and p. Along the direction seeded in q (dual numbers). */
-static void static_residual(const ColumnConstants* cc, const Dual* q, Dual* residual, Dual* p)
+ * R_theta - p a_theta (N values), and p. Along the direction seeded in q (dual numbers), a(q)
+ * along it (a row of column_constraint_jacobian_dual). */
+static void static_residual(const ColumnConstants* cc, const Dual* q, const Dual* a, Dual* residual, Dual* p)
 {
-    Dual rest[NH_NQ], R[NH_NQ], a[NH_NQ];
-    for (int i = 0; i < NH_NQ; i++) rest[i] = (Dual){0.0, 0.0};
-    column_lagrange_rhs_dual(cc, q, rest, NULL, R);
-    column_constraint_vector_dual(cc, q, a);
+    Dual R[NH_NQ];
+    column_static_force_dual(cc, q, R);
     *p = dual_div(R[NH_N], a[NH_N]);
     for (int i = 0; i < NH_N; i++)
         residual[i] = (Dual){R[i].v - p->v * a[i].v, R[i].d - p->d * a[i].v - p->v * a[i].d};
@@ -84,6 +102,59 @@ static bool solve_many(int n, double* m, double* x, int count)
     return true;
 }
 
+/* a . b over n entries, in four interleaved partial sums (independent additions: the loops of
+ * the low end are bound by the latency of one running sum otherwise) */
+static double dot(const double* a, const double* b, int n)
+{
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    int k = 0;
+    for (; k + 3 < n; k += 4) {
+        s0 += a[k] * b[k];
+        s1 += a[k + 1] * b[k + 1];
+        s2 += a[k + 2] * b[k + 2];
+        s3 += a[k + 3] * b[k + 3];
+    }
+    for (; k < n; k++) s0 += a[k] * b[k];
+    return (s0 + s1) + (s2 + s3);
+}
+
+/* m = P^T L U in place (N x N, partial pivoting, row k swapped with pivot[k]); false where a
+ * pivot is not above floor */
+static bool lu_factor(double* m, int* pivot, double floor)
+{
+    for (int k = 0; k < NH_N; k++) {
+        int best = k;
+        for (int i = k + 1; i < NH_N; i++)
+            if (fabs(m[i * NH_N + k]) > fabs(m[best * NH_N + k])) best = i;
+        pivot[k] = best;
+        if (best != k)
+            for (int j = 0; j < NH_N; j++) {
+                double swap = m[k * NH_N + j];
+                m[k * NH_N + j] = m[best * NH_N + j];
+                m[best * NH_N + j] = swap;
+            }
+        if (!(fabs(m[k * NH_N + k]) > floor)) return false;
+        for (int i = k + 1; i < NH_N; i++) {
+            double f = m[i * NH_N + k] /= m[k * NH_N + k];
+            for (int j = k + 1; j < NH_N; j++) m[i * NH_N + j] -= f * m[k * NH_N + j];
+        }
+    }
+    return true;
+}
+
+/* x <- m^-1 x with the factors of lu_factor */
+static void lu_solve(const double* m, const int* pivot, double* x)
+{
+    for (int k = 0; k < NH_N; k++) {
+        double swap = x[k];
+        x[k] = x[pivot[k]];
+        x[pivot[k]] = swap;
+    }
+    for (int i = 0; i < NH_N; i++) x[i] -= dot(m + i * NH_N, x, i);
+    for (int i = NH_N - 1; i >= 0; i--)
+        x[i] = (x[i] - dot(m + i * NH_N + i + 1, x + i + 1, NH_N - 1 - i)) / m[i * NH_N + i];
+}
+
 /* Newton's method on the equilibrium's equations at block position X, from theta, at the load
  * in s->cc (the Jacobian exact, by dual numbers); false where it does not converge */
 static bool newton(Scratch* s, double X, double* theta)
@@ -91,9 +162,12 @@ static bool newton(Scratch* s, double X, double* theta)
     Dual q[NH_NQ], residual[NH_N], p;
     double moved = 0.0;
     for (int iteration = 0; iteration < NH_STABILITY_NEWTON; iteration++) {
+        double at[NH_NQ];
+        for (int i = 0; i < NH_NQ; i++) at[i] = i < NH_N ? theta[i] : X;
+        column_constraint_jacobian_dual(&s->cc, at, s->constraint_rows);
         for (int j = 0; j < NH_N; j++) {
-            for (int i = 0; i < NH_NQ; i++) q[i] = (Dual){i < NH_N ? theta[i] : X, i == j ? 1.0 : 0.0};
-            static_residual(&s->cc, q, residual, &p);
+            for (int i = 0; i < NH_NQ; i++) q[i] = (Dual){at[i], i == j ? 1.0 : 0.0};
+            static_residual(&s->cc, q, s->constraint_rows + j * NH_NQ, residual, &p);
             for (int i = 0; i < NH_N; i++) {
                 s->newton[i * NH_N + j] = residual[i].d;
                 s->step[i] = -residual[i].v;
@@ -110,6 +184,50 @@ static bool newton(Scratch* s, double X, double* theta)
         moved += change;
         if (moved > NH_STABILITY_MAX_MOVE) return false; /* a jump to another branch: the step was too long */
         if (change <= 1e-13 * size) return true;
+    }
+    return false;
+}
+
+/* Newton's method with a Jacobian kept (the chord method), for the continuation of the
+ * critical loads' search, whose steps start close to the solution: the Jacobian at the start
+ * (fresh) or the one of an earlier call (a step before on the branch; s->newton, factored), each
+ * iteration then one residual and two triangular solves instead of N directional derivatives and
+ * an LU. The limits of newton(), and false as soon as a step does not shrink to half the one
+ * before: the caller then tries a fresh Jacobian, then newton(), whose verdict stands. */
+static bool chord(Scratch* s, double X, double* theta, bool fresh)
+{
+    Dual q[NH_NQ], a[NH_NQ], residual[NH_N], p;
+    double moved = 0.0, previous = INFINITY;
+    for (int iteration = 0; iteration < NH_STABILITY_NEWTON; iteration++) {
+        double at[NH_NQ];
+        for (int i = 0; i < NH_NQ; i++) at[i] = i < NH_N ? theta[i] : X;
+        if (iteration == 0 && fresh) {
+            column_constraint_jacobian_dual(&s->cc, at, s->constraint_rows);
+            for (int j = 0; j < NH_N; j++) {
+                for (int i = 0; i < NH_NQ; i++) q[i] = (Dual){at[i], i == j ? 1.0 : 0.0};
+                static_residual(&s->cc, q, s->constraint_rows + j * NH_NQ, residual, &p);
+                for (int i = 0; i < NH_N; i++) s->newton[i * NH_N + j] = residual[i].d;
+            }
+            if (!lu_factor(s->newton, s->newton_pivot, 0.0)) return false;
+        } else {
+            for (int i = 0; i < NH_NQ; i++) q[i] = (Dual){at[i], 0.0};
+            column_constraint_vector_dual(&s->cc, q, a);
+            static_residual(&s->cc, q, a, residual, &p);
+        }
+        for (int i = 0; i < NH_N; i++) s->step[i] = -residual[i].v;
+        lu_solve(s->newton, s->newton_pivot, s->step);
+        double size = 1.0, change = 0.0;
+        for (int i = 0; i < NH_N; i++) {
+            if (!isfinite(s->step[i])) return false;
+            theta[i] += s->step[i];
+            size = fmax(size, fabs(theta[i]));
+            change = fmax(change, fabs(s->step[i]));
+        }
+        moved += change;
+        if (moved > NH_STABILITY_MAX_MOVE) return false;
+        if (change <= 1e-13 * size) return true;
+        if (!(change <= 0.5 * previous)) return false;
+        previous = change;
     }
     return false;
 }
@@ -193,34 +311,27 @@ static void scaled_block(Scratch* s, const double* A, int column)
 
 /* The matrices of Eq. (32) at the equilibrium q (nhfmu.analysis.stability.linear_model): M,
  * C = -dR/dqdot and K + p G = -dR/dq + p da/dq exact by dual numbers, on the hyperplane
- * w . q = 0 (the trivial non-holonomic zero removed exactly), and the reduced system's
- * companion matrix in the coordinates L^T theta, Mr = L L^T (LinearModel.companion) and its
- * inverse [[0, I], [-Kr^-1 Mr, -Kr^-1 Cr]] (the reversed pencil: eigenvalues 1 / lambda).
+ * w . q = 0 (the trivial non-holonomic zero removed exactly), and Mr = L L^T.
  * reaction_override (not NaN) replaces the equilibrium's p (the straight column is an
  * equilibrium at every p). False where Mr is not positive definite or w_X = 0. */
 static bool linearize(Scratch* s, const double* q, double reaction_override, double* reaction)
 {
-    Dual qd[NH_NQ], qdot[NH_NQ], R[NH_NQ], a[NH_NQ], residual[NH_N], p;
+    Dual qd[NH_NQ], R[NH_NQ], residual[NH_N], p;
+    const Dual* rows = s->constraint_rows;
+    column_constraint_jacobian_dual(&s->cc, q, s->constraint_rows);
+    column_damping_jacobian_dual(&s->cc, q, s->damping_rows);
     for (int i = 0; i < NH_NQ; i++) qd[i] = (Dual){q[i], 0.0};
-    static_residual(&s->cc, qd, residual, &p);
+    static_residual(&s->cc, qd, rows, residual, &p); /* its values: p (a's from any row) */
     if (!isnan(reaction_override)) p.v = reaction_override; /* the straight column: any p */
     *reaction = p.v;
-    for (int j = 0; j < NH_NQ; j++) {
-        for (int i = 0; i < NH_NQ; i++) {
-            qd[i] = (Dual){q[i], i == j ? 1.0 : 0.0};
-            qdot[i] = (Dual){0.0, 0.0};
-        }
-        column_lagrange_rhs_dual(&s->cc, qd, qdot, NULL, R);
-        column_constraint_vector_dual(&s->cc, qd, a);
+    for (int j = 0; j < NH_NQ; j++) { /* at rest h and C qdot vanish: R is -grad V, C = d(C qdot)/dqdot */
+        const Dual* a = rows + j * NH_NQ;
+        for (int i = 0; i < NH_NQ; i++) qd[i] = (Dual){q[i], i == j ? 1.0 : 0.0};
+        column_static_force_dual(&s->cc, qd, R);
         for (int i = 0; i < NH_NQ; i++) s->Kp[i * NH_NQ + j] = -R[i].d + p.v * a[i].d;
         if (j == NH_N) /* a's values: w = a(q) */
             for (int i = 0; i < NH_N; i++) s->S_X[i] = -a[i].v / a[NH_N].v;
-        for (int i = 0; i < NH_NQ; i++) {
-            qd[i] = (Dual){q[i], 0.0};
-            qdot[i] = (Dual){0.0, i == j ? 1.0 : 0.0};
-        }
-        column_lagrange_rhs_dual(&s->cc, qd, qdot, NULL, R);
-        for (int i = 0; i < NH_NQ; i++) s->C[i * NH_NQ + j] = -R[i].d;
+        for (int i = 0; i < NH_NQ; i++) s->C[i * NH_NQ + j] = s->damping_rows[j * NH_NQ + i].d;
     }
     column_mass_matrix_real(&s->cc, q, s->M);
     for (int i = 0; i < NH_NQ * NH_NQ; i++)
@@ -243,11 +354,16 @@ static bool linearize(Scratch* s, const double* q, double reaction_override, dou
             L[i * NH_N + j] = v / L[j * NH_N + j];
         }
     }
+    return true;
+}
+
+/* the companion matrix in the coordinates L^T theta (LinearModel.companion) into s->reduced */
+static void companion(Scratch* s)
+{
     memset(s->reduced, 0, sizeof s->reduced);
     for (int i = 0; i < NH_N; i++) s->reduced[i * NR + NH_N + i] = 1.0;
     scaled_block(s, s->Kr, 0);
     scaled_block(s, s->Cr, NH_N);
-    return true;
 }
 
 static double frobenius(const double* a)
@@ -255,7 +371,7 @@ static double frobenius(const double* a)
     return nh_norm((size_t)NR * NR, a);
 }
 
-/* The 2N eigenvalues of the companion matrix C (s->reduced, overwritten) into wr, wi. The dense
+/* The 2N eigenvalues of the companion matrix C (s->reduced) into wr, wi. The dense
  * QR's error is absolute, ~ eps ||C||: on a long damped chain, whose internal modes make ||C||
  * huge, it swamps the small eigenvalues, among them the rightmost; as the library takes those
  * from the pencil itself (LinearModel.eigenvalues), each eigenvalue whose error is smaller from
@@ -268,6 +384,8 @@ static double frobenius(const double* a)
 static bool spectrum(Scratch* s)
 {
     double* C = s->reduced;
+    companion(s);
+    s->count = NR;
     double norm = frobenius(C);
     nh_balance(NR, C);
     memcpy(s->balanced, C, sizeof s->balanced);
@@ -317,6 +435,135 @@ static bool spectrum(Scratch* s)
         s->wi[i] = -s->inverse_wi[best] / mu2;
     }
     return true;
+}
+
+/* --- the low end of the spectrum, for the search from NH_LOW_SEARCH_N on --------------------- */
+/* Kr = P^T L U into s->factor, s->pivot; false where a pivot is not above 1e-14 max |Kr| (Kr
+ * singular: a fold, or the divergence load itself), where the library refuses it too */
+static bool factor_stiffness(Scratch* s)
+{
+    memcpy(s->factor, s->Kr, sizeof s->factor);
+    double largest = 0.0;
+    for (int i = 0; i < NH_N * NH_N; i++) largest = fmax(largest, fabs(s->factor[i]));
+    return lu_factor(s->factor, s->pivot, 1e-14 * largest);
+}
+
+/* out = D^-1 B D y for the reversed companion B = [[0, I], [-Kr^-1 Mr, -Kr^-1 Cr]] (eigenvalues
+ * mu = 1 / lambda, eigenvectors [x, mu x]) and D = diag(scale I, I): O(N^2), no matrix formed */
+static void reversed_companion(Scratch* s, double scale, const double* y, double* out)
+{
+    const double *top = y, *bottom = y + NH_N;
+    double* lower = out + NH_N;
+    for (int j = 0; j < NH_N; j++) s->pencil_top[j] = scale * top[j];
+    for (int i = 0; i < NH_N; i++)
+        lower[i] = dot(s->Mr + i * NH_N, s->pencil_top, NH_N) + dot(s->Cr + i * NH_N, bottom, NH_N);
+    lu_solve(s->factor, s->pivot, lower);
+    for (int i = 0; i < NH_N; i++) {
+        out[i] = bottom[i] / scale;
+        lower[i] = -lower[i];
+    }
+}
+
+/* Whether the NH_SEARCH_COUNT Ritz values of largest modulus of Arnoldi's m steps (complex pairs
+ * whole) have converged: each one's residual |h_{m+1,m}| |y_m| (y its eigenvector of H_m, unit
+ * length) at most NH_KRYLOV_RTOL |mu|, i.e. mu an eigenvalue of B + E with ||E|| that small, as
+ * ARPACK accepts it at tol = 0 (the library's). If so, their lambda = 1 / mu into wr, wi. */
+static bool ritz_converged(Scratch* s, int m)
+{
+    const double* H = s->hessenberg;
+    for (int i = 0; i < m; i++)
+        for (int j = 0; j < m; j++) s->ritz[i * m + j] = j >= i - 1 ? H[i * KRYLOV_MAX + j] : 0.0;
+    if (!nh_hessenberg_eigenvalues(m, s->ritz, s->ritz_wr, s->ritz_wi)) return false;
+    bool chosen[KRYLOV_MAX] = {false};
+    for (int c = 0; c < NH_SEARCH_COUNT && c < m; c++) {
+        int best = -1;
+        for (int i = 0; i < m; i++)
+            if (!chosen[i] && (best < 0 || hypot(s->ritz_wr[i], s->ritz_wi[i]) >
+                                               hypot(s->ritz_wr[best], s->ritz_wi[best])))
+                best = i;
+        chosen[best] = true;
+    }
+    for (int i = 0; i < m; i++) /* the conjugate of a chosen complex value, where left out */
+        if (chosen[i] && s->ritz_wi[i] != 0.0)
+            for (int j = 0; j < m; j++)
+                if (!chosen[j] && s->ritz_wr[j] == s->ritz_wr[i] && s->ritz_wi[j] == -s->ritz_wi[i]) chosen[j] = true;
+    /* the residuals from the smallest |mu| up, which converge last: an unconverged space is
+     * known at its first check */
+    double next = H[m * KRYLOV_MAX + m - 1];
+    bool checked[KRYLOV_MAX] = {false};
+    for (int c = 0; c < m; c++) {
+        int low = -1;
+        for (int i = 0; i < m; i++)
+            if (chosen[i] && !checked[i] && (low < 0 || hypot(s->ritz_wr[i], s->ritz_wi[i]) <
+                                                            hypot(s->ritz_wr[low], s->ritz_wi[low])))
+                low = i;
+        if (low < 0) break;
+        checked[low] = true;
+        double mu_re = s->ritz_wr[low], mu_im = s->ritz_wi[low], mu = hypot(mu_re, mu_im);
+        if (mu_im < 0.0) continue; /* a pair's residual once */
+        double tail = nh_hessenberg_eigenvector_tail(m, H, KRYLOV_MAX, mu_re, mu_im);
+        if (!(next * tail <= NH_KRYLOV_RTOL * mu) || !(mu > 0.0)) return false;
+    }
+    s->count = 0;
+    for (int i = 0; i < m; i++) {
+        if (!chosen[i]) continue;
+        double mu2 = s->ritz_wr[i] * s->ritz_wr[i] + s->ritz_wi[i] * s->ritz_wi[i];
+        s->wr[s->count] = s->ritz_wr[i] / mu2;
+        s->wi[s->count] = -s->ritz_wi[i] / mu2;
+        s->count++;
+    }
+    return true;
+}
+
+/* The NH_SEARCH_COUNT eigenvalues of smallest modulus (complex pairs whole) into wr, wi
+ * (s->count of them), as the library's QuadraticPencil.low_eigenvalues takes them: the largest
+ * mu = 1 / lambda of the reversed companion by Arnoldi's method (shift-invert at 0; one LU of Kr,
+ * each step O(N^2), no 2N x 2N matrix formed), the Krylov space grown by KRYLOV_STEP from the size
+ * the last spectrum needed until its Ritz values converge. The two blocks of the states scaled
+ * by a power of 2 (exact) so that an eigenvector's [x, mu x] has blocks of like size. False where
+ * Kr is singular or the space reaches KRYLOV_MAX unconverged: then the dense spectrum. */
+static bool low_spectrum(Scratch* s)
+{
+    if (!factor_stiffness(s)) return false;
+    double mass = 0.0, stiffness = 0.0;
+    for (int i = 0; i < NH_N * NH_N; i++) {
+        mass += s->Mr[i] * s->Mr[i];
+        stiffness += s->Kr[i] * s->Kr[i];
+    }
+    double ratio = stiffness / mass, scale = 1.0; /* sqrt(||Kr|| / ||Mr||) ~ 1 / |mu| */
+    if (isfinite(ratio) && ratio > 0.0) scale = ldexp(1.0, (int)lround(0.25 * log2(ratio)));
+    double *V = s->basis, *H = s->hessenberg;
+    memset(H, 0, sizeof s->hessenberg);
+    /* a fixed, generic start: results do not vary between runs */
+    for (int i = 0; i < NR; i++) V[i] = cos(1.0 + 7.0 * i);
+    double norm = sqrt(dot(V, V, NR));
+    for (int i = 0; i < NR; i++) V[i] /= norm;
+    int first = s->krylov_size ? s->krylov_size : KRYLOV_FIRST, check = first < KRYLOV_MAX ? first : KRYLOV_MAX;
+    for (int j = 0; j < KRYLOV_MAX; j++) {
+        double* w = V + (j + 1) * NR;
+        reversed_companion(s, scale, V + j * NR, w);
+        for (int pass = 0; pass < 2; pass++) { /* classical Gram-Schmidt, twice: orthogonal to rounding */
+            for (int i = 0; i <= j; i++) s->coefficients[i] = dot(V + i * NR, w, NR);
+            for (int i = 0; i <= j; i++) {
+                for (int k = 0; k < NR; k++) w[k] -= s->coefficients[i] * V[i * NR + k];
+                H[i * KRYLOV_MAX + j] += s->coefficients[i];
+            }
+        }
+        double h = sqrt(dot(w, w, NR));
+        if (!(h > 0.0) || !isfinite(h)) return false; /* an invariant subspace, or overflow */
+        H[(j + 1) * KRYLOV_MAX + j] = h;
+        for (int k = 0; k < NR; k++) w[k] /= h;
+        int m = j + 1;
+        if (m < check) continue;
+        if (ritz_converged(s, m)) {
+            /* the next spectrum, at a nearby load, first tries a smaller space where this one
+             * converged at its first try */
+            s->krylov_size = m == first && m - KRYLOV_STEP >= KRYLOV_MIN ? m - KRYLOV_STEP : m;
+            return true;
+        }
+        check = m + KRYLOV_STEP < KRYLOV_MAX ? m + KRYLOV_STEP : KRYLOV_MAX;
+    }
+    return false;
 }
 
 static int by_value(const void* a, const void* b)
@@ -410,8 +657,9 @@ static bool remember(Search* search, double s, const double* theta)
     return true;
 }
 
-/* theta at the load s (in s->cc) continued from (start, theta) in `steps` steps, each halved where
- * Newton's method fails down to NH_STABILITY_MIN_STEP of the way
+/* theta at the load s (in s->cc) continued from (start, theta) in `steps` steps (each solved by
+ * the chord method, else Newton's), each halved where Newton's method fails down to
+ * NH_STABILITY_MIN_STEP of the way
  * (nhfmu.analysis.equilibria._follow_branch); false at a fold, *reached and *beyond its bracket */
 static bool continue_branch(Scratch* s, double X, double start, double* theta, int steps, double* reached,
                             double* beyond)
@@ -420,13 +668,23 @@ static bool continue_branch(Scratch* s, double X, double start, double* theta, i
     double target = *load;
     double full = (target - start) / steps, step = full, way = fabs(target - start);
     double trial[NH_N];
+    bool factored = false; /* s->newton holds a factored Jacobian of this continuation */
     *reached = start;
     while (*reached != target) {
         bool near = fabs(target - *reached) <= fabs(step) || *reached + step == *reached;
         double value = near ? target : *reached + step;
         *load = value;
         memcpy(trial, theta, sizeof trial);
-        if (newton(s, X, trial)) {
+        bool converged = factored && chord(s, X, trial, false);
+        if (!converged) {
+            memcpy(trial, theta, sizeof trial);
+            converged = factored = chord(s, X, trial, true);
+        }
+        if (!converged) { /* Newton's method decides */
+            memcpy(trial, theta, sizeof trial);
+            converged = newton(s, X, trial);
+        }
+        if (converged) {
             memcpy(theta, trial, sizeof trial);
             *reached = value;
             step = fabs(2.0 * step) >= fabs(full) ? full : 2.0 * step;
@@ -479,7 +737,7 @@ static bool branch_equilibrium(Search* search, double value, double* theta, bool
 /* the spectrum at load s (into s->wr, s->wi) and the reaction there; false with *exists false
  * where there is no equilibrium (beyond the branch's end), or with *error set (no spectrum, the
  * evaluations spent, out of memory) */
-static bool spectrum_at(Search* search, double value, bool* exists, double* reaction, bool* error)
+static bool spectrum_at(Search* search, double value, bool whole, bool* exists, double* reaction, bool* error)
 {
     Scratch* s = search->s;
     double q[NH_NQ] = {0.0};
@@ -493,32 +751,37 @@ static bool spectrum_at(Search* search, double value, bool* exists, double* reac
         *exists = false;
         return false;
     }
-    if (!linearize(s, q, search->straight ? value : NAN, reaction) || !spectrum(s)) {
+    /* the low end, or the dense spectrum where it does not converge */
+    bool solved = linearize(s, q, search->straight ? value : NAN, reaction) &&
+                  (whole ? spectrum(s) : low_spectrum(s) || spectrum(s));
+    if (!solved) {
         *error = true;
         return false;
     }
     return true;
 }
 
-/* the positions of the `count` eigenvalues of smallest modulus among s->wr, s->wi (count <= NR) */
+/* the positions of the `count` eigenvalues of smallest modulus among s->wr, s->wi (count <=
+ * s->count) */
 static void smallest(const Scratch* s, int count, int* chosen)
 {
     bool used[NR] = {false};
     for (int c = 0; c < count; c++) {
         int best = -1;
-        for (int i = 0; i < NR; i++)
+        for (int i = 0; i < s->count; i++)
             if (!used[i] && (best < 0 || hypot(s->wr[i], s->wi[i]) < hypot(s->wr[best], s->wi[best]))) best = i;
         used[best] = true;
         chosen[c] = best;
     }
 }
 
-/* the eigenvalues the search follows: all 2N, or (low) the NH_SEARCH_COUNT of smallest modulus */
+/* the eigenvalues the search follows: all 2N, or (low) the NH_SEARCH_COUNT of smallest modulus
+ * (of the low end's, or of the dense spectrum where that stood in) */
 static int followed(const Search* search, int* chosen)
 {
-    int count = search->low && NH_SEARCH_COUNT < NR ? NH_SEARCH_COUNT : NR;
-    if (count == NR)
-        for (int i = 0; i < NR; i++) chosen[i] = i;
+    int all = search->s->count, count = search->low && NH_SEARCH_COUNT < all ? NH_SEARCH_COUNT : all;
+    if (count == all)
+        for (int i = 0; i < all; i++) chosen[i] = i;
     else smallest(search->s, count, chosen);
     return count;
 }
@@ -530,7 +793,7 @@ static bool growth_at(Search* search, double value, double* growth, bool* exists
 {
     Scratch* s = search->s;
     double reaction;
-    if (!spectrum_at(search, value, exists, &reaction, error)) return false;
+    if (!spectrum_at(search, value, !search->low, exists, &reaction, error)) return false;
     int chosen[NR], count = followed(search, chosen);
     double scale = 1.0;
     for (int c = 0; c < count; c++) scale = fmax(scale, hypot(s->wr[chosen[c]], s->wi[chosen[c]]));
@@ -711,7 +974,7 @@ static bool only_pair_unstable(Search* search, double flutter, bool* only)
     double reaction;
     bool exists, error = false;
     *only = true;
-    if (!spectrum_at(search, flutter, &exists, &reaction, &error)) return !error;
+    if (!spectrum_at(search, flutter, true, &exists, &reaction, &error)) return !error;
     int chosen[NR], all[NR];
     smallest(s, NH_SEARCH_COUNT < NR ? NH_SEARCH_COUNT : NR, chosen);
     for (int i = 0; i < NR; i++) all[i] = i;
@@ -758,7 +1021,7 @@ int nh_column_critical_loads(const NhColumn* column, NhCriticalLoads* result)
         if (!found[which] || search.straight) continue;
         double reaction;
         bool exists, error = false;
-        ok = spectrum_at(&search, loads[which], &exists, &reaction, &error);
+        ok = spectrum_at(&search, loads[which], !search.low, &exists, &reaction, &error);
         loads[which] = reaction;
     }
     result->evaluations = search.evaluations;
@@ -773,6 +1036,29 @@ int nh_column_critical_loads(const NhColumn* column, NhCriticalLoads* result)
     /* as the block load P: the reaction on the straight column, F, or K Delta */
     result->searched_to = !search.straight && search.column->spring ? search.column->K * searched : searched;
     return NH_OK;
+}
+
+int nh_column_low_spectrum(const NhColumn* column, double value, double* wr, double* wi)
+{
+    Search search;
+    memset(&search, 0, sizeof search);
+    search.s = (Scratch*)calloc(1, sizeof(Scratch));
+    if (search.s == NULL) return 0;
+    search.column = nh_column_constants(column);
+    search.s->cc = *search.column;
+    search.straight = search.column->sin_b == 0.0;
+    double q[NH_NQ] = {0.0}, reaction;
+    bool error = false;
+    int count = 0;
+    if ((search.straight || branch_equilibrium(&search, value, q, &error)) &&
+        linearize(search.s, q, search.straight ? value : NAN, &reaction) && low_spectrum(search.s)) {
+        count = search.s->count;
+        memcpy(wr, search.s->wr, sizeof(double) * (size_t)count);
+        memcpy(wi, search.s->wi, sizeof(double) * (size_t)count);
+    }
+    free(search.branch);
+    free(search.s);
+    return count;
 }
 
 double nh_nearer_critical_load(const NhCriticalLoads* critical)

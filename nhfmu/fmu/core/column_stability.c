@@ -155,6 +155,26 @@ static void lu_solve(const double* m, const int* pivot, double* x)
         x[i] = (x[i] - dot(m + i * NH_N + i + 1, x + i + 1, NH_N - 1 - i)) / m[i * NH_N + i];
 }
 
+enum { STEP_FAILED, STEP_CONVERGED, STEP_GOES_ON };
+
+/* theta += step for Newton's and the chord method: failed where the step is not finite or the
+ * iteration has moved a hinge by more than NH_STABILITY_MAX_MOVE in all (a jump to another branch:
+ * the continuation's step was too long), converged where the step is below 1e-13 of theta */
+static int take_step(const double* step, double* theta, double* moved, double* change)
+{
+    double size = 1.0;
+    *change = 0.0;
+    for (int i = 0; i < NH_N; i++) {
+        if (!isfinite(step[i])) return STEP_FAILED;
+        theta[i] += step[i];
+        size = fmax(size, fabs(theta[i]));
+        *change = fmax(*change, fabs(step[i]));
+    }
+    *moved += *change;
+    if (*moved > NH_STABILITY_MAX_MOVE) return STEP_FAILED;
+    return *change <= 1e-13 * size ? STEP_CONVERGED : STEP_GOES_ON;
+}
+
 /* Newton's method on the equilibrium's equations at block position X, from theta, at the load
  * in s->cc (the Jacobian exact, by dual numbers); false where it does not converge */
 static bool newton(Scratch* s, double X, double* theta)
@@ -174,16 +194,9 @@ static bool newton(Scratch* s, double X, double* theta)
             }
         }
         if (!solve_many(NH_N, s->newton, s->step, 1)) return false;
-        double size = 1.0, change = 0.0;
-        for (int i = 0; i < NH_N; i++) {
-            if (!isfinite(s->step[i])) return false;
-            theta[i] += s->step[i];
-            size = fmax(size, fabs(theta[i]));
-            change = fmax(change, fabs(s->step[i]));
-        }
-        moved += change;
-        if (moved > NH_STABILITY_MAX_MOVE) return false; /* a jump to another branch: the step was too long */
-        if (change <= 1e-13 * size) return true;
+        double change;
+        int verdict = take_step(s->step, theta, &moved, &change);
+        if (verdict != STEP_GOES_ON) return verdict == STEP_CONVERGED;
     }
     return false;
 }
@@ -216,16 +229,9 @@ static bool chord(Scratch* s, double X, double* theta, bool fresh)
         }
         for (int i = 0; i < NH_N; i++) s->step[i] = -residual[i].v;
         lu_solve(s->newton, s->newton_pivot, s->step);
-        double size = 1.0, change = 0.0;
-        for (int i = 0; i < NH_N; i++) {
-            if (!isfinite(s->step[i])) return false;
-            theta[i] += s->step[i];
-            size = fmax(size, fabs(theta[i]));
-            change = fmax(change, fabs(s->step[i]));
-        }
-        moved += change;
-        if (moved > NH_STABILITY_MAX_MOVE) return false;
-        if (change <= 1e-13 * size) return true;
+        double change;
+        int verdict = take_step(s->step, theta, &moved, &change);
+        if (verdict != STEP_GOES_ON) return verdict == STEP_CONVERGED;
         if (!(change <= 0.5 * previous)) return false;
         previous = change;
     }

@@ -57,6 +57,7 @@ def shared(tmp_path_factory, name: str, make):
 #: the full runs they share (``shared``), and no worker waits for them.
 COSTLY_FIRST = (
     "tests/fmu/test_native_fmu.py",
+    "tests/fmu/test_stability_outputs.py",
     "tests/test_package.py",
     "tests/figures/test_figures.py",
     "tests/scenarios/test_scenarios.py",

@@ -43,7 +43,7 @@ SANITIZED = {
     "test_compiled_stepper.py": None,
     "test_large_n_core.py": ("recursion", "constraint_holds", "dual_derivatives", "energy_ledger"),
     "test_closed_loop.py": ("minus_K", "off_before", "refuses_a_non_finite", "decays_at"),
-    # the eigenvalue solver, the continuation and the searches; the grid's 208 library cases
+    # the eigenvalue solver, the continuation and the searches; the grid's 184 library cases
     # are left to the plain run (minutes under ASan)
     "test_stability_outputs.py": (
         "rotary",

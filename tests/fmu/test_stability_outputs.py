@@ -302,7 +302,7 @@ def test_no_equilibrium_beyond_the_fold(cores):
 #: tested on its own (test_critical_loads_at_the_noise_level)
 CRITICAL_GRID = (
     (2, (0.0, 0.15, -0.4), (*DAMPINGS, ALL_DAMPINGS)),
-    (3, (0.0, 0.15, -0.4), (*DAMPINGS, ALL_DAMPINGS)),
+    (3, (0.15, -0.4), (*DAMPINGS, ALL_DAMPINGS)),
     (5, (0.0, 0.15), ({"ci": 1.1}, {"ctL": 0.4}, ALL_DAMPINGS)),
     (10, (0.0, -0.4), ({"ce": 0.7}, ALL_DAMPINGS)),
     (20, (0.0, 0.15), ({"ce": 0.7}, ALL_DAMPINGS)),

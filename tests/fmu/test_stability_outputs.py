@@ -356,14 +356,23 @@ def test_critical_loads_match_the_library(cores):
     assert total >= 150
 
 
+def at_load(params, reaction):
+    """The straight column loaded to the reaction p (F = p, or Delta = p / K)."""
+    if params.loading == "dead":
+        return params.replace(F=reaction)
+    return params.replace(Delta=reaction / params.K)
+
+
 def test_critical_loads_at_the_noise_level(cores):
     """The long chains left out of CRITICAL_GRID (N = 20 and 50, beta0 = 0, tip damping alone or
     none: nearly lossless internal modes, whose collisions near the axis are decided at the noise
-    level): each critical load equals the library's to RTOL, or the core's verdict there is that
-    it cannot tell: stability_trusted is 0 at the load the core found, and the library's
-    rightmost growth rate there is within the noise level (1e-10 of the median modulus) of 0,
-    so that the library cannot tell that load from a crossing either; where the core found
-    none, the library's lies beyond critical_loads_searched_to. Most agree."""
+    level): each critical load equals the library's to RTOL, or the two loads cannot be told
+    apart: the library's rightmost growth rate at the core's load is within its noise level
+    (1e-10 of the median modulus) of 0, and the core's at the library's load within its error
+    bound (the noise level, or condition eps |lambda| where the eigenvalue is ill-conditioned);
+    the growth rate creeps along 0 there, so rounding moves the first crossing (by 1e-5 of the
+    load at N = 50 on another floating-point path, the eigenvalue itself trusted); where the
+    core found none, the library's lies beyond critical_loads_searched_to. Most agree."""
     from nhfmu.analysis.stability import critical_loads
 
     rng = np.random.default_rng(31)
@@ -389,16 +398,16 @@ def test_critical_loads_at_the_noise_level(cores):
                         if not has:  # none below the range searched (the first bracket differed)
                             assert reference > got.searched_to, (label, got.searched_to)
                             continue
-                        at = (
-                            params.replace(F=value)
-                            if loading == "dead"
-                            else params.replace(Delta=value / params.K)
-                        )
-                        verdict, _ = cores[N].stability(at)
-                        assert not verdict.trusted, label
-                        lam, _ = library_spectrum(at, 0.0)
+                        lam, _ = library_spectrum(at_load(params, value), 0.0)
                         noise = 1e-10 * max(1.0, float(np.median(np.abs(lam))))
                         assert abs(lam.real.max()) <= noise, label
+                        if reference is not None:
+                            ours, _ = cores[N].stability(at_load(params, reference))
+                            # its error bound: the noise level, or condition eps |lambda| where
+                            # the eigenvalue is ill-conditioned
+                            size = abs(complex(ours.growth_rate, ours.growth_frequency))
+                            bound = max(ours.noise, ours.condition * EPS * size)
+                            assert abs(ours.growth_rate) <= bound, (label, ours.growth_rate)
     assert total == 48 and agreed >= 36, agreed
 
 

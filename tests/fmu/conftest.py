@@ -58,6 +58,7 @@ SANITIZED = {
         "core_api",
         "low_end_by_arnoldi",
         "jacobians_at_rest",
+        "derivatives_along_X",
     ),
     "test_native_fmu.py": (
         "memory_checkers",

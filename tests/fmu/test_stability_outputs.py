@@ -721,6 +721,34 @@ def test_critical_loads_and_margin_in_the_fmu(native_builds):
     me.close()
 
 
+def test_derivatives_along_X_are_those_of_the_outputs(native_builds):
+    """Model Exchange, a spring-loaded violin bow with beta0 != 0 (its equilibrium, reaction and
+    spectrum move with X): the directional derivatives of growth_rate, growth_frequency and
+    load_margin along X equal the central differences of the outputs read at X +- 1e-4 (the
+    FMU differences its own analyses at 1e-6: both within ~1e-7 of the derivative's scale, the
+    truncation of the wider step), and along theta_1 they are 0."""
+    params = default_parameters(2).replace(
+        constraint="violin", beta0=0.1, loading="spring", K=100.0, Delta=0.4, ce=0.3
+    )
+    me = Column(native_builds[2], params, model_exchange=True)
+    names = ("growth_rate", "growth_frequency", "load_margin")
+    unknowns = [me.vr[n] for n in names]
+    X, h = 0.01, 1e-4
+    me.set_X(X)
+    along_X = me.fmu.getDirectionalDerivative(unknowns, [me.vr["X"]], [1.0])
+    along_theta = me.fmu.getDirectionalDerivative(unknowns, [me.vr["theta[1]"]], [1.0])
+    me.set_X(X + h)
+    ahead = [me.real(n) for n in names]
+    me.set_X(X - h)
+    behind = [me.real(n) for n in names]
+    me.close()
+    for name, got, a, b in zip(names, along_X, ahead, behind, strict=True):
+        difference = (a - b) / (2 * h)
+        assert abs(difference) > 1e-3, name  # each moves with X here
+        assert abs(got - difference) <= 1e-6 * max(1.0, abs(difference)), (name, got, difference)
+    assert list(along_theta) == [0.0, 0.0, 0.0]
+
+
 @pytest.mark.parametrize("fmi", (2, 3))
 def test_validation_is_clean(native_builds, fmi):
     assert validate_fmu(str(native_builds[fmi])) == []

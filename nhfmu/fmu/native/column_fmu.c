@@ -320,44 +320,25 @@ EvalStatus model_derivatives(ModelRuntime* rt, double* dx, Text* why)
     return EVAL_OK;
 }
 
-/* the stability outputs depend on the knowns through X alone (and only where the equilibrium
- * depends on X): their derivative along X by a central difference of two analyses (the
- * eigenvalue's second-order terms are not in the core), zero where X is cyclic */
-static bool stability_derivative(ModelRuntime* rt, double X, double X_seed, double* d_rate, double* d_frequency,
-                                 Text* why)
+/* The stability outputs depend on the knowns through X alone, and only where the equilibrium
+ * depends on X: their derivatives along X from one central difference of two analyses (the
+ * eigenvalue's second-order terms are not in the core), zero where X is cyclic. The margin p / p_cr
+ * moves with X under a spring loading only: exactly -K / p_cr on the straight column
+ * (p = K (Delta - X)), the difference of the equilibria's p for beta0 != 0; the dead load's
+ * p = F / cos(beta0) (violin bow) or F (skate) does not move. */
+static bool stability_derivatives(ModelRuntime* rt, const double* z, double X_seed, double* d_rate,
+                                  double* d_frequency, double* d_margin, Text* why)
 {
-    *d_rate = *d_frequency = 0.0;
+    *d_rate = *d_frequency = *d_margin = 0.0;
     if (X_seed == 0.0 || !nh_stability_depends_on_X(rt->column)) return true;
-    NhStability ahead, behind;
-    double h = 1e-6 * fmax(1.0, fabs(X));
-    if (nh_column_stability(rt->column, X + h, &ahead) != NH_OK ||
-        nh_column_stability(rt->column, X - h, &behind) != NH_OK) {
-        text_printf(why, "out of memory");
-        return false;
+    const ColumnConstants* cc = nh_column_constants(rt->column);
+    double nearer = 0.0;
+    if (cc->spring) {
+        double values[NUMBER_OF_VARIABLES];
+        bool fresh[NUMBER_OF_VARIABLES];
+        if (!calculate_stability(rt, z, true, values, fresh, why)) return false;
+        if (rt->stability.has_equilibrium) nearer = nh_nearer_critical_load(&rt->critical);
     }
-    if (!ahead.has_equilibrium || !behind.has_equilibrium) return true; /* no equilibrium: 0 there */
-    *d_rate = X_seed * (ahead.growth_rate - behind.growth_rate) / (2.0 * h);
-    *d_frequency = X_seed * (ahead.growth_frequency - behind.growth_frequency) / (2.0 * h);
-    return true;
-}
-
-/* the margin p / p_cr along X: p = K (Delta - X) for spring loading on the straight column,
- * exactly -K / p_cr; for beta0 != 0 the equilibrium's p by a central difference; the dead load's
- * p = F / cos(beta0) (violin bow) or F (skate) does not move with X */
-static bool load_margin_derivative(ModelRuntime* rt, const double* z, double X_seed, double* d_margin, Text* why)
-{
-    double values[NUMBER_OF_VARIABLES];
-    bool fresh[NUMBER_OF_VARIABLES];
-    *d_margin = 0.0;
-    if (X_seed == 0.0 || !nh_column_constants(rt->column)->spring) return true;
-    if (!calculate_stability(rt, z, true, values, fresh, why)) return false;
-    double nearer = nh_nearer_critical_load(&rt->critical);
-    if (!(nearer > 0.0 && rt->stability.has_equilibrium)) return true;
-    if (nh_column_constants(rt->column)->sin_b == 0.0) { /* p = K (Delta - X) exactly */
-        *d_margin = -X_seed * nh_column_constants(rt->column)->K / nearer;
-        return true;
-    }
-    /* beta0 != 0: p of the equilibrium at X, by a central difference as the growth rate's */
     NhStability ahead, behind;
     double X = z[NH_N], h = 1e-6 * fmax(1.0, fabs(X));
     if (nh_column_stability(rt->column, X + h, &ahead) != NH_OK ||
@@ -365,8 +346,11 @@ static bool load_margin_derivative(ModelRuntime* rt, const double* z, double X_s
         text_printf(why, "out of memory");
         return false;
     }
-    if (ahead.has_equilibrium && behind.has_equilibrium)
-        *d_margin = X_seed * (ahead.reaction - behind.reaction) / (2.0 * h) / nearer;
+    if (nearer > 0.0 && cc->sin_b == 0.0) *d_margin = -X_seed * cc->K / nearer;
+    if (!ahead.has_equilibrium || !behind.has_equilibrium) return true; /* no equilibrium: 0 there */
+    *d_rate = X_seed * (ahead.growth_rate - behind.growth_rate) / (2.0 * h);
+    *d_frequency = X_seed * (ahead.growth_frequency - behind.growth_frequency) / (2.0 * h);
+    if (nearer > 0.0 && cc->sin_b != 0.0) *d_margin = X_seed * (ahead.reaction - behind.reaction) / (2.0 * h) / nearer;
     return true;
 }
 
@@ -410,9 +394,9 @@ bool model_directional_derivative(ModelRuntime* rt, const unsigned* unknowns, si
         return false;
     }
     double d_growth_rate = 0.0, d_growth_frequency = 0.0, d_load_margin = 0.0;
-    if (stability && !stability_derivative(rt, z[NH_N], z_seed[NH_N], &d_growth_rate, &d_growth_frequency, why))
+    if (stability &&
+        !stability_derivatives(rt, z, z_seed[NH_N], &d_growth_rate, &d_growth_frequency, &d_load_margin, why))
         return false;
-    if (stability && !load_margin_derivative(rt, z, z_seed[NH_N], &d_load_margin, why)) return false;
     for (size_t i = 0; i < n_unknowns; i++) {
         unsigned vr = unknowns[i];
         int derivative = position(model_derivative_vrs, NUMBER_OF_STATES, vr);
